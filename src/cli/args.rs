@@ -1,0 +1,109 @@
+//! The command-line grammar (clap derive).
+
+use clap::{Parser, Subcommand, ValueEnum};
+use std::path::PathBuf;
+
+/// rnnc: compile and run RNN circuits (Nagashima's CPG language).
+#[derive(Debug, Parser)]
+#[command(name = "rnnc", version, about, long_about = None)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Check circuit files; exit 0 when all are valid, else print diagnostics and exit 1.
+    Check {
+        /// The `.rnn` files.
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+    },
+    /// Simulate a circuit and print its neurons as CSV.
+    Run(RunArgs),
+    /// Print a circuit as a Graphviz DOT graph (neurons, wires, cables).
+    Graph {
+        /// The `.rnn` file.
+        file: PathBuf,
+        /// The circuit to draw (default: the file's last).
+        #[arg(long)]
+        circuit: Option<String>,
+    },
+}
+
+/// Integration methods.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum MethodArg {
+    /// Explicit Euler (with dt = eps a neuron is an exact unit delay).
+    Euler,
+    /// Classic fourth-order Runge–Kutta.
+    Rk4,
+    /// Adaptive Dormand–Prince 5(4), controlled by --rtol and --atol.
+    Dopri5,
+}
+
+/// Options of `rnnc run`.
+#[derive(Debug, clap::Args)]
+pub struct RunArgs {
+    /// The `.rnn` file.
+    pub file: PathBuf,
+    /// The circuit to run (default: the file's last).
+    #[arg(long)]
+    pub circuit: Option<String>,
+    /// End time T in seconds.
+    #[arg(long, default_value_t = 10.0, value_parser = non_negative)]
+    pub duration: f64,
+    /// Step size H in seconds (the first trial step for dopri5).
+    #[arg(long, default_value_t = 1e-3, value_parser = positive)]
+    pub dt: f64,
+    /// Integration method.
+    #[arg(long, value_enum, default_value_t = MethodArg::Rk4)]
+    pub method: MethodArg,
+    /// Relative tolerance of dopri5.
+    #[arg(long, default_value_t = 1e-6, value_parser = positive)]
+    pub rtol: f64,
+    /// Absolute tolerance of dopri5.
+    #[arg(long, default_value_t = 1e-9, value_parser = positive)]
+    pub atol: f64,
+    /// Sample interval S: one CSV row at 0, S, 2S, ... (default: H).
+    #[arg(long, value_parser = positive)]
+    pub sample: Option<f64>,
+    /// Set a param, or a neuron's initial value: NAME=VALUE (repeatable).
+    #[arg(long = "set", value_name = "NAME=VALUE", value_parser = name_value)]
+    pub sets: Vec<(String, f64)>,
+    /// Hold an input port at a constant: NAME=VALUE (repeatable).
+    #[arg(long = "input", value_name = "NAME=VALUE", value_parser = name_value)]
+    pub inputs: Vec<(String, f64)>,
+    /// Read input ports from a CSV time series (header `t,NAME,...`; linear between rows).
+    #[arg(long = "inputs", value_name = "CSV")]
+    pub inputs_csv: Option<PathBuf>,
+    /// Write the CSV here instead of stdout (atomically: a temporary file, then a rename).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+fn number(s: &str) -> Result<f64, String> {
+    let v: f64 = s.trim().parse().map_err(|_| format!("`{s}` is not a number"))?;
+    if v.is_finite() { Ok(v) } else { Err(format!("`{s}` is not a finite number")) }
+}
+
+fn positive(s: &str) -> Result<f64, String> {
+    let v = number(s)?;
+    if v > 0.0 { Ok(v) } else { Err(format!("must be greater than 0, got {s}")) }
+}
+
+fn non_negative(s: &str) -> Result<f64, String> {
+    let v = number(s)?;
+    if v >= 0.0 { Ok(v) } else { Err(format!("must be 0 or more, got {s}")) }
+}
+
+fn name_value(s: &str) -> Result<(String, f64), String> {
+    let (name, value) = s.split_once('=').ok_or_else(|| format!("expected NAME=VALUE, got `{s}`"))?;
+    let name = name.trim();
+    if name.is_empty() {
+        return Err(format!("expected NAME=VALUE, got `{s}`"));
+    }
+    Ok((name.to_string(), number(value)?))
+}

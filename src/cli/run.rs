@@ -1,0 +1,106 @@
+//! `rnnc run FILE ...`: compile, bind, simulate, write CSV.
+
+use super::args::{MethodArg, RunArgs};
+use super::output::Output;
+use super::{Report, inputs, load_file};
+use crate::diag::Diag;
+use crate::exec::Interp;
+use crate::ir::format_number;
+use crate::sim::{SimError, SimOptions, simulate};
+use crate::solve::Method;
+use std::io::Write;
+
+/// More integration steps than this is surely a typo in --duration or --dt, not a wish.
+const MAX_STEPS: f64 = 1e11;
+
+/// Runs a circuit; true on success.
+pub fn run(args: &RunArgs, report: &mut Report) -> bool {
+    let Some(file) = load_file(report, &args.file) else { return false };
+    let circuit = match crate::sema::compile(&mut report.map, file, args.circuit.as_deref()) {
+        Ok(c) => c,
+        Err(diags) => {
+            report.diags.extend(diags);
+            return false;
+        }
+    };
+    let overrides = match crate::sema::overrides(&circuit, &args.sets) {
+        Ok(o) => o,
+        Err(diags) => {
+            report.diags.extend(diags);
+            return false;
+        }
+    };
+    let bound = match circuit.bind(&overrides) {
+        Ok(b) => b,
+        Err(e) => {
+            report.diags.push(e.to_diag(&circuit));
+            return false;
+        }
+    };
+    let sample = args.sample.unwrap_or(args.dt);
+    if args.duration / args.dt.min(sample) > MAX_STEPS {
+        report.diags.push(
+            Diag::error("rnnc::too_long", format!("--duration {} with --dt {} asks for more than 1e11 steps", args.duration, args.dt))
+                .help("shorten --duration or enlarge --dt"),
+        );
+        return false;
+    }
+    let Some(source) = inputs::build(&circuit, &bound, &args.inputs, args.inputs_csv.as_deref(), report) else {
+        return false;
+    };
+    let method = match args.method {
+        MethodArg::Euler => Method::Euler,
+        MethodArg::Rk4 => Method::Rk4,
+        MethodArg::Dopri5 => Method::Dopri5 { rtol: args.rtol, atol: args.atol },
+    };
+    let opts = SimOptions { duration: args.duration, dt: args.dt, sample, method };
+    let mut out = match Output::open(args.out.as_deref()) {
+        Ok(o) => o,
+        Err(e) => {
+            report.diags.push(
+                Diag::error("rnnc::io", format!("cannot write `{}`: {e}", args.out.as_deref().unwrap_or("-".as_ref()).display()))
+                    .help("check that the directory exists and is writable"),
+            );
+            return false;
+        }
+    };
+    let mut backend = Interp::new(&circuit, &bound, source);
+    let result = write_header(&mut out, &circuit).map_err(SimError::Sink).and_then(|_| {
+        simulate(&circuit, &mut backend, &opts, |t, values| {
+            let mut line = String::with_capacity(16 * (values.len() + 1));
+            line.push_str(&format_number(t));
+            for v in values {
+                line.push(',');
+                line.push_str(&format_number(*v));
+            }
+            line.push('\n');
+            out.write_all(line.as_bytes())
+        })
+    });
+    let result = match result {
+        Ok(_) => out.finish().map_err(SimError::Sink),
+        Err(e) => {
+            out.abandon();
+            Err(e)
+        }
+    };
+    match result {
+        Ok(()) => true,
+        // A closed pipe (`rnnc run ... | head`) is the reader's choice, not a failure.
+        Err(SimError::Sink(e)) if e.kind() == std::io::ErrorKind::BrokenPipe => true,
+        Err(e) => {
+            report.diags.push(e.to_diag());
+            false
+        }
+    }
+}
+
+fn write_header(out: &mut Output, circuit: &crate::ir::Circuit) -> std::io::Result<()> {
+    let mut header = String::from("t");
+    for n in &circuit.neurons {
+        header.push(',');
+        header.push_str(&n.name);
+    }
+    header.push('\n');
+    out.write_all(header.as_bytes())
+}

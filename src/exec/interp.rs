@@ -1,0 +1,98 @@
+//! The reference interpreter: walks the IR expressions directly. Slow but obviously right; every
+//! other back-end is tested against it.
+
+use super::{Backend, Inputs};
+use crate::ir::{Bound, Circuit, NeuronId};
+use crate::solve::Rhs;
+
+/// A bound circuit evaluated by walking its expressions.
+pub struct Interp<'c> {
+    circuit: &'c Circuit,
+    params: Vec<f64>,
+    states: Vec<NeuronId>,
+    state_eps: Vec<f64>,
+    inputs: Vec<NeuronId>,
+    input_values: Vec<f64>,
+    source: Box<dyn Inputs + 'c>,
+    /// Every neuron's current value; dead neurons without equations hold their initial value.
+    values: Vec<f64>,
+    init: Vec<f64>,
+}
+
+impl<'c> Interp<'c> {
+    /// An interpreter for `circuit` with the numbers of `bound` and inputs from `source`.
+    pub fn new(circuit: &'c Circuit, bound: &Bound, source: Box<dyn Inputs + 'c>) -> Self {
+        let states = circuit.states();
+        let inputs = circuit.inputs();
+        Interp {
+            circuit,
+            params: bound.params.clone(),
+            state_eps: states.iter().map(|&n| bound.eps[n]).collect(),
+            input_values: inputs.iter().map(|&n| bound.init[n]).collect(),
+            states,
+            inputs,
+            source,
+            values: bound.init.clone(),
+            init: bound.init.clone(),
+        }
+    }
+
+    /// Loads state and inputs into `values` and computes the dead neurons.
+    fn settle(&mut self, t: f64, y: &[f64]) {
+        for (i, &n) in self.states.iter().enumerate() {
+            self.values[n] = y[i];
+        }
+        if !self.inputs.is_empty() {
+            self.source.at(t, &mut self.input_values);
+            for (j, &n) in self.inputs.iter().enumerate() {
+                self.values[n] = self.input_values[j];
+            }
+        }
+        let c = self.circuit;
+        for &d in &c.dead_order {
+            if let Some(r) = c.neurons[d].rhs {
+                self.values[d] = c.exprs.eval(r, &self.values, &self.params);
+            }
+        }
+    }
+}
+
+impl Rhs for Interp<'_> {
+    fn len(&self) -> usize {
+        self.states.len()
+    }
+
+    fn eps(&self) -> &[f64] {
+        &self.state_eps
+    }
+
+    fn rhs(&mut self, t: f64, y: &[f64], out: &mut [f64]) {
+        self.settle(t, y);
+        let c = self.circuit;
+        for (i, &n) in self.states.iter().enumerate() {
+            out[i] = match c.neurons[n].rhs {
+                Some(r) => c.exprs.eval(r, &self.values, &self.params),
+                None => y[i],
+            };
+        }
+    }
+}
+
+impl Backend for Interp<'_> {
+    fn initial_state(&self) -> Vec<f64> {
+        self.states.iter().map(|&n| self.init[n]).collect()
+    }
+
+    fn observe(&mut self, t: f64, y: &[f64], out: &mut [f64]) {
+        self.settle(t, y);
+        out.copy_from_slice(&self.values);
+    }
+
+    fn n_neurons(&self) -> usize {
+        self.circuit.neurons.len()
+    }
+
+    fn state_neurons(&self) -> &[NeuronId] {
+        &self.states
+    }
+}

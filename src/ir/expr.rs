@@ -1,0 +1,199 @@
+//! The expression arena of the IR and the builtin functions.
+
+use super::{NeuronId, ParamId};
+
+/// Index of an expression in an [`Arena`].
+pub type ExprId = u32;
+
+/// A builtin function.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Func {
+    /// Hyperbolic tangent.
+    Tanh,
+    /// Logistic function `1 / (1 + e^-x)`.
+    Sigmoid,
+    /// Absolute value.
+    Abs,
+    /// Exponential.
+    Exp,
+    /// Heaviside step: 1 for `x >= 0`, else 0 (a threshold).
+    Step,
+    /// The smaller of two values.
+    Min,
+    /// The larger of two values.
+    Max,
+    /// `clamp(x, lo, hi)`: `x` limited to `[lo, hi]`.
+    Clamp,
+}
+
+impl Func {
+    /// Every builtin, for lookups and completion.
+    pub const ALL: [Func; 8] =
+        [Func::Tanh, Func::Sigmoid, Func::Abs, Func::Exp, Func::Step, Func::Min, Func::Max, Func::Clamp];
+
+    /// The name used in source.
+    pub fn name(self) -> &'static str {
+        match self {
+            Func::Tanh => "tanh",
+            Func::Sigmoid => "sigmoid",
+            Func::Abs => "abs",
+            Func::Exp => "exp",
+            Func::Step => "step",
+            Func::Min => "min",
+            Func::Max => "max",
+            Func::Clamp => "clamp",
+        }
+    }
+
+    /// The builtin with this source name.
+    pub fn from_name(name: &str) -> Option<Func> {
+        Func::ALL.into_iter().find(|f| f.name() == name)
+    }
+
+    /// Number of arguments.
+    pub fn arity(self) -> usize {
+        match self {
+            Func::Tanh | Func::Sigmoid | Func::Abs | Func::Exp | Func::Step => 1,
+            Func::Min | Func::Max => 2,
+            Func::Clamp => 3,
+        }
+    }
+
+    /// Applies the function; `args` has [`Func::arity`] values (unused slots are ignored).
+    pub fn apply(self, args: [f64; 3]) -> f64 {
+        let [a, b, c] = args;
+        match self {
+            Func::Tanh => a.tanh(),
+            Func::Sigmoid => 1.0 / (1.0 + (-a).exp()),
+            Func::Abs => a.abs(),
+            Func::Exp => a.exp(),
+            Func::Step => {
+                if a >= 0.0 {
+                    1.0
+                } else {
+                    0.0
+                }
+            }
+            Func::Min => a.min(b),
+            Func::Max => a.max(b),
+            // Written out rather than f64::clamp, which panics when lo > hi or either is NaN.
+            Func::Clamp => a.max(b).min(c),
+        }
+    }
+}
+
+/// One IR expression node; operands are ids of earlier nodes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Expr {
+    /// A constant.
+    Const(f64),
+    /// A param's current value.
+    Param(ParamId),
+    /// A neuron's current value.
+    Neuron(NeuronId),
+    /// `-a`
+    Neg(ExprId),
+    /// `a + b`
+    Add(ExprId, ExprId),
+    /// `a - b`
+    Sub(ExprId, ExprId),
+    /// `a * b`
+    Mul(ExprId, ExprId),
+    /// `a / b`
+    Div(ExprId, ExprId),
+    /// A builtin call; the first `arity` argument slots are used.
+    Call(Func, [ExprId; 3]),
+}
+
+/// The expression store of a circuit. Operands always have smaller ids than their users.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct Arena {
+    nodes: Vec<Expr>,
+}
+
+impl Arena {
+    /// Adds a node.
+    pub fn push(&mut self, e: Expr) -> ExprId {
+        self.nodes.push(e);
+        (self.nodes.len() - 1) as ExprId
+    }
+
+    /// The node with this id.
+    pub fn get(&self, id: ExprId) -> Expr {
+        self.nodes[id as usize]
+    }
+
+    /// Number of nodes.
+    pub fn len(&self) -> usize {
+        self.nodes.len()
+    }
+
+    /// True when empty.
+    pub fn is_empty(&self) -> bool {
+        self.nodes.is_empty()
+    }
+
+    /// The direct operands of a node.
+    pub fn operands(&self, id: ExprId) -> impl Iterator<Item = ExprId> {
+        let (ops, n): ([ExprId; 3], usize) = match self.get(id) {
+            Expr::Const(_) | Expr::Param(_) | Expr::Neuron(_) => ([0; 3], 0),
+            Expr::Neg(a) => ([a, 0, 0], 1),
+            Expr::Add(a, b) | Expr::Sub(a, b) | Expr::Mul(a, b) | Expr::Div(a, b) => ([a, b, 0], 2),
+            Expr::Call(f, args) => (args, f.arity()),
+        };
+        ops.into_iter().take(n)
+    }
+
+    /// Every node reachable from `root`, each once, operands before users.
+    pub fn subtree(&self, root: ExprId) -> Vec<ExprId> {
+        let mut seen = std::collections::HashSet::new();
+        let mut stack = vec![root];
+        let mut out = Vec::new();
+        while let Some(id) = stack.pop() {
+            if seen.insert(id) {
+                out.push(id);
+                stack.extend(self.operands(id));
+            }
+        }
+        out.sort_unstable();
+        out
+    }
+
+    /// The neurons an expression reads, sorted, each once.
+    pub fn neurons_in(&self, root: ExprId) -> Vec<NeuronId> {
+        let mut v: Vec<NeuronId> = self
+            .subtree(root)
+            .into_iter()
+            .filter_map(|id| match self.get(id) {
+                Expr::Neuron(n) => Some(n),
+                _ => None,
+            })
+            .collect();
+        v.sort_unstable();
+        v.dedup();
+        v
+    }
+
+    /// Evaluates an expression given neuron and param values.
+    ///
+    /// Recursion depth is bounded by the front end's nesting limit.
+    pub fn eval(&self, id: ExprId, neurons: &[f64], params: &[f64]) -> f64 {
+        match self.get(id) {
+            Expr::Const(c) => c,
+            Expr::Param(p) => params[p],
+            Expr::Neuron(n) => neurons[n],
+            Expr::Neg(a) => -self.eval(a, neurons, params),
+            Expr::Add(a, b) => self.eval(a, neurons, params) + self.eval(b, neurons, params),
+            Expr::Sub(a, b) => self.eval(a, neurons, params) - self.eval(b, neurons, params),
+            Expr::Mul(a, b) => self.eval(a, neurons, params) * self.eval(b, neurons, params),
+            Expr::Div(a, b) => self.eval(a, neurons, params) / self.eval(b, neurons, params),
+            Expr::Call(f, args) => {
+                let mut v = [0.0; 3];
+                for (slot, a) in v.iter_mut().zip(args).take(f.arity()) {
+                    *slot = self.eval(a, neurons, params);
+                }
+                f.apply(v)
+            }
+        }
+    }
+}

@@ -1,0 +1,17 @@
+//! rnnc: a compiler and runtime for Nagashima's RNN circuits.
+//!
+//! Data flows one way: [`syntax`] (text to AST) → [`sema`] (names, instances, checks; produces
+//! the flat [`ir`]) → [`exec`] (evaluating the IR) → [`solve`] (integrators) → consumers such as
+//! [`cli`]. See docs/architecture.md for the map.
+
+
+pub mod cli;
+pub mod diag;
+pub mod exec;
+pub mod ir;
+pub mod sema;
+pub mod solve;
+pub mod sim;
+pub mod source;
+pub mod stdlib;
+pub mod syntax;

@@ -1,0 +1,4 @@
+//! The `rnnc` binary: only dispatches to [`rnnc::cli`].
+fn main() -> std::process::ExitCode {
+    rnnc::cli::main()
+}

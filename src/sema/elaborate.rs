@@ -1,0 +1,525 @@
+//! Elaboration: instantiating a circuit and everything it contains into one flat [`ir::Circuit`],
+//! resolving names and reporting what is wrong on the way.
+
+use super::library::Library;
+use super::{CheckError, error::suggest};
+use crate::ir::{self, Expr, Func, NeuronId, ParamId, Role};
+use crate::source::Span;
+use crate::syntax::ast::{self, Ast, BinOp, ExprKind, Item, NeuronDecl};
+use std::collections::HashMap;
+
+/// What a name in a circuit's scope stands for.
+#[derive(Clone, Copy, Debug)]
+enum Entity {
+    Neuron(NeuronId),
+    Param(ParamId),
+    /// An instance: the index of its scope.
+    Inst(usize),
+}
+
+/// The names one circuit instance declares.
+#[derive(Debug, Default)]
+struct Scope {
+    circuit: String,
+    names: HashMap<String, (Entity, Span)>,
+    /// Member names in declaration order, for help texts.
+    order: Vec<String>,
+    /// This instance's own input ports.
+    inputs: Vec<NeuronId>,
+}
+
+/// Whether an expression may read neurons, and what it is for when it may not.
+#[derive(Clone, Copy)]
+enum Ctx {
+    Equation,
+    Constant(&'static str),
+}
+
+/// The state of one elaboration.
+pub(super) struct Elab<'l> {
+    lib: &'l Library,
+    pub(super) out: ir::Circuit,
+    pub(super) errors: Vec<CheckError>,
+    scopes: Vec<Scope>,
+    /// Source span of every IR expression node (only kept during checking).
+    pub(super) spans: Vec<Span>,
+    /// Default value of every param so far, to evaluate delays while checking.
+    param_values: Vec<f64>,
+    /// Per neuron: whether its equation's circuit is `@two_way`.
+    pub(super) two_way: Vec<bool>,
+    /// Circuits being elaborated, outermost first, to catch recursion.
+    stack: Vec<String>,
+}
+
+impl<'l> Elab<'l> {
+    pub(super) fn new(lib: &'l Library, name: &str) -> Self {
+        Elab {
+            lib,
+            out: ir::Circuit { name: name.to_string(), ..Default::default() },
+            errors: Vec::new(),
+            scopes: Vec::new(),
+            spans: Vec::new(),
+            param_values: Vec::new(),
+            two_way: Vec::new(),
+            stack: Vec::new(),
+        }
+    }
+
+    fn push(&mut self, e: Expr, span: Span) -> ir::ExprId {
+        self.spans.push(span);
+        self.out.exprs.push(e)
+    }
+
+    /// Elaborates circuit `circ` of file `file` with `prefix` before its names; `args` replace
+    /// param defaults. Returns the index of its scope.
+    pub(super) fn circuit(
+        &mut self,
+        file: usize,
+        circ: usize,
+        prefix: &str,
+        args: &HashMap<String, ir::ExprId>,
+    ) -> usize {
+        let lib = self.lib;
+        let ast = &lib.asts[file];
+        let c = &ast.circuits[circ];
+        self.stack.push(c.name.name.clone());
+        let scope_id = self.scopes.len();
+        self.scopes.push(Scope { circuit: c.name.name.clone(), ..Default::default() });
+        let mut two_way = false;
+        for a in &c.attrs {
+            if a.name == "two_way" {
+                two_way = true;
+            } else {
+                self.errors.push(CheckError::UnknownAttr { name: a.name.clone(), span: a.span });
+            }
+        }
+        // Params first, in order: each may read only the params above it.
+        let later_params: HashMap<&str, Span> = c
+            .items
+            .iter()
+            .filter_map(|i| match i {
+                Item::Param { name, .. } => Some((name.name.as_str(), name.span)),
+                _ => None,
+            })
+            .collect();
+        for item in &c.items {
+            if let Item::Param { name, value, .. } = item {
+                if !self.declare_check(scope_id, name) {
+                    continue;
+                }
+                let v = match args.get(&name.name) {
+                    Some(v) => *v,
+                    None => self.lower(ast, scope_id, *value, Ctx::Constant("param value"), &later_params),
+                };
+                let value_now = self.out.exprs.eval(v, &[], &self.param_values);
+                if !value_now.is_finite() {
+                    self.errors.push(CheckError::NotFinite {
+                        what: "param value",
+                        value: value_now,
+                        span: ast.expr(*value).span,
+                    });
+                }
+                let id = self.out.params.len();
+                self.out.params.push(ir::Param { name: format!("{prefix}{}", name.name), value: v, span: name.span });
+                self.param_values.push(value_now);
+                self.declare(scope_id, name, Entity::Param(id));
+            }
+        }
+        let no_later = HashMap::new();
+        // Neurons and instances in source order: this is the CSV column order.
+        for item in &c.items {
+            match item {
+                Item::Neuron { decl, name, eps, init, .. } => {
+                    if !self.declare_check(scope_id, name) {
+                        continue;
+                    }
+                    let eps_id = self.lower(ast, scope_id, *eps, Ctx::Constant("delay eps"), &no_later);
+                    let e = self.out.exprs.eval(eps_id, &[], &self.param_values);
+                    let full = format!("{prefix}{}", name.name);
+                    if !e.is_finite() || e < 0.0 {
+                        self.errors.push(CheckError::BadEps { name: full.clone(), value: e, span: ast.expr(*eps).span });
+                    }
+                    let init_id = self.constant_or_zero(ast, scope_id, *init, "initial value", name.span);
+                    let id = self.new_neuron(ir::Neuron {
+                        name: full,
+                        role: if e > 0.0 { Role::State } else { Role::Dead },
+                        output: *decl == NeuronDecl::Output,
+                        eps: eps_id,
+                        init: init_id,
+                        rhs: None,
+                        span: name.span,
+                        eq_span: None,
+                    });
+                    self.declare(scope_id, name, Entity::Neuron(id));
+                }
+                Item::Input { name, default, .. } => {
+                    if !self.declare_check(scope_id, name) {
+                        continue;
+                    }
+                    let zero = self.push(Expr::Const(0.0), name.span);
+                    let init_id = self.constant_or_zero(ast, scope_id, *default, "input default", name.span);
+                    let id = self.new_neuron(ir::Neuron {
+                        name: format!("{prefix}{}", name.name),
+                        role: Role::Input,
+                        output: false,
+                        eps: zero,
+                        init: init_id,
+                        rhs: None,
+                        span: name.span,
+                        eq_span: None,
+                    });
+                    self.scopes[scope_id].inputs.push(id);
+                    self.declare(scope_id, name, Entity::Neuron(id));
+                }
+                Item::Inst { name, circuit, args: inst_args, span } => {
+                    if !self.declare_check(scope_id, name) {
+                        continue;
+                    }
+                    if let Some(child) = self.instance(ast, scope_id, circuit, inst_args, *span, &format!("{prefix}{}.", name.name)) {
+                        self.declare(scope_id, name, Entity::Inst(child));
+                    }
+                }
+                Item::Param { .. } | Item::Equation { .. } => {}
+            }
+        }
+        for item in &c.items {
+            if let Item::Equation { target, rhs, .. } = item
+                && let Some(id) = self.equation_target(scope_id, target)
+            {
+                let r = self.lower(ast, scope_id, *rhs, Ctx::Equation, &no_later);
+                let n = &mut self.out.neurons[id];
+                if let Some(first) = n.eq_span {
+                    self.errors.push(CheckError::DuplicateEquation {
+                        name: n.name.clone(),
+                        first,
+                        second: target.span,
+                    });
+                } else {
+                    n.rhs = Some(r);
+                    n.eq_span = Some(target.span);
+                    self.two_way[id] = two_way;
+                    if n.role == Role::Input {
+                        // A driven input of an instance is a dead neuron of the parent.
+                        n.role = Role::Dead;
+                    }
+                }
+            }
+        }
+        // Every instance's inputs must now be driven.
+        for item in &c.items {
+            if let Item::Inst { name, span, .. } = item
+                && let Some((Entity::Inst(child), _)) = self.scopes[scope_id].names.get(&name.name).copied()
+            {
+                for &input in &self.scopes[child].inputs {
+                    if self.out.neurons[input].eq_span.is_none() {
+                        let full = &self.out.neurons[input].name;
+                        let input_name = full.rsplit('.').next().unwrap_or(full).to_string();
+                        self.errors.push(CheckError::UnconnectedInput {
+                            inst: name.name.clone(),
+                            input: input_name,
+                            span: *span,
+                        });
+                    }
+                }
+            }
+        }
+        self.stack.pop();
+        scope_id
+    }
+
+    fn new_neuron(&mut self, n: ir::Neuron) -> NeuronId {
+        self.out.neurons.push(n);
+        self.two_way.push(false);
+        self.out.neurons.len() - 1
+    }
+
+    fn constant_or_zero(
+        &mut self,
+        ast: &Ast,
+        scope: usize,
+        e: Option<ast::ExprId>,
+        what: &'static str,
+        at: Span,
+    ) -> ir::ExprId {
+        match e {
+            Some(e) => {
+                let id = self.lower(ast, scope, e, Ctx::Constant(what), &HashMap::new());
+                let v = self.out.exprs.eval(id, &[], &self.param_values);
+                if !v.is_finite() {
+                    self.errors.push(CheckError::NotFinite { what, value: v, span: ast.expr(e).span });
+                }
+                id
+            }
+            None => self.push(Expr::Const(0.0), at),
+        }
+    }
+
+    /// Reports a duplicate; true when the name is free.
+    fn declare_check(&mut self, scope: usize, name: &ast::Ident) -> bool {
+        if let Some((_, first)) = self.scopes[scope].names.get(&name.name) {
+            self.errors.push(CheckError::DuplicateName { name: name.name.clone(), first: *first, second: name.span });
+            return false;
+        }
+        true
+    }
+
+    fn declare(&mut self, scope: usize, name: &ast::Ident, e: Entity) {
+        let s = &mut self.scopes[scope];
+        s.names.insert(name.name.clone(), (e, name.span));
+        s.order.push(name.name.clone());
+    }
+
+    /// Elaborates `inst NAME = circuit(args)`; `None` when it cannot be.
+    fn instance(
+        &mut self,
+        ast: &Ast,
+        scope: usize,
+        circuit: &ast::Ident,
+        inst_args: &[ast::Arg],
+        span: Span,
+        prefix: &str,
+    ) -> Option<usize> {
+        let Some((file, circ)) = self.lib.lookup(&circuit.name) else {
+            self.errors.push(CheckError::UnknownCircuit {
+                name: circuit.name.clone(),
+                span: circuit.span,
+                known: self.lib.names(),
+            });
+            return None;
+        };
+        if self.stack.contains(&circuit.name) {
+            let start = self.stack.iter().position(|c| *c == circuit.name).unwrap_or(0);
+            let mut chain: Vec<String> = self.stack[start..].to_vec();
+            chain.push(circuit.name.clone());
+            self.errors.push(CheckError::RecursiveInstance { chain, span });
+            return None;
+        }
+        let child = &self.lib.asts[file].circuits[circ];
+        let child_params: Vec<String> = child
+            .items
+            .iter()
+            .filter_map(|i| match i {
+                Item::Param { name, .. } => Some(name.name.clone()),
+                _ => None,
+            })
+            .collect();
+        let mut args: HashMap<String, ir::ExprId> = HashMap::new();
+        let mut seen: HashMap<&str, Span> = HashMap::new();
+        for a in inst_args {
+            if let Some(first) = seen.get(a.name.name.as_str()) {
+                self.errors.push(CheckError::DuplicateArg { name: a.name.name.clone(), first: *first, second: a.name.span });
+                continue;
+            }
+            seen.insert(&a.name.name, a.name.span);
+            if !child_params.contains(&a.name.name) {
+                self.errors.push(CheckError::UnknownArg {
+                    circuit: circuit.name.clone(),
+                    name: a.name.name.clone(),
+                    span: a.name.span,
+                    params: child_params.clone(),
+                });
+                continue;
+            }
+            let v = self.lower(ast, scope, a.value, Ctx::Constant("instance argument"), &HashMap::new());
+            args.insert(a.name.name.clone(), v);
+        }
+        Some(self.circuit(file, circ, prefix, &args))
+    }
+
+    /// Resolves an equation's target to the neuron it defines, reporting why when it cannot.
+    fn equation_target(&mut self, scope: usize, target: &ast::Path) -> Option<NeuronId> {
+        let first = &target.parts[0];
+        let Some((entity, decl)) = self.scopes[scope].names.get(&first.name).copied() else {
+            let s = &self.scopes[scope];
+            self.errors.push(CheckError::EquationForUndeclared {
+                name: target.dotted(),
+                span: target.span,
+                suggestion: suggest(&first.name, s.order.iter().map(String::as_str)),
+            });
+            return None;
+        };
+        if target.parts.len() == 1 {
+            return match entity {
+                Entity::Neuron(id) if self.scopes[scope].inputs.contains(&id) => {
+                    self.errors.push(CheckError::EquationForInput { name: first.name.clone(), span: target.span, decl });
+                    None
+                }
+                Entity::Neuron(id) => Some(id),
+                Entity::Param(_) => {
+                    self.errors.push(CheckError::EquationForParam { name: first.name.clone(), span: target.span, decl });
+                    None
+                }
+                Entity::Inst(child) => {
+                    self.errors.push(CheckError::InstanceNotValue {
+                        name: first.name.clone(),
+                        span: target.span,
+                        members: self.scopes[child].order.clone(),
+                    });
+                    None
+                }
+            };
+        }
+        let id = self.resolve(scope, target)?;
+        let Entity::Neuron(id) = id else {
+            let inst = target.parts[..target.parts.len() - 1].iter().map(|p| p.name.as_str()).collect::<Vec<_>>().join(".");
+            self.errors.push(CheckError::EquationForInstanceNeuron {
+                path: target.dotted(),
+                inst,
+                span: target.span,
+                inputs: Vec::new(),
+            });
+            return None;
+        };
+        // The owner scope is the one reached by all but the last part.
+        let owner = self.owner_scope(scope, target)?;
+        if self.scopes[owner].inputs.contains(&id) {
+            Some(id)
+        } else {
+            let inst = target.parts[..target.parts.len() - 1].iter().map(|p| p.name.as_str()).collect::<Vec<_>>().join(".");
+            let inputs = self.scopes[owner]
+                .inputs
+                .iter()
+                .map(|&i| {
+                    let n = &self.out.neurons[i].name;
+                    n.rsplit('.').next().unwrap_or(n).to_string()
+                })
+                .collect();
+            self.errors.push(CheckError::EquationForInstanceNeuron { path: target.dotted(), inst, span: target.span, inputs });
+            None
+        }
+    }
+
+    fn owner_scope(&self, scope: usize, path: &ast::Path) -> Option<usize> {
+        let mut cur = scope;
+        for part in &path.parts[..path.parts.len() - 1] {
+            match self.scopes[cur].names.get(&part.name) {
+                Some((Entity::Inst(child), _)) => cur = *child,
+                _ => return None,
+            }
+        }
+        Some(cur)
+    }
+
+    /// Resolves a (dotted) name to what it stands for.
+    fn resolve(&mut self, scope: usize, path: &ast::Path) -> Option<Entity> {
+        let mut cur = scope;
+        for (i, part) in path.parts.iter().enumerate() {
+            let Some((entity, _)) = self.scopes[cur].names.get(&part.name).copied() else {
+                let s = &self.scopes[cur];
+                if i == 0 {
+                    self.errors.push(CheckError::UnknownName {
+                        name: part.name.clone(),
+                        span: part.span,
+                        suggestion: suggest(&part.name, s.order.iter().map(String::as_str)),
+                    });
+                } else {
+                    self.errors.push(CheckError::UnknownMember {
+                        inst: path.parts[..i].iter().map(|p| p.name.as_str()).collect::<Vec<_>>().join("."),
+                        circuit: s.circuit.clone(),
+                        member: part.name.clone(),
+                        span: part.span,
+                        members: s.order.clone(),
+                    });
+                }
+                return None;
+            };
+            if i + 1 == path.parts.len() {
+                return Some(entity);
+            }
+            match entity {
+                Entity::Inst(child) => cur = child,
+                _ => {
+                    self.errors.push(CheckError::NotAnInstance {
+                        name: part.name.clone(),
+                        member: path.parts[i + 1].name.clone(),
+                        span: path.span,
+                    });
+                    return None;
+                }
+            }
+        }
+        None
+    }
+
+    /// Lowers an AST expression into the IR arena. On an error, reports it and stands in a 0.
+    fn lower(
+        &mut self,
+        ast: &Ast,
+        scope: usize,
+        id: ast::ExprId,
+        ctx: Ctx,
+        later_params: &HashMap<&str, Span>,
+    ) -> ir::ExprId {
+        let e = ast.expr(id);
+        let span = e.span;
+        let node = match &e.kind {
+            ExprKind::Num(v) => Expr::Const(*v),
+            ExprKind::Paren(a) => return self.lower(ast, scope, *a, ctx, later_params),
+            ExprKind::Neg(a) => Expr::Neg(self.lower(ast, scope, *a, ctx, later_params)),
+            ExprKind::Bin(op, a, b) => {
+                let a = self.lower(ast, scope, *a, ctx, later_params);
+                let b = self.lower(ast, scope, *b, ctx, later_params);
+                match op {
+                    BinOp::Add => Expr::Add(a, b),
+                    BinOp::Sub => Expr::Sub(a, b),
+                    BinOp::Mul => Expr::Mul(a, b),
+                    BinOp::Div => Expr::Div(a, b),
+                }
+            }
+            ExprKind::Call(f, args) => {
+                let lowered: Vec<ir::ExprId> =
+                    args.iter().map(|a| self.lower(ast, scope, *a, ctx, later_params)).collect();
+                match Func::from_name(&f.name) {
+                    None => {
+                        self.errors.push(CheckError::UnknownFunction { name: f.name.clone(), span: f.span });
+                        Expr::Const(0.0)
+                    }
+                    Some(func) if func.arity() != lowered.len() => {
+                        self.errors.push(CheckError::WrongArity {
+                            func: func.name(),
+                            expected: func.arity(),
+                            found: lowered.len(),
+                            span,
+                        });
+                        Expr::Const(0.0)
+                    }
+                    Some(func) => {
+                        let mut slots = [0; 3];
+                        slots[..lowered.len()].copy_from_slice(&lowered);
+                        Expr::Call(func, slots)
+                    }
+                }
+            }
+            ExprKind::Path(p) => {
+                if p.parts.len() == 1
+                    && !self.scopes[scope].names.contains_key(&p.parts[0].name)
+                    && let Some(decl) = later_params.get(p.parts[0].name.as_str())
+                {
+                    self.errors.push(CheckError::UsedBeforeDecl { name: p.dotted(), span, decl: *decl });
+                    Expr::Const(0.0)
+                } else {
+                    match self.resolve(scope, p) {
+                        Some(Entity::Param(id)) => Expr::Param(id),
+                        Some(Entity::Neuron(id)) => match ctx {
+                            Ctx::Equation => Expr::Neuron(id),
+                            Ctx::Constant(what) => {
+                                self.errors.push(CheckError::NeuronInConstant { name: p.dotted(), what, span });
+                                Expr::Const(0.0)
+                            }
+                        },
+                        Some(Entity::Inst(child)) => {
+                            self.errors.push(CheckError::InstanceNotValue {
+                                name: p.dotted(),
+                                span,
+                                members: self.scopes[child].order.clone(),
+                            });
+                            Expr::Const(0.0)
+                        }
+                        None => Expr::Const(0.0),
+                    }
+                }
+            }
+        };
+        self.push(node, span)
+    }
+}

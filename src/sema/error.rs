@@ -1,0 +1,449 @@
+//! What the checker can find wrong, and how each is shown.
+
+use crate::diag::Diag;
+use crate::source::Span;
+
+/// A semantic error in a program (or in a name given on the command line).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum CheckError {
+    /// The file has no `circuit` block.
+    #[error("no circuit is defined in this file")]
+    NoCircuit {
+        /// The start of the file.
+        span: Span,
+    },
+    /// An `inst` names a circuit that is neither in the file nor in the stdlib.
+    #[error("unknown circuit `{name}`")]
+    UnknownCircuit {
+        /// The name.
+        name: String,
+        /// Where it is used.
+        span: Span,
+        /// Circuits that could be meant.
+        known: Vec<String>,
+    },
+    /// `--circuit NAME` names no circuit of the file.
+    #[error("no circuit `{name}` in {file}")]
+    NoSuchCircuit {
+        /// The name given.
+        name: String,
+        /// The file.
+        file: String,
+        /// Circuits the file defines.
+        known: Vec<String>,
+    },
+    /// Two circuits of one file share a name.
+    #[error("circuit `{name}` is defined twice")]
+    DuplicateCircuit {
+        /// The name.
+        name: String,
+        /// First definition.
+        first: Span,
+        /// Second definition.
+        second: Span,
+    },
+    /// Two declarations of one circuit share a name.
+    #[error("`{name}` is declared twice")]
+    DuplicateName {
+        /// The name.
+        name: String,
+        /// First declaration.
+        first: Span,
+        /// Second declaration.
+        second: Span,
+    },
+    /// A name that nothing declares.
+    #[error("unknown name `{name}`")]
+    UnknownName {
+        /// The name.
+        name: String,
+        /// Where it is used.
+        span: Span,
+        /// A close declared name, if any.
+        suggestion: Option<String>,
+    },
+    /// `a.b` where `a` is a neuron or a param.
+    #[error("`{name}` is not an instance, so `{name}.{member}` means nothing")]
+    NotAnInstance {
+        /// The neuron or param.
+        name: String,
+        /// The member asked for.
+        member: String,
+        /// Where.
+        span: Span,
+    },
+    /// An instance name used as a value.
+    #[error("`{name}` is an instance, not a value")]
+    InstanceNotValue {
+        /// The instance.
+        name: String,
+        /// Where.
+        span: Span,
+        /// Its neurons.
+        members: Vec<String>,
+    },
+    /// `inst.member` where the instance has no such member.
+    #[error("instance `{inst}` (circuit `{circuit}`) has no member `{member}`")]
+    UnknownMember {
+        /// The instance.
+        inst: String,
+        /// Its circuit.
+        circuit: String,
+        /// The member asked for.
+        member: String,
+        /// Where.
+        span: Span,
+        /// Its members.
+        members: Vec<String>,
+    },
+    /// `x := ...` where nothing declares `x`.
+    #[error("equation for undeclared neuron `{name}`")]
+    EquationForUndeclared {
+        /// The name.
+        name: String,
+        /// The equation's target.
+        span: Span,
+        /// A close declared name, if any.
+        suggestion: Option<String>,
+    },
+    /// `p := ...` where `p` is a param.
+    #[error("`{name}` is a param, not a neuron; it cannot have an equation")]
+    EquationForParam {
+        /// The param.
+        name: String,
+        /// The equation's target.
+        span: Span,
+        /// Its declaration.
+        decl: Span,
+    },
+    /// `u := ...` where `u` is this circuit's own input port.
+    #[error("`{name}` is an input port; its value comes from outside the circuit")]
+    EquationForInput {
+        /// The input.
+        name: String,
+        /// The equation's target.
+        span: Span,
+        /// Its declaration.
+        decl: Span,
+    },
+    /// `inst.y := ...` where `y` is not an input port of the instance.
+    #[error("`{path}` is not an input of `{inst}`, so it cannot be driven from here")]
+    EquationForInstanceNeuron {
+        /// The dotted target.
+        path: String,
+        /// The instance.
+        inst: String,
+        /// The equation's target.
+        span: Span,
+        /// Inputs the instance has.
+        inputs: Vec<String>,
+    },
+    /// Two equations for one neuron.
+    #[error("neuron `{name}` has two equations")]
+    DuplicateEquation {
+        /// The neuron.
+        name: String,
+        /// First equation.
+        first: Span,
+        /// Second equation.
+        second: Span,
+    },
+    /// A neuron in a constant expression (a delay, initial value, param or argument).
+    #[error("the {what} must be a constant, but it reads neuron `{name}`")]
+    NeuronInConstant {
+        /// The neuron.
+        name: String,
+        /// What the constant is for.
+        what: &'static str,
+        /// Where.
+        span: Span,
+    },
+    /// A param used in a constant before its declaration.
+    #[error("param `{name}` is used before it is declared")]
+    UsedBeforeDecl {
+        /// The param.
+        name: String,
+        /// Where it is used.
+        span: Span,
+        /// Its declaration.
+        decl: Span,
+    },
+    /// A delay that is negative or not finite.
+    #[error("delay eps of `{name}` is {value}; it must be a finite number >= 0")]
+    BadEps {
+        /// The neuron.
+        name: String,
+        /// The value.
+        value: f64,
+        /// The eps expression.
+        span: Span,
+    },
+    /// A constant that is not finite.
+    #[error("the {what} evaluates to {value}")]
+    NotFinite {
+        /// What the constant is for.
+        what: &'static str,
+        /// The value.
+        value: f64,
+        /// Where.
+        span: Span,
+    },
+    /// A cycle made only of dead neurons.
+    #[error("algebraic loop among dead neurons: {}", cycle.join(" -> "))]
+    AlgebraicLoop {
+        /// The neurons, in order, the first repeated at the end.
+        cycle: Vec<String>,
+        /// Their equations.
+        spans: Vec<Span>,
+    },
+    /// A cable whose source depends on the neuron it modulates.
+    #[error("two-way cable: `{cable}` modulates the input of `{target}`, but depends on `{target}` itself")]
+    TwoWayCable {
+        /// The neuron whose equation holds the product.
+        target: String,
+        /// The neuron used as coefficient.
+        cable: String,
+        /// The coefficient factor in the product.
+        cable_span: Span,
+        /// The place where the dependence back on `target` begins.
+        back_span: Span,
+        /// The path of dependence, `target -> ... -> cable`.
+        path: Vec<String>,
+    },
+    /// A builtin called with the wrong number of arguments.
+    #[error("`{func}` takes {expected} argument{}, but {found} {} given", if *expected == 1 { "" } else { "s" }, if *found == 1 { "was" } else { "were" })]
+    WrongArity {
+        /// The builtin.
+        func: &'static str,
+        /// Its arity.
+        expected: usize,
+        /// Arguments given.
+        found: usize,
+        /// The call.
+        span: Span,
+    },
+    /// A call of something that is not a builtin.
+    #[error("unknown function `{name}`")]
+    UnknownFunction {
+        /// The name.
+        name: String,
+        /// Where.
+        span: Span,
+    },
+    /// An `inst` argument that the circuit has no param for.
+    #[error("circuit `{circuit}` has no param `{name}`")]
+    UnknownArg {
+        /// The circuit.
+        circuit: String,
+        /// The argument.
+        name: String,
+        /// Where.
+        span: Span,
+        /// The params it has.
+        params: Vec<String>,
+    },
+    /// An `inst` argument given twice.
+    #[error("argument `{name}` is given twice")]
+    DuplicateArg {
+        /// The argument.
+        name: String,
+        /// First.
+        first: Span,
+        /// Second.
+        second: Span,
+    },
+    /// A circuit that instantiates itself, directly or not.
+    #[error("circuit `{}` instantiates itself: {}", chain[0], chain.join(" -> "))]
+    RecursiveInstance {
+        /// The chain of circuits.
+        chain: Vec<String>,
+        /// The `inst` that closes the cycle.
+        span: Span,
+    },
+    /// An instance input that nothing drives.
+    #[error("input `{input}` of instance `{inst}` is not connected")]
+    UnconnectedInput {
+        /// The instance.
+        inst: String,
+        /// Its input.
+        input: String,
+        /// The `inst` statement.
+        span: Span,
+    },
+    /// An attribute other than `@two_way`.
+    #[error("unknown attribute `@{name}`")]
+    UnknownAttr {
+        /// The attribute.
+        name: String,
+        /// Where.
+        span: Span,
+    },
+    /// `--set NAME=VALUE` with a name that is neither a param nor a neuron.
+    #[error("--set {name}: the circuit has no param or neuron `{name}`")]
+    UnknownSetName {
+        /// The name.
+        name: String,
+        /// Params of the circuit.
+        params: Vec<String>,
+        /// A close name, if any.
+        suggestion: Option<String>,
+    },
+}
+
+fn one_of(names: &[String]) -> String {
+    if names.is_empty() {
+        return "none".into();
+    }
+    let shown: Vec<String> = names.iter().take(12).map(|n| format!("`{n}`")).collect();
+    let more = if names.len() > 12 { format!(" and {} more", names.len() - 12) } else { String::new() };
+    format!("{}{more}", shown.join(", "))
+}
+
+/// The closest of `candidates` to `name`, if it is close enough to be a likely typo.
+pub fn suggest<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<String> {
+    candidates
+        .into_iter()
+        .map(|c| (strsim::jaro_winkler(name, c), c))
+        .filter(|(score, _)| *score > 0.8)
+        .max_by(|a, b| a.0.total_cmp(&b.0))
+        .map(|(_, c)| c.to_string())
+}
+
+fn did_you_mean(s: &Option<String>, otherwise: &str) -> String {
+    match s {
+        Some(s) => format!("did you mean `{s}`?"),
+        None => otherwise.to_string(),
+    }
+}
+
+impl CheckError {
+    /// The diagnostic for this error.
+    pub fn to_diag(&self) -> Diag {
+        let msg = self.to_string();
+        use CheckError::*;
+        match self {
+            NoCircuit { span } => Diag::error("rnnc::no_circuit", msg)
+                .label(*span, "expected `circuit NAME { ... }`")
+                .help("define a circuit, e.g. `circuit sin { var y1(0.1) = 0.0; y1 := 1.0 * y1; }`"),
+            UnknownCircuit { name, span, known } => Diag::error("rnnc::unknown_circuit", msg)
+                .label(*span, "not defined in this file or the stdlib")
+                .help(match suggest(name, known.iter().map(String::as_str)) {
+                    Some(s) => format!("did you mean `{s}`?"),
+                    None => format!("known circuits: {}", one_of(known)),
+                }),
+            NoSuchCircuit { name, known, .. } => Diag::error("rnnc::no_such_circuit", msg).help(
+                match suggest(name, known.iter().map(String::as_str)) {
+                    Some(s) => format!("did you mean `{s}`? The file defines {}", one_of(known)),
+                    None => format!("the file defines {}", one_of(known)),
+                },
+            ),
+            DuplicateCircuit { first, second, .. } => Diag::error("rnnc::duplicate_circuit", msg)
+                .label(*second, "defined again here")
+                .label(*first, "first defined here")
+                .help("rename one of them"),
+            DuplicateName { first, second, .. } => Diag::error("rnnc::duplicate_name", msg)
+                .label(*second, "declared again here")
+                .label(*first, "first declared here")
+                .help("every neuron, param and instance of a circuit needs its own name"),
+            UnknownName { span, suggestion, name } => Diag::error("rnnc::unknown_name", msg)
+                .label(*span, "not declared in this circuit")
+                .help(did_you_mean(
+                    suggestion,
+                    &format!("declare it first, e.g. `var {name}(0.1) = 0.0;` or `param {name} = 1.0;`"),
+                )),
+            NotAnInstance { span, .. } => Diag::error("rnnc::not_an_instance", msg)
+                .label(*span, "has no members")
+                .help("only instances (`inst NAME = CIRCUIT(...);`) have dotted members"),
+            InstanceNotValue { name, span, members } => Diag::error("rnnc::instance_not_value", msg)
+                .label(*span, "an instance")
+                .help(format!("use one of its neurons, e.g. `{name}.{}`", members.first().map_or("y", |s| s))),
+            UnknownMember { member, span, members, .. } => Diag::error("rnnc::unknown_member", msg)
+                .label(*span, "no such member")
+                .help(match suggest(member, members.iter().map(String::as_str)) {
+                    Some(s) => format!("did you mean `{s}`?"),
+                    None => format!("its members are {}", one_of(members)),
+                }),
+            EquationForUndeclared { span, suggestion, name } => Diag::error("rnnc::undeclared_equation", msg)
+                .label(*span, "not declared")
+                .help(did_you_mean(suggestion, &format!("declare it: `var {name}(0.1) = 0.0;`"))),
+            EquationForParam { span, decl, .. } => Diag::error("rnnc::param_equation", msg)
+                .label(*span, "equation for a param")
+                .label(*decl, "declared as a param here")
+                .help("declare it with `var NAME(EPS) = INIT;` if it should change over time"),
+            EquationForInput { span, decl, .. } => Diag::error("rnnc::input_equation", msg)
+                .label(*span, "equation for an input")
+                .label(*decl, "declared as an input here")
+                .help("a circuit that uses this one drives it with `INSTANCE.NAME := ...;`; inside, declare a `var` instead"),
+            EquationForInstanceNeuron { span, inputs, .. } => Diag::error("rnnc::instance_equation", msg)
+                .label(*span, "not an input port")
+                .help(format!("only input ports of an instance can be driven; its inputs are {}", one_of(inputs))),
+            DuplicateEquation { first, second, .. } => Diag::error("rnnc::duplicate_equation", msg)
+                .label(*second, "second equation")
+                .label(*first, "first equation")
+                .help("a neuron has one equation; add the terms together in one right-hand side"),
+            NeuronInConstant { span, .. } => Diag::error("rnnc::neuron_in_constant", msg)
+                .label(*span, "a neuron")
+                .help("delays, initial values, params and instance arguments are fixed before the run; use numbers and params"),
+            UsedBeforeDecl { span, decl, .. } => Diag::error("rnnc::used_before_decl", msg)
+                .label(*span, "used here")
+                .label(*decl, "declared later here")
+                .help("move the param's declaration above this line"),
+            BadEps { span, .. } => Diag::error("rnnc::bad_eps", msg)
+                .label(*span, "this delay")
+                .help("use eps > 0 for a delayed neuron, or eps = 0 for a dead (instantaneous) one"),
+            NotFinite { span, .. } => Diag::error("rnnc::not_finite", msg)
+                .label(*span, "this value")
+                .help("constants must evaluate to finite numbers"),
+            AlgebraicLoop { cycle, spans } => {
+                let mut d = Diag::error("rnnc::algebraic_loop", msg);
+                for (i, s) in spans.iter().enumerate() {
+                    d = d.label(*s, format!("`{}` is computed from `{}`", cycle[i], cycle[i + 1]));
+                }
+                d.help("dead neurons (eps = 0) are computed instantly, so they cannot depend on themselves; give one neuron of the loop a delay eps > 0")
+            }
+            TwoWayCable { cable_span, back_span, path, target, cable } => Diag::error("rnnc::two_way_cable", msg)
+                .label(*cable_span, format!("`{cable}` is used as a coefficient in `{target}`'s equation"))
+                .label(*back_span, format!("here `{target}` flows back: {}", path.join(" -> ")))
+                .help("cables carry information one way, from an upper layer down (seed 003 §2.1); break the path, or mark the circuit `@two_way` if the feedback is intended (e.g. a gated cell)"),
+            WrongArity { span, func, expected, .. } => Diag::error("rnnc::arity", msg)
+                .label(*span, "this call")
+                .help(format!("call it as {}", match *expected {
+                    1 => format!("`{func}(x)`"),
+                    2 => format!("`{func}(a, b)`"),
+                    _ => format!("`{func}(x, lo, hi)`"),
+                })),
+            UnknownFunction { name, span } => {
+                let names: Vec<&str> = crate::ir::Func::ALL.iter().map(|f| f.name()).collect();
+                Diag::error("rnnc::unknown_function", msg).label(*span, "not a builtin").help(
+                    match suggest(name, names.iter().copied()) {
+                        Some(s) => format!("did you mean `{s}`? The builtins are {}", names.join(", ")),
+                        None => format!("the builtins are {}", names.join(", ")),
+                    },
+                )
+            }
+            UnknownArg { name, span, params, .. } => Diag::error("rnnc::unknown_arg", msg)
+                .label(*span, "no such param")
+                .help(match suggest(name, params.iter().map(String::as_str)) {
+                    Some(s) => format!("did you mean `{s}`?"),
+                    None => format!("its params are {}", one_of(params)),
+                }),
+            DuplicateArg { first, second, .. } => Diag::error("rnnc::duplicate_arg", msg)
+                .label(*second, "given again here")
+                .label(*first, "first given here")
+                .help("give each param once"),
+            RecursiveInstance { span, .. } => Diag::error("rnnc::recursive_instance", msg)
+                .label(*span, "this instance closes the cycle")
+                .help("a circuit cannot contain itself; the circuit would be infinitely large"),
+            UnconnectedInput { span, inst, input } => Diag::error("rnnc::unconnected_input", msg)
+                .label(*span, "instantiated here")
+                .help(format!("drive it with an equation, e.g. `{inst}.{input} := 0.0;`")),
+            UnknownAttr { span, .. } => Diag::error("rnnc::unknown_attr", msg)
+                .label(*span, "not an attribute")
+                .help("the only attribute is `@two_way`, which allows cables that feed back"),
+            UnknownSetName { params, suggestion, .. } => Diag::error("rnnc::unknown_set", msg).help(match suggestion {
+                Some(s) => format!("did you mean `{s}`?"),
+                None => format!("its params are {}; a neuron's name sets its initial value", one_of(params)),
+            }),
+        }
+    }
+}

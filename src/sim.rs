@@ -1,0 +1,99 @@
+//! The simulation driver shared by the consumers: integrate a back-end from 0 to T and hand every
+//! neuron's values to a sink at each sample time.
+
+use crate::exec::Backend;
+use crate::ir::Circuit;
+use crate::solve::{Method, SolveError, Stats, Stepper};
+
+/// How to run a simulation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SimOptions {
+    /// End time T.
+    pub duration: f64,
+    /// Step size H (the first trial step for adaptive methods).
+    pub dt: f64,
+    /// Sample interval S: rows at 0, S, 2S, ... up to T.
+    pub sample: f64,
+    /// Integration method.
+    pub method: Method,
+}
+
+/// Why a simulation stopped early.
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {
+    /// A neuron's value became NaN or infinite.
+    #[error("neuron `{neuron}` diverged (became {value}) at t = {t}")]
+    Diverged {
+        /// The neuron.
+        neuron: String,
+        /// The time.
+        t: f64,
+        /// Its value.
+        value: f64,
+    },
+    /// The adaptive method could not make progress.
+    #[error("the step size fell to {h:e} at t = {t}; the circuit may be stiff or singular here")]
+    StepTooSmall {
+        /// The time.
+        t: f64,
+        /// The step.
+        h: f64,
+    },
+    /// The sink failed (e.g. the output file could not be written).
+    #[error("writing the output failed: {0}")]
+    Sink(#[from] std::io::Error),
+}
+
+impl SimError {
+    /// The diagnostic, with a hint on what to try.
+    pub fn to_diag(&self) -> crate::diag::Diag {
+        let d = crate::diag::Diag::error("rnnc::run", self.to_string());
+        match self {
+            SimError::Diverged { .. } => d.help(
+                "check the circuit's weights for runaway feedback, or use a smaller --dt (an explicit method is unstable when dt is large against the smallest eps)",
+            ),
+            SimError::StepTooSmall { .. } => d.help("loosen --rtol/--atol or use a fixed-step method"),
+            SimError::Sink(_) => d.help("check the output path and free disk space"),
+        }
+    }
+}
+
+/// Number of sample rows for `opts`: 0, S, ..., the last multiple of S not past T.
+pub fn sample_count(opts: &SimOptions) -> u64 {
+    // The small allowance keeps T = 10, S = 0.1 from losing its last row to rounding.
+    (opts.duration / opts.sample * (1.0 + 1e-12) + 1e-9).floor() as u64 + 1
+}
+
+/// Runs `backend` from 0 to T, calling `sink(t, values)` at every sample time with every neuron's
+/// value in declaration order.
+pub fn simulate<B: Backend + ?Sized>(
+    circuit: &Circuit,
+    backend: &mut B,
+    opts: &SimOptions,
+    mut sink: impl FnMut(f64, &[f64]) -> std::io::Result<()>,
+) -> Result<Stats, SimError> {
+    let mut y = backend.initial_state();
+    let mut values = vec![0.0; backend.n_neurons()];
+    let mut stepper = Stepper::new(opts.method, y.len());
+    let rows = sample_count(opts);
+    let mut t_prev = 0.0;
+    for k in 0..rows {
+        let t = k as f64 * opts.sample;
+        if k > 0 {
+            stepper.advance(backend, &mut y, t_prev, t, opts.dt).map_err(|e| match e {
+                SolveError::NonFinite { index, t } => {
+                    let n = backend.state_neurons()[index];
+                    SimError::Diverged { neuron: circuit.neurons[n].name.clone(), t, value: y[index] }
+                }
+                SolveError::StepTooSmall { t, h } => SimError::StepTooSmall { t, h },
+            })?;
+        }
+        backend.observe(t, &y, &mut values);
+        if let Some(i) = values.iter().position(|v| !v.is_finite()) {
+            return Err(SimError::Diverged { neuron: circuit.neurons[i].name.clone(), t, value: values[i] });
+        }
+        sink(t, &values)?;
+        t_prev = t;
+    }
+    Ok(stepper.stats())
+}

@@ -1,0 +1,176 @@
+//! Forward Euler in relaxation form.
+
+use super::{Rhs, Stats};
+
+/// Scratch for Euler: one buffer for the right-hand side.
+#[derive(Clone, Debug)]
+pub(super) struct Euler {
+    input: Vec<f64>,
+}
+
+impl Euler {
+    pub(super) fn new(n: usize) -> Self {
+        Euler {
+            input: vec![0.0; n],
+        }
+    }
+
+    /// One step of size `hs` from time `t`: `y += (hs/eps) * (rhs - y)`.
+    ///
+    /// `alpha` is a true division and `alpha == 1` copies rhs, so that `hs == eps` gives
+    /// `y[k+1] = rhs[k]` bit-exactly (a unit delay) instead of `y + (rhs - y)` with rounding.
+    pub(super) fn step<R: Rhs + ?Sized>(
+        &mut self,
+        sys: &mut R,
+        y: &mut [f64],
+        t: f64,
+        hs: f64,
+        stats: &mut Stats,
+    ) {
+        sys.rhs(t, y, &mut self.input);
+        stats.rhs_evals += 1;
+        for ((yi, &u), &e) in y.iter_mut().zip(&self.input).zip(sys.eps()) {
+            let alpha = hs / e;
+            *yi = if alpha == 1.0 {
+                u
+            } else {
+                *yi + alpha * (u - *yi)
+            };
+        }
+        stats.steps += 1;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::test_systems::*;
+    use super::super::*;
+
+    /// A system whose rhs mixes state and time nonlinearly, to make bit-exactness meaningful.
+    struct Mixer {
+        eps: [f64; 3],
+    }
+
+    fn mixer_rhs(t: f64, y: &[f64]) -> [f64; 3] {
+        [
+            (y[1] * 1.3 + t).tanh(),
+            0.7 * y[0] - 0.2 * y[2] + (3.0 * t).sin(),
+            y[0] * y[1] + 0.1,
+        ]
+    }
+
+    impl Rhs for Mixer {
+        fn len(&self) -> usize {
+            3
+        }
+        fn eps(&self) -> &[f64] {
+            &self.eps
+        }
+        fn rhs(&mut self, t: f64, y: &[f64], out: &mut [f64]) {
+            out.copy_from_slice(&mixer_rhs(t, y));
+        }
+    }
+
+    #[test]
+    fn dt_equal_eps_is_an_exact_unit_delay() {
+        // Neurons 0 and 1 have eps == dt (unit delays); neuron 2 a slower eps.
+        let dt = 0.1;
+        let mut sys = Mixer {
+            eps: [0.1, 0.1, 0.35],
+        };
+        let mut s = Stepper::new(Method::Euler, 3);
+        let mut y = [0.2, -0.4, 0.9];
+        let mut hand = y;
+        for k in 0..200u32 {
+            let (t0, t1) = (f64::from(k) * dt, f64::from(k + 1) * dt);
+            s.advance(&mut sys, &mut y, t0, t1, dt).unwrap();
+            let u = mixer_rhs(t0, &hand);
+            let a2 = dt / 0.35;
+            hand = [u[0], u[1], hand[2] + a2 * (u[2] - hand[2])];
+            assert_eq!(y.map(f64::to_bits), hand.map(f64::to_bits), "step {k}");
+        }
+        assert_eq!(
+            s.stats(),
+            Stats {
+                steps: 200,
+                rejected: 0,
+                rhs_evals: 200
+            }
+        );
+
+        // The same grid covered by one call gives the same bits.
+        let mut s = Stepper::new(Method::Euler, 3);
+        let mut y2 = [0.2, -0.4, 0.9];
+        s.advance(&mut sys, &mut y2, 0.0, 20.0, dt).unwrap();
+        assert_eq!(y2.map(f64::to_bits), hand.map(f64::to_bits));
+    }
+
+    #[test]
+    fn first_order_convergence() {
+        let err = |h: f64| {
+            let mut s = Stepper::new(Method::Euler, 2);
+            let mut y = [0.0, 1.0];
+            s.advance(&mut Oscillator::new(), &mut y, 0.0, 1.0, h)
+                .unwrap();
+            let e = Oscillator::exact(1.0);
+            ((y[0] - e[0]).powi(2) + (y[1] - e[1]).powi(2)).sqrt()
+        };
+        let (e1, e2, e3) = (err(1e-4), err(5e-5), err(2.5e-5));
+        assert!(e1 < 1e-2, "{e1}");
+        for ratio in [e1 / e2, e2 / e3] {
+            assert!((ratio - 2.0).abs() < 0.02, "ratio {ratio}");
+        }
+    }
+
+    #[test]
+    fn decay_matches_closed_form_recurrence() {
+        // Euler on eps V' = -V is V *= (1 - h/eps); check against the analytic curve too.
+        let mut sys = Decay { eps: vec![0.5] };
+        let mut s = Stepper::new(Method::Euler, 1);
+        let mut y = [2.0];
+        s.advance(&mut sys, &mut y, 0.0, 1.0, 1e-5).unwrap();
+        let exact = 2.0 * (-2.0f64).exp();
+        let predicted = 2.0 * (1.0 - 2e-5f64).powi(100_000);
+        assert!((y[0] - predicted).abs() < 1e-12, "{} vs {predicted}", y[0]);
+        assert!((y[0] - exact).abs() < 1e-5);
+    }
+
+    #[test]
+    fn lands_exactly_on_t1() {
+        let mut sys = Clock::new();
+        let mut s = Stepper::new(Method::Euler, 1);
+        let mut y = [0.0];
+        s.advance(&mut sys, &mut y, 0.0, 0.95, 0.1).unwrap();
+        assert!((y[0] - 0.95).abs() < 1e-15, "{}", y[0]);
+        assert_eq!(sys.times.len(), 10);
+        assert_eq!(sys.times[9], 0.9);
+        assert_eq!(s.stats().steps, 10);
+    }
+
+    #[test]
+    fn overflow_reports_index_and_step_end() {
+        let mut sys = Blowup { eps: [1.0, 1.0] };
+        let mut s = Stepper::new(Method::Euler, 2);
+        let mut y = [1.0, 1.0];
+        // Step 1 (alpha == 1) gives y1 = 1e300, step 2 gives 1e900 = inf, at t = 2*0.5.
+        let mut sys_half = Blowup { eps: [0.5, 0.5] };
+        let r = s.advance(&mut sys_half, &mut y, 0.0, 5.0, 0.5);
+        assert_eq!(r, Err(SolveError::NonFinite { index: 1, t: 1.0 }));
+        assert_eq!(s.stats().steps, 2);
+        assert!(y[1].is_infinite());
+
+        let mut y = [1.0, 1.0];
+        let mut s = Stepper::new(Method::Euler, 2);
+        // One shortened step leaves y1 = 5e298, finite; the next call's first step overflows.
+        let r = s.advance(&mut sys, &mut y, 0.0, 0.05, 0.1);
+        assert_eq!(r, Ok(()));
+        let r = s.advance(&mut sys, &mut y, 0.05, 10.0, 0.1);
+        assert_eq!(
+            r,
+            Err(SolveError::NonFinite {
+                index: 1,
+                t: 0.05 + 0.1
+            })
+        );
+    }
+}

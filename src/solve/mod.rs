@@ -1,0 +1,451 @@
+//! Time integrators for a circuit's state neurons.
+//!
+//! Every state neuron obeys `eps * dV/dt + V = rhs`, so a system hands the integrator its delays
+//! and the values its neurons relax toward ([`Rhs`]); the derivative is `(rhs - V) / eps`.
+//! Keeping the relaxation form (rather than a plain derivative) is what lets [`Method::Euler`]
+//! be an exact unit delay when the step equals `eps`.
+//!
+//! A [`Stepper`] owns every scratch buffer, so [`Stepper::advance`] never allocates and can be
+//! called once per output sample.
+
+mod dopri5;
+mod euler;
+mod rk4;
+
+use dopri5::Dopri5;
+use euler::Euler;
+use rk4::Rk4;
+
+/// What an integrator needs from a circuit: the state neurons' delays and right-hand sides.
+pub trait Rhs {
+    /// Number of state (eps > 0) neurons.
+    fn len(&self) -> usize;
+
+    /// Whether the system has no state neurons.
+    fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Delay eps of each state neuron, all finite and > 0.
+    fn eps(&self) -> &[f64];
+
+    /// Writes into out[i] the right-hand side ("input", the value the neuron relaxes toward) of
+    /// state neuron i at time t and state y. The derivative is (out[i] - y[i]) / eps[i].
+    fn rhs(&mut self, t: f64, y: &[f64], out: &mut [f64]);
+}
+
+/// Integration method.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Method {
+    /// Forward Euler in relaxation form; an exact unit delay when the step equals eps.
+    Euler,
+    /// Classic fixed-step 4-stage Runge–Kutta.
+    Rk4,
+    /// Adaptive Dormand–Prince 5(4). Tolerances should be finite and >= 0, not both 0; otherwise
+    /// the accuracy cannot be met and [`Stepper::advance`] returns [`SolveError::StepTooSmall`].
+    Dopri5 {
+        /// Relative tolerance.
+        rtol: f64,
+        /// Absolute tolerance.
+        atol: f64,
+    },
+}
+
+/// Why an integration stopped.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum SolveError {
+    /// State index `index` became NaN/inf at time `t` (the end time of the failed step).
+    #[error("state {index} became non-finite (NaN or infinite) at t = {t}")]
+    NonFinite {
+        /// Index of the first non-finite state neuron.
+        index: usize,
+        /// End time of the step that produced it.
+        t: f64,
+    },
+    /// The step size `h` at time `t` fell below what f64 time can resolve
+    /// (`h < 1e-12 * max(|t|, 1)`), or the step, times or tolerances were unusable
+    /// (non-positive or NaN step, infinite times, invalid tolerances).
+    #[error("step size {h} too small at t = {t}")]
+    StepTooSmall {
+        /// Time at which the step could not be taken.
+        t: f64,
+        /// The offending step size.
+        h: f64,
+    },
+}
+
+/// Work counters, accumulated over the life of a [`Stepper`].
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Stats {
+    /// Accepted steps.
+    pub steps: u64,
+    /// Rejected steps (adaptive methods only).
+    pub rejected: u64,
+    /// Calls to [`Rhs::rhs`].
+    pub rhs_evals: u64,
+}
+
+/// Drives one [`Method`] over a system of fixed size, reusing preallocated buffers.
+#[derive(Clone, Debug)]
+pub struct Stepper {
+    method: Method,
+    n: usize,
+    stats: Stats,
+    scratch: Scratch,
+}
+
+/// Per-method buffers and memory, so each method only pays for what it uses.
+#[derive(Clone, Debug)]
+enum Scratch {
+    Euler(Euler),
+    Rk4(Rk4),
+    Dopri5(Dopri5),
+}
+
+impl Stepper {
+    /// Creates a stepper for systems with `n` state neurons; all scratch space is allocated here.
+    pub fn new(method: Method, n: usize) -> Self {
+        let scratch = match method {
+            Method::Euler => Scratch::Euler(Euler::new(n)),
+            Method::Rk4 => Scratch::Rk4(Rk4::new(n)),
+            Method::Dopri5 { rtol, atol } => Scratch::Dopri5(Dopri5::new(n, rtol, atol)),
+        };
+        Stepper {
+            method,
+            n,
+            stats: Stats::default(),
+            scratch,
+        }
+    }
+
+    /// The method this stepper runs.
+    pub fn method(&self) -> Method {
+        self.method
+    }
+
+    /// Work done so far.
+    pub fn stats(&self) -> Stats {
+        self.stats
+    }
+
+    /// Advances y from t0 to t1 (t1 > t0; usually the next output sample time).
+    ///
+    /// Fixed-step methods take steps of `h` at times `t0 + k*h`, the last one shortened so the
+    /// run lands exactly on t1; a remainder below `1e-9*h` is absorbed into the previous step
+    /// rather than taken as a sliver step. Dopri5 uses `h` as its first trial step (first call
+    /// only), then its own error control, remembering the step size across calls and never
+    /// stepping past t1.
+    ///
+    /// If `t1 <= t0` (or either is NaN) nothing happens. After a `NonFinite` error from an
+    /// accepted step, `y` holds that step's result; when Dopri5 gives up because every shrunken
+    /// trial step came out non-finite, `y` holds the last good state and `t` is the end of the
+    /// last trial.
+    ///
+    /// # Panics
+    ///
+    /// If `y`, `sys.len()` or `sys.eps()` do not have the length given to [`Stepper::new`]
+    /// (a caller bug, not a data condition).
+    pub fn advance<R: Rhs + ?Sized>(
+        &mut self,
+        sys: &mut R,
+        y: &mut [f64],
+        t0: f64,
+        t1: f64,
+        h: f64,
+    ) -> Result<(), SolveError> {
+        assert_eq!(y.len(), self.n, "state length differs from Stepper::new");
+        assert_eq!(sys.len(), self.n, "system length differs from Stepper::new");
+        assert_eq!(
+            sys.eps().len(),
+            self.n,
+            "eps length differs from Stepper::new"
+        );
+        if t0.is_nan() || t1.is_nan() || t1 <= t0 {
+            return Ok(());
+        }
+        // Infinite times would make the step loops run forever (or on NaN times).
+        if !t0.is_finite() || !t1.is_finite() {
+            return Err(SolveError::StepTooSmall { t: t0, h });
+        }
+        if self.n == 0 {
+            return Ok(());
+        }
+        let stats = &mut self.stats;
+        match &mut self.scratch {
+            Scratch::Euler(e) => fixed_grid(t0, t1, h, |t, hs, t_end| {
+                e.step(sys, y, t, hs, stats);
+                check_finite(y, t_end)
+            }),
+            Scratch::Rk4(r) => fixed_grid(t0, t1, h, |t, hs, t_end| {
+                r.step(sys, y, t, hs, t_end, stats);
+                check_finite(y, t_end)
+            }),
+            Scratch::Dopri5(d) => d.advance(sys, y, t0, t1, h, stats),
+        }
+    }
+}
+
+/// Relative size of a remainder that is absorbed into the previous fixed step.
+const SLIVER: f64 = 1e-9;
+
+/// Smallest step f64 time can meaningfully resolve near `t`.
+fn min_step(t: f64) -> f64 {
+    1e-12 * t.abs().max(1.0)
+}
+
+/// Walks the fixed-step grid `t0 + k*h` up to t1, calling `step(t_start, step_size, t_end)`.
+///
+/// Non-final steps use exactly `h` as their size (not a difference of grid times), so that
+/// `h == eps` stays an exact unit delay for Euler.
+fn fixed_grid<F>(t0: f64, t1: f64, h: f64, mut step: F) -> Result<(), SolveError>
+where
+    F: FnMut(f64, f64, f64) -> Result<(), SolveError>,
+{
+    // Also rejects NaN and non-positive h, which would never reach t1.
+    if h.is_nan() || h < min_step(t0.abs().max(t1.abs())) {
+        return Err(SolveError::StepTooSmall { t: t0, h });
+    }
+    let mut k: u64 = 0;
+    loop {
+        // Multiplying rather than accumulating keeps grid times free of drift.
+        let t = if k == 0 { t0 } else { t0 + k as f64 * h };
+        let rest = t1 - t;
+        if rest <= 0.0 {
+            // Unreachable by the landing rule below; guards against rounding surprises.
+            return Ok(());
+        }
+        if rest <= h * (1.0 + SLIVER) {
+            let hs = if rest >= h * (1.0 - SLIVER) { h } else { rest };
+            return step(t, hs, t1);
+        }
+        k += 1;
+        step(t, h, t0 + k as f64 * h)?;
+    }
+}
+
+/// Reports the first non-finite state, attributing it to time `t`.
+fn check_finite(y: &[f64], t: f64) -> Result<(), SolveError> {
+    match y.iter().position(|v| !v.is_finite()) {
+        Some(index) => Err(SolveError::NonFinite { index, t }),
+        None => Ok(()),
+    }
+}
+
+/// Evaluates the derivative `(rhs - y) / eps` into `k`, using `k` itself as the rhs buffer.
+fn derivative<R: Rhs + ?Sized>(sys: &mut R, t: f64, y: &[f64], k: &mut [f64], stats: &mut Stats) {
+    sys.rhs(t, y, k);
+    stats.rhs_evals += 1;
+    for ((ki, &yi), &e) in k.iter_mut().zip(y).zip(sys.eps()) {
+        *ki = (*ki - yi) / e;
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod test_systems {
+    //! Plain-Rust systems with known solutions, shared by the method tests.
+
+    use super::Rhs;
+
+    /// eps = 0.1, rhs0 = y0 + y1, rhs1 = -y0 + y1: y0' = 10 y1, y1' = -10 y0,
+    /// so y = (sin 10t, cos 10t) from (0, 1).
+    pub struct Oscillator {
+        pub eps: [f64; 2],
+    }
+
+    impl Oscillator {
+        pub fn new() -> Self {
+            Oscillator { eps: [0.1, 0.1] }
+        }
+        pub fn exact(t: f64) -> [f64; 2] {
+            [(10.0 * t).sin(), (10.0 * t).cos()]
+        }
+    }
+
+    impl Rhs for Oscillator {
+        fn len(&self) -> usize {
+            2
+        }
+        fn eps(&self) -> &[f64] {
+            &self.eps
+        }
+        fn rhs(&mut self, _t: f64, y: &[f64], out: &mut [f64]) {
+            out[0] = y[0] + y[1];
+            out[1] = -y[0] + y[1];
+        }
+    }
+
+    /// eps dV/dt + V = 0: V = V0 exp(-t/eps).
+    pub struct Decay {
+        pub eps: Vec<f64>,
+    }
+
+    impl Rhs for Decay {
+        fn len(&self) -> usize {
+            self.eps.len()
+        }
+        fn eps(&self) -> &[f64] {
+            &self.eps
+        }
+        fn rhs(&mut self, _t: f64, _y: &[f64], out: &mut [f64]) {
+            out.fill(0.0);
+        }
+    }
+
+    /// dV/dt = 1 (eps = 1, rhs = V + 1), recording every evaluation time.
+    pub struct Clock {
+        pub eps: [f64; 1],
+        pub times: Vec<f64>,
+    }
+
+    impl Clock {
+        pub fn new() -> Self {
+            Clock {
+                eps: [1.0],
+                times: Vec::new(),
+            }
+        }
+    }
+
+    impl Rhs for Clock {
+        fn len(&self) -> usize {
+            1
+        }
+        fn eps(&self) -> &[f64] {
+            &self.eps
+        }
+        fn rhs(&mut self, t: f64, y: &[f64], out: &mut [f64]) {
+            self.times.push(t);
+            out[0] = y[0] + 1.0;
+        }
+    }
+
+    /// Neuron 0 decays harmlessly; neuron 1 has rhs = y1^2 * 1e300 and overflows.
+    pub struct Blowup {
+        pub eps: [f64; 2],
+    }
+
+    impl Rhs for Blowup {
+        fn len(&self) -> usize {
+            2
+        }
+        fn eps(&self) -> &[f64] {
+            &self.eps
+        }
+        fn rhs(&mut self, _t: f64, y: &[f64], out: &mut [f64]) {
+            out[0] = 0.0;
+            out[1] = y[1] * y[1] * 1e300;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::test_systems::*;
+    use super::*;
+
+    #[test]
+    fn empty_interval_and_empty_system_are_no_ops() {
+        for method in [
+            Method::Euler,
+            Method::Rk4,
+            Method::Dopri5 {
+                rtol: 1e-6,
+                atol: 1e-6,
+            },
+        ] {
+            let mut s = Stepper::new(method, 2);
+            let mut sys = Oscillator::new();
+            let mut y = [0.0, 1.0];
+            assert_eq!(s.advance(&mut sys, &mut y, 1.0, 1.0, 0.1), Ok(()));
+            assert_eq!(s.advance(&mut sys, &mut y, 1.0, 0.5, 0.1), Ok(()));
+            assert_eq!(s.advance(&mut sys, &mut y, f64::NAN, 0.5, 0.1), Ok(()));
+            assert_eq!(y, [0.0, 1.0]);
+            assert_eq!(s.stats(), Stats::default());
+            assert_eq!(s.method(), method);
+
+            let mut s = Stepper::new(method, 0);
+            let mut sys = Decay { eps: vec![] };
+            assert_eq!(s.advance(&mut sys, &mut [], 0.0, 1.0, 0.1), Ok(()));
+        }
+    }
+
+    #[test]
+    fn unusable_steps_and_times_are_errors_not_hangs() {
+        for method in [
+            Method::Euler,
+            Method::Rk4,
+            Method::Dopri5 {
+                rtol: 1e-6,
+                atol: 1e-6,
+            },
+        ] {
+            let mut sys = Oscillator::new();
+            let mut y = [0.0, 1.0];
+            for h in [0.0, -0.1, f64::NAN] {
+                let mut s = Stepper::new(method, 2);
+                let r = s.advance(&mut sys, &mut y, 0.0, 1.0, h);
+                assert!(
+                    matches!(r, Err(SolveError::StepTooSmall { t: 0.0, .. })),
+                    "{method:?} {h}: {r:?}"
+                );
+            }
+            let mut s = Stepper::new(method, 2);
+            let r = s.advance(&mut sys, &mut y, 0.0, f64::INFINITY, 0.1);
+            assert!(matches!(r, Err(SolveError::StepTooSmall { .. })), "{r:?}");
+        }
+        // Tolerances that can never be met.
+        for (rtol, atol) in [
+            (0.0, 0.0),
+            (-1.0, 1e-6),
+            (f64::NAN, 1e-6),
+            (1e-6, f64::INFINITY),
+        ] {
+            let mut s = Stepper::new(Method::Dopri5 { rtol, atol }, 2);
+            let r = s.advance(&mut Oscillator::new(), &mut [0.0, 1.0], 0.0, 1.0, 0.1);
+            assert!(
+                matches!(r, Err(SolveError::StepTooSmall { .. })),
+                "{rtol} {atol}: {r:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn fixed_grid_lands_on_t1_without_slivers() {
+        let mut calls = Vec::new();
+        fixed_grid(0.0, 0.95, 0.1, |t, hs, te| {
+            calls.push((t, hs, te));
+            Ok(())
+        })
+        .unwrap();
+        assert_eq!(calls.len(), 10);
+        for (k, &(t, hs, te)) in calls[..9].iter().enumerate() {
+            assert_eq!(t, k as f64 * 0.1);
+            assert_eq!(hs, 0.1);
+            assert_eq!(te, (k + 1) as f64 * 0.1);
+        }
+        let (t, hs, te) = calls[9];
+        assert_eq!((t, te), (0.9, 0.95));
+        assert!((hs - 0.05).abs() < 1e-15);
+
+        // A remainder of 1e-12 (< 1e-9*h) is absorbed: 10 steps, all of size h.
+        let mut calls = Vec::new();
+        fixed_grid(0.0, 1.0 + 1e-12, 0.1, |t, hs, te| {
+            calls.push((t, hs, te));
+            Ok(())
+        })
+        .unwrap();
+        assert_eq!(calls.len(), 10);
+        assert!(calls.iter().all(|c| c.1 == 0.1));
+        assert_eq!(calls[9].2, 1.0 + 1e-12);
+
+        // 3*0.1 overshoots 0.3 by one ulp: still exactly 3 steps of h.
+        let mut n = 0;
+        fixed_grid(0.0, 0.3, 0.1, |_, hs, _| {
+            n += 1;
+            assert_eq!(hs, 0.1);
+            Ok(())
+        })
+        .unwrap();
+        assert_eq!(n, 3);
+    }
+}

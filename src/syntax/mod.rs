@@ -1,0 +1,196 @@
+//! Source text to AST: the logos lexer, the lalrpop grammar (grammar/rnn.lalrpop) and the glue
+//! that turns their errors into diagnostics.
+
+pub mod ast;
+pub mod lexer;
+
+use crate::diag::Diag;
+use crate::source::{FileId, Span};
+use ast::Ast;
+use lalrpop_util::{ParseError, lalrpop_mod};
+use lexer::{LexError, Lexer, SpannedLexError, Tok};
+
+lalrpop_mod!(
+    #[allow(clippy::all, clippy::pedantic, unused_qualifications, missing_docs)]
+    grammar,
+    "/rnn.rs"
+);
+
+/// The deepest expression nesting accepted; deeper input is rejected with a diagnostic so that
+/// no later phase can overflow the stack walking it.
+pub const MAX_DEPTH: u32 = 1000;
+
+/// What can be wrong with the text of a program.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum SyntaxError {
+    /// A character that starts no token.
+    #[error("unexpected character {ch:?}")]
+    UnexpectedChar {
+        /// The character.
+        ch: char,
+        /// Where.
+        span: Span,
+    },
+    /// A literal beyond the range of `f64`.
+    #[error("number `{text}` is out of range")]
+    NumberOutOfRange {
+        /// The literal.
+        text: String,
+        /// Where.
+        span: Span,
+    },
+    /// A token where the grammar does not allow it.
+    #[error("unexpected {found}")]
+    UnexpectedToken {
+        /// The token found.
+        found: String,
+        /// What could have stood there.
+        expected: Vec<String>,
+        /// Where.
+        span: Span,
+    },
+    /// The text ends inside a construct.
+    #[error("unexpected end of file")]
+    UnexpectedEof {
+        /// What could have come next.
+        expected: Vec<String>,
+        /// The end of the text.
+        span: Span,
+    },
+    /// An expression nested deeper than [`MAX_DEPTH`].
+    #[error("expression nested too deeply (more than {MAX_DEPTH} levels)")]
+    TooDeep {
+        /// The outermost expression.
+        span: Span,
+    },
+    /// The file is not UTF-8 text.
+    #[error("file is not valid UTF-8 text")]
+    NotUtf8 {
+        /// The first bad byte.
+        span: Span,
+    },
+}
+
+fn expected_list(expected: &[String]) -> String {
+    let shown: Vec<String> = expected.iter().take(8).map(|e| pretty_terminal(e)).collect();
+    let more = if expected.len() > 8 { ", ..." } else { "" };
+    format!("{}{more}", shown.join(", "))
+}
+
+/// lalrpop names terminals by their quoted grammar text (`"\";\""`) or by name (`num`).
+fn pretty_terminal(t: &str) -> String {
+    match t {
+        "num" => "a number".into(),
+        "ident" => "a name".into(),
+        _ => format!("`{}`", t.trim_matches('"')),
+    }
+}
+
+impl SyntaxError {
+    /// The diagnostic for this error.
+    pub fn to_diag(&self) -> Diag {
+        let msg = self.to_string();
+        match self {
+            SyntaxError::UnexpectedChar { ch, span } => Diag::error("rnnc::syntax::char", msg)
+                .label(*span, "not part of the language")
+                .help(if *ch == '#' {
+                    "comments start with `//`".to_string()
+                } else {
+                    "names are letters, digits and `_`; operators are `+ - * /`; statements end with `;`"
+                        .to_string()
+                }),
+            SyntaxError::NumberOutOfRange { span, .. } => Diag::error("rnnc::syntax::number", msg)
+                .label(*span, "does not fit in a 64-bit float")
+                .help("write a number between about -1.8e308 and 1.8e308"),
+            SyntaxError::UnexpectedToken { expected, span, found } => {
+                let d = Diag::error("rnnc::syntax::unexpected", msg).label(*span, "unexpected here");
+                let help = if found == "`:=`" || found == "`=`" {
+                    format!(
+                        "expected {}; declarations use `=` (`var y(0.1) = 0.0;`), equations `:=` (`y := 1.0 * y;`)",
+                        expected_list(expected)
+                    )
+                } else if expected.is_empty() {
+                    "check the statement against docs/language.md".to_string()
+                } else {
+                    format!("expected {}", expected_list(expected))
+                };
+                d.help(help)
+            }
+            SyntaxError::UnexpectedEof { expected, span } => {
+                Diag::error("rnnc::syntax::eof", msg).label(*span, "the file ends here").help(
+                    if expected.is_empty() {
+                        "the last statement is incomplete".to_string()
+                    } else {
+                        format!("expected {}; is a `}}` or `;` missing?", expected_list(expected))
+                    },
+                )
+            }
+            SyntaxError::TooDeep { span } => Diag::error("rnnc::syntax::too_deep", msg)
+                .label(*span, "this expression")
+                .help("split it into several neurons or equations"),
+            SyntaxError::NotUtf8 { span } => Diag::error("rnnc::syntax::utf8", msg)
+                .label(*span, "this byte is not UTF-8")
+                .help("save the file as UTF-8 text"),
+        }
+    }
+}
+
+fn lex_error(e: SpannedLexError, file: FileId, text: &str) -> SyntaxError {
+    let span = Span::new(file, e.start, e.end);
+    match e.error {
+        LexError::UnexpectedChar => {
+            SyntaxError::UnexpectedChar { ch: text.get(e.start..).and_then(|s| s.chars().next()).unwrap_or('?'), span }
+        }
+        LexError::NumberOutOfRange => {
+            SyntaxError::NumberOutOfRange { text: text.get(e.start..e.end).unwrap_or("").to_string(), span }
+        }
+    }
+}
+
+fn parse_error(e: ParseError<usize, Tok, SpannedLexError>, file: FileId, text: &str) -> SyntaxError {
+    match e {
+        ParseError::InvalidToken { location } => lex_error(
+            SpannedLexError { error: LexError::UnexpectedChar, start: location, end: location + 1 },
+            file,
+            text,
+        ),
+        ParseError::UnrecognizedEof { location, expected } => {
+            SyntaxError::UnexpectedEof { expected, span: Span::new(file, location, location) }
+        }
+        ParseError::UnrecognizedToken { token: (l, t, r), expected } => {
+            SyntaxError::UnexpectedToken { found: t.to_string(), expected, span: Span::new(file, l, r) }
+        }
+        ParseError::ExtraToken { token: (l, t, r) } => {
+            SyntaxError::UnexpectedToken { found: t.to_string(), expected: Vec::new(), span: Span::new(file, l, r) }
+        }
+        ParseError::User { error } => lex_error(error, file, text),
+    }
+}
+
+/// Checks that a file's bytes are UTF-8 and returns the text, or the diagnostic.
+pub fn decode(file: FileId, bytes: &[u8]) -> Result<&str, SyntaxError> {
+    std::str::from_utf8(bytes).map_err(|e| {
+        let at = e.valid_up_to();
+        SyntaxError::NotUtf8 { span: Span::new(file, at, at + 1) }
+    })
+}
+
+/// Parses one file. Returns the AST (possibly partial) and every syntax error found.
+pub fn parse(file: FileId, text: &str) -> (Ast, Vec<SyntaxError>) {
+    let mut ast = Ast::default();
+    let mut recovered = Vec::new();
+    let result = grammar::FileParser::new().parse(file, &mut ast, &mut recovered, Lexer::new(text));
+    let mut errors: Vec<SyntaxError> =
+        recovered.into_iter().map(|r| parse_error(r.error, file, text)).collect();
+    match result {
+        Ok(circuits) => ast.circuits = circuits,
+        Err(e) => errors.push(parse_error(e, file, text)),
+    }
+    if errors.is_empty() {
+        // Parents follow their children in the arena, so the last too-deep node is outermost.
+        if let Some(i) = ast.depths().iter().rposition(|d| *d > MAX_DEPTH) {
+            errors.push(SyntaxError::TooDeep { span: ast.exprs[i].span });
+        }
+    }
+    (ast, errors)
+}
