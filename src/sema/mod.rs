@@ -37,25 +37,21 @@ fn dedup(diags: Vec<Diag>) -> Vec<Diag> {
 
 /// Checks every circuit of a file. Returns all diagnostics (empty when the file is valid).
 pub fn check_file(map: &mut SourceMap, file: FileId) -> Vec<Diag> {
-    let (lib, mut diags) = Library::load(map, file);
-    if !has_errors(&diags) {
-        for name in &lib.main_circuits {
-            diags.extend(elaborate(&lib, name).1);
-        }
+    match compile(map, file, None) {
+        Ok(_) => Vec::new(),
+        Err(diags) => diags,
     }
-    dedup(diags)
 }
 
-/// Checks a file and returns circuit `name` (by default the file's last) as a flat circuit.
+/// Checks every circuit of a file and returns circuit `name` (by default the file's last) as a
+/// flat circuit; or every diagnostic found.
 pub fn compile(map: &mut SourceMap, file: FileId, name: Option<&str>) -> Result<ir::Circuit, Vec<Diag>> {
-    let diags = check_file(map, file);
+    let (lib, mut diags) = Library::load(map, file);
     if has_errors(&diags) {
-        return Err(diags);
+        return Err(dedup(diags));
     }
-    let (lib, _) = Library::load(map, file);
     let chosen = match name {
-        Some(n) if lib.main_circuits.iter().any(|c| c == n) => n.to_string(),
-        Some(n) => {
+        Some(n) if !lib.main_circuits.iter().any(|c| c == n) => {
             return Err(vec![
                 CheckError::NoSuchCircuit {
                     name: n.to_string(),
@@ -65,13 +61,21 @@ pub fn compile(map: &mut SourceMap, file: FileId, name: Option<&str>) -> Result<
                 .to_diag(),
             ]);
         }
-        None => match lib.main_circuits.last() {
-            Some(n) => n.clone(),
-            None => return Err(diags),
-        },
+        Some(n) => n.to_string(),
+        None => lib.main_circuits.last().cloned().unwrap_or_default(),
     };
-    let (circuit, errors) = elaborate(&lib, &chosen);
-    if has_errors(&errors) { Err(dedup(errors)) } else { Ok(circuit) }
+    let mut result = None;
+    for c in &lib.main_circuits {
+        let (circuit, errors) = elaborate(&lib, c);
+        diags.extend(errors);
+        if *c == chosen {
+            result = Some(circuit);
+        }
+    }
+    match result {
+        Some(circuit) if !has_errors(&diags) => Ok(circuit),
+        _ => Err(dedup(diags)),
+    }
 }
 
 /// Resolves `--set NAME=VALUE` pairs: a param's name sets the param, a neuron's its initial value.
