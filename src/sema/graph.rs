@@ -219,9 +219,9 @@ pub(super) fn two_way_cables(c: &Circuit, spans: &[Span], two_way: &[bool], erro
     // Within one equation, u depends on v exactly when u and v share a component: u is read by v,
     // so a path v -> ... -> u closes a cycle.
     let depends = |u: NeuronId, v: NeuronId| comp[u] != usize::MAX && comp[u] == comp[v];
-    for v in 0..n {
+    for (v, &allowed) in two_way.iter().enumerate() {
         let Some(rhs) = c.neurons[v].rhs else { continue };
-        if two_way[v] {
+        if allowed {
             continue;
         }
         let subtree = c.exprs.subtree(rhs);

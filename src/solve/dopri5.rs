@@ -118,11 +118,7 @@ impl Dopri5 {
                 self.k.swap(0, 6);
                 t = t_new;
                 check_finite(y, t)?;
-                let mut fac = if err == 0.0 {
-                    FAC_MAX
-                } else {
-                    (SAFETY * err.powf(-0.2)).clamp(FAC_MIN, FAC_MAX)
-                };
+                let mut fac = if err == 0.0 { FAC_MAX } else { (SAFETY * err.powf(-0.2)).clamp(FAC_MIN, FAC_MAX) };
                 // Growing right after a rejection tends to cause another one.
                 if after_reject {
                     fac = fac.min(1.0);
@@ -141,18 +137,9 @@ impl Dopri5 {
                 stats.rejected += 1;
                 // NaN errors (overflow in the stages) fall back to the largest cut.
                 let fac = SAFETY * err.powf(-0.2);
-                h = hs
-                    * if fac.is_nan() {
-                        FAC_MIN
-                    } else {
-                        fac.clamp(FAC_MIN, 1.0)
-                    };
+                h = hs * if fac.is_nan() { FAC_MIN } else { fac.clamp(FAC_MIN, 1.0) };
                 after_reject = true;
-                bad = self
-                    .ynew
-                    .iter()
-                    .position(|v| !v.is_finite())
-                    .map(|index| (index, t_new));
+                bad = self.ynew.iter().position(|v| !v.is_finite()).map(|index| (index, t_new));
             }
         }
     }
@@ -181,25 +168,14 @@ impl Dopri5 {
         derivative(sys, t + C4 * hs, ytmp, k4, stats);
         combine(ytmp, y, hs, &[(A51, k1), (A52, k2), (A53, k3), (A54, k4)]);
         derivative(sys, t + C5 * hs, ytmp, k5, stats);
-        combine(
-            ytmp,
-            y,
-            hs,
-            &[(A61, k1), (A62, k2), (A63, k3), (A64, k4), (A65, k5)],
-        );
+        combine(ytmp, y, hs, &[(A61, k1), (A62, k2), (A63, k3), (A64, k4), (A65, k5)]);
         derivative(sys, t_new, ytmp, k6, stats);
-        combine(
-            ynew,
-            y,
-            hs,
-            &[(A71, k1), (A73, k3), (A74, k4), (A75, k5), (A76, k6)],
-        );
+        combine(ynew, y, hs, &[(A71, k1), (A73, k3), (A74, k4), (A75, k5), (A76, k6)]);
         derivative(sys, t_new, ynew, k7, stats);
 
         let mut sum = 0.0;
         for (i, (&yi, &yn)) in y.iter().zip(&*ynew).enumerate() {
-            let e =
-                hs * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
+            let e = hs * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
             let scale = self.atol + self.rtol * yi.abs().max(yn.abs());
             sum += (e / scale) * (e / scale);
         }
@@ -226,10 +202,7 @@ mod tests {
     use super::*;
 
     fn dist(y: &[f64], e: &[f64]) -> f64 {
-        y.iter()
-            .zip(e)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0, f64::max)
+        y.iter().zip(e).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max)
     }
 
     #[test]
@@ -277,10 +250,7 @@ mod tests {
     }
 
     fn tight() -> Method {
-        Method::Dopri5 {
-            rtol: 1e-10,
-            atol: 1e-10,
-        }
+        Method::Dopri5 { rtol: 1e-10, atol: 1e-10 }
     }
 
     #[test]
@@ -302,13 +272,7 @@ mod tests {
         let e = dist(&y, &Oscillator::exact(10.0));
         assert!(e < 1e-8, "error {e}");
         // A looser tolerance must be visibly less accurate (the control is doing something).
-        let mut s = Stepper::new(
-            Method::Dopri5 {
-                rtol: 1e-4,
-                atol: 1e-4,
-            },
-            2,
-        );
+        let mut s = Stepper::new(Method::Dopri5 { rtol: 1e-4, atol: 1e-4 }, 2);
         let mut y = [0.0, 1.0];
         s.advance(&mut sys, &mut y, 0.0, 10.0, 1e-3).unwrap();
         let loose = dist(&y, &Oscillator::exact(10.0));
@@ -327,11 +291,7 @@ mod tests {
             s.advance(&mut sys, &mut y, t0, t1, 0.1).unwrap();
             for i in 0..3 {
                 let exact = v0[i] * (-t1 / eps[i]).exp();
-                assert!(
-                    (y[i] - exact).abs() < 1e-8,
-                    "t = {t1}, i = {i}: {}",
-                    y[i] - exact
-                );
+                assert!((y[i] - exact).abs() < 1e-8, "t = {t1}, i = {i}: {}", y[i] - exact);
             }
         }
     }
@@ -352,25 +312,11 @@ mod tests {
                 out[0] = y[0] + 5.0 * t.powi(4);
             }
         }
-        let mut s = Stepper::new(
-            Method::Dopri5 {
-                rtol: 1.0,
-                atol: 1.0,
-            },
-            1,
-        );
+        let mut s = Stepper::new(Method::Dopri5 { rtol: 1.0, atol: 1.0 }, 1);
         let mut y = [0.0];
-        s.advance(&mut Quartic([1.0]), &mut y, 0.0, 1.0, 1.0)
-            .unwrap();
+        s.advance(&mut Quartic([1.0]), &mut y, 0.0, 1.0, 1.0).unwrap();
         assert!((y[0] - 1.0).abs() < 1e-15, "{}", y[0]);
-        assert_eq!(
-            s.stats(),
-            Stats {
-                steps: 1,
-                rejected: 0,
-                rhs_evals: 7
-            }
-        );
+        assert_eq!(s.stats(), Stats { steps: 1, rejected: 0, rhs_evals: 7 });
     }
 
     #[test]
@@ -411,11 +357,7 @@ mod tests {
         let mut fresh = Stepper::new(tight(), 2);
         let mut y2 = Oscillator::exact(1.0);
         fresh.advance(&mut sys, &mut y2, 1.0, 2.0, 1e-9).unwrap();
-        assert!(
-            fresh.stats().steps >= steps + 8,
-            "{} vs {steps}",
-            fresh.stats().steps
-        );
+        assert!(fresh.stats().steps >= steps + 8, "{} vs {steps}", fresh.stats().steps);
     }
 
     #[test]
@@ -425,10 +367,7 @@ mod tests {
         let mut s = Stepper::new(tight(), 2);
         let mut y = [1.0, 1.0];
         let r = s.advance(&mut Blowup { eps: [1.0, 1.0] }, &mut y, 0.0, 1.0, 0.1);
-        assert!(
-            matches!(r, Err(SolveError::NonFinite { index: 1, t }) if t > 0.0 && t < 1e-9),
-            "{r:?}"
-        );
+        assert!(matches!(r, Err(SolveError::NonFinite { index: 1, t }) if t > 0.0 && t < 1e-9), "{r:?}");
     }
 
     #[test]

@@ -10,32 +10,19 @@ pub(super) struct Euler {
 
 impl Euler {
     pub(super) fn new(n: usize) -> Self {
-        Euler {
-            input: vec![0.0; n],
-        }
+        Euler { input: vec![0.0; n] }
     }
 
     /// One step of size `hs` from time `t`: `y += (hs/eps) * (rhs - y)`.
     ///
     /// `alpha` is a true division and `alpha == 1` copies rhs, so that `hs == eps` gives
     /// `y[k+1] = rhs[k]` bit-exactly (a unit delay) instead of `y + (rhs - y)` with rounding.
-    pub(super) fn step<R: Rhs + ?Sized>(
-        &mut self,
-        sys: &mut R,
-        y: &mut [f64],
-        t: f64,
-        hs: f64,
-        stats: &mut Stats,
-    ) {
+    pub(super) fn step<R: Rhs + ?Sized>(&mut self, sys: &mut R, y: &mut [f64], t: f64, hs: f64, stats: &mut Stats) {
         sys.rhs(t, y, &mut self.input);
         stats.rhs_evals += 1;
         for ((yi, &u), &e) in y.iter_mut().zip(&self.input).zip(sys.eps()) {
             let alpha = hs / e;
-            *yi = if alpha == 1.0 {
-                u
-            } else {
-                *yi + alpha * (u - *yi)
-            };
+            *yi = if alpha == 1.0 { u } else { *yi + alpha * (u - *yi) };
         }
         stats.steps += 1;
     }
@@ -52,11 +39,7 @@ mod tests {
     }
 
     fn mixer_rhs(t: f64, y: &[f64]) -> [f64; 3] {
-        [
-            (y[1] * 1.3 + t).tanh(),
-            0.7 * y[0] - 0.2 * y[2] + (3.0 * t).sin(),
-            y[0] * y[1] + 0.1,
-        ]
+        [(y[1] * 1.3 + t).tanh(), 0.7 * y[0] - 0.2 * y[2] + (3.0 * t).sin(), y[0] * y[1] + 0.1]
     }
 
     impl Rhs for Mixer {
@@ -75,9 +58,7 @@ mod tests {
     fn dt_equal_eps_is_an_exact_unit_delay() {
         // Neurons 0 and 1 have eps == dt (unit delays); neuron 2 a slower eps.
         let dt = 0.1;
-        let mut sys = Mixer {
-            eps: [0.1, 0.1, 0.35],
-        };
+        let mut sys = Mixer { eps: [0.1, 0.1, 0.35] };
         let mut s = Stepper::new(Method::Euler, 3);
         let mut y = [0.2, -0.4, 0.9];
         let mut hand = y;
@@ -89,14 +70,7 @@ mod tests {
             hand = [u[0], u[1], hand[2] + a2 * (u[2] - hand[2])];
             assert_eq!(y.map(f64::to_bits), hand.map(f64::to_bits), "step {k}");
         }
-        assert_eq!(
-            s.stats(),
-            Stats {
-                steps: 200,
-                rejected: 0,
-                rhs_evals: 200
-            }
-        );
+        assert_eq!(s.stats(), Stats { steps: 200, rejected: 0, rhs_evals: 200 });
 
         // The same grid covered by one call gives the same bits.
         let mut s = Stepper::new(Method::Euler, 3);
@@ -110,8 +84,7 @@ mod tests {
         let err = |h: f64| {
             let mut s = Stepper::new(Method::Euler, 2);
             let mut y = [0.0, 1.0];
-            s.advance(&mut Oscillator::new(), &mut y, 0.0, 1.0, h)
-                .unwrap();
+            s.advance(&mut Oscillator::new(), &mut y, 0.0, 1.0, h).unwrap();
             let e = Oscillator::exact(1.0);
             ((y[0] - e[0]).powi(2) + (y[1] - e[1]).powi(2)).sqrt()
         };
@@ -165,12 +138,6 @@ mod tests {
         let r = s.advance(&mut sys, &mut y, 0.0, 0.05, 0.1);
         assert_eq!(r, Ok(()));
         let r = s.advance(&mut sys, &mut y, 0.05, 10.0, 0.1);
-        assert_eq!(
-            r,
-            Err(SolveError::NonFinite {
-                index: 1,
-                t: 0.05 + 0.1
-            })
-        );
+        assert_eq!(r, Err(SolveError::NonFinite { index: 1, t: 0.05 + 0.1 }));
     }
 }

@@ -110,12 +110,7 @@ impl Stepper {
             Method::Rk4 => Scratch::Rk4(Rk4::new(n)),
             Method::Dopri5 { rtol, atol } => Scratch::Dopri5(Dopri5::new(n, rtol, atol)),
         };
-        Stepper {
-            method,
-            n,
-            stats: Stats::default(),
-            scratch,
-        }
+        Stepper { method, n, stats: Stats::default(), scratch }
     }
 
     /// The method this stepper runs.
@@ -155,11 +150,7 @@ impl Stepper {
     ) -> Result<(), SolveError> {
         assert_eq!(y.len(), self.n, "state length differs from Stepper::new");
         assert_eq!(sys.len(), self.n, "system length differs from Stepper::new");
-        assert_eq!(
-            sys.eps().len(),
-            self.n,
-            "eps length differs from Stepper::new"
-        );
+        assert_eq!(sys.eps().len(), self.n, "eps length differs from Stepper::new");
         if t0.is_nan() || t1.is_nan() || t1 <= t0 {
             return Ok(());
         }
@@ -299,10 +290,7 @@ pub(crate) mod test_systems {
 
     impl Clock {
         pub fn new() -> Self {
-            Clock {
-                eps: [1.0],
-                times: Vec::new(),
-            }
+            Clock { eps: [1.0], times: Vec::new() }
         }
     }
 
@@ -345,14 +333,7 @@ mod tests {
 
     #[test]
     fn empty_interval_and_empty_system_are_no_ops() {
-        for method in [
-            Method::Euler,
-            Method::Rk4,
-            Method::Dopri5 {
-                rtol: 1e-6,
-                atol: 1e-6,
-            },
-        ] {
+        for method in [Method::Euler, Method::Rk4, Method::Dopri5 { rtol: 1e-6, atol: 1e-6 }] {
             let mut s = Stepper::new(method, 2);
             let mut sys = Oscillator::new();
             let mut y = [0.0, 1.0];
@@ -371,41 +352,23 @@ mod tests {
 
     #[test]
     fn unusable_steps_and_times_are_errors_not_hangs() {
-        for method in [
-            Method::Euler,
-            Method::Rk4,
-            Method::Dopri5 {
-                rtol: 1e-6,
-                atol: 1e-6,
-            },
-        ] {
+        for method in [Method::Euler, Method::Rk4, Method::Dopri5 { rtol: 1e-6, atol: 1e-6 }] {
             let mut sys = Oscillator::new();
             let mut y = [0.0, 1.0];
             for h in [0.0, -0.1, f64::NAN] {
                 let mut s = Stepper::new(method, 2);
                 let r = s.advance(&mut sys, &mut y, 0.0, 1.0, h);
-                assert!(
-                    matches!(r, Err(SolveError::StepTooSmall { t: 0.0, .. })),
-                    "{method:?} {h}: {r:?}"
-                );
+                assert!(matches!(r, Err(SolveError::StepTooSmall { t: 0.0, .. })), "{method:?} {h}: {r:?}");
             }
             let mut s = Stepper::new(method, 2);
             let r = s.advance(&mut sys, &mut y, 0.0, f64::INFINITY, 0.1);
             assert!(matches!(r, Err(SolveError::StepTooSmall { .. })), "{r:?}");
         }
         // Tolerances that can never be met.
-        for (rtol, atol) in [
-            (0.0, 0.0),
-            (-1.0, 1e-6),
-            (f64::NAN, 1e-6),
-            (1e-6, f64::INFINITY),
-        ] {
+        for (rtol, atol) in [(0.0, 0.0), (-1.0, 1e-6), (f64::NAN, 1e-6), (1e-6, f64::INFINITY)] {
             let mut s = Stepper::new(Method::Dopri5 { rtol, atol }, 2);
             let r = s.advance(&mut Oscillator::new(), &mut [0.0, 1.0], 0.0, 1.0, 0.1);
-            assert!(
-                matches!(r, Err(SolveError::StepTooSmall { .. })),
-                "{rtol} {atol}: {r:?}"
-            );
+            assert!(matches!(r, Err(SolveError::StepTooSmall { .. })), "{rtol} {atol}: {r:?}");
         }
     }
 

@@ -11,10 +11,7 @@ pub(super) struct Rk4 {
 
 impl Rk4 {
     pub(super) fn new(n: usize) -> Self {
-        Rk4 {
-            k: std::array::from_fn(|_| vec![0.0; n]),
-            ytmp: vec![0.0; n],
-        }
+        Rk4 { k: std::array::from_fn(|_| vec![0.0; n]), ytmp: vec![0.0; n] }
     }
 
     /// One step of size `hs` from `t`; `t_end` is the grid time the step lands on, used for
@@ -62,10 +59,7 @@ mod tests {
     use super::super::*;
 
     fn dist(y: &[f64], e: &[f64]) -> f64 {
-        y.iter()
-            .zip(e)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0, f64::max)
+        y.iter().zip(e).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max)
     }
 
     /// The exact discrete RK4 solution of the oscillator: z = y1 + i y0 evolves as
@@ -73,10 +67,7 @@ mod tests {
     fn rk4_discrete(h: f64, steps: u32) -> [f64; 2] {
         let th = 10.0 * h;
         // R(i th) = 1 + i th - th^2/2 - i th^3/6 + th^4/24
-        let (rr, ri) = (
-            1.0 - th * th / 2.0 + th.powi(4) / 24.0,
-            th - th.powi(3) / 6.0,
-        );
+        let (rr, ri) = (1.0 - th * th / 2.0 + th.powi(4) / 24.0, th - th.powi(3) / 6.0);
         let (mut zr, mut zi) = (1.0, 0.0);
         for _ in 0..steps {
             (zr, zi) = (zr * rr - zi * ri, zr * ri + zi * rr);
@@ -99,10 +90,7 @@ mod tests {
         // so 1e-8 is the tight analytic bound here (half of h would give 5e-10).
         let e = dist(&y, &Oscillator::exact(10.0));
         assert!(e < 1e-8, "analytic error {e}");
-        assert!(
-            e > 5e-9,
-            "error {e} is smaller than RK4 can achieve: not RK4?"
-        );
+        assert!(e > 5e-9, "error {e} is smaller than RK4 can achieve: not RK4?");
         // Against the exact discrete RK4 map the only difference is rounding.
         let d = dist(&y, &rk4_discrete(dt, 10_000));
         assert!(d < 1e-11, "discrete error {d}");
@@ -123,8 +111,7 @@ mod tests {
         let err = |h: f64| {
             let mut s = Stepper::new(Method::Rk4, 2);
             let mut y = [0.0, 1.0];
-            s.advance(&mut Oscillator::new(), &mut y, 0.0, 1.0, h)
-                .unwrap();
+            s.advance(&mut Oscillator::new(), &mut y, 0.0, 1.0, h).unwrap();
             dist(&y, &Oscillator::exact(1.0))
         };
         let (e1, e2, e3) = (err(0.01), err(0.005), err(0.0025));
@@ -151,8 +138,7 @@ mod tests {
         }
         let mut s = Stepper::new(Method::Rk4, 1);
         let mut y = [0.0];
-        s.advance(&mut Cubic([1.0]), &mut y, 0.0, 2.0, 0.25)
-            .unwrap();
+        s.advance(&mut Cubic([1.0]), &mut y, 0.0, 2.0, 0.25).unwrap();
         assert!((y[0] - 16.0).abs() < 1e-13, "{}", y[0]);
     }
 
@@ -160,8 +146,7 @@ mod tests {
     fn decay_and_landing() {
         let mut s = Stepper::new(Method::Rk4, 1);
         let mut y = [2.0];
-        s.advance(&mut Decay { eps: vec![0.5] }, &mut y, 0.0, 1.0, 1e-3)
-            .unwrap();
+        s.advance(&mut Decay { eps: vec![0.5] }, &mut y, 0.0, 1.0, 1e-3).unwrap();
         let exact = 2.0 * (-2.0f64).exp();
         assert!((y[0] - exact).abs() < 1e-12, "{}", y[0] - exact);
 
