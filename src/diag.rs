@@ -122,6 +122,17 @@ impl miette::Diagnostic for Rendered {
     }
 }
 
+/// The text as miette should see it: miette drops a label at the very end of a text that does
+/// not end in a newline (say, "unexpected end of file" after `x := 1 +`), so add one. Offsets,
+/// lines and columns of everything else are unchanged.
+fn renderable(text: &str) -> String {
+    let mut s = text.to_string();
+    if !s.is_empty() && !s.ends_with('\n') {
+        s.push('\n');
+    }
+    s
+}
+
 fn to_rendered(diag: &Diag, map: &SourceMap) -> Rendered {
     let severity = match diag.severity {
         Severity::Error => miette::Severity::Error,
@@ -156,7 +167,7 @@ fn to_rendered(diag: &Diag, map: &SourceMap) -> Rendered {
                 code: "",
                 message: format!("note: {}", l.message),
                 severity: miette::Severity::Advice,
-                source: Some(NamedSource::new(other.name.clone(), other.text.to_string())),
+                source: Some(NamedSource::new(other.name.clone(), renderable(&other.text))),
                 labels: vec![LabeledSpan::new_primary_with_span(None, (l.span.start, l.span.len()))],
                 help: None,
                 related: Vec::new(),
@@ -167,7 +178,7 @@ fn to_rendered(diag: &Diag, map: &SourceMap) -> Rendered {
         code: diag.code,
         message: diag.message.clone(),
         severity,
-        source: Some(NamedSource::new(file.name.clone(), file.text.to_string())),
+        source: Some(NamedSource::new(file.name.clone(), renderable(&file.text))),
         labels,
         help: diag.help.clone(),
         related,

@@ -48,11 +48,7 @@ mod tests {
     fn names_sorted_unique_and_match_their_circuit() {
         assert!(FILES.windows(2).all(|w| w[0].name < w[1].name));
         for f in FILES {
-            assert!(
-                f.source.contains(&format!("circuit {} {{", f.name)),
-                "{}",
-                f.name
-            );
+            assert!(f.source.contains(&format!("circuit {} {{", f.name)), "{}", f.name);
             assert_eq!(get(f.name), Some(f));
         }
         assert_eq!(get("nope"), None);

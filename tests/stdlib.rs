@@ -8,31 +8,17 @@
 
 mod common;
 
-use common::{Csv, assert_success, rnnc, run_csv};
+use common::{Csv, assert_success, check, rnnc, run_csv};
 
 /// RK4 at dt = 1e-3, sampled every 0.01 s, for `duration` seconds.
 fn rk4_args(duration: &str) -> Vec<&str> {
-    vec![
-        "--method",
-        "rk4",
-        "--dt",
-        "1e-3",
-        "--sample",
-        "0.01",
-        "--duration",
-        duration,
-    ]
+    vec!["--method", "rk4", "--dt", "1e-3", "--sample", "0.01", "--duration", duration]
 }
 
 /// Largest |csv[name](t) - f(t)| over all samples; NaN counts as infinite.
 fn max_err(csv: &Csv, name: &str, f: impl Fn(f64) -> f64) -> f64 {
-    let errs = csv
-        .t()
-        .into_iter()
-        .zip(csv.col(name))
-        .map(|(t, y)| (y - f(t)).abs());
-    errs.map(|e| if e.is_nan() { f64::INFINITY } else { e })
-        .fold(0.0, f64::max)
+    let errs = csv.t().into_iter().zip(csv.col(name)).map(|(t, y)| (y - f(t)).abs());
+    errs.map(|e| if e.is_nan() { f64::INFINITY } else { e }).fold(0.0, f64::max)
 }
 
 #[track_caller]
@@ -42,16 +28,15 @@ fn assert_close(csv: &Csv, name: &str, tol: f64, f: impl Fn(f64) -> f64) {
     assert!(e <= tol, "{name}: max error {e:e} > tolerance {tol:e}");
 }
 
+/// The rows from time `t0` on.
+fn after(csv: &Csv, t0: f64) -> Csv {
+    let rows = csv.rows.iter().filter(|r| r[csv.index("t")] >= t0).cloned().collect();
+    Csv { header: csv.header.clone(), rows }
+}
+
 /// Classical RK4 for y' = f(t, y) from t = 0; returns the states at steps 0..=steps.
-fn rk4<const N: usize>(
-    f: impl Fn(f64, &[f64; N]) -> [f64; N],
-    y0: [f64; N],
-    h: f64,
-    steps: usize,
-) -> Vec<[f64; N]> {
-    let axpy = |y: &[f64; N], a: f64, k: &[f64; N]| -> [f64; N] {
-        std::array::from_fn(|i| y[i] + a * k[i])
-    };
+fn rk4<const N: usize>(f: impl Fn(f64, &[f64; N]) -> [f64; N], y0: [f64; N], h: f64, steps: usize) -> Vec<[f64; N]> {
+    let axpy = |y: &[f64; N], a: f64, k: &[f64; N]| -> [f64; N] { std::array::from_fn(|i| y[i] + a * k[i]) };
     let mut out = vec![y0];
     let mut y = y0;
     for n in 0..steps {
@@ -88,20 +73,24 @@ fn every_stdlib_file_is_embedded_documented_checks_and_runs_alone() {
     for f in rnnc::stdlib::FILES {
         let path = dir.join(format!("{}.rnn", f.name));
         let path = path.to_str().unwrap();
-        assert!(
-            f.source.starts_with(&format!("// {}:", f.name)),
-            "{} lacks its doc header",
-            f.name
-        );
-        assert!(
-            !f.source.contains("@two_way"),
-            "{} must obey the one-way cable rule",
-            f.name
-        );
+        assert!(f.source.starts_with(&format!("// {}:", f.name)), "{} lacks its doc header", f.name);
+        assert!(!f.source.contains("@two_way"), "{} must obey the one-way cable rule", f.name);
         assert_success(&rnnc(&["check", path]), &format!("rnnc check {path}"));
         let out = rnnc(&["run", path, "--duration", "0.1", "--dt", "1e-3"]);
         assert_success(&out, &format!("rnnc run {path}"));
     }
+}
+
+#[test]
+fn stdlib_files_run_at_top_level_with_inputs_from_the_command_line() {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/stdlib");
+    let lag = format!("{dir}/lag.rnn");
+    let mut args = vec!["run", &lag, "--input", "u=1", "--set", "tau=0.5"];
+    args.extend(rk4_args("2"));
+    let out = rnnc(&args);
+    assert_success(&out, "rnnc run stdlib/lag.rnn");
+    let csv = Csv::parse(&String::from_utf8(out.stdout).unwrap());
+    assert_close(&csv, "y", 1e-9, |t| 1.0 - (-t / 0.5).exp());
 }
 
 // ---- sine ------------------------------------------------------------------------------------
@@ -119,13 +108,7 @@ fn paper_table2_sin_circuit_is_sin_10t() {
 #[test]
 fn sine_omega_amp_phase_params() {
     // Phases beyond 2*pi and negative ones exercise the in-param sin/cos of the phase.
-    for (w, amp, ph) in [
-        (1.0, 1.0, 0.0),
-        (3.0, 2.0, 0.7),
-        (1.0, 0.5, -2.5),
-        (2.0, 1.0, 7.0),
-        (5.0, 1.5, -20.0),
-    ] {
+    for (w, amp, ph) in [(1.0, 1.0, 0.0), (3.0, 2.0, 0.7), (1.0, 0.5, -2.5), (2.0, 1.0, 7.0), (5.0, 1.5, -20.0)] {
         let src = format!("circuit t {{ inst s = sine(omega = {w}, amp = {amp}, phase = {ph}); }}");
         let csv = run_csv(&src, &rk4_args("3"));
         assert_close(&csv, "s.y1", 1e-9, |t| amp * (w * t + ph).sin());
@@ -136,14 +119,7 @@ fn sine_omega_amp_phase_params() {
 #[test]
 fn sine_params_set_from_the_command_line() {
     let mut args = rk4_args("3");
-    args.extend([
-        "--set",
-        "s.omega=4",
-        "--set",
-        "s.amp=3",
-        "--set",
-        "s.phase=1.2",
-    ]);
+    args.extend(["--set", "s.omega=4", "--set", "s.amp=3", "--set", "s.phase=1.2"]);
     let csv = run_csv("circuit t { inst s = sine(); }", &args);
     assert_close(&csv, "s.y1", 1e-9, |t| 3.0 * (4.0 * t + 1.2).sin());
     assert_close(&csv, "s.y2", 1e-9, |t| 3.0 * (4.0 * t + 1.2).cos());
@@ -153,32 +129,14 @@ fn sine_params_set_from_the_command_line() {
 fn solver_orders_seen_through_the_sine_circuit() {
     let src = "circuit t { inst s = sine(omega = 10); }";
     let err_at = |method: &str, dt: &str| {
-        let csv = run_csv(
-            src,
-            &[
-                "--method",
-                method,
-                "--dt",
-                dt,
-                "--sample",
-                "0.1",
-                "--duration",
-                "1",
-            ],
-        );
+        let csv = run_csv(src, &["--method", method, "--dt", dt, "--sample", "0.1", "--duration", "1"]);
         max_err(&csv, "s.y1", |t| (10.0 * t).sin())
     };
     // Halving dt divides the error by 2^4 for RK4 and by 2 for Euler.
     let rk4_ratio = err_at("rk4", "0.02") / err_at("rk4", "0.01");
-    assert!(
-        (13.0..19.0).contains(&rk4_ratio),
-        "rk4 error ratio {rk4_ratio}"
-    );
+    assert!((13.0..19.0).contains(&rk4_ratio), "rk4 error ratio {rk4_ratio}");
     let euler_ratio = err_at("euler", "0.002") / err_at("euler", "0.001");
-    assert!(
-        (1.7..2.4).contains(&euler_ratio),
-        "euler error ratio {euler_ratio}"
-    );
+    assert!((1.7..2.4).contains(&euler_ratio), "euler error ratio {euler_ratio}");
 }
 
 // ---- poly ------------------------------------------------------------------------------------
@@ -218,15 +176,9 @@ fn paper_table2_pol_circuit() {
 
 #[test]
 fn lag_step_response() {
-    let csv = run_csv(
-        "circuit t { inst l = lag(tau = 0.5); l.u := 1.0; }",
-        &rk4_args("3"),
-    );
+    let csv = run_csv("circuit t { inst l = lag(tau = 0.5); l.u := 1.0; }", &rk4_args("3"));
     assert_close(&csv, "l.y", 1e-9, |t| 1.0 - (-t / 0.5).exp());
-    let csv = run_csv(
-        "circuit t { inst l = lag(tau = 0.5, y0 = 2); l.u := 1.0; }",
-        &rk4_args("3"),
-    );
+    let csv = run_csv("circuit t { inst l = lag(tau = 0.5, y0 = 2); l.u := 1.0; }", &rk4_args("3"));
     assert_close(&csv, "l.y", 1e-9, |t| 1.0 + (-t / 0.5).exp());
 }
 
@@ -246,13 +198,9 @@ fn lag_with_tau_zero_is_a_wire() {
 
 #[test]
 fn integrator_of_constant_and_cosine() {
-    let csv = run_csv(
-        "circuit t { inst i = integrator(k = 2, y0 = 1); i.u := 1; }",
-        &rk4_args("3"),
-    );
+    let csv = run_csv("circuit t { inst i = integrator(k = 2, y0 = 1); i.u := 1; }", &rk4_args("3"));
     assert_close(&csv, "i.y", 1e-10, |t| 1.0 + 2.0 * t);
-    let src =
-        "circuit t { inst s = sine(omega = 3); inst i = integrator(k = 2, y0 = 1); i.u := s.y2; }";
+    let src = "circuit t { inst s = sine(omega = 3); inst i = integrator(k = 2, y0 = 1); i.u := s.y2; }";
     let csv = run_csv(src, &rk4_args("3"));
     assert_close(&csv, "i.y", 1e-9, |t| 1.0 + 2.0 * (3.0 * t).sin() / 3.0);
 }
@@ -260,28 +208,21 @@ fn integrator_of_constant_and_cosine() {
 #[test]
 fn differentiator_of_ramp_and_sine() {
     // A ramp r = t from a unit-delay integrator of 1.
-    let src =
-        "circuit t { var r(1) = 0; r := r + 1; inst d = differentiator(tau = 0.05); d.u := r; }";
+    let src = "circuit t { var r(1) = 0; r := r + 1; inst d = differentiator(tau = 0.05); d.u := r; }";
     let csv = run_csv(src, &rk4_args("1"));
     assert_close(&csv, "d.y", 1e-8, |t| 1.0 - (-t / 0.05).exp());
     // Exactly z' = (u - z)/tau, with z the lag of u.
-    let src =
-        "circuit t { inst s = sine(omega = 2); inst d = differentiator(tau = 0.05); d.u := s.y1; }";
+    let src = "circuit t { inst s = sine(omega = 2); inst d = differentiator(tau = 0.05); d.u := s.y1; }";
     let csv = run_csv(src, &rk4_args("3"));
-    assert_close(&csv, "d.y", 1e-8, |t| {
-        ((2.0 * t).sin() - lag_of_sin(0.05, 2.0, t)) / 0.05
-    });
+    assert_close(&csv, "d.y", 1e-8, |t| ((2.0 * t).sin() - lag_of_sin(0.05, 2.0, t)) / 0.05);
 }
 
 #[test]
 fn differentiator_approaches_the_derivative_for_small_tau() {
     let src = "circuit t { inst s = sine(omega = 2); inst d = differentiator(tau = 0.002); d.u := s.y1; }";
-    let csv = run_csv(
-        src,
-        &["--dt", "1e-4", "--sample", "0.01", "--duration", "2"],
-    );
-    // Y = s/(1 + tau s) U: the error is about w^2*tau = 0.008.
-    assert_close(&csv, "d.y", 0.02, |t| 2.0 * (2.0 * t).cos());
+    let csv = run_csv(src, &["--dt", "1e-4", "--sample", "0.01", "--duration", "2"]);
+    // Y = s/(1 + tau s) U: after the start-up transient (~tau) the error is about w^2*tau = 0.008.
+    assert_close(&after(&csv, 0.05), "d.y", 0.02, |t| 2.0 * (2.0 * t).cos());
 }
 
 // ---- delay -----------------------------------------------------------------------------------
@@ -297,10 +238,7 @@ fn delay_src(h: &str) -> String {
 
 #[test]
 fn delay_line_is_bit_exact_under_euler_with_dt_h() {
-    let csv = run_csv(
-        &delay_src("0.125"),
-        &["--method", "euler", "--dt", "0.125", "--duration", "5"],
-    );
+    let csv = run_csv(&delay_src("0.125"), &["--method", "euler", "--dt", "0.125", "--duration", "5"]);
     assert_eq!(csv.rows.len(), 41);
     let (c, u) = (csv.col("c"), csv.col("dl.u"));
     for n in 0..c.len() {
@@ -319,18 +257,12 @@ fn delay_line_is_bit_exact_under_euler_with_dt_h() {
 #[test]
 fn delay_line_with_a_non_dyadic_step() {
     // dt = h = 0.01 is not a power of two: each stage is a shift up to a rounding or two.
-    let csv = run_csv(
-        &delay_src("0.01"),
-        &["--method", "euler", "--dt", "0.01", "--duration", "0.4"],
-    );
+    let csv = run_csv(&delay_src("0.01"), &["--method", "euler", "--dt", "0.01", "--duration", "0.4"]);
     let u = csv.col("dl.u");
     for k in 1..=8 {
         let d = csv.col(&format!("dl.d{k}"));
         for n in k..d.len() {
-            assert!(
-                (d[n] - u[n - k]).abs() <= 1e-12 * u[n - k].abs().max(1.0),
-                "d{k}[{n}]"
-            );
+            assert!((d[n] - u[n - k]).abs() <= 1e-12 * u[n - k].abs().max(1.0), "d{k}[{n}]");
         }
     }
 }
@@ -339,40 +271,32 @@ fn delay_line_with_a_non_dyadic_step() {
 
 /// pd/pid driven open loop: ref = t, x = 0.5, so e = t - 0.5.
 fn controller_open_loop(inst: &str) -> Csv {
-    let src = format!(
-        "circuit t {{ var r(1) = 0; r := r + 1; inst c = {inst}; c.ref := r; c.x := 0.5; }}"
-    );
+    let src = format!("circuit t {{ var r(1) = 0; r := r + 1; inst c = {inst}; c.ref := r; c.x := 0.5; }}");
     run_csv(&src, &rk4_args("2"))
 }
 
-/// kd*(de/dt through the filter) for e = a + b t and z(0) = 0.
+/// de/dt through the filter, (e - z)/tau, for e = a + b t and z(0) = 0: a/tau at t = 0.
 fn filtered_derivative(a: f64, b: f64, tau: f64, t: f64) -> f64 {
-    b - (b + a / tau) * (-t / tau).exp()
+    b + (a / tau - b) * (-t / tau).exp()
 }
 
 #[test]
 fn pd_open_loop_on_a_ramp_error() {
     let csv = controller_open_loop("pd(kp = 2, kd = 0.3, tau = 0.05)");
-    assert_close(&csv, "c.u", 1e-8, |t| {
-        2.0 * (t - 0.5) + 0.3 * filtered_derivative(-0.5, 1.0, 0.05, t)
-    });
+    assert_close(&csv, "c.u", 1e-8, |t| 2.0 * (t - 0.5) + 0.3 * filtered_derivative(-0.5, 1.0, 0.05, t));
 }
 
 #[test]
 fn pid_open_loop_on_a_ramp_error() {
     let csv = controller_open_loop("pid(kp = 2, ki = 1.5, kd = 0.3, tau = 0.05)");
     assert_close(&csv, "c.u", 1e-8, |t| {
-        2.0 * (t - 0.5)
-            + 1.5 * (t * t / 2.0 - 0.5 * t)
-            + 0.3 * filtered_derivative(-0.5, 1.0, 0.05, t)
+        2.0 * (t - 0.5) + 1.5 * (t * t / 2.0 - 0.5 * t) + 0.3 * filtered_derivative(-0.5, 1.0, 0.05, t)
     });
 }
 
 /// pid closed around the plant x' = u, unit step reference.
 fn pid_loop(args: &str) -> Csv {
-    let src = format!(
-        "circuit t {{ inst c = pid({args}); var x(1) = 0; x := x + c.u; c.ref := 1; c.x := x; }}"
-    );
+    let src = format!("circuit t {{ inst c = pid({args}); var x(1) = 0; x := x + c.u; c.ref := 1; c.x := x; }}");
     run_csv(&src, &rk4_args("5"))
 }
 
@@ -380,9 +304,7 @@ fn pid_loop(args: &str) -> Csv {
 fn pi_closed_loop_on_an_integrator_plant() {
     // e'' + 3 e' + 2 e = 0, e(0) = 1, e'(0) = -3: e = 2 exp(-2t) - exp(-t).
     let csv = pid_loop("kp = 3, ki = 2");
-    assert_close(&csv, "x", 1e-9, |t| {
-        1.0 - 2.0 * (-2.0 * t).exp() + (-t).exp()
-    });
+    assert_close(&csv, "x", 1e-9, |t| 1.0 - 2.0 * (-2.0 * t).exp() + (-t).exp());
 }
 
 #[test]
@@ -408,20 +330,13 @@ fn pid_closed_loop_matches_a_direct_integration() {
 #[test]
 fn threshold_switches_when_the_ramp_crosses_theta() {
     // theta between two samples (dt = sample = 1e-3), so rounding of the ramp cannot matter.
-    let src =
-        "circuit t { var r(1) = 0; r := r + 1; inst th = threshold(theta = 0.7005); th.u := r; }";
-    let csv = run_csv(
-        src,
-        &["--method", "rk4", "--dt", "1e-3", "--duration", "1.5"],
-    );
+    let src = "circuit t { var r(1) = 0; r := r + 1; inst th = threshold(theta = 0.7005); th.u := r; }";
+    let csv = run_csv(src, &["--method", "rk4", "--dt", "1e-3", "--duration", "1.5"]);
     for (t, y) in csv.t().into_iter().zip(csv.col("th.y")) {
         assert_eq!(y, if t < 0.7005 { 0.0 } else { 1.0 }, "t = {t}");
     }
     // step(0) = 1: the threshold is reached at equality.
-    let csv = run_csv(
-        "circuit t { inst th = threshold(theta = 0.5); th.u := 0.5; }",
-        &rk4_args("0.1"),
-    );
+    let csv = run_csv("circuit t { inst th = threshold(theta = 0.5); th.u := 0.5; }", &rk4_args("0.1"));
     assert!(csv.col("th.y").iter().all(|&y| y == 1.0));
 }
 
@@ -450,9 +365,7 @@ fn switch_gates_and_scales_a_wire() {
         inst m = switch(); m.s := r; m.x := osc.y1;
     }";
     let csv = run_csv(src, &rk4_args("3"));
-    assert_close(&csv, "g.y", 1e-9, |t| {
-        if t < 1.0005 { 0.0 } else { (2.0 * t).sin() }
-    });
+    assert_close(&csv, "g.y", 1e-9, |t| if t < 1.0005 { 0.0 } else { (2.0 * t).sin() });
     // A variable coefficient: y = t*sin(2t).
     assert_close(&csv, "m.y", 1e-9, |t| t * (2.0 * t).sin());
 }
@@ -469,10 +382,7 @@ fn mathieu_reference(w0: f64, h: f64, duration: f64) -> (f64, Vec<[f64; 2]>) {
 #[test]
 fn mathieu_matches_an_independent_integration() {
     let (w0, h) = (2.0, 0.3);
-    let csv = run_csv(
-        "circuit t { inst m = mathieu(w0 = 2, h = 0.3); }",
-        &rk4_args("10"),
-    );
+    let csv = run_csv("circuit t { inst m = mathieu(w0 = 2, h = 0.3); }", &rk4_args("10"));
     let (dt, reference) = mathieu_reference(w0, h, 10.0);
     let at = |t: f64| reference[(t / dt).round() as usize];
     // th grows to ~4.5 by t = 10; the circuit's RK4 error is ~1e-10 of that.
@@ -482,11 +392,19 @@ fn mathieu_matches_an_independent_integration() {
 }
 
 #[test]
+fn mathieu_pump_fed_back_from_the_swing_is_a_two_way_cable() {
+    // Why the pump is a separate upper layer: let it read th and the cable pc depends on v.
+    let src = rnnc::stdlib::get("mathieu").unwrap().source.replace("pc := -1.0 * ps", "pc := -1.0 * ps + th");
+    let out = check(&src);
+    assert!(!out.status.success(), "a fed-back pump must be rejected");
+    assert!(String::from_utf8_lossy(&out.stderr).contains("two-way"));
+    let out = check(&src.replace("circuit mathieu", "@two_way circuit mathieu"));
+    assert_success(&out, "rnnc check on the @two_way variant");
+}
+
+#[test]
 fn mathieu_without_pump_is_a_cosine() {
-    let csv = run_csv(
-        "circuit t { inst m = mathieu(w0 = 3, h = 0); }",
-        &rk4_args("5"),
-    );
+    let csv = run_csv("circuit t { inst m = mathieu(w0 = 3, h = 0); }", &rk4_args("5"));
     assert_close(&csv, "m.th", 1e-9, |t| (3.0 * t).cos());
     assert_close(&csv, "m.v", 1e-9, |t| -(3.0 * t).sin());
 }
@@ -495,26 +413,16 @@ fn mathieu_without_pump_is_a_cosine() {
 fn mathieu_grows_in_the_first_resonance_tongue() {
     // Pumping at 2*w0: Floquet exponent h*w0/4 (0.0999 exactly for w0 = 2, h = 0.2).
     let (w0, h, duration) = (2.0, 0.2, 40.0);
-    let csv = run_csv(
-        "circuit t { inst m = mathieu(w0 = 2, h = 0.2); }",
-        &rk4_args("40"),
-    );
+    let csv = run_csv("circuit t { inst m = mathieu(w0 = 2, h = 0.2); }", &rk4_args("40"));
     let (t, th) = (csv.t(), csv.col("m.th"));
     // |th| is exp(mu t) times a function of period pi/w0; compare maxima over such windows.
     let window = std::f64::consts::PI / w0;
     let peak = |from: f64| {
-        t.iter()
-            .zip(&th)
-            .filter(|(t, _)| (from..=from + window).contains(*t))
-            .map(|(_, y)| y.abs())
-            .fold(0.0, f64::max)
+        t.iter().zip(&th).filter(|(t, _)| (from..=from + window).contains(*t)).map(|(_, y)| y.abs()).fold(0.0, f64::max)
     };
     let (early, late) = (10.0, duration - window);
     let mu = (peak(late) / peak(early)).ln() / (late - early);
     let theory = h * w0 / 4.0;
-    assert!(
-        (mu - theory).abs() < 0.1 * theory,
-        "growth rate {mu}, theory {theory}"
-    );
+    assert!((mu - theory).abs() < 0.1 * theory, "growth rate {mu}, theory {theory}");
     assert!(peak(late) > 20.0, "th only reached {}", peak(late));
 }

@@ -16,6 +16,10 @@ pub enum Func {
     Abs,
     /// Exponential.
     Exp,
+    /// Sine (for constants such as an oscillator's initial phase; CPGs make their own sines).
+    Sin,
+    /// Cosine.
+    Cos,
     /// Heaviside step: 1 for `x >= 0`, else 0 (a threshold).
     Step,
     /// The smaller of two values.
@@ -28,8 +32,18 @@ pub enum Func {
 
 impl Func {
     /// Every builtin, for lookups and completion.
-    pub const ALL: [Func; 8] =
-        [Func::Tanh, Func::Sigmoid, Func::Abs, Func::Exp, Func::Step, Func::Min, Func::Max, Func::Clamp];
+    pub const ALL: [Func; 10] = [
+        Func::Tanh,
+        Func::Sigmoid,
+        Func::Abs,
+        Func::Exp,
+        Func::Sin,
+        Func::Cos,
+        Func::Step,
+        Func::Min,
+        Func::Max,
+        Func::Clamp,
+    ];
 
     /// The name used in source.
     pub fn name(self) -> &'static str {
@@ -38,6 +52,8 @@ impl Func {
             Func::Sigmoid => "sigmoid",
             Func::Abs => "abs",
             Func::Exp => "exp",
+            Func::Sin => "sin",
+            Func::Cos => "cos",
             Func::Step => "step",
             Func::Min => "min",
             Func::Max => "max",
@@ -53,7 +69,7 @@ impl Func {
     /// Number of arguments.
     pub fn arity(self) -> usize {
         match self {
-            Func::Tanh | Func::Sigmoid | Func::Abs | Func::Exp | Func::Step => 1,
+            Func::Tanh | Func::Sigmoid | Func::Abs | Func::Exp | Func::Sin | Func::Cos | Func::Step => 1,
             Func::Min | Func::Max => 2,
             Func::Clamp => 3,
         }
@@ -67,6 +83,8 @@ impl Func {
             Func::Sigmoid => 1.0 / (1.0 + (-a).exp()),
             Func::Abs => a.abs(),
             Func::Exp => a.exp(),
+            Func::Sin => a.sin(),
+            Func::Cos => a.cos(),
             Func::Step => {
                 if a >= 0.0 {
                     1.0

@@ -26,6 +26,9 @@ struct Scope {
     order: Vec<String>,
     /// This instance's own input ports.
     inputs: Vec<NeuronId>,
+    /// A stand-in for an instance that could not be elaborated (unknown or recursive circuit):
+    /// its members are not reported as unknown, since the real error is already reported.
+    broken: bool,
 }
 
 /// Whether an expression may read neurons, and what it is for when it may not.
@@ -175,9 +178,14 @@ impl<'l> Elab<'l> {
                     if !self.declare_check(scope_id, name) {
                         continue;
                     }
-                    if let Some(child) = self.instance(ast, scope_id, circuit, inst_args, *span, &format!("{prefix}{}.", name.name)) {
-                        self.declare(scope_id, name, Entity::Inst(child));
-                    }
+                    let child = match self.instance(ast, scope_id, circuit, inst_args, *span, &format!("{prefix}{}.", name.name)) {
+                        Some(child) => child,
+                        None => {
+                            self.scopes.push(Scope { circuit: circuit.name.clone(), broken: true, ..Default::default() });
+                            self.scopes.len() - 1
+                        }
+                    };
+                    self.declare(scope_id, name, Entity::Inst(child));
                 }
                 Item::Param { .. } | Item::Equation { .. } => {}
             }
@@ -256,8 +264,11 @@ impl<'l> Elab<'l> {
 
     /// Reports a duplicate; true when the name is free.
     fn declare_check(&mut self, scope: usize, name: &ast::Ident) -> bool {
-        if let Some((_, first)) = self.scopes[scope].names.get(&name.name) {
-            self.errors.push(CheckError::DuplicateName { name: name.name.clone(), first: *first, second: name.span });
+        if let Some((_, other)) = self.scopes[scope].names.get(&name.name) {
+            // Params are declared before everything else, so the one seen first need not be the
+            // one written first: report them in source order.
+            let (first, second) = if other.start <= name.span.start { (*other, name.span) } else { (name.span, *other) };
+            self.errors.push(CheckError::DuplicateName { name: name.name.clone(), first, second });
             return false;
         }
         true
@@ -320,8 +331,13 @@ impl<'l> Elab<'l> {
                 });
                 continue;
             }
+            let before = self.errors.len();
             let v = self.lower(ast, scope, a.value, Ctx::Constant("instance argument"), &HashMap::new());
-            args.insert(a.name.name.clone(), v);
+            // A broken argument stands in as 0; leave the param at its default instead, so that
+            // the error does not cascade into the instantiated circuit (say, a delay of 1 / 0).
+            if self.errors.len() == before {
+                args.insert(a.name.name.clone(), v);
+            }
         }
         Some(self.circuit(file, circ, prefix, &args))
     }
@@ -353,7 +369,7 @@ impl<'l> Elab<'l> {
                     self.errors.push(CheckError::InstanceNotValue {
                         name: first.name.clone(),
                         span: target.span,
-                        members: self.scopes[child].order.clone(),
+                        members: self.neuron_members(child),
                     });
                     None
                 }
@@ -389,6 +405,31 @@ impl<'l> Elab<'l> {
         }
     }
 
+    /// The members of scope `s` for a help text: outputs, other neurons, inputs, instances,
+    /// then params (each group in declaration order), so that the likely ones come first.
+    fn members_for_help(&self, s: usize) -> Vec<String> {
+        let scope = &self.scopes[s];
+        let rank = |name: &String| match scope.names.get(name).map(|(e, _)| *e) {
+            Some(Entity::Neuron(id)) if self.out.neurons[id].output => 0,
+            Some(Entity::Neuron(id)) if !scope.inputs.contains(&id) => 1,
+            Some(Entity::Neuron(_)) => 2,
+            Some(Entity::Inst(_)) => 3,
+            Some(Entity::Param(_)) | None => 4,
+        };
+        let mut members = scope.order.clone();
+        members.sort_by_key(rank);
+        members
+    }
+
+    /// The neurons of scope `s`, outputs first.
+    fn neuron_members(&self, s: usize) -> Vec<String> {
+        let scope = &self.scopes[s];
+        self.members_for_help(s)
+            .into_iter()
+            .filter(|m| matches!(scope.names.get(m), Some((Entity::Neuron(_), _))))
+            .collect()
+    }
+
     fn owner_scope(&self, scope: usize, path: &ast::Path) -> Option<usize> {
         let mut cur = scope;
         for part in &path.parts[..path.parts.len() - 1] {
@@ -406,6 +447,9 @@ impl<'l> Elab<'l> {
         for (i, part) in path.parts.iter().enumerate() {
             let Some((entity, _)) = self.scopes[cur].names.get(&part.name).copied() else {
                 let s = &self.scopes[cur];
+                if s.broken {
+                    return None;
+                }
                 if i == 0 {
                     self.errors.push(CheckError::UnknownName {
                         name: part.name.clone(),
@@ -418,7 +462,7 @@ impl<'l> Elab<'l> {
                         circuit: s.circuit.clone(),
                         member: part.name.clone(),
                         span: part.span,
-                        members: s.order.clone(),
+                        members: self.members_for_help(cur),
                     });
                 }
                 return None;
@@ -511,7 +555,7 @@ impl<'l> Elab<'l> {
                             self.errors.push(CheckError::InstanceNotValue {
                                 name: p.dotted(),
                                 span,
-                                members: self.scopes[child].order.clone(),
+                                members: self.neuron_members(child),
                             });
                             Expr::Const(0.0)
                         }

@@ -109,6 +109,16 @@ impl SyntaxError {
                         "expected {}; declarations use `=` (`var y(0.1) = 0.0;`), equations `:=` (`y := 1.0 * y;`)",
                         expected_list(expected)
                     )
+                } else if expected.iter().any(|t| t == "\"circuit\"") {
+                    // Outside every circuit.
+                    if found == "`}`" {
+                        format!("expected {}; is there one `}}` too many?", expected_list(expected))
+                    } else {
+                        format!(
+                            "expected {}; declarations and equations go inside a `circuit NAME {{ ... }}` block",
+                            expected_list(expected)
+                        )
+                    }
                 } else if expected.is_empty() {
                     "check the statement against docs/language.md".to_string()
                 } else {
@@ -175,16 +185,35 @@ pub fn decode(file: FileId, bytes: &[u8]) -> Result<&str, SyntaxError> {
     })
 }
 
+/// Whether the parser stopped where a new `circuit` could start, i.e. outside every circuit.
+fn expects_circuit(e: &ParseError<usize, Tok, SpannedLexError>) -> bool {
+    match e {
+        ParseError::UnrecognizedToken { expected, .. } => expected.iter().any(|t| t == "\"circuit\""),
+        _ => false,
+    }
+}
+
 /// Parses one file. Returns the AST (possibly partial) and every syntax error found.
 pub fn parse(file: FileId, text: &str) -> (Ast, Vec<SyntaxError>) {
     let mut ast = Ast::default();
     let mut recovered = Vec::new();
     let result = grammar::FileParser::new().parse(file, &mut ast, &mut recovered, Lexer::new(text));
-    let mut errors: Vec<SyntaxError> =
-        recovered.into_iter().map(|r| parse_error(r.error, file, text)).collect();
+    let mut errors: Vec<SyntaxError> = Vec::new();
+    // An error between circuits (a statement outside any `circuit { }`) can only be recovered
+    // from by popping back into the previous circuit's body, so everything reported after it
+    // would be an artifact ("unexpected `circuit`", "expected `}`"): stop at the first such one.
+    let mut at_top_level = false;
+    for r in recovered {
+        at_top_level = expects_circuit(&r.error);
+        errors.push(parse_error(r.error, file, text));
+        if at_top_level {
+            break;
+        }
+    }
     match result {
         Ok(circuits) => ast.circuits = circuits,
-        Err(e) => errors.push(parse_error(e, file, text)),
+        Err(e) if !at_top_level => errors.push(parse_error(e, file, text)),
+        Err(_) => {}
     }
     if errors.is_empty() {
         // Parents follow their children in the arena, so the last too-deep node is outermost.

@@ -8,10 +8,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// Runs `rnnc` with `args` and waits for it.
 pub fn rnnc(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_rnnc"))
-        .args(args)
-        .output()
-        .expect("cannot start the rnnc binary")
+    Command::new(env!("CARGO_BIN_EXE_rnnc")).args(args).output().expect("cannot start the rnnc binary")
 }
 
 /// Writes `src` to `<fresh temp dir>/name` and returns the path. Each call gets its own
@@ -46,21 +43,13 @@ impl Csv {
     /// Parses CSV text; panics on a ragged row or a field that is not a number.
     pub fn parse(text: &str) -> Csv {
         let mut lines = text.lines().filter(|l| !l.trim().is_empty());
-        let header: Vec<String> = lines
-            .next()
-            .unwrap_or_else(|| panic!("empty CSV"))
-            .split(',')
-            .map(|s| s.trim().to_string())
-            .collect();
+        let header: Vec<String> =
+            lines.next().unwrap_or_else(|| panic!("empty CSV")).split(',').map(|s| s.trim().to_string()).collect();
         let rows = lines
             .map(|l| {
                 let row: Vec<f64> = l
                     .split(',')
-                    .map(|f| {
-                        f.trim()
-                            .parse()
-                            .unwrap_or_else(|e| panic!("bad field {f:?} in {l:?}: {e}"))
-                    })
+                    .map(|f| f.trim().parse().unwrap_or_else(|e| panic!("bad field {f:?} in {l:?}: {e}")))
                     .collect();
                 assert_eq!(row.len(), header.len(), "ragged CSV row {l:?}");
                 row
@@ -71,10 +60,7 @@ impl Csv {
 
     /// Index of column `name`; panics listing the header when there is none.
     pub fn index(&self, name: &str) -> usize {
-        self.header
-            .iter()
-            .position(|h| h == name)
-            .unwrap_or_else(|| panic!("no column {name:?} in {:?}", self.header))
+        self.header.iter().position(|h| h == name).unwrap_or_else(|| panic!("no column {name:?} in {:?}", self.header))
     }
 
     /// The values of column `name`, one per row.
@@ -91,12 +77,7 @@ impl Csv {
 
 /// Asserts that `out` exited with status 0, showing stderr otherwise.
 pub fn assert_success(out: &Output, what: &str) {
-    assert!(
-        out.status.success(),
-        "{what} failed ({}):\n{}",
-        out.status,
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert!(out.status.success(), "{what} failed ({}):\n{}", out.status, String::from_utf8_lossy(&out.stderr));
 }
 
 /// Writes `src` to a temp `.rnn` file, runs `rnnc run <file> args...`, asserts success and
