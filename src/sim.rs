@@ -12,7 +12,7 @@ pub struct SimOptions {
     pub duration: f64,
     /// Step size H (the first trial step for adaptive methods).
     pub dt: f64,
-    /// Sample interval S: rows at 0, S, 2S, ... up to T.
+    /// Sample interval S: rows at 0, S, 2S, ... and at T.
     pub sample: f64,
     /// Integration method.
     pub method: Method,
@@ -58,10 +58,14 @@ impl SimError {
     }
 }
 
-/// Number of sample rows for `opts`: 0, S, ..., the last multiple of S not past T.
-pub fn sample_count(opts: &SimOptions) -> u64 {
+/// The sample times: 0, S, 2S, ... and T itself when T is not a multiple of S.
+pub fn sample_times(opts: &SimOptions) -> impl Iterator<Item = f64> {
+    let (t_end, s) = (opts.duration, opts.sample);
     // The small allowance keeps T = 10, S = 0.1 from losing its last row to rounding.
-    (opts.duration / opts.sample * (1.0 + 1e-12) + 1e-9).floor() as u64 + 1
+    let n = (t_end / s * (1.0 + 1e-12) + 1e-9).floor() as u64;
+    let last = n as f64 * s;
+    let extra = (t_end - last > 1e-9 * s).then_some(t_end);
+    (0..=n).map(move |k| k as f64 * s).chain(extra)
 }
 
 /// Runs `backend` from 0 to T, calling `sink(t, values)` at every sample time with every neuron's
@@ -75,10 +79,8 @@ pub fn simulate<B: Backend + ?Sized>(
     let mut y = backend.initial_state();
     let mut values = vec![0.0; backend.n_neurons()];
     let mut stepper = Stepper::new(opts.method, y.len());
-    let rows = sample_count(opts);
     let mut t_prev = 0.0;
-    for k in 0..rows {
-        let t = k as f64 * opts.sample;
+    for (k, t) in sample_times(opts).enumerate() {
         if k > 0 {
             stepper.advance(backend, &mut y, t_prev, t, opts.dt).map_err(|e| match e {
                 SolveError::NonFinite { index, t } => {

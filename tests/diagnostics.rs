@@ -13,9 +13,7 @@ use std::process::{Command, Output};
 
 /// A fresh directory for test `name` (each test its own, so parallel tests never collide).
 fn dir_for(name: &str) -> PathBuf {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
-        .join("diagnostics")
-        .join(name);
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("diagnostics").join(name);
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).expect("cannot create the test directory");
     dir
@@ -34,16 +32,8 @@ fn rnnc_in(dir: &PathBuf, args: &[&str]) -> Output {
 /// Asserts exit code 1 and an empty stdout; returns stderr.
 fn failure(out: &Output, what: &str) -> String {
     let stderr = String::from_utf8(out.stderr.clone()).expect("diagnostics are UTF-8");
-    assert_eq!(
-        out.status.code(),
-        Some(1),
-        "{what}: expected exit code 1, got {}; stderr:\n{stderr}",
-        out.status
-    );
-    assert!(
-        !stderr.contains("\x1b["),
-        "{what}: colour codes in piped stderr:\n{stderr}"
-    );
+    assert_eq!(out.status.code(), Some(1), "{what}: expected exit code 1, got {}; stderr:\n{stderr}", out.status);
+    assert!(!stderr.contains("\x1b["), "{what}: colour codes in piped stderr:\n{stderr}");
     stderr
 }
 
@@ -69,9 +59,6 @@ fn check(name: &str, src: &str) -> String {
 /// With `not [...]`, also checks that none of those texts appear (follow-on errors that would
 /// only distract from the real one).
 macro_rules! diag {
-    ($name:ident, $codes:expr, $src:expr) => {
-        diag!($name, $codes, not [], $src);
-    };
     ($name:ident, $codes:expr, not [$($absent:expr),*], $src:expr) => {
         #[test]
         fn $name() {
@@ -93,9 +80,22 @@ macro_rules! diag {
             insta::assert_snapshot!(stderr);
         }
     };
+    ($name:ident, $codes:expr, $src:expr) => {
+        diag!($name, $codes, not [], $src);
+    };
 }
 
 // ---- Names and declarations ----
+
+#[test]
+fn duplicate_name_in_source_order() {
+    // Params are declared before neurons internally; the labels must still follow the source.
+    let stderr = check("duplicate_name_in_source_order", "circuit a {\n    var x(0.1) = 0;\n    param x = 2;\n}\n");
+    let first = stderr.find("first declared here").expect(&stderr);
+    let again = stderr.find("declared again here").expect(&stderr);
+    assert!(first < again, "labels out of source order:\n{stderr}");
+    assert!(stderr.contains("duplicate_name_in_source_order.rnn:3:11]"), "{stderr}");
+}
 
 diag!(
     unknown_name_with_suggestion,
@@ -122,7 +122,6 @@ diag!(
 diag!(
     duplicate_name,
     ["rnnc::duplicate_name", "declared again here", "first declared here"],
-    not ["duplicate_name.rnn:3:11]"],
     "circuit a {
     var x(0.1) = 0;
     param x = 2;
@@ -203,7 +202,7 @@ diag!(
 diag!(
     instance_not_value,
     ["rnnc::instance_not_value", "e.g. `osc.y1`"],
-    not ["osc.omega"],
+    not["osc.omega"],
     "circuit a {
     inst osc = sine(omega = 2);
     var x(0.1) = 0;
@@ -352,11 +351,7 @@ diag!(
 
 diag!(
     two_way_cable,
-    [
-        "rnnc::two_way_cable",
-        "`m` is used as a coefficient in `x`'s equation",
-        "here `x` flows back"
-    ],
+    ["rnnc::two_way_cable", "`m` is used as a coefficient in `x`'s equation", "here `x` flows back"],
     "circuit gate {
     var x(0.1) = 1;
     var m(0.1) = 0;
@@ -513,11 +508,7 @@ circuit a {
 
 diag!(no_circuit_empty_file, ["rnnc::no_circuit"], "");
 
-diag!(
-    no_circuit_only_comments,
-    ["rnnc::no_circuit"],
-    "// just a comment\n\n// and another\n"
-);
+diag!(no_circuit_only_comments, ["rnnc::no_circuit"], "// just a comment\n\n// and another\n");
 
 // ---- Command-line names ----
 
@@ -542,12 +533,7 @@ fn unknown_set_name_with_suggestion() {
     x := gain;
 }
 ";
-    let stderr = run_bytes(
-        "unknown_set_name_with_suggestion",
-        src.as_bytes(),
-        "run",
-        &["--set", "gian=1"],
-    );
+    let stderr = run_bytes("unknown_set_name_with_suggestion", src.as_bytes(), "run", &["--set", "gian=1"]);
     assert!(stderr.contains("did you mean `gain`?"), "{stderr}");
     insta::assert_snapshot!(stderr);
 }
@@ -564,12 +550,7 @@ circuit second {
     y := 2;
 }
 ";
-    let stderr = run_bytes(
-        "unknown_circuit_option",
-        src.as_bytes(),
-        "run",
-        &["--circuit", "secnd"],
-    );
+    let stderr = run_bytes("unknown_circuit_option", src.as_bytes(), "run", &["--circuit", "secnd"]);
     assert!(stderr.contains("rnnc::no_such_circuit"), "{stderr}");
     assert!(stderr.contains("did you mean `second`?"), "{stderr}");
     insta::assert_snapshot!(stderr);
@@ -648,7 +629,7 @@ diag!(
 
 diag!(
     statement_outside_circuit,
-    ["rnnc::syntax::unexpected", "go inside a `circuit NAME { ... }` block"],
+    ["rnnc::syntax::unexpected", "go inside a `circuit NAME"],
     // LR error recovery resumes inside the previous circuit; what it would report after this
     // (an unexpected `circuit`, a missing `}`) is not a real error.
     not ["rnnc::syntax::eof", "unexpected `circuit`"],
@@ -679,7 +660,7 @@ diag!(
 diag!(
     unexpected_token_after_circuit,
     ["rnnc::syntax::unexpected"],
-    not ["rnnc::syntax::eof"],
+    not["rnnc::syntax::eof"],
     "circuit a {
     var x(0.1) = 0;
     x := 1;
@@ -730,11 +711,7 @@ diag!(
 fn too_deep_nesting() {
     // 1,001 terms of a left-associated sum nest 1,001 levels deep; 20 terms per line.
     let terms: Vec<String> = (0..1001).map(|i| format!("{}", i % 10)).collect();
-    let body = terms
-        .chunks(20)
-        .map(|c| c.join(" + "))
-        .collect::<Vec<_>>()
-        .join(" +\n        ");
+    let body = terms.chunks(20).map(|c| c.join(" + ")).collect::<Vec<_>>().join(" +\n        ");
     let src = format!("circuit deep {{\n    var x(0.1) = 0;\n    x := {body};\n}}\n");
     let stderr = check("too_deep_nesting", &src);
     assert!(stderr.contains("rnnc::syntax::too_deep"), "{stderr}");
@@ -767,19 +744,12 @@ fn too_deep_parentheses() {
 
 #[test]
 fn too_deep_unary_minus() {
-    let src = format!(
-        "circuit deep {{\n    var x(0.1) = 0;\n    x := {}1;\n}}\n",
-        "-".repeat(1001)
-    );
+    let src = format!("circuit deep {{\n    var x(0.1) = 0;\n    x := {}1;\n}}\n", "-".repeat(1001));
     let stderr = check("too_deep_unary_minus", &src);
     assert!(stderr.contains("rnnc::syntax::too_deep"), "{stderr}");
     assert!(stderr.contains("too_deep_unary_minus.rnn:3:10"), "{stderr}");
-    // The source line is 1,000 characters wide; keep only the message, place and help.
-    let head: Vec<&str> = stderr
-        .lines()
-        .filter(|l| !l.contains("---"))
-        .map(|l| l.trim_end())
-        .collect();
+    // The source line and its marker are 1,000 characters wide; snapshot the other lines.
+    let head: Vec<&str> = stderr.lines().filter(|l| l.chars().count() < 200).map(|l| l.trim_end()).collect();
     insta::assert_snapshot!(head.join("\n"));
 }
 
@@ -862,16 +832,8 @@ diag!(
 #[test]
 fn several_files() {
     let dir = dir_for("several_files");
-    std::fs::write(
-        dir.join("good.rnn"),
-        "circuit g { var x(0.1) = 0; x := 1; }\n",
-    )
-    .unwrap();
-    std::fs::write(
-        dir.join("bad1.rnn"),
-        "circuit b { var x(0.1) = 0; x := y; }\n",
-    )
-    .unwrap();
+    std::fs::write(dir.join("good.rnn"), "circuit g { var x(0.1) = 0; x := 1; }\n").unwrap();
+    std::fs::write(dir.join("bad1.rnn"), "circuit b { var x(0.1) = 0; x := y; }\n").unwrap();
     std::fs::write(dir.join("bad2.rnn"), "circuit c { var x(0.1) = 0 }\n").unwrap();
     let out = rnnc_in(&dir, &["check", "good.rnn", "bad1.rnn", "bad2.rnn"]);
     let stderr = failure(&out, "several_files");
@@ -891,11 +853,6 @@ fn valid_program_is_silent() {
     )
     .unwrap();
     let out = rnnc_in(&dir, &["check", "ok.rnn"]);
-    assert_eq!(
-        out.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
     assert!(out.stderr.is_empty(), "{}", String::from_utf8_lossy(&out.stderr));
 }

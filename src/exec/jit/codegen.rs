@@ -1,0 +1,230 @@
+//! Phase 2 of the JIT: each planned chunk as one cranelift function
+//! `fn(values: *mut f64, params: *const f64, out: *mut f64)`.
+
+use super::JitError;
+use super::plan::{Inst, Plan};
+use crate::ir::Func;
+use cranelift_codegen::Context;
+use cranelift_codegen::ir::condcodes::FloatCC;
+use cranelift_codegen::ir::{AbiParam, FuncRef, InstBuilder, MemFlags, UserFuncName, Value, types};
+use cranelift_codegen::settings::{self, Configurable};
+use cranelift_frontend::{FunctionBuilder, FunctionBuilderContext};
+use cranelift_jit::{JITBuilder, JITModule};
+use cranelift_module::{FuncId, Linkage, Module, default_libcall_names};
+
+/// A compiled chunk. Calling it is sound when `values`, `params` and `out` point to at least
+/// [`Plan::values_len`], [`Plan::params_len`] and [`Plan::out_len`] f64s (the code reads and
+/// writes only inside those; `params` is only read) and no other reference to them is in use.
+pub(crate) type ChunkFn = unsafe extern "C" fn(values: *mut f64, params: *const f64, out: *mut f64);
+
+// The builtins that are calls: each applies exactly the function the interpreter applies.
+extern "C" fn rnnc_tanh(x: f64) -> f64 {
+    Func::Tanh.apply([x, 0.0, 0.0])
+}
+extern "C" fn rnnc_sigmoid(x: f64) -> f64 {
+    Func::Sigmoid.apply([x, 0.0, 0.0])
+}
+extern "C" fn rnnc_exp(x: f64) -> f64 {
+    Func::Exp.apply([x, 0.0, 0.0])
+}
+extern "C" fn rnnc_sin(x: f64) -> f64 {
+    Func::Sin.apply([x, 0.0, 0.0])
+}
+extern "C" fn rnnc_cos(x: f64) -> f64 {
+    Func::Cos.apply([x, 0.0, 0.0])
+}
+
+/// The builtins compiled as calls, with their symbol names and helpers.
+const CALLED: [(Func, &str, extern "C" fn(f64) -> f64); 5] = [
+    (Func::Tanh, "rnnc_tanh", rnnc_tanh),
+    (Func::Sigmoid, "rnnc_sigmoid", rnnc_sigmoid),
+    (Func::Exp, "rnnc_exp", rnnc_exp),
+    (Func::Sin, "rnnc_sin", rnnc_sin),
+    (Func::Cos, "rnnc_cos", rnnc_cos),
+];
+
+/// A module holding the compiled chunks of a plan.
+pub(crate) struct Compiled {
+    /// Owns the code: every pointer in `dead` and `out` is valid while it lives.
+    pub module: JITModule,
+    /// The dead-neuron chunks, in order.
+    pub dead: Vec<ChunkFn>,
+    /// The right-hand-side chunks, in order.
+    pub out: Vec<ChunkFn>,
+}
+
+/// A JIT module for the host, optimising for speed, with the helpers registered.
+fn new_module() -> Result<JITModule, JitError> {
+    let mut flags = settings::builder();
+    let set = |f: &mut settings::Builder, k: &str, v: &str| f.set(k, v).map_err(|e| JitError::Isa(format!("{k}={v}: {e}")));
+    set(&mut flags, "opt_level", "speed")?;
+    // Required by cranelift-jit: absolute relocations, calls that may be far away.
+    set(&mut flags, "use_colocated_libcalls", "false")?;
+    set(&mut flags, "is_pic", "false")?;
+    set(&mut flags, "enable_verifier", if cfg!(debug_assertions) { "true" } else { "false" })?;
+    let isa = cranelift_native::builder()
+        .map_err(|e| JitError::Isa(e.to_string()))?
+        .finish(settings::Flags::new(flags))
+        .map_err(|e| JitError::Isa(e.to_string()))?;
+    let mut builder = JITBuilder::with_isa(isa, default_libcall_names());
+    for (_, name, f) in CALLED {
+        builder.symbol(name, f as *const u8);
+    }
+    Ok(JITModule::new(builder))
+}
+
+/// Compiles every chunk of `plan`.
+pub(crate) fn compile(plan: &Plan) -> Result<Compiled, JitError> {
+    let mut module = new_module()?;
+    let result = compile_into(&mut module, plan);
+    match result {
+        Ok((dead, out)) => Ok(Compiled { module, dead, out }),
+        Err(e) => {
+            // SAFETY: no pointer into the module has been handed out.
+            unsafe { module.free_memory() };
+            Err(e)
+        }
+    }
+}
+
+fn compile_into(module: &mut JITModule, plan: &Plan) -> Result<(Vec<ChunkFn>, Vec<ChunkFn>), JitError> {
+    let mut unary = module.make_signature();
+    unary.params.push(AbiParam::new(types::F64));
+    unary.returns.push(AbiParam::new(types::F64));
+    let mut helpers = Vec::new();
+    for (f, name, _) in CALLED {
+        helpers.push((f, module.declare_function(name, Linkage::Import, &unary)?));
+    }
+    let mut ctx = module.make_context();
+    let mut fctx = FunctionBuilderContext::new();
+    let mut ids = (Vec::new(), Vec::new());
+    for chunk in &plan.dead {
+        ids.0.push(define(module, &mut ctx, &mut fctx, &helpers, chunk)?);
+    }
+    for chunk in &plan.out {
+        ids.1.push(define(module, &mut ctx, &mut fctx, &helpers, chunk)?);
+    }
+    module.finalize_definitions()?;
+    let ptr = |id: &FuncId| {
+        let code = module.get_finalized_function(*id);
+        // SAFETY: `code` is a finalized function defined by `define` with the signature
+        // (ptr, ptr, ptr) -> () in the ISA's default calling convention, which on the host is the
+        // C convention; it stays valid while `module` lives (see `ChunkFn` for calling it).
+        unsafe { std::mem::transmute::<*const u8, ChunkFn>(code) }
+    };
+    Ok((ids.0.iter().map(ptr).collect(), ids.1.iter().map(ptr).collect()))
+}
+
+/// Defines one chunk as a function.
+fn define(
+    module: &mut JITModule,
+    ctx: &mut Context,
+    fctx: &mut FunctionBuilderContext,
+    helpers: &[(Func, FuncId)],
+    chunk: &[Inst],
+) -> Result<FuncId, JitError> {
+    let ptr = module.target_config().pointer_type();
+    let mut sig = module.make_signature();
+    for _ in 0..3 {
+        sig.params.push(AbiParam::new(ptr));
+    }
+    let id = module.declare_anonymous_function(&sig)?;
+    ctx.func.signature = sig;
+    ctx.func.name = UserFuncName::user(0, id.as_u32());
+    {
+        let mut b = FunctionBuilder::new(&mut ctx.func, fctx);
+        let block = b.create_block();
+        b.append_block_params_for_function_params(block);
+        b.switch_to_block(block);
+        b.seal_block(block);
+        let (values, params, out) = {
+            let p = b.block_params(block);
+            (p[0], p[1], p[2])
+        };
+        // In bounds and aligned by the plan's checks; never trapping.
+        let mem = MemFlags::trusted();
+        let mut refs: Vec<(Func, FuncRef)> = Vec::new();
+        let mut vals: Vec<Value> = Vec::with_capacity(chunk.len());
+        for inst in chunk {
+            let v = |l: u32| vals[l as usize];
+            let value = match *inst {
+                Inst::Const(c) => b.ins().f64const(c),
+                Inst::Load(k) => b.ins().load(types::F64, mem, values, offset(k)),
+                Inst::Param(k) => b.ins().load(types::F64, mem.with_readonly(), params, offset(k)),
+                Inst::Neg(x) => b.ins().fneg(v(x)),
+                Inst::Add(x, y) => b.ins().fadd(v(x), v(y)),
+                Inst::Sub(x, y) => b.ins().fsub(v(x), v(y)),
+                Inst::Mul(x, y) => b.ins().fmul(v(x), v(y)),
+                Inst::Div(x, y) => b.ins().fdiv(v(x), v(y)),
+                Inst::Call(f, args) => {
+                    let [x, y, z] = args;
+                    match f {
+                        Func::Abs => b.ins().fabs(v(x)),
+                        Func::Step => {
+                            let zero = b.ins().f64const(0.0);
+                            let one = b.ins().f64const(1.0);
+                            let ge = b.ins().fcmp(FloatCC::GreaterThanOrEqual, v(x), zero);
+                            b.ins().select(ge, one, zero)
+                        }
+                        Func::Min => min(&mut b, v(x), v(y)),
+                        Func::Max => max(&mut b, v(x), v(y)),
+                        Func::Clamp => {
+                            let m = max(&mut b, v(x), v(y));
+                            min(&mut b, m, v(z))
+                        }
+                        Func::Tanh | Func::Sigmoid | Func::Exp | Func::Sin | Func::Cos => {
+                            let r = match refs.iter().find(|(g, _)| *g == f) {
+                                Some(&(_, r)) => r,
+                                None => {
+                                    let (_, fid) = helpers.iter().find(|(g, _)| *g == f).expect("every called builtin has a helper");
+                                    let r = module.declare_func_in_func(*fid, b.func);
+                                    refs.push((f, r));
+                                    r
+                                }
+                            };
+                            let call = b.ins().call(r, &[v(x)]);
+                            b.inst_results(call)[0]
+                        }
+                    }
+                }
+                Inst::Store(k, x) => {
+                    b.ins().store(mem, v(x), values, offset(k));
+                    v(x)
+                }
+                Inst::Out(k, x) => {
+                    b.ins().store(mem, v(x), out, offset(k));
+                    v(x)
+                }
+            };
+            vals.push(value);
+        }
+        b.ins().return_(&[]);
+        b.finalize(module.target_config());
+    }
+    let r = module.define_function(id, ctx);
+    module.clear_context(ctx);
+    r?;
+    Ok(id)
+}
+
+/// Byte offset of f64 slot `k` (the plan keeps `8 * k` within i32).
+fn offset(k: u32) -> i32 {
+    (k as i32) * 8
+}
+
+/// Rust's `f64::min` as x86-64 computes it: `b` if `a` is NaN, else `b < a ? b : a` (so the
+/// non-NaN operand wins, and of two equal values, zeros of either sign included, `a`).
+fn min(b: &mut FunctionBuilder, x: Value, y: Value) -> Value {
+    let lt = b.ins().fcmp(FloatCC::LessThan, y, x);
+    let m = b.ins().select(lt, y, x);
+    let nan = b.ins().fcmp(FloatCC::Unordered, x, x);
+    b.ins().select(nan, y, m)
+}
+
+/// Rust's `f64::max` likewise: `b` if `a` is NaN, else `b > a ? b : a`.
+fn max(b: &mut FunctionBuilder, x: Value, y: Value) -> Value {
+    let gt = b.ins().fcmp(FloatCC::GreaterThan, y, x);
+    let m = b.ins().select(gt, y, x);
+    let nan = b.ins().fcmp(FloatCC::Unordered, x, x);
+    b.ins().select(nan, y, m)
+}
