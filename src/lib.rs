@@ -4,14 +4,13 @@
 //! the flat [`ir`]) → [`exec`] (evaluating the IR) → [`solve`] (integrators) → consumers such as
 //! [`cli`]. See docs/architecture.md for the map.
 
-
 pub mod cli;
 pub mod diag;
 pub mod exec;
 pub mod ir;
 pub mod sema;
-pub mod solve;
 pub mod sim;
+pub mod solve;
 pub mod source;
 pub mod stdlib;
 pub mod syntax;

@@ -2,7 +2,7 @@
 //! neuron's values to a sink at each sample time.
 
 use crate::exec::Backend;
-use crate::ir::Circuit;
+use crate::ir::{Circuit, format_number};
 use crate::solve::{Method, SolveError, Stats, Stepper};
 
 /// How to run a simulation.
@@ -22,14 +22,14 @@ pub struct SimOptions {
 #[derive(Debug, thiserror::Error)]
 pub enum SimError {
     /// A neuron's value became NaN or infinite.
-    #[error("neuron `{neuron}` diverged (became {value}) at t = {t}")]
+    #[error("neuron `{neuron}` diverged (became {what}) at t = {t}")]
     Diverged {
         /// The neuron.
         neuron: String,
         /// The time.
         t: f64,
-        /// Its value.
-        value: f64,
+        /// `inf`, `-inf` or `NaN`.
+        what: String,
     },
     /// The adaptive method could not make progress.
     #[error("the step size fell to {h:e} at t = {t}; the circuit may be stiff or singular here")]
@@ -83,16 +83,20 @@ pub fn simulate<B: Backend + ?Sized>(
     for (k, t) in sample_times(opts).enumerate() {
         if k > 0 {
             stepper.advance(backend, &mut y, t_prev, t, opts.dt).map_err(|e| match e {
-                SolveError::NonFinite { index, t } => {
+                SolveError::NonFinite { index, t, value } => {
                     let n = backend.state_neurons()[index];
-                    SimError::Diverged { neuron: circuit.neurons[n].name.clone(), t, value: y[index] }
+                    SimError::Diverged { neuron: circuit.neurons[n].name.clone(), t, what: format_number(value) }
                 }
                 SolveError::StepTooSmall { t, h } => SimError::StepTooSmall { t, h },
             })?;
         }
         backend.observe(t, &y, &mut values);
         if let Some(i) = values.iter().position(|v| !v.is_finite()) {
-            return Err(SimError::Diverged { neuron: circuit.neurons[i].name.clone(), t, value: values[i] });
+            return Err(SimError::Diverged {
+                neuron: circuit.neurons[i].name.clone(),
+                t,
+                what: format_number(values[i]),
+            });
         }
         sink(t, &values)?;
         t_prev = t;

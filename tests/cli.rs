@@ -226,10 +226,14 @@ fn sample_thins_the_rows() {
         let (a, b) = (&thin.rows[k], &full.rows[100 * k]);
         assert_eq!(a[1..], b[1..], "row {k}: {a:?} vs {b:?}");
     }
-    // An S that does not divide T: 0, 0.3, 0.6, 0.9 for T = 1.
+    // An S that does not divide T: 0, 0.3, 0.6, 0.9 and a final row at T = 1 itself
+    // (docs/language.md), which continues the same solution.
     let odd = Csv::parse(&stdout(&rnnc(&["run", f, "--duration", "1", "--sample", "0.3"])));
-    assert_eq!(odd.rows.len(), 4);
+    assert_eq!(odd.rows.len(), 5);
     assert!((odd.t()[3] - 0.9).abs() < 1e-12);
+    assert_eq!(odd.t()[4], 1.0);
+    let y1 = odd.col("y1");
+    assert!((y1[4] - 10f64.sin()).abs() < 1e-8, "y1(1) = {}", y1[4]);
     // T = 0: the initial row only.
     let zero = Csv::parse(&stdout(&rnnc(&["run", f, "--duration", "0"])));
     assert_eq!(zero.rows, [[0.0, 0.0, 1.0]]);
@@ -360,9 +364,6 @@ fn graph_draws_a_cable_dashed() {
 }
 
 #[test]
-#[ignore = "bug: src/ir/dot.rs draws `x := (1.0 + 0.5 * m) * y` with y as the dashed cable and m \
-            as the wire (it takes the first neuron of a non-simple term as the wire); the design \
-            says m modulates the wire from y"]
 fn graph_cable_comes_from_the_modulating_neuron() {
     let dot = graph(CABLE, &[]);
     let (m, y) = (node_of(&dot, "m"), node_of(&dot, "y"));
@@ -372,8 +373,6 @@ fn graph_cable_comes_from_the_modulating_neuron() {
 }
 
 #[test]
-#[ignore = "bug: src/ir/dot.rs writes node labels as \"y1\\\\n(0.1) = 0.0\" (the backslash is \
-            escaped twice), which Graphviz renders as a literal `\\n` instead of a line break"]
 fn graph_labels_break_lines_with_a_single_backslash_n() {
     let dot = graph(SIN, &[]);
     for (_, label) in nodes(&dot) {

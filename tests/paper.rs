@@ -145,7 +145,10 @@ fn sin_euler_with_dt_eps_is_the_exact_recurrence() {
                 y[0],
                 y[1]
             );
-            y = [1.0 * y[0] + 1.0 * y[1], -1.0 * y[0] + 1.0 * y[1]];
+            // Exactly the circuit's operations, `-1.0 * y1` included.
+            #[allow(clippy::neg_multiply)]
+            let next = [1.0 * y[0] + 1.0 * y[1], -1.0 * y[0] + 1.0 * y[1]];
+            y = next;
         }
         // Power: the amplitude grows by sqrt(2) per step, (1+i)^k, unlike the continuous sine.
         let last = y1[n - 1].hypot(y2[n - 1]);

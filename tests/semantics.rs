@@ -465,12 +465,12 @@ circuit dl {
     // comparison above tells an exact copy from it.
     let mut naive = [0.0f64; 3];
     let mut differs = false;
-    for k in 0..n - 1 {
-        let rhs = [v[k], naive[0], naive[1]];
-        for i in 0..3 {
-            naive[i] += rhs[i] - naive[i];
+    for &vk in &v[..n - 1] {
+        let rhs = [vk, naive[0], naive[1]];
+        for (d, r) in naive.iter_mut().zip(rhs) {
+            *d += r - *d;
         }
-        differs |= naive[0] != v[k];
+        differs |= naive[0] != vk;
     }
     assert!(differs, "the input sequence does not exercise rounding");
 }
@@ -523,8 +523,6 @@ fn divergence_names_the_neuron_and_the_time() {
 }
 
 #[test]
-#[ignore = "bug: dopri5 divergence message reports the last finite state (`became 1.5698e308` \
-            printed with 309 digits) instead of inf/NaN; see src/sim.rs SimError::Diverged value"]
 fn divergence_reports_a_non_finite_value() {
     // The contract says the run stops on a non-finite value; the message should say which.
     let src = "circuit d {\n  var boom(0.1) = 1;\n  boom := 100 * boom;\n}\n";

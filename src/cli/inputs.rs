@@ -14,7 +14,9 @@ fn unknown_input(circuit: &Circuit, name: &str, what: &str) -> Diag {
     let help = match suggest(name, inputs.iter().map(String::as_str)) {
         Some(s) => format!("did you mean `{s}`?"),
         None if inputs.is_empty() => "this circuit has no input ports (`input NAME;`)".to_string(),
-        None => format!("its input ports are {}", inputs.iter().map(|i| format!("`{i}`")).collect::<Vec<_>>().join(", ")),
+        None => {
+            format!("its input ports are {}", inputs.iter().map(|i| format!("`{i}`")).collect::<Vec<_>>().join(", "))
+        }
     };
     Diag::error("rnnc::unknown_input", format!("{what} `{name}` is not an input port of circuit `{}`", circuit.name))
         .help(help)
@@ -74,17 +76,29 @@ fn read_series(circuit: &Circuit, ids: &[usize], path: &Path, report: &mut Repor
     let header = match records.next() {
         Some(Ok(h)) => h,
         Some(Err(e)) => {
-            report.diags.push(err(line_span(e.position()), format!("cannot read the CSV header: {e}"), "the first line must be `t,NAME,...`"));
+            report.diags.push(err(
+                line_span(e.position()),
+                format!("cannot read the CSV header: {e}"),
+                "the first line must be `t,NAME,...`",
+            ));
             return None;
         }
         None => {
-            report.diags.push(err(Span::new(file, 0, 0), "the inputs file is empty".into(), "the first line must be `t,NAME,...`"));
+            report.diags.push(err(
+                Span::new(file, 0, 0),
+                "the inputs file is empty".into(),
+                "the first line must be `t,NAME,...`",
+            ));
             return None;
         }
     };
     let hspan = line_span(header.position());
     if header.get(0) != Some("t") {
-        report.diags.push(err(hspan, "the first column of the inputs file must be `t`".into(), "write the header as `t,NAME,...`"));
+        report.diags.push(err(
+            hspan,
+            "the first column of the inputs file must be `t`".into(),
+            "write the header as `t,NAME,...`",
+        ));
         return None;
     }
     let mut column = vec![None; ids.len()];
@@ -107,13 +121,21 @@ fn read_series(circuit: &Circuit, ids: &[usize], path: &Path, report: &mut Repor
         let rec = match rec {
             Ok(r) => r,
             Err(e) => {
-                report.diags.push(err(line_span(e.position()), format!("bad CSV row: {e}"), "every row needs as many fields as the header"));
+                report.diags.push(err(
+                    line_span(e.position()),
+                    format!("bad CSV row: {e}"),
+                    "every row needs as many fields as the header",
+                ));
                 return None;
             }
         };
         let span = line_span(rec.position());
         if rec.len() != width {
-            report.diags.push(err(span, format!("this row has {} fields but the header has {width}", rec.len()), "give every row a value for every column"));
+            report.diags.push(err(
+                span,
+                format!("this row has {} fields but the header has {width}", rec.len()),
+                "give every row a value for every column",
+            ));
             return None;
         }
         let mut row = Vec::with_capacity(width);
@@ -121,13 +143,21 @@ fn read_series(circuit: &Circuit, ids: &[usize], path: &Path, report: &mut Repor
             match field.parse::<f64>() {
                 Ok(v) if v.is_finite() => row.push(v),
                 _ => {
-                    report.diags.push(err(span, format!("`{field}` is not a finite number"), "fields must be numbers like 0.5 or 1e-3"));
+                    report.diags.push(err(
+                        span,
+                        format!("`{field}` is not a finite number"),
+                        "fields must be numbers like 0.5 or 1e-3",
+                    ));
                     return None;
                 }
             }
         }
         if times.last().is_some_and(|&last| row[0] <= last) {
-            report.diags.push(err(span, format!("time {} does not come after the previous row's", row[0]), "rows must be in strictly increasing time"));
+            report.diags.push(err(
+                span,
+                format!("time {} does not come after the previous row's", row[0]),
+                "rows must be in strictly increasing time",
+            ));
             return None;
         }
         times.push(row[0]);

@@ -40,8 +40,11 @@ pub fn run(args: &RunArgs, report: &mut Report) -> bool {
     let sample = args.sample.unwrap_or(args.dt);
     if args.duration / args.dt.min(sample) > MAX_STEPS {
         report.diags.push(
-            Diag::error("rnnc::too_long", format!("--duration {} with --dt {} asks for more than 1e11 steps", args.duration, args.dt))
-                .help("shorten --duration or enlarge --dt"),
+            Diag::error(
+                "rnnc::too_long",
+                format!("--duration {} with --dt {} asks for more than 1e11 steps", args.duration, args.dt),
+            )
+            .help("shorten --duration or enlarge --dt"),
         );
         return false;
     }
@@ -58,8 +61,11 @@ pub fn run(args: &RunArgs, report: &mut Report) -> bool {
         Ok(o) => o,
         Err(e) => {
             report.diags.push(
-                Diag::error("rnnc::io", format!("cannot write `{}`: {e}", args.out.as_deref().unwrap_or("-".as_ref()).display()))
-                    .help("check that the directory exists and is writable"),
+                Diag::error(
+                    "rnnc::io",
+                    format!("cannot write `{}`: {e}", args.out.as_deref().unwrap_or("-".as_ref()).display()),
+                )
+                .help("check that the directory exists and is writable"),
             );
             return false;
         }

@@ -33,44 +33,52 @@ fn terms(c: &Circuit, rhs: ExprId, target: NeuronId) -> Vec<Term> {
 }
 
 fn term(c: &Circuit, e: ExprId, negated: bool, target: NeuronId) -> Term {
-    let mut factors = Vec::new();
+    // Flatten the product; a factor that is a bare neuron can carry the wire, any other factor
+    // that reads neurons (`1.0 + 0.5 * m`) is a cable on it.
+    let mut bare = Vec::new();
+    let mut complex = Vec::new();
     let mut stack = vec![e];
-    let mut simple = true;
     while let Some(x) = stack.pop() {
         match c.exprs.get(x) {
             Expr::Mul(a, b) => {
                 stack.push(b);
                 stack.push(a);
             }
-            Expr::Neuron(n) => factors.push(n),
-            Expr::Const(_) | Expr::Param(_) | Expr::Neg(_) => {}
-            _ => simple = false,
+            Expr::Neg(a) => stack.push(a),
+            Expr::Neuron(n) => bare.push(n),
+            Expr::Const(_) | Expr::Param(_) => {}
+            _ => complex.push(x),
         }
     }
-    let sign = if negated { "-" } else { "" };
-    if !simple {
-        // A non-linear term: draw a wire from each neuron it reads, labelled with the term.
-        let ns = c.exprs.neurons_in(e);
-        let label = format!("{sign}{}", c.expr_to_string(e));
-        return Term { weight: label, wire: ns.first().copied(), cables: ns.into_iter().skip(1).collect() };
+    let weight = format!("{}{}", if negated { "-" } else { "" }, c.expr_to_string(e));
+    // The wire is the target itself when it feeds back, else the first bare neuron.
+    let wire_pos = bare.iter().position(|&n| n == target).unwrap_or(0);
+    let wire = bare.get(wire_pos).copied();
+    let mut cables: Vec<NeuronId> = bare.iter().enumerate().filter(|(i, _)| *i != wire_pos).map(|(_, &n)| n).collect();
+    for x in complex {
+        cables.extend(c.exprs.neurons_in(x));
     }
-    // The wire is the factor nearest the target (the target itself, else the first); the rest are cables.
-    let wire_pos = factors.iter().position(|&n| n == target).unwrap_or(0);
-    let wire = factors.get(wire_pos).copied();
-    let cables: Vec<NeuronId> = factors.iter().enumerate().filter(|(i, _)| *i != wire_pos).map(|(_, &n)| n).collect();
-    let weight = format!("{sign}{}", c.expr_to_string(e));
-    Term { weight, wire, cables }
+    match wire {
+        Some(w) => Term { weight, wire: Some(w), cables },
+        // No bare neuron (`tanh(x)`, `(a + b) * 2`): a wire from the first neuron read.
+        None => {
+            let mut cables = cables.into_iter();
+            Term { weight, wire: cables.next(), cables: cables.collect() }
+        }
+    }
 }
 
+/// A DOT string literal; labels use DOT's own `\n` escape for line breaks, so only quotes are escaped.
 fn quote(s: &str) -> String {
-    format!("\"{}\"", s.replace('\\', "\\\\").replace('"', "\\\""))
+    format!("\"{}\"", s.replace('"', "\\\""))
 }
 
 /// The circuit as a DOT digraph.
 pub fn to_dot(c: &Circuit) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "digraph {} {{", quote(&c.name));
-    let _ = writeln!(s, "  rankdir=LR;\n  node [fontname=\"Helvetica\"];\n  edge [fontname=\"Helvetica\", fontsize=10];");
+    let _ =
+        writeln!(s, "  rankdir=LR;\n  node [fontname=\"Helvetica\"];\n  edge [fontname=\"Helvetica\", fontsize=10];");
     for (i, n) in c.neurons.iter().enumerate() {
         let eps = c.expr_to_string(n.eps);
         let init = c.expr_to_string(n.init);

@@ -52,6 +52,8 @@ pub(super) struct Elab<'l> {
     pub(super) two_way: Vec<bool>,
     /// Circuits being elaborated, outermost first, to catch recursion.
     stack: Vec<String>,
+    /// The same names as a set, so that the recursion check does not walk the stack.
+    on_stack: std::collections::HashSet<String>,
 }
 
 impl<'l> Elab<'l> {
@@ -65,6 +67,7 @@ impl<'l> Elab<'l> {
             param_values: Vec::new(),
             two_way: Vec::new(),
             stack: Vec::new(),
+            on_stack: std::collections::HashSet::new(),
         }
     }
 
@@ -86,6 +89,7 @@ impl<'l> Elab<'l> {
         let ast = &lib.asts[file];
         let c = &ast.circuits[circ];
         self.stack.push(c.name.name.clone());
+        self.on_stack.insert(c.name.name.clone());
         let scope_id = self.scopes.len();
         self.scopes.push(Scope { circuit: c.name.name.clone(), ..Default::default() });
         let mut two_way = false;
@@ -140,7 +144,11 @@ impl<'l> Elab<'l> {
                     let e = self.out.exprs.eval(eps_id, &[], &self.param_values);
                     let full = format!("{prefix}{}", name.name);
                     if !e.is_finite() || e < 0.0 {
-                        self.errors.push(CheckError::BadEps { name: full.clone(), value: e, span: ast.expr(*eps).span });
+                        self.errors.push(CheckError::BadEps {
+                            name: full.clone(),
+                            value: e,
+                            span: ast.expr(*eps).span,
+                        });
                     }
                     let init_id = self.constant_or_zero(ast, scope_id, *init, "initial value", name.span);
                     let id = self.new_neuron(ir::Neuron {
@@ -178,10 +186,21 @@ impl<'l> Elab<'l> {
                     if !self.declare_check(scope_id, name) {
                         continue;
                     }
-                    let child = match self.instance(ast, scope_id, circuit, inst_args, *span, &format!("{prefix}{}.", name.name)) {
+                    let child = match self.instance(
+                        ast,
+                        scope_id,
+                        circuit,
+                        inst_args,
+                        *span,
+                        &format!("{prefix}{}.", name.name),
+                    ) {
                         Some(child) => child,
                         None => {
-                            self.scopes.push(Scope { circuit: circuit.name.clone(), broken: true, ..Default::default() });
+                            self.scopes.push(Scope {
+                                circuit: circuit.name.clone(),
+                                broken: true,
+                                ..Default::default()
+                            });
                             self.scopes.len() - 1
                         }
                     };
@@ -231,7 +250,9 @@ impl<'l> Elab<'l> {
                 }
             }
         }
-        self.stack.pop();
+        if let Some(name) = self.stack.pop() {
+            self.on_stack.remove(&name);
+        }
         scope_id
     }
 
@@ -267,7 +288,8 @@ impl<'l> Elab<'l> {
         if let Some((_, other)) = self.scopes[scope].names.get(&name.name) {
             // Params are declared before everything else, so the one seen first need not be the
             // one written first: report them in source order.
-            let (first, second) = if other.start <= name.span.start { (*other, name.span) } else { (name.span, *other) };
+            let (first, second) =
+                if other.start <= name.span.start { (*other, name.span) } else { (name.span, *other) };
             self.errors.push(CheckError::DuplicateName { name: name.name.clone(), first, second });
             return false;
         }
@@ -298,7 +320,7 @@ impl<'l> Elab<'l> {
             });
             return None;
         };
-        if self.stack.contains(&circuit.name) {
+        if self.on_stack.contains(&circuit.name) {
             let start = self.stack.iter().position(|c| *c == circuit.name).unwrap_or(0);
             let mut chain: Vec<String> = self.stack[start..].to_vec();
             chain.push(circuit.name.clone());
@@ -318,7 +340,11 @@ impl<'l> Elab<'l> {
         let mut seen: HashMap<&str, Span> = HashMap::new();
         for a in inst_args {
             if let Some(first) = seen.get(a.name.name.as_str()) {
-                self.errors.push(CheckError::DuplicateArg { name: a.name.name.clone(), first: *first, second: a.name.span });
+                self.errors.push(CheckError::DuplicateArg {
+                    name: a.name.name.clone(),
+                    first: *first,
+                    second: a.name.span,
+                });
                 continue;
             }
             seen.insert(&a.name.name, a.name.span);
@@ -357,12 +383,20 @@ impl<'l> Elab<'l> {
         if target.parts.len() == 1 {
             return match entity {
                 Entity::Neuron(id) if self.scopes[scope].inputs.contains(&id) => {
-                    self.errors.push(CheckError::EquationForInput { name: first.name.clone(), span: target.span, decl });
+                    self.errors.push(CheckError::EquationForInput {
+                        name: first.name.clone(),
+                        span: target.span,
+                        decl,
+                    });
                     None
                 }
                 Entity::Neuron(id) => Some(id),
                 Entity::Param(_) => {
-                    self.errors.push(CheckError::EquationForParam { name: first.name.clone(), span: target.span, decl });
+                    self.errors.push(CheckError::EquationForParam {
+                        name: first.name.clone(),
+                        span: target.span,
+                        decl,
+                    });
                     None
                 }
                 Entity::Inst(child) => {
@@ -377,7 +411,8 @@ impl<'l> Elab<'l> {
         }
         let id = self.resolve(scope, target)?;
         let Entity::Neuron(id) = id else {
-            let inst = target.parts[..target.parts.len() - 1].iter().map(|p| p.name.as_str()).collect::<Vec<_>>().join(".");
+            let inst =
+                target.parts[..target.parts.len() - 1].iter().map(|p| p.name.as_str()).collect::<Vec<_>>().join(".");
             self.errors.push(CheckError::EquationForInstanceNeuron {
                 path: target.dotted(),
                 inst,
@@ -391,7 +426,8 @@ impl<'l> Elab<'l> {
         if self.scopes[owner].inputs.contains(&id) {
             Some(id)
         } else {
-            let inst = target.parts[..target.parts.len() - 1].iter().map(|p| p.name.as_str()).collect::<Vec<_>>().join(".");
+            let inst =
+                target.parts[..target.parts.len() - 1].iter().map(|p| p.name.as_str()).collect::<Vec<_>>().join(".");
             let inputs = self.scopes[owner]
                 .inputs
                 .iter()
@@ -400,7 +436,12 @@ impl<'l> Elab<'l> {
                     n.rsplit('.').next().unwrap_or(n).to_string()
                 })
                 .collect();
-            self.errors.push(CheckError::EquationForInstanceNeuron { path: target.dotted(), inst, span: target.span, inputs });
+            self.errors.push(CheckError::EquationForInstanceNeuron {
+                path: target.dotted(),
+                inst,
+                span: target.span,
+                inputs,
+            });
             None
         }
     }

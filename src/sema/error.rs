@@ -278,6 +278,16 @@ pub enum CheckError {
         /// Where.
         span: Span,
     },
+    /// A circuit that, with its instances expanded, is beyond what the checker elaborates.
+    #[error("circuit `{circuit}` is too large to elaborate: {reason}")]
+    TooLarge {
+        /// The circuit.
+        circuit: String,
+        /// Which limit it exceeds, and by how much.
+        reason: String,
+        /// Its name in its definition.
+        span: Span,
+    },
     /// `--set NAME=VALUE` with a name that is neither a param nor a neuron.
     #[error("--set {name}: the circuit has no param or neuron `{name}`")]
     UnknownSetName {
@@ -440,6 +450,9 @@ impl CheckError {
             UnknownAttr { span, .. } => Diag::error("rnnc::unknown_attr", msg)
                 .label(*span, "not an attribute")
                 .help("the only attribute is `@two_way`, which allows cables that feed back"),
+            TooLarge { span, .. } => Diag::error("rnnc::too_large", msg)
+                .label(*span, "this circuit")
+                .help("every `inst` is a full copy of its circuit, so circuits that each instantiate the one below several times grow exponentially; use fewer levels or fewer copies"),
             UnknownSetName { params, suggestion, .. } => Diag::error("rnnc::unknown_set", msg).help(match suggestion {
                 Some(s) => format!("did you mean `{s}`?"),
                 None => format!("its params are {}; a neuron's name sets its initial value", one_of(params)),

@@ -8,7 +8,19 @@ mod graph;
 mod library;
 
 pub use error::{CheckError, suggest};
-pub use library::Library;
+pub use library::{Expansion, Library};
+
+/// Limits on what one file may expand to, with every instance copied out, so that a small file
+/// (a chain of circuits that each instantiate the one below twice doubles at every level) cannot
+/// make the checker run for hours or exhaust memory. Real circuits stay far below them.
+pub mod limits {
+    /// Deepest nesting of instances.
+    pub const MAX_INSTANCE_DEPTH: u64 = 1000;
+    /// Statements and expression nodes of all circuits of a file, instances expanded.
+    pub const MAX_NODES: u64 = 2_000_000;
+    /// Bytes of the dotted names of all the params and neurons of a file, instances expanded.
+    pub const MAX_NAME_BYTES: u64 = 64 << 20;
+}
 
 use crate::diag::{Diag, has_errors};
 use crate::ir::{self, Override};
@@ -65,7 +77,17 @@ pub fn compile(map: &mut SourceMap, file: FileId, name: Option<&str>) -> Result<
         None => lib.main_circuits.last().cloned().unwrap_or_default(),
     };
     let mut result = None;
-    for c in &lib.main_circuits {
+    // Every circuit is elaborated on its own, so the work is the sum of their expanded sizes.
+    let sizes = lib.expansions(&lib.main_circuits);
+    let mut total = Expansion::default();
+    for (c, size) in lib.main_circuits.iter().zip(&sizes) {
+        total.nodes = total.nodes.saturating_add(size.nodes);
+        total.name_bytes = total.name_bytes.saturating_add(size.name_bytes);
+        if let Some(reason) = too_large(size, &total) {
+            let span = lib.lookup(c).map(|(f, i)| lib.asts[f].circuits[i].name.span).unwrap_or_default();
+            diags.push(CheckError::TooLarge { circuit: c.clone(), reason, span }.to_diag());
+            break;
+        }
         let (circuit, errors) = elaborate(&lib, c);
         diags.extend(errors);
         if *c == chosen {
@@ -75,6 +97,33 @@ pub fn compile(map: &mut SourceMap, file: FileId, name: Option<&str>) -> Result<
     match result {
         Some(circuit) if !has_errors(&diags) => Ok(circuit),
         _ => Err(dedup(diags)),
+    }
+}
+
+/// Why a circuit of expanded size `size`, bringing the file's running total to `total`, is not
+/// elaborated.
+fn too_large(size: &Expansion, total: &Expansion) -> Option<String> {
+    use limits::*;
+    if size.depth > MAX_INSTANCE_DEPTH {
+        Some(format!("its instances nest {} levels deep (the limit is {MAX_INSTANCE_DEPTH})", size.depth))
+    } else if size.nodes > MAX_NODES {
+        Some(format!(
+            "with its instances expanded it has {} statements and expression nodes (the limit is {MAX_NODES})",
+            size.nodes
+        ))
+    } else if size.name_bytes > MAX_NAME_BYTES {
+        Some(format!(
+            "with its instances expanded its dotted names take {} bytes (the limit is {MAX_NAME_BYTES})",
+            size.name_bytes
+        ))
+    } else if total.nodes > MAX_NODES || total.name_bytes > MAX_NAME_BYTES {
+        Some(format!(
+            "with the circuits above it, the file expands to more than {MAX_NODES} statements and expression \
+             nodes (or {MAX_NAME_BYTES} bytes of names), counting every instance; it and the circuits after it \
+             are not checked"
+        ))
+    } else {
+        None
     }
 }
 

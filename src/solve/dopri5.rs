@@ -96,14 +96,14 @@ impl Dopri5 {
         let mut t = t0;
         let mut after_reject = false;
         // First non-finite state of the latest rejected trial, reported if h then collapses.
-        let mut bad: Option<(usize, f64)> = None;
+        let mut bad: Option<(usize, f64, f64)> = None;
         loop {
             let rest = t1 - t;
             let last = rest <= h * STRETCH;
             let hs = if last { rest } else { h };
             if !last && hs < min_step(t) {
                 return Err(match bad {
-                    Some((index, t)) => SolveError::NonFinite { index, t },
+                    Some((index, t, value)) => SolveError::NonFinite { index, t, value },
                     None => SolveError::StepTooSmall { t, h: hs },
                 });
             }
@@ -139,7 +139,7 @@ impl Dopri5 {
                 let fac = SAFETY * err.powf(-0.2);
                 h = hs * if fac.is_nan() { FAC_MIN } else { fac.clamp(FAC_MIN, 1.0) };
                 after_reject = true;
-                bad = self.ynew.iter().position(|v| !v.is_finite()).map(|index| (index, t_new));
+                bad = self.ynew.iter().position(|v| !v.is_finite()).map(|index| (index, t_new, self.ynew[index]));
             }
         }
     }
@@ -367,7 +367,7 @@ mod tests {
         let mut s = Stepper::new(tight(), 2);
         let mut y = [1.0, 1.0];
         let r = s.advance(&mut Blowup { eps: [1.0, 1.0] }, &mut y, 0.0, 1.0, 0.1);
-        assert!(matches!(r, Err(SolveError::NonFinite { index: 1, t }) if t > 0.0 && t < 1e-9), "{r:?}");
+        assert!(matches!(r, Err(SolveError::NonFinite { index: 1, t, .. }) if t > 0.0 && t < 1e-9), "{r:?}");
     }
 
     #[test]
@@ -391,7 +391,7 @@ mod tests {
         let mut y = [0.0; 3];
         let r = s.advance(&mut Poison([1.0; 3]), &mut y, 0.0, 1.0, 0.1);
         match r {
-            Err(SolveError::NonFinite { index: 2, t }) => {
+            Err(SolveError::NonFinite { index: 2, t, .. }) => {
                 assert!(t > 0.5 && t < 0.5 + 1e-9, "{t}");
             }
             other => panic!("{other:?}"),

@@ -128,7 +128,10 @@ mod tests {
         // Step 1 (alpha == 1) gives y1 = 1e300, step 2 gives 1e900 = inf, at t = 2*0.5.
         let mut sys_half = Blowup { eps: [0.5, 0.5] };
         let r = s.advance(&mut sys_half, &mut y, 0.0, 5.0, 0.5);
-        assert_eq!(r, Err(SolveError::NonFinite { index: 1, t: 1.0 }));
+        assert!(
+            matches!(r, Err(SolveError::NonFinite { index: 1, t, value }) if t == 1.0 && !value.is_finite()),
+            "{r:?}"
+        );
         assert_eq!(s.stats().steps, 2);
         assert!(y[1].is_infinite());
 
@@ -138,6 +141,9 @@ mod tests {
         let r = s.advance(&mut sys, &mut y, 0.0, 0.05, 0.1);
         assert_eq!(r, Ok(()));
         let r = s.advance(&mut sys, &mut y, 0.05, 10.0, 0.1);
-        assert_eq!(r, Err(SolveError::NonFinite { index: 1, t: 0.05 + 0.1 }));
+        assert!(
+            matches!(r, Err(SolveError::NonFinite { index: 1, t, value }) if t == 0.05 + 0.1 && !value.is_finite()),
+            "{r:?}"
+        );
     }
 }

@@ -61,6 +61,8 @@ pub enum SolveError {
         index: usize,
         /// End time of the step that produced it.
         t: f64,
+        /// The bad value (NaN or an infinity).
+        value: f64,
     },
     /// The step size `h` at time `t` fell below what f64 time can resolve
     /// (`h < 1e-12 * max(|t|, 1)`), or the step, times or tolerances were unusable
@@ -217,7 +219,7 @@ where
 /// Reports the first non-finite state, attributing it to time `t`.
 fn check_finite(y: &[f64], t: f64) -> Result<(), SolveError> {
     match y.iter().position(|v| !v.is_finite()) {
-        Some(index) => Err(SolveError::NonFinite { index, t }),
+        Some(index) => Err(SolveError::NonFinite { index, t, value: y[index] }),
         None => Ok(()),
     }
 }

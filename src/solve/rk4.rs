@@ -166,7 +166,10 @@ mod tests {
         let mut y = [1.0, 1.0];
         let r = s.advance(&mut Blowup { eps: [1.0, 1.0] }, &mut y, 0.0, 1.0, 0.25);
         // The first step already overflows inside its stages, so it fails at its end, t = 0.25.
-        assert_eq!(r, Err(SolveError::NonFinite { index: 1, t: 0.25 }));
+        assert!(
+            matches!(r, Err(SolveError::NonFinite { index: 1, t, value }) if t == 0.25 && !value.is_finite()),
+            "{r:?}"
+        );
         assert_eq!(s.stats().steps, 1);
         assert!(y[0].is_finite());
     }

@@ -91,14 +91,13 @@ impl SyntaxError {
     pub fn to_diag(&self) -> Diag {
         let msg = self.to_string();
         match self {
-            SyntaxError::UnexpectedChar { ch, span } => Diag::error("rnnc::syntax::char", msg)
-                .label(*span, "not part of the language")
-                .help(if *ch == '#' {
+            SyntaxError::UnexpectedChar { ch, span } => {
+                Diag::error("rnnc::syntax::char", msg).label(*span, "not part of the language").help(if *ch == '#' {
                     "comments start with `//`".to_string()
                 } else {
-                    "names are letters, digits and `_`; operators are `+ - * /`; statements end with `;`"
-                        .to_string()
-                }),
+                    "names are letters, digits and `_`; operators are `+ - * /`; statements end with `;`".to_string()
+                })
+            }
             SyntaxError::NumberOutOfRange { span, .. } => Diag::error("rnnc::syntax::number", msg)
                 .label(*span, "does not fit in a 64-bit float")
                 .help("write a number between about -1.8e308 and 1.8e308"),
@@ -127,13 +126,11 @@ impl SyntaxError {
                 d.help(help)
             }
             SyntaxError::UnexpectedEof { expected, span } => {
-                Diag::error("rnnc::syntax::eof", msg).label(*span, "the file ends here").help(
-                    if expected.is_empty() {
-                        "the last statement is incomplete".to_string()
-                    } else {
-                        format!("expected {}; is a `}}` or `;` missing?", expected_list(expected))
-                    },
-                )
+                Diag::error("rnnc::syntax::eof", msg).label(*span, "the file ends here").help(if expected.is_empty() {
+                    "the last statement is incomplete".to_string()
+                } else {
+                    format!("expected {}; is a `}}` or `;` missing?", expected_list(expected))
+                })
             }
             SyntaxError::TooDeep { span } => Diag::error("rnnc::syntax::too_deep", msg)
                 .label(*span, "this expression")
