@@ -5,6 +5,7 @@
 
 mod inputs;
 mod interp;
+pub mod jit;
 
 pub use inputs::{ConstInputs, Inputs, SeriesInputs};
 pub use interp::Interp;

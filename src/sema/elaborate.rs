@@ -8,6 +8,17 @@ use crate::source::Span;
 use crate::syntax::ast::{self, Ast, BinOp, ExprKind, Item, NeuronDecl};
 use std::collections::HashMap;
 
+/// Whether an error pushed now may be among those shown (see [`super::limits::MAX_ERRORS`]).
+/// Suggestions cost a comparison with every name in scope, so with thousands of errors in a
+/// circuit of thousands of names they are only worked out for the errors that can be shown.
+fn shown(errors: &[CheckError]) -> bool {
+    errors.len() < super::limits::MAX_ERRORS
+}
+
+fn suggest_if_shown(errors: &[CheckError], name: &str, candidates: &[String]) -> Option<String> {
+    if shown(errors) { suggest(name, candidates.iter().map(String::as_str)) } else { None }
+}
+
 /// What a name in a circuit's scope stands for.
 #[derive(Clone, Copy, Debug)]
 enum Entity {
@@ -316,7 +327,8 @@ impl<'l> Elab<'l> {
             self.errors.push(CheckError::UnknownCircuit {
                 name: circuit.name.clone(),
                 span: circuit.span,
-                known: self.lib.names(),
+                // Past the errors that are shown, skip the work of listing (and sorting) them.
+                known: if shown(&self.errors) { self.lib.names() } else { Vec::new() },
             });
             return None;
         };
@@ -376,7 +388,7 @@ impl<'l> Elab<'l> {
             self.errors.push(CheckError::EquationForUndeclared {
                 name: target.dotted(),
                 span: target.span,
-                suggestion: suggest(&first.name, s.order.iter().map(String::as_str)),
+                suggestion: suggest_if_shown(&self.errors, &first.name, &s.order),
             });
             return None;
         };
@@ -403,7 +415,7 @@ impl<'l> Elab<'l> {
                     self.errors.push(CheckError::InstanceNotValue {
                         name: first.name.clone(),
                         span: target.span,
-                        members: self.neuron_members(child),
+                        members: if shown(&self.errors) { self.neuron_members(child) } else { Vec::new() },
                     });
                     None
                 }
@@ -495,7 +507,7 @@ impl<'l> Elab<'l> {
                     self.errors.push(CheckError::UnknownName {
                         name: part.name.clone(),
                         span: part.span,
-                        suggestion: suggest(&part.name, s.order.iter().map(String::as_str)),
+                        suggestion: suggest_if_shown(&self.errors, &part.name, &s.order),
                     });
                 } else {
                     self.errors.push(CheckError::UnknownMember {
@@ -503,7 +515,7 @@ impl<'l> Elab<'l> {
                         circuit: s.circuit.clone(),
                         member: part.name.clone(),
                         span: part.span,
-                        members: self.members_for_help(cur),
+                        members: if shown(&self.errors) { self.members_for_help(cur) } else { Vec::new() },
                     });
                 }
                 return None;
@@ -596,7 +608,7 @@ impl<'l> Elab<'l> {
                             self.errors.push(CheckError::InstanceNotValue {
                                 name: p.dotted(),
                                 span,
-                                members: self.neuron_members(child),
+                                members: if shown(&self.errors) { self.neuron_members(child) } else { Vec::new() },
                             });
                             Expr::Const(0.0)
                         }

@@ -189,7 +189,7 @@ pub enum CheckError {
         span: Span,
     },
     /// A cycle made only of dead neurons.
-    #[error("algebraic loop among dead neurons: {}", cycle.join(" -> "))]
+    #[error("algebraic loop among dead neurons: {}", show_path(cycle))]
     AlgebraicLoop {
         /// The neurons, in order, the first repeated at the end.
         cycle: Vec<String>,
@@ -253,7 +253,7 @@ pub enum CheckError {
         second: Span,
     },
     /// A circuit that instantiates itself, directly or not.
-    #[error("circuit `{}` instantiates itself: {}", chain[0], chain.join(" -> "))]
+    #[error("circuit `{}` instantiates itself: {}", chain[0], show_path(chain))]
     RecursiveInstance {
         /// The chain of circuits.
         chain: Vec<String>,
@@ -288,6 +288,14 @@ pub enum CheckError {
         /// Its name in its definition.
         span: Span,
     },
+    /// More diagnostics than are shown for one file.
+    #[error("{more} more error{} not shown", if *more == 1 { " is" } else { "s are" })]
+    TooManyErrors {
+        /// How many are left out.
+        more: usize,
+        /// Where the first one left out is, if it has a place.
+        next: Option<Span>,
+    },
     /// `--set NAME=VALUE` with a name that is neither a param nor a neuron.
     #[error("--set {name}: the circuit has no param or neuron `{name}`")]
     UnknownSetName {
@@ -298,6 +306,19 @@ pub enum CheckError {
         /// A close name, if any.
         suggestion: Option<String>,
     },
+}
+
+/// The most steps of a loop or path spelled out, and marked in the source.
+const MAX_STEPS: usize = 12;
+
+/// `a -> b -> c`, with the middle left out of a long path: `a -> b -> ... (9,990 more) -> z`.
+fn show_path(names: &[String]) -> String {
+    if names.len() <= MAX_STEPS {
+        return names.join(" -> ");
+    }
+    let head = &names[..MAX_STEPS - 2];
+    let tail = &names[names.len() - 2..];
+    format!("{} -> ... ({} more) -> {}", head.join(" -> "), names.len() - MAX_STEPS, tail.join(" -> "))
 }
 
 fn one_of(names: &[String]) -> String {
@@ -406,14 +427,15 @@ impl CheckError {
                 .help("constants must evaluate to finite numbers"),
             AlgebraicLoop { cycle, spans } => {
                 let mut d = Diag::error("rnnc::algebraic_loop", msg);
-                for (i, s) in spans.iter().enumerate() {
+                // Mark the first steps only: a loop through 10,000 neurons is one mistake.
+                for (i, s) in spans.iter().enumerate().take(MAX_STEPS) {
                     d = d.label(*s, format!("`{}` is computed from `{}`", cycle[i], cycle[i + 1]));
                 }
                 d.help("dead neurons (eps = 0) are computed instantly, so they cannot depend on themselves; give one neuron of the loop a delay eps > 0")
             }
             TwoWayCable { cable_span, back_span, path, target, cable } => Diag::error("rnnc::two_way_cable", msg)
                 .label(*cable_span, format!("`{cable}` is used as a coefficient in `{target}`'s equation"))
-                .label(*back_span, format!("here `{target}` flows back: {}", path.join(" -> ")))
+                .label(*back_span, format!("here `{target}` flows back: {}", show_path(path)))
                 .help("cables carry information one way, from an upper layer down (seed 003 §2.1); break the path, or mark the circuit `@two_way` if the feedback is intended (e.g. a gated cell)"),
             WrongArity { span, func, expected, .. } => Diag::error("rnnc::arity", msg)
                 .label(*span, "this call")
@@ -453,6 +475,14 @@ impl CheckError {
             TooLarge { span, .. } => Diag::error("rnnc::too_large", msg)
                 .label(*span, "this circuit")
                 .help("every `inst` is a full copy of its circuit, so circuits that each instantiate the one below several times grow exponentially; use fewer levels or fewer copies"),
+            TooManyErrors { next, .. } => {
+                let d = Diag::error("rnnc::too_many_errors", msg)
+                    .help("fix the errors above first; the later ones are often of the same kind");
+                match next {
+                    Some(span) => d.label(*span, "the next one is here"),
+                    None => d,
+                }
+            }
             UnknownSetName { params, suggestion, .. } => Diag::error("rnnc::unknown_set", msg).help(match suggestion {
                 Some(s) => format!("did you mean `{s}`?"),
                 None => format!("its params are {}; a neuron's name sets its initial value", one_of(params)),

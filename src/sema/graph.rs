@@ -142,13 +142,15 @@ pub(super) fn dead_order(c: &Circuit, errors: &mut Vec<CheckError>) -> Vec<Neuro
             reported[k] = true;
             // Walk the loop backwards through dependencies: v is computed from w, ...
             let mut cycle = vec![v];
+            let mut in_cycle = std::collections::HashSet::from([v]);
             let mut cur = v;
             loop {
-                let next = deps[cur].iter().copied().find(|&w| comp[w] == k && (w == v || !cycle.contains(&w)));
+                let next = deps[cur].iter().copied().find(|&w| comp[w] == k && (w == v || !in_cycle.contains(&w)));
                 match next {
                     Some(w) if w == v => break,
                     Some(w) => {
                         cycle.push(w);
+                        in_cycle.insert(w);
                         cur = w;
                     }
                     // Dead end inside the component: close the loop with the path back to v.
@@ -245,7 +247,9 @@ pub(super) fn two_way_cables(c: &Circuit, spans: &[Span], two_way: &[bool], erro
                 let wire = dependent.iter().position(|&(f, _)| c.exprs.neurons_in(f).contains(&v)).unwrap_or(0);
                 let (wire_factor, _) = dependent[wire];
                 let (cable_factor, u) = dependent[if wire == 0 { 1 } else { 0 }];
-                let path = path_within(&deps, &comp, v, u);
+                // The path costs a walk of the whole graph: work it out only for the errors shown
+                // (see `limits::MAX_ERRORS`); the others say just `target -> cable`.
+                let path = if errors.len() < super::limits::MAX_ERRORS { path_within(&deps, &comp, v, u) } else { vec![v, u] };
                 let back_span = if path.len() >= 2 {
                     let prev = path[path.len() - 2];
                     c.neurons[u].rhs.and_then(|r| reference_span(c, spans, r, prev)).unwrap_or(c.neurons[u].span)

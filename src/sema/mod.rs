@@ -20,6 +20,9 @@ pub mod limits {
     pub const MAX_NODES: u64 = 2_000_000;
     /// Bytes of the dotted names of all the params and neurons of a file, instances expanded.
     pub const MAX_NAME_BYTES: u64 = 64 << 20;
+    /// The most diagnostics shown for one file (each shows its source lines, so thousands of
+    /// them would bury the first, and take long to render).
+    pub const MAX_ERRORS: usize = 100;
 }
 
 use crate::diag::{Diag, has_errors};
@@ -42,9 +45,18 @@ pub fn elaborate(lib: &Library, name: &str) -> (ir::Circuit, Vec<Diag>) {
 }
 
 /// Drops repeated diagnostics: an error inside a circuit shows once, however often it is used.
+/// Keeps at most [`limits::MAX_ERRORS`], and then says how many more there are.
 fn dedup(diags: Vec<Diag>) -> Vec<Diag> {
     let mut seen = HashSet::new();
-    diags.into_iter().filter(|d| seen.insert((d.code, d.message.clone(), d.primary()))).collect()
+    let mut out: Vec<Diag> =
+        diags.into_iter().filter(|d| seen.insert((d.code, d.message.clone(), d.primary()))).collect();
+    if out.len() > limits::MAX_ERRORS {
+        let more = out.len() - limits::MAX_ERRORS;
+        let next = out[limits::MAX_ERRORS].primary();
+        out.truncate(limits::MAX_ERRORS);
+        out.push(CheckError::TooManyErrors { more, next }.to_diag());
+    }
+    out
 }
 
 /// Checks every circuit of a file. Returns all diagnostics (empty when the file is valid).
@@ -118,9 +130,9 @@ fn too_large(size: &Expansion, total: &Expansion) -> Option<String> {
         ))
     } else if total.nodes > MAX_NODES || total.name_bytes > MAX_NAME_BYTES {
         Some(format!(
-            "with the circuits above it, the file expands to more than {MAX_NODES} statements and expression \
-             nodes (or {MAX_NAME_BYTES} bytes of names), counting every instance; it and the circuits after it \
-             are not checked"
+            "together with the circuits before it, the file expands to more than {MAX_NODES} statements and \
+             expression nodes (or {MAX_NAME_BYTES} bytes of names), counting every instance; it and the circuits \
+             after it are not checked"
         ))
     } else {
         None

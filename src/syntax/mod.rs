@@ -20,6 +20,10 @@ lalrpop_mod!(
 /// no later phase can overflow the stack walking it.
 pub const MAX_DEPTH: u32 = 1000;
 
+/// The most syntax errors reported for one file; past the first few, error recovery is mostly
+/// guessing, and each diagnostic shows its source line (which may be very long).
+pub const MAX_ERRORS: usize = 20;
+
 /// What can be wrong with the text of a program.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum SyntaxError {
@@ -63,6 +67,14 @@ pub enum SyntaxError {
         /// The outermost expression.
         span: Span,
     },
+    /// More than [`MAX_ERRORS`] errors: the rest are not shown.
+    #[error("{more} more syntax error{} not shown", if *more == 1 { " is" } else { "s are" })]
+    TooManyErrors {
+        /// How many are left out.
+        more: usize,
+        /// The first one left out.
+        span: Span,
+    },
     /// The file is not UTF-8 text.
     #[error("file is not valid UTF-8 text")]
     NotUtf8 {
@@ -87,6 +99,19 @@ fn pretty_terminal(t: &str) -> String {
 }
 
 impl SyntaxError {
+    /// Where the error is.
+    pub fn span(&self) -> Span {
+        match self {
+            SyntaxError::UnexpectedChar { span, .. }
+            | SyntaxError::NumberOutOfRange { span, .. }
+            | SyntaxError::UnexpectedToken { span, .. }
+            | SyntaxError::UnexpectedEof { span, .. }
+            | SyntaxError::TooDeep { span }
+            | SyntaxError::TooManyErrors { span, .. }
+            | SyntaxError::NotUtf8 { span } => *span,
+        }
+    }
+
     /// The diagnostic for this error.
     pub fn to_diag(&self) -> Diag {
         let msg = self.to_string();
@@ -135,6 +160,9 @@ impl SyntaxError {
             SyntaxError::TooDeep { span } => Diag::error("rnnc::syntax::too_deep", msg)
                 .label(*span, "this expression")
                 .help("split it into several neurons or equations"),
+            SyntaxError::TooManyErrors { span, .. } => Diag::error("rnnc::syntax::too_many", msg)
+                .label(*span, "the next one is here")
+                .help("fix the errors above first; the later ones are often caused by them"),
             SyntaxError::NotUtf8 { span } => Diag::error("rnnc::syntax::utf8", msg)
                 .label(*span, "this byte is not UTF-8")
                 .help("save the file as UTF-8 text"),
@@ -211,6 +239,12 @@ pub fn parse(file: FileId, text: &str) -> (Ast, Vec<SyntaxError>) {
         Ok(circuits) => ast.circuits = circuits,
         Err(e) if !at_top_level => errors.push(parse_error(e, file, text)),
         Err(_) => {}
+    }
+    if errors.len() > MAX_ERRORS {
+        let more = errors.len() - MAX_ERRORS;
+        let span = errors[MAX_ERRORS].span();
+        errors.truncate(MAX_ERRORS);
+        errors.push(SyntaxError::TooManyErrors { more, span });
     }
     if errors.is_empty() {
         // Parents follow their children in the arena, so the last too-deep node is outermost.

@@ -6,7 +6,7 @@ use super::plan::{Inst, Plan};
 use crate::ir::Func;
 use cranelift_codegen::Context;
 use cranelift_codegen::ir::condcodes::FloatCC;
-use cranelift_codegen::ir::{AbiParam, FuncRef, InstBuilder, MemFlags, UserFuncName, Value, types};
+use cranelift_codegen::ir::{AbiParam, FuncRef, InstBuilder, MemFlagsData, UserFuncName, Value, types};
 use cranelift_codegen::settings::{self, Configurable};
 use cranelift_frontend::{FunctionBuilder, FunctionBuilderContext};
 use cranelift_jit::{JITBuilder, JITModule};
@@ -56,7 +56,8 @@ pub(crate) struct Compiled {
 /// A JIT module for the host, optimising for speed, with the helpers registered.
 fn new_module() -> Result<JITModule, JitError> {
     let mut flags = settings::builder();
-    let set = |f: &mut settings::Builder, k: &str, v: &str| f.set(k, v).map_err(|e| JitError::Isa(format!("{k}={v}: {e}")));
+    let set =
+        |f: &mut settings::Builder, k: &str, v: &str| f.set(k, v).map_err(|e| JitError::Isa(format!("{k}={v}: {e}")));
     set(&mut flags, "opt_level", "speed")?;
     // Required by cranelift-jit: absolute relocations, calls that may be far away.
     set(&mut flags, "use_colocated_libcalls", "false")?;
@@ -73,10 +74,21 @@ fn new_module() -> Result<JITModule, JitError> {
     Ok(JITModule::new(builder))
 }
 
-/// Compiles every chunk of `plan`.
+/// Compiles every chunk of `plan`. A panic inside cranelift (an internal error) is caught and
+/// becomes [`JitError::Internal`].
 pub(crate) fn compile(plan: &Plan) -> Result<Compiled, JitError> {
     let mut module = new_module()?;
-    let result = compile_into(&mut module, plan);
+    // The module is freed, never used again, if compilation unwinds, so a half-updated module
+    // cannot be observed.
+    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| compile_into(&mut module, plan)))
+        .unwrap_or_else(|payload| {
+            let msg = payload
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| payload.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "unknown panic".into());
+            Err(JitError::Internal(msg))
+        });
     match result {
         Ok((dead, out)) => Ok(Compiled { module, dead, out }),
         Err(e) => {
@@ -142,7 +154,7 @@ fn define(
             (p[0], p[1], p[2])
         };
         // In bounds and aligned by the plan's checks; never trapping.
-        let mem = MemFlags::trusted();
+        let mem = MemFlagsData::trusted();
         let mut refs: Vec<(Func, FuncRef)> = Vec::new();
         let mut vals: Vec<Value> = Vec::with_capacity(chunk.len());
         for inst in chunk {
@@ -176,7 +188,10 @@ fn define(
                             let r = match refs.iter().find(|(g, _)| *g == f) {
                                 Some(&(_, r)) => r,
                                 None => {
-                                    let (_, fid) = helpers.iter().find(|(g, _)| *g == f).expect("every called builtin has a helper");
+                                    let (_, fid) = helpers
+                                        .iter()
+                                        .find(|(g, _)| *g == f)
+                                        .expect("every called builtin has a helper");
                                     let r = module.declare_func_in_func(*fid, b.func);
                                     refs.push((f, r));
                                     r

@@ -36,6 +36,9 @@ pub enum JitError {
     /// Cranelift failed to compile or link the code.
     #[error("the JIT failed: {0}")]
     Module(#[source] Box<cranelift_module::ModuleError>),
+    /// Cranelift panicked while compiling (a bug in it or in the code generator).
+    #[error("the JIT failed internally: {0}")]
+    Internal(String),
     /// The bound values do not fit the circuit.
     #[error("the bound values do not fit the circuit: {what} has length {got}, the circuit needs {expected}")]
     BoundMismatch {
@@ -93,12 +96,24 @@ pub struct JitStats {
 impl<'c> Jit<'c> {
     /// Compiles `circuit` and binds it with the numbers of `bound`, with inputs from `inputs`.
     pub fn new(circuit: &Circuit, bound: &Bound, inputs: Box<dyn Inputs + 'c>) -> Result<Jit<'c>, JitError> {
+        Self::with_chunk_limit(circuit, bound, inputs, CHUNK)
+    }
+
+    /// [`Jit::new`] with functions of about `limit` instructions (at least 1) rather than
+    /// [`CHUNK`]: for tests of the chunking, and for trading compile time against call overhead.
+    pub fn with_chunk_limit(
+        circuit: &Circuit,
+        bound: &Bound,
+        inputs: Box<dyn Inputs + 'c>,
+        limit: usize,
+    ) -> Result<Jit<'c>, JitError> {
         check_bound(circuit, bound)?;
-        let plan = plan::Plan::new(circuit, CHUNK)?;
+        let plan = plan::Plan::new(circuit, limit)?;
         let compiled = codegen::compile(&plan)?;
         let states = circuit.states();
         let circuit_inputs = circuit.inputs();
         debug_assert_eq!(plan.out_len, states.len());
+        debug_assert_eq!(plan.params_len, bound.params.len());
         let mut values = vec![0.0; plan.values_len];
         values[..circuit.neurons.len()].copy_from_slice(&bound.init);
         let chunks = plan.dead.iter().chain(&plan.out);

@@ -226,7 +226,9 @@ impl<'a> Planner<'a> {
             Expr::Neuron(n) => self.neuron(n),
             Expr::Param(p) => {
                 if p >= self.circuit.params.len() {
-                    return Err(JitError::InvalidCircuit(format!("an expression reads param {p}, which does not exist")));
+                    return Err(JitError::InvalidCircuit(format!(
+                        "an expression reads param {p}, which does not exist"
+                    )));
                 }
                 if let Some(&l) = self.params.get(&p) {
                     return Ok(l);

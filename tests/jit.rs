@@ -1,0 +1,537 @@
+//! The JIT back-end against the reference interpreter: every sample of every neuron of whole
+//! simulations (Euler, RK4, Dopri5) must agree to 1e-12 relative, on the paper's circuits, the
+//! stdlib, hand-written circuits exercising dead-neuron chains, inputs, builtins and rebinding,
+//! large circuits cut into many chunks, and random circuits.
+
+use proptest::prelude::*;
+use rnnc::exec::jit::{Jit, JitError};
+use rnnc::exec::{Backend, ConstInputs, Inputs, Interp, SeriesInputs};
+use rnnc::ir::{Arena, Bound, Circuit, Expr, Func, Neuron, Override, Role};
+use rnnc::sim::{SimOptions, simulate};
+use rnnc::solve::{Method, Rhs};
+use rnnc::source::{SourceMap, Span};
+use std::cell::RefCell;
+use std::rc::Rc;
+
+fn compile(src: &str) -> Circuit {
+    let mut map = SourceMap::new();
+    let id = map.add("x.rnn", src);
+    match rnnc::sema::compile(&mut map, id, None) {
+        Ok(c) => c,
+        Err(d) => panic!("does not compile: {d:?}\n{src}"),
+    }
+}
+
+/// What a simulation gave: every sample, or the error's text (both back-ends must fail alike).
+type Trace = Result<Vec<(f64, Vec<f64>)>, String>;
+
+fn trace<B: Backend + ?Sized>(c: &Circuit, b: &mut B, opts: &SimOptions) -> Trace {
+    let mut rows = Vec::new();
+    simulate(c, b, opts, |t, v| {
+        rows.push((t, v.to_vec()));
+        Ok(())
+    })
+    .map(|_| rows)
+    .map_err(|e| e.to_string())
+}
+
+fn close(a: f64, b: f64) -> bool {
+    (a.is_nan() && b.is_nan()) || a == b || (a - b).abs() <= 1e-12 * a.abs().max(b.abs()).max(1e-300)
+}
+
+#[track_caller]
+fn assert_agree(interp: &Trace, jit: &Trace, what: &str) {
+    match (interp, jit) {
+        (Ok(a), Ok(b)) => {
+            assert_eq!(a.len(), b.len(), "{what}: sample counts differ");
+            for ((ta, va), (tb, vb)) in a.iter().zip(b) {
+                assert_eq!(ta, tb, "{what}: sample times differ");
+                assert_eq!(va.len(), vb.len(), "{what}: row lengths differ");
+                for (i, (x, y)) in va.iter().zip(vb).enumerate() {
+                    assert!(close(*x, *y), "{what}: t = {ta}, neuron {i}: interp {x:e}, jit {y:e}");
+                }
+            }
+        }
+        (a, b) => assert_eq!(a.as_ref().err(), b.as_ref().err(), "{what}: one failed, the other did not"),
+    }
+}
+
+fn methods() -> [(Method, f64); 3] {
+    [(Method::Euler, 0.01), (Method::Rk4, 0.01), (Method::Dopri5 { rtol: 1e-8, atol: 1e-10 }, 0.01)]
+}
+
+/// Simulates `c` bound as `b` with both back-ends under every method, inputs from `inputs()`.
+fn check_with(c: &Circuit, b: &Bound, duration: f64, inputs: &dyn Fn() -> Box<dyn Inputs>) {
+    for (method, dt) in methods() {
+        let opts = SimOptions { duration, dt, sample: 0.05, method };
+        let mut interp = Interp::new(c, b, inputs());
+        let mut jit = Jit::new(c, b, inputs()).expect("jit");
+        let ti = trace(c, &mut interp, &opts);
+        let tj = trace(c, &mut jit, &opts);
+        assert_agree(&ti, &tj, &format!("{} under {method:?}", c.name));
+    }
+}
+
+/// Every input held at a distinct constant.
+fn const_inputs(c: &Circuit) -> impl Fn() -> Box<dyn Inputs> + use<> {
+    let n = c.inputs().len();
+    move || Box::new(ConstInputs((0..n).map(|j| 0.7 - 0.4 * j as f64).collect())) as Box<dyn Inputs>
+}
+
+/// Every input a different piecewise-linear wave.
+fn series_inputs(c: &Circuit) -> impl Fn() -> Box<dyn Inputs> + use<> {
+    let n = c.inputs().len();
+    move || {
+        let times: Vec<f64> = (0..40).map(|k| k as f64 * 0.13).collect();
+        let values = times.iter().map(|t| (0..n).map(|j| (t * (1.0 + j as f64)).sin() * 2.0).collect()).collect();
+        let column = (0..n).map(|j| if j == 2 { None } else { Some(j) }).collect();
+        Box::new(SeriesInputs::new(times, values, column, vec![0.25; n])) as Box<dyn Inputs>
+    }
+}
+
+fn check(src: &str, duration: f64) {
+    let c = compile(src);
+    let b = c.bind(&[]).unwrap();
+    check_with(&c, &b, duration, &const_inputs(&c));
+    if !c.inputs().is_empty() {
+        check_with(&c, &b, duration, &series_inputs(&c));
+    }
+}
+
+#[test]
+fn paper_circuits() {
+    for name in ["sin", "pol"] {
+        let path = format!("{}/circuits/paper/{name}.rnn", env!("CARGO_MANIFEST_DIR"));
+        check(&std::fs::read_to_string(path).unwrap(), 2.0);
+    }
+}
+
+#[test]
+fn stdlib_circuits() {
+    assert!(!rnnc::stdlib::FILES.is_empty());
+    for f in rnnc::stdlib::FILES {
+        let mut map = SourceMap::new();
+        let id = map.add(format!("{}.rnn", f.name), f.source);
+        let c = rnnc::sema::compile(&mut map, id, None).unwrap_or_else(|d| panic!("{}: {d:?}", f.name));
+        let b = c.bind(&[]).unwrap();
+        check_with(&c, &b, 1.0, &const_inputs(&c));
+        if !c.inputs().is_empty() {
+            check_with(&c, &b, 1.0, &series_inputs(&c));
+        }
+    }
+}
+
+#[test]
+fn stdlib_instances_with_arguments() {
+    check(
+        "circuit top {
+            inst osc = sine(omega = 6.283185307179586, amp = 0.5, phase = 1.2);
+            inst f = lag(tau = 0.05);
+            inst d = differentiator(tau = 0.02);
+            inst c = pid(kp = 3, ki = 2, kd = 0.1);
+            inst th = threshold(theta = 0.1);
+            inst g = switch();
+            inst p = play(w = 0.2);
+            var plant(1) = 0;
+            f.u := osc.y1;
+            d.u := f.y;
+            c.ref := 1;
+            c.x := plant;
+            plant := plant + c.u;
+            th.u := osc.y2;
+            g.s := th.y;
+            g.x := d.y;
+            p.u := g.y;
+        }",
+        3.0,
+    );
+}
+
+#[test]
+fn dead_neuron_chains_declared_out_of_order() {
+    check(
+        "@two_way circuit chain {
+            param k = 1.5;
+            input u = 0.3;
+            output y(0);
+            var c(0);
+            var b(0);
+            var a(0);
+            var gain(0) = 2.0;
+            var x(0.5) = 1.0;
+            var z(1) = -0.5;
+            var hold(0.1) = 0.25;
+            y := c * gain + b;
+            c := b - a * k;
+            b := tanh(a) + u;
+            a := x * z + 0.5 * u;
+            x := -1.0 * z + 0.9 * x + y * 0.1;
+            z := x;
+        }",
+        2.0,
+    );
+}
+
+#[test]
+fn every_builtin() {
+    check(
+        "circuit builtins {
+            param lo = -0.25;
+            param hi = 0.5;
+            input u;
+            input v = 1;
+            input w;
+            var a(0.2) = 0.3;
+            var b(0.5) = -0.7;
+            var t(1) = 0;
+            var f(0);
+            f := tanh(a) + sigmoid(b) + abs(b) + exp(a - 1) + sin(3 * a) + cos(b) + step(a - 0.1)
+                 + min(a, b) + max(a, u) + clamp(b, lo, hi) + clamp(u, -w, w) + step(-t) + abs(u - v);
+            a := 0.5 * a - 0.2 * f + min(u, v) * 0.1;
+            b := max(b, -0.5) - clamp(a, lo, hi) + sin(t) * cos(t) - exp(-t) / (1 + abs(b));
+            t := t + 1;
+        }",
+        3.0,
+    );
+}
+
+#[test]
+fn constant_subtrees_are_folded_like_the_interpreter() {
+    check(
+        "circuit folded {
+            param p = 0.3;
+            var y(0.1) = 1.0;
+            var d(0);
+            d := (1 / 3) * y + tanh(0.5) * exp(-1) - sin(2) * cos(2) + step(0) + min(1, 2) + clamp(3, 0, 1);
+            y := 0.9 * y + (0.1 + 0.2) * d * (1 / 7) - p * (2 / 3);
+        }",
+        1.0,
+    );
+}
+
+#[test]
+fn rebind_changes_params_eps_and_init_without_recompiling() {
+    let c = compile(
+        "circuit r {
+            param w = 2;
+            param e = 0.5;
+            param y0 = 1;
+            input u = 0.25;
+            var y(e) = y0;
+            var z(1 / w) = 0;
+            var d(0);
+            d := w * y + u;
+            y := 1.0 * y + 1.0 * z;
+            z := -1.0 * y + 1.0 * z + 0.1 * d;
+        }",
+    );
+    let b1 = c.bind(&[]).unwrap();
+    let overrides = [
+        Override::Param(c.param("w").unwrap(), 5.0),
+        Override::Param(c.param("e").unwrap(), 0.1),
+        Override::Param(c.param("y0").unwrap(), -2.0),
+        Override::Init(c.neuron("u").unwrap(), -0.75),
+    ];
+    let b2 = c.bind(&overrides).unwrap();
+    let inputs = || Box::new(ConstInputs(vec![0.4])) as Box<dyn Inputs>;
+    let opts = SimOptions { duration: 2.0, dt: 0.01, sample: 0.05, method: Method::Rk4 };
+    let mut jit = Jit::new(&c, &b1, inputs()).unwrap();
+    let before = trace(&c, &mut jit, &opts);
+    assert_agree(&trace(&c, &mut Interp::new(&c, &b1, inputs()), &opts), &before, "first bind");
+    jit.rebind(&b2);
+    assert_eq!(jit.eps(), Interp::new(&c, &b2, inputs()).eps());
+    assert_eq!(jit.initial_state(), Interp::new(&c, &b2, inputs()).initial_state());
+    let after = trace(&c, &mut jit, &opts);
+    assert_agree(&trace(&c, &mut Interp::new(&c, &b2, inputs()), &opts), &after, "after rebind");
+    assert_ne!(before, after, "rebind had no effect");
+    jit.rebind(&b1);
+    assert_eq!(trace(&c, &mut jit, &opts), before, "rebinding back");
+}
+
+#[test]
+fn a_bound_of_another_circuit_is_an_error() {
+    let c = compile("circuit a { param p = 1; var y(1) = p; y := y; }");
+    let mut b = c.bind(&[]).unwrap();
+    b.params.clear();
+    let r = Jit::new(&c, &b, Box::new(ConstInputs(vec![])));
+    assert!(matches!(r, Err(JitError::BoundMismatch { what: "params", .. })), "{:?}", r.err());
+}
+
+#[test]
+fn a_malformed_circuit_is_an_error_not_a_wild_read() {
+    let mut c = compile("circuit a { var y(1) = 1; y := 0.5 * y; }");
+    let b = c.bind(&[]).unwrap();
+    c.neurons[0].rhs = Some(c.exprs.push(Expr::Neuron(7)));
+    let r = Jit::new(&c, &b, Box::new(ConstInputs(vec![])));
+    assert!(matches!(r, Err(JitError::InvalidCircuit(_))), "{:?}", r.err());
+}
+
+#[test]
+fn a_circuit_without_states_or_neurons() {
+    check("circuit empty { }", 0.5);
+    check("circuit only_dead { input u; var d(0); output y(0); d := 2 * u; y := d + 1; }", 0.5);
+}
+
+/// A big layered network: `n` state neurons in layers of `width`, each reading the whole layer
+/// below, plus dead neurons summing layers (long expressions).
+fn big_circuit(n: usize, width: usize) -> String {
+    let mut s = String::from("circuit big {\n param g = 0.3;\n input u;\n");
+    for i in 0..n {
+        s += &format!(" var x{i}({}) = {};\n", [0.1, 0.5, 1.0][i % 3], (i as f64 * 0.37).sin());
+    }
+    let layers = n / width;
+    for l in 0..layers {
+        s += &format!(" var s{l}(0);\n");
+    }
+    for l in 0..layers {
+        let terms: Vec<String> =
+            (0..width).map(|k| format!("{:.3} * x{}", (k as f64 * 0.7).cos(), l * width + k)).collect();
+        s += &format!(" s{l} := {};\n", terms.join(" + "));
+    }
+    for i in 0..n {
+        let l = i / width;
+        let below = if l == 0 { "u".to_string() } else { format!("s{}", l - 1) };
+        s += &format!(" x{i} := 0.5 * x{i} + g * tanh({below} / {width}) - 0.1 * s{l} / {width};\n");
+    }
+    s + "}\n"
+}
+
+#[test]
+fn a_thousand_neurons_in_many_chunks() {
+    let c = compile(&big_circuit(1000, 50));
+    let b = c.bind(&[]).unwrap();
+    let jit = Jit::new(&c, &b, Box::new(ConstInputs(vec![0.5]))).unwrap();
+    assert!(jit.stats().functions > 2, "{:?}", jit.stats());
+    for (method, dt) in [(Method::Euler, 0.01), (Method::Rk4, 0.02)] {
+        let opts = SimOptions { duration: 0.4, dt, sample: 0.1, method };
+        let mut interp = Interp::new(&c, &b, Box::new(ConstInputs(vec![0.5])));
+        let mut jit = Jit::new(&c, &b, Box::new(ConstInputs(vec![0.5]))).unwrap();
+        assert_agree(&trace(&c, &mut interp, &opts), &trace(&c, &mut jit, &opts), "big");
+    }
+}
+
+/// `(a + b) + (c + d)`...: a sum of many terms within the front end's nesting limit.
+fn balanced_sum(terms: &[String]) -> String {
+    match terms.len() {
+        0 => "0".into(),
+        1 => terms[0].clone(),
+        n => format!("({} + {})", balanced_sum(&terms[..n / 2]), balanced_sum(&terms[n / 2..])),
+    }
+}
+
+#[test]
+fn one_huge_expression_is_split_across_chunks() {
+    // 3,000 terms in one dead neuron and one rhs: far past one chunk.
+    let n = 3000;
+    let mut s = String::from("circuit huge {\n");
+    for i in 0..n {
+        s += &format!(" var x{i}(1) = {};\n", (i as f64).cos());
+    }
+    s += " var total(0);\n";
+    let terms: Vec<String> = (0..n).map(|i| format!("tanh(x{i}) * {:.4}", 1.0 / (1.0 + i as f64))).collect();
+    s += &format!(" total := {};\n", balanced_sum(&terms));
+    for i in 0..n {
+        s += &format!(" x{i} := 0.9 * x{i} - 0.001 * total;\n");
+    }
+    s += "}\n";
+    let c = compile(&s);
+    let b = c.bind(&[]).unwrap();
+    let opts = SimOptions { duration: 0.1, dt: 0.05, sample: 0.05, method: Method::Rk4 };
+    let mut jit = Jit::new(&c, &b, Box::new(ConstInputs(vec![]))).unwrap();
+    assert!(jit.stats().functions >= 4, "{:?}", jit.stats());
+    let mut interp = Interp::new(&c, &b, Box::new(ConstInputs(vec![])));
+    assert_agree(&trace(&c, &mut interp, &opts), &trace(&c, &mut jit, &opts), "huge");
+}
+
+#[test]
+fn tiny_chunks_give_the_same_results() {
+    let src = big_circuit(60, 12);
+    let c = compile(&src);
+    let b = c.bind(&[]).unwrap();
+    let opts = SimOptions { duration: 0.5, dt: 0.01, sample: 0.05, method: Method::Rk4 };
+    let reference = trace(&c, &mut Interp::new(&c, &b, Box::new(ConstInputs(vec![0.5]))), &opts);
+    for limit in [1, 2, 3, 5, 8, 13, 100] {
+        let mut jit = Jit::with_chunk_limit(&c, &b, Box::new(ConstInputs(vec![0.5])), limit).unwrap();
+        assert_agree(&reference, &trace(&c, &mut jit, &opts), &format!("chunk limit {limit}"));
+    }
+}
+
+/// A hand-built circuit: inputs a, b, c; one state neuron per expression, rhs = that expression.
+fn special_values_circuit(exprs: &[fn(&mut Arena, [u32; 3]) -> u32]) -> Circuit {
+    let span = Span::default();
+    let mut c = Circuit { name: "special".into(), ..Default::default() };
+    let zero = c.exprs.push(Expr::Const(0.0));
+    let one = c.exprs.push(Expr::Const(1.0));
+    for name in ["a", "b", "c"] {
+        c.neurons.push(Neuron {
+            name: name.into(),
+            role: Role::Input,
+            output: false,
+            eps: zero,
+            init: zero,
+            rhs: None,
+            span,
+            eq_span: None,
+        });
+    }
+    let ins = [c.exprs.push(Expr::Neuron(0)), c.exprs.push(Expr::Neuron(1)), c.exprs.push(Expr::Neuron(2))];
+    for (k, e) in exprs.iter().enumerate() {
+        let r = e(&mut c.exprs, ins);
+        c.neurons.push(Neuron {
+            name: format!("y{k}"),
+            role: Role::State,
+            output: false,
+            eps: one,
+            init: zero,
+            rhs: Some(r),
+            span,
+            eq_span: None,
+        });
+    }
+    c
+}
+
+#[test]
+fn nan_infinity_and_signed_zero_follow_rust_semantics_bit_for_bit() {
+    let exprs: Vec<fn(&mut Arena, [u32; 3]) -> u32> = vec![
+        |a, x| a.push(Expr::Call(Func::Min, x)),
+        |a, x| a.push(Expr::Call(Func::Max, x)),
+        |a, x| a.push(Expr::Call(Func::Clamp, x)),
+        |a, x| a.push(Expr::Call(Func::Clamp, [x[1], x[0], x[2]])),
+        |a, x| a.push(Expr::Call(Func::Min, [x[1], x[0], 0])),
+        |a, x| a.push(Expr::Call(Func::Max, [x[1], x[0], 0])),
+        |a, x| a.push(Expr::Call(Func::Step, x)),
+        |a, x| a.push(Expr::Call(Func::Abs, x)),
+        |a, x| a.push(Expr::Call(Func::Tanh, x)),
+        |a, x| a.push(Expr::Call(Func::Sigmoid, x)),
+        |a, x| a.push(Expr::Call(Func::Exp, x)),
+        |a, x| a.push(Expr::Call(Func::Sin, x)),
+        |a, x| a.push(Expr::Call(Func::Cos, x)),
+        |a, x| a.push(Expr::Neg(x[0])),
+        |a, x| a.push(Expr::Div(x[0], x[1])),
+        |a, x| a.push(Expr::Sub(x[0], x[1])),
+        |a, x| a.push(Expr::Mul(x[0], x[2])),
+        |a, x| a.push(Expr::Add(x[1], x[2])),
+    ];
+    let c = special_values_circuit(&exprs);
+    let b = c.bind(&[]).unwrap();
+    let specials = [0.0, -0.0, 1.0, -1.0, 0.5, f64::NAN, -f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 1e-310, 800.0];
+    let n = exprs.len();
+    let y = vec![0.0; n];
+    let shared = Rc::new(RefCell::new(vec![0.0; 3]));
+    let mut interp = Interp::new(&c, &b, Box::new(Shared(shared.clone())));
+    let mut jit = Jit::new(&c, &b, Box::new(Shared(shared.clone()))).unwrap();
+    let (mut oi, mut oj) = (vec![0.0; n], vec![0.0; n]);
+    for &x in &specials {
+        for &yv in &specials {
+            for &z in &specials {
+                *shared.borrow_mut() = vec![x, yv, z];
+                interp.rhs(0.0, &y, &mut oi);
+                jit.rhs(0.0, &y, &mut oj);
+                for k in 0..n {
+                    let same = oi[k].to_bits() == oj[k].to_bits() || (oi[k].is_nan() && oj[k].is_nan());
+                    assert!(same, "expr {k} at ({x:e}, {yv:e}, {z:e}): interp {:e}, jit {:e}", oi[k], oj[k]);
+                }
+            }
+        }
+    }
+}
+
+/// Inputs that the test sets between calls.
+struct Shared(Rc<RefCell<Vec<f64>>>);
+
+impl Inputs for Shared {
+    fn at(&mut self, _t: f64, out: &mut [f64]) {
+        out.copy_from_slice(&self.0.borrow());
+    }
+}
+
+#[test]
+fn observe_fills_every_neuron_like_the_interpreter() {
+    let c = compile("circuit o { input u = 2; var k(0) = 3; var d(0); var y(0.5) = 1; d := y * k + u; y := 0.5 * d; }");
+    let b = c.bind(&[]).unwrap();
+    let mut interp = Interp::new(&c, &b, Box::new(ConstInputs(vec![-1.0])));
+    let mut jit = Jit::new(&c, &b, Box::new(ConstInputs(vec![-1.0]))).unwrap();
+    let (mut a, mut j) = (vec![0.0; 4], vec![0.0; 4]);
+    for y in [0.0, 1.5, -3.25] {
+        interp.observe(0.0, &[y], &mut a);
+        jit.observe(0.0, &[y], &mut j);
+        assert_eq!(a, j);
+    }
+    assert_eq!(jit.n_neurons(), 4);
+    assert_eq!(jit.state_neurons(), interp.state_neurons());
+}
+
+// ---- random circuits ---------------------------------------------------------------------------
+
+/// A random expression over `leaves` (neuron and param names), as source text.
+fn expr(leaves: Vec<String>) -> impl Strategy<Value = String> {
+    let leaf = prop_oneof![
+        3 => proptest::sample::select(leaves),
+        1 => (-20i32..20).prop_map(|k| format!("{:.2}", k as f64 / 10.0)),
+    ];
+    leaf.prop_recursive(4, 24, 3, |inner| {
+        prop_oneof![
+            (inner.clone(), inner.clone()).prop_map(|(a, b)| format!("({a} + {b})")),
+            (inner.clone(), inner.clone()).prop_map(|(a, b)| format!("({a} - {b})")),
+            (inner.clone(), inner.clone()).prop_map(|(a, b)| format!("({a} * {b})")),
+            (inner.clone(), inner.clone()).prop_map(|(a, b)| format!("({a} / (1.5 + abs({b})))")),
+            inner.clone().prop_map(|a| format!("(-{a})")),
+            (proptest::sample::select(vec!["tanh", "sigmoid", "abs", "exp", "sin", "cos", "step"]), inner.clone())
+                .prop_map(|(f, a)| format!("{f}({a})")),
+            (proptest::sample::select(vec!["min", "max"]), inner.clone(), inner.clone())
+                .prop_map(|(f, a, b)| format!("{f}({a}, {b})")),
+            (inner.clone(), inner.clone(), inner).prop_map(|(a, b, c)| format!("clamp({a}, {b}, {c})")),
+        ]
+    })
+}
+
+/// Source of a random valid circuit: states s_i (eps in {0.1, 0.5, 1}), dead neurons d_j reading
+/// states, the input and earlier dead neurons (declared last first, so the order must be sorted
+/// out), and state equations reading anything.
+fn random_circuit() -> impl Strategy<Value = String> {
+    (1usize..6, 0usize..4).prop_flat_map(|(ns, nd)| {
+        let eps = proptest::collection::vec(proptest::sample::select(vec!["0.1", "0.5", "1"]), ns);
+        let init = proptest::collection::vec(-10i32..10, ns);
+        let states: Vec<String> = (0..ns).map(|i| format!("s{i}")).collect();
+        let base: Vec<String> = states.iter().cloned().chain(["u".into(), "p".into(), "q".into()]).collect();
+        let dead: Vec<_> = (0..nd)
+            .map(|j| expr(base.iter().cloned().chain((0..j).map(|k| format!("d{k}"))).collect()).boxed())
+            .collect();
+        let all: Vec<String> = base.iter().cloned().chain((0..nd).map(|k| format!("d{k}"))).collect();
+        let rhs = proptest::collection::vec(expr(all), ns);
+        (eps, init, dead, rhs).prop_map(move |(eps, init, dead, rhs)| {
+            let mut s = String::from("@two_way\ncircuit random {\n param p = 0.7;\n param q = p * 2 - 3;\n input u;\n");
+            for j in (0..dead.len()).rev() {
+                s += &format!(" var d{j}(0);\n");
+            }
+            for i in 0..eps.len() {
+                s += &format!(" var s{i}({}) = {};\n", eps[i], init[i] as f64 / 5.0);
+            }
+            for (j, e) in dead.iter().enumerate().rev() {
+                s += &format!(" d{j} := {e};\n");
+            }
+            for (i, e) in rhs.iter().enumerate() {
+                s += &format!(" s{i} := {e};\n");
+            }
+            s + "}\n"
+        })
+    })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+
+    #[test]
+    fn random_circuits_agree(src in random_circuit(), u in -2.0f64..2.0) {
+        let c = compile(&src);
+        let b = c.bind(&[]).unwrap();
+        for (method, dt) in [(Method::Euler, 0.01), (Method::Rk4, 0.01)] {
+            let opts = SimOptions { duration: 1.0, dt, sample: 0.05, method };
+            let inputs = || Box::new(ConstInputs(vec![u])) as Box<dyn Inputs>;
+            let ti = trace(&c, &mut Interp::new(&c, &b, inputs()), &opts);
+            let tj = trace(&c, &mut Jit::new(&c, &b, inputs()).unwrap(), &opts);
+            assert_agree(&ti, &tj, &format!("{method:?}\n{src}"));
+        }
+    }
+}
