@@ -8,6 +8,7 @@ pub mod cli;
 pub mod diag;
 pub mod exec;
 pub mod ir;
+pub mod repl;
 pub mod sema;
 pub mod sim;
 pub mod solve;

@@ -856,3 +856,77 @@ fn valid_program_is_silent() {
     assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
     assert!(out.stderr.is_empty(), "{}", String::from_utf8_lossy(&out.stderr));
 }
+
+// ---- Limits ----
+
+/// The last diagnostic of `stderr` (each starts with its `rnnc::` code at the start of a line).
+fn last_diagnostic(stderr: &str) -> &str {
+    let at = stderr.rfind("\nrnnc::").map_or(0, |i| i + 1);
+    &stderr[at..]
+}
+
+#[test]
+fn too_large_exponential() {
+    // Each level instantiates the one below twice: `top` would have 2^40 neurons.
+    let mut src = String::from("circuit top {\n    inst t = c40();\n    var y(0.1) = 0;\n    y := t.x;\n}\n\n");
+    src.push_str("circuit c0 { var x(0.1) = 0; x := 1; }\n");
+    for i in 1..=40 {
+        src.push_str(&format!(
+            "circuit c{i} {{ inst a = c{p}(); inst b = c{p}(); var x(0.1) = 0; x := a.x + b.x; }}\n",
+            p = i - 1
+        ));
+    }
+    let stderr = check("too_large_exponential", &src);
+    assert!(stderr.contains("rnnc::too_large"), "{stderr}");
+    insta::assert_snapshot!(stderr);
+}
+
+#[test]
+fn too_large_nesting() {
+    let n = 1001;
+    let mut src = format!("circuit top {{\n    inst s = c{}();\n    var y(0.1) = 0;\n    y := s.x;\n}}\n", n - 1);
+    src.push_str("circuit c0 { var x(0.1) = 0; x := 1; }\n");
+    for i in 1..n {
+        src.push_str(&format!("circuit c{i} {{ inst s = c{}(); var x(0.1) = 0; x := s.x; }}\n", i - 1));
+    }
+    let stderr = check("too_large_nesting", &src);
+    assert!(stderr.contains("nest 1001 levels deep"), "{stderr}");
+    insta::assert_snapshot!(stderr);
+}
+
+#[test]
+fn too_many_errors() {
+    let body: String = (0..150).map(|i| format!("    var x{i}(0.1) = 0; x{i} := nope{i};\n")).collect();
+    let stderr = check("too_many_errors", &format!("circuit a {{\n{body}}}\n"));
+    assert_eq!(stderr.matches("rnnc::unknown_name").count(), 100, "{stderr}");
+    assert!(stderr.contains("50 more errors are not shown"), "{stderr}");
+    insta::assert_snapshot!(last_diagnostic(&stderr));
+}
+
+#[test]
+fn too_many_syntax_errors() {
+    let body = "    x x;\n".repeat(30);
+    let stderr = check("too_many_syntax_errors", &format!("circuit a {{\n{body}}}\n"));
+    assert_eq!(stderr.matches("rnnc::syntax::unexpected").count(), 20, "{stderr}");
+    assert!(stderr.contains("10 more syntax errors are not shown"), "{stderr}");
+    insta::assert_snapshot!(last_diagnostic(&stderr));
+}
+
+#[test]
+fn long_line_is_clipped() {
+    // An error in the middle of a 20,000-character line shows a window of the line around it.
+    let mut line = String::new();
+    for i in 0..400 {
+        line.push_str(&format!("x{i} := {i}; "));
+    }
+    let decls: String = (0..800).map(|i| format!("var x{i}(0.1) = 0; ")).collect();
+    let mut tail = String::new();
+    for i in 400..800 {
+        tail.push_str(&format!("x{i} := {i}; "));
+    }
+    let src = format!("circuit a {{\n    var zz(0.1) = 0; {decls}\n    {line}zz := oops; {tail}\n}}\n");
+    let stderr = check("long_line_is_clipped", &src);
+    assert!(stderr.contains("rnnc::unknown_name"), "{stderr}");
+    assert!(stderr.len() < 3000, "{} bytes:\n{stderr}", stderr.len());
+    insta::assert_snapshot!(stderr);
+}

@@ -23,6 +23,11 @@ pub enum Command {
     },
     /// Simulate a circuit and print its neurons as CSV.
     Run(RunArgs),
+    /// Explore circuits interactively (reads commands from stdin when it is not a terminal).
+    Repl {
+        /// A `.rnn` file to load first.
+        file: Option<PathBuf>,
+    },
     /// Print a circuit as a Graphviz DOT graph (neurons, wires, cables).
     Graph {
         /// The `.rnn` file.
@@ -44,6 +49,15 @@ pub enum MethodArg {
     Dopri5,
 }
 
+/// Back-ends that evaluate a circuit.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum BackendArg {
+    /// Native code compiled with cranelift (falls back to the interpreter if it cannot).
+    Jit,
+    /// The reference interpreter.
+    Interp,
+}
+
 /// Options of `rnnc run`.
 #[derive(Debug, clap::Args)]
 pub struct RunArgs {
@@ -61,6 +75,9 @@ pub struct RunArgs {
     /// Integration method.
     #[arg(long, value_enum, default_value_t = MethodArg::Rk4)]
     pub method: MethodArg,
+    /// How the circuit is evaluated.
+    #[arg(long, value_enum, default_value_t = BackendArg::Jit)]
+    pub backend: BackendArg,
     /// Relative tolerance of dopri5.
     #[arg(long, default_value_t = 1e-6, value_parser = positive)]
     pub rtol: f64,

@@ -1,4 +1,4 @@
-//! The command line: `rnnc check`, `rnnc run`, `rnnc graph` (DESIGN.md §2 is the contract).
+//! The command line: `rnnc check`, `rnnc run`, `rnnc graph`, `rnnc repl` (DESIGN.md §2 is the contract).
 //!
 //! Exit codes: 0 success, 1 an error in the user's program or files, 2 a usage error (clap's).
 
@@ -107,5 +107,6 @@ pub fn run_command(cmd: &Command, report: &mut Report) -> bool {
         Command::Check { files } => check::check(files, report),
         Command::Run(args) => run::run(args, report),
         Command::Graph { file, circuit } => graph::graph(file, circuit.as_deref(), report),
+        Command::Repl { file } => crate::repl::run(file.as_deref(), report),
     }
 }

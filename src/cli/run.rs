@@ -1,10 +1,11 @@
 //! `rnnc run FILE ...`: compile, bind, simulate, write CSV.
 
-use super::args::{MethodArg, RunArgs};
+use super::args::{BackendArg, MethodArg, RunArgs};
 use super::output::Output;
 use super::{Report, inputs, load_file};
 use crate::diag::Diag;
-use crate::exec::Interp;
+use crate::exec::jit::Jit;
+use crate::exec::{Backend, Interp};
 use crate::ir::format_number;
 use crate::sim::{SimError, SimOptions, simulate};
 use crate::solve::Method;
@@ -51,6 +52,24 @@ pub fn run(args: &RunArgs, report: &mut Report) -> bool {
     let Some(source) = inputs::build(&circuit, &bound, &args.inputs, args.inputs_csv.as_deref(), report) else {
         return false;
     };
+    let mut backend: Box<dyn Backend + '_> = match args.backend {
+        BackendArg::Interp => Box::new(Interp::new(&circuit, &bound, source)),
+        BackendArg::Jit => match Jit::new(&circuit, &bound, source) {
+            Ok(jit) => Box::new(jit),
+            Err(e) => {
+                report.diags.push(
+                    Diag::warning("rnnc::jit_fallback", format!("the JIT could not compile this circuit: {e}"))
+                        .help("running it with the interpreter instead (same results, slower); please report this circuit"),
+                );
+                // The failed attempt consumed the input source: build it again (it was valid once).
+                let Some(source) = inputs::build(&circuit, &bound, &args.inputs, args.inputs_csv.as_deref(), report)
+                else {
+                    return false;
+                };
+                Box::new(Interp::new(&circuit, &bound, source))
+            }
+        },
+    };
     let method = match args.method {
         MethodArg::Euler => Method::Euler,
         MethodArg::Rk4 => Method::Rk4,
@@ -70,9 +89,8 @@ pub fn run(args: &RunArgs, report: &mut Report) -> bool {
             return false;
         }
     };
-    let mut backend = Interp::new(&circuit, &bound, source);
     let result = write_header(&mut out, &circuit).map_err(SimError::Sink).and_then(|_| {
-        simulate(&circuit, &mut backend, &opts, |t, values| {
+        simulate(&circuit, backend.as_mut(), &opts, |t, values| {
             let mut line = String::with_capacity(16 * (values.len() + 1));
             line.push_str(&format_number(t));
             for v in values {

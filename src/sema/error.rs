@@ -474,7 +474,7 @@ impl CheckError {
                 .help("the only attribute is `@two_way`, which allows cables that feed back"),
             TooLarge { span, .. } => Diag::error("rnnc::too_large", msg)
                 .label(*span, "this circuit")
-                .help("every `inst` is a full copy of its circuit, so circuits that each instantiate the one below several times grow exponentially; use fewer levels or fewer copies"),
+                .help("every `inst` is a full copy of its circuit, and circuits that each instantiate the one below several times grow exponentially; use fewer levels of instances or fewer copies"),
             TooManyErrors { next, .. } => {
                 let d = Diag::error("rnnc::too_many_errors", msg)
                     .help("fix the errors above first; the later ones are often of the same kind");

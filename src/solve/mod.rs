@@ -32,6 +32,37 @@ pub trait Rhs {
     /// Writes into out[i] the right-hand side ("input", the value the neuron relaxes toward) of
     /// state neuron i at time t and state y. The derivative is (out[i] - y[i]) / eps[i].
     fn rhs(&mut self, t: f64, y: &[f64], out: &mut [f64]);
+
+    /// Advances `y` from `t` by one whole step of size `h` of a fixed-step `method` in one call
+    /// (stages fused, e.g. compiled native code). Returns false, having done nothing, when the
+    /// back-end has no fused step for `method`; the stepper then drives [`Rhs::rhs`] itself. A
+    /// fused step must give the same numbers as the stage-by-stage one.
+    fn fused_step(&mut self, _method: Method, _t: f64, _y: &mut [f64], _h: f64) -> bool {
+        false
+    }
+
+    /// The sparsity pattern of the Jacobian `d rhs_i / d y_j` (state by state), with zero values,
+    /// or `None` when the back-end cannot compute Jacobians.
+    fn jacobian_pattern(&self) -> Option<Csr> {
+        None
+    }
+
+    /// Fills `jac.vals` (laid out as [`Rhs::jacobian_pattern`] returned) with `d rhs_i / d y_j`
+    /// at `(t, y)`.
+    fn jacobian(&mut self, _t: f64, _y: &[f64], _jac: &mut Csr) {}
+}
+
+/// A sparse matrix in compressed sparse row form, its pattern fixed when it is made.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Csr {
+    /// Number of rows (and columns: Jacobians here are square).
+    pub n: usize,
+    /// Row i's entries are `row_start[i]..row_start[i + 1]`; `row_start.len() == n + 1`.
+    pub row_start: Vec<usize>,
+    /// Column of each entry, ascending within a row.
+    pub cols: Vec<usize>,
+    /// Value of each entry.
+    pub vals: Vec<f64>,
 }
 
 /// Integration method.
