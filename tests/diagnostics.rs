@@ -339,6 +339,24 @@ diag!(
 "
 );
 
+// The first walk from `n0` runs into the inner loop `n1 <-> n2`; the loop through `n0` is
+// then found by a search (this once gave a loop of one name and no labels).
+diag!(
+    algebraic_loop_found_by_search,
+    ["rnnc::algebraic_loop", "n0 -> n2 -> n3 -> n0"],
+    "circuit main {
+    var n0(0) = 0;
+    var n1(0) = 0;
+    var n2(0) = 0;
+    var n3(0) = 0;
+    n0 := n2;
+    n1 := -n2;
+    n2 := n1 + n3;
+    n3 := -n0;
+}
+"
+);
+
 diag!(
     algebraic_self_loop,
     ["rnnc::algebraic_loop", "x -> x"],

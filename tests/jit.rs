@@ -4,11 +4,11 @@
 //! large circuits cut into many chunks, and random circuits.
 
 use proptest::prelude::*;
-use rnnc::exec::jit::{Jit, JitError};
+use rnnc::exec::jit::{Jit, JitError, JitOptions, Shape};
 use rnnc::exec::{Backend, ConstInputs, Inputs, Interp, SeriesInputs};
 use rnnc::ir::{Arena, Bound, Circuit, Expr, Func, Neuron, Override, Role};
 use rnnc::sim::{SimOptions, simulate};
-use rnnc::solve::{Method, Rhs};
+use rnnc::solve::{Method, Rhs, Stepper};
 use rnnc::source::{SourceMap, Span};
 use std::cell::RefCell;
 use std::rc::Rc;
@@ -60,15 +60,27 @@ fn methods() -> [(Method, f64); 3] {
     [(Method::Euler, 0.01), (Method::Rk4, 0.01), (Method::Dopri5 { rtol: 1e-8, atol: 1e-10 }, 0.01)]
 }
 
-/// Simulates `c` bound as `b` with both back-ends under every method, inputs from `inputs()`.
+/// Both code shapes, forced.
+const SHAPES: [Shape; 2] = [Shape::Straight, Shape::Csr];
+
+fn jit_shaped<'c>(c: &Circuit, b: &Bound, inputs: Box<dyn Inputs + 'c>, shape: Shape) -> Jit<'c> {
+    let jit = Jit::with_options(c, b, inputs, JitOptions { shape: Some(shape), ..JitOptions::default() }).expect("jit");
+    assert_eq!(jit.shape(), shape);
+    jit
+}
+
+/// Simulates `c` bound as `b` with both back-ends (the JIT in both shapes) under every method,
+/// inputs from `inputs()`.
 fn check_with(c: &Circuit, b: &Bound, duration: f64, inputs: &dyn Fn() -> Box<dyn Inputs>) {
     for (method, dt) in methods() {
         let opts = SimOptions { duration, dt, sample: 0.05, method };
         let mut interp = Interp::new(c, b, inputs());
-        let mut jit = Jit::new(c, b, inputs()).expect("jit");
         let ti = trace(c, &mut interp, &opts);
-        let tj = trace(c, &mut jit, &opts);
-        assert_agree(&ti, &tj, &format!("{} under {method:?}", c.name));
+        for shape in SHAPES {
+            let mut jit = jit_shaped(c, b, inputs(), shape);
+            let tj = trace(c, &mut jit, &opts);
+            assert_agree(&ti, &tj, &format!("{} under {method:?}, {shape:?}", c.name));
+        }
     }
 }
 
@@ -234,18 +246,20 @@ fn rebind_changes_params_eps_and_init_without_recompiling() {
     ];
     let b2 = c.bind(&overrides).unwrap();
     let inputs = || Box::new(ConstInputs(vec![0.4])) as Box<dyn Inputs>;
-    let opts = SimOptions { duration: 2.0, dt: 0.01, sample: 0.05, method: Method::Rk4 };
-    let mut jit = Jit::new(&c, &b1, inputs()).unwrap();
-    let before = trace(&c, &mut jit, &opts);
-    assert_agree(&trace(&c, &mut Interp::new(&c, &b1, inputs()), &opts), &before, "first bind");
-    jit.rebind(&b2);
-    assert_eq!(jit.eps(), Interp::new(&c, &b2, inputs()).eps());
-    assert_eq!(jit.initial_state(), Interp::new(&c, &b2, inputs()).initial_state());
-    let after = trace(&c, &mut jit, &opts);
-    assert_agree(&trace(&c, &mut Interp::new(&c, &b2, inputs()), &opts), &after, "after rebind");
-    assert_ne!(before, after, "rebind had no effect");
-    jit.rebind(&b1);
-    assert_eq!(trace(&c, &mut jit, &opts), before, "rebinding back");
+    for (shape, method) in SHAPES.into_iter().flat_map(|s| [(s, Method::Rk4), (s, Method::Euler)]) {
+        let opts = SimOptions { duration: 2.0, dt: 0.01, sample: 0.05, method };
+        let mut jit = jit_shaped(&c, &b1, inputs(), shape);
+        let before = trace(&c, &mut jit, &opts);
+        assert_agree(&trace(&c, &mut Interp::new(&c, &b1, inputs()), &opts), &before, "first bind");
+        jit.rebind(&b2);
+        assert_eq!(jit.eps(), Interp::new(&c, &b2, inputs()).eps());
+        assert_eq!(jit.initial_state(), Interp::new(&c, &b2, inputs()).initial_state());
+        let after = trace(&c, &mut jit, &opts);
+        assert_agree(&trace(&c, &mut Interp::new(&c, &b2, inputs()), &opts), &after, "after rebind");
+        assert_ne!(before, after, "rebind had no effect");
+        jit.rebind(&b1);
+        assert_eq!(trace(&c, &mut jit, &opts), before, "rebinding back");
+    }
 }
 
 #[test]
@@ -530,8 +544,249 @@ proptest! {
             let opts = SimOptions { duration: 1.0, dt, sample: 0.05, method };
             let inputs = || Box::new(ConstInputs(vec![u])) as Box<dyn Inputs>;
             let ti = trace(&c, &mut Interp::new(&c, &b, inputs()), &opts);
-            let tj = trace(&c, &mut Jit::new(&c, &b, inputs()).unwrap(), &opts);
-            assert_agree(&ti, &tj, &format!("{method:?}\n{src}"));
+            for shape in SHAPES {
+                let tj = trace(&c, &mut jit_shaped(&c, &b, inputs(), shape), &opts);
+                assert_agree(&ti, &tj, &format!("{method:?}, {shape:?}\n{src}"));
+                // A fused step is bit for bit the stage-by-stage one.
+                let tf = trace(&c, &mut Staged(jit_shaped(&c, &b, inputs(), shape)), &opts);
+                prop_assert_eq!(bits(&tj), bits(&tf), "{:?}, {:?}\n{}", method, shape, src);
+            }
         }
     }
+}
+
+// ---- fused steps and code shapes ---------------------------------------------------------------
+
+/// A back-end with its fused steps hidden, so the stepper drives it stage by stage.
+struct Staged<B>(B);
+
+impl<B: Backend> Rhs for Staged<B> {
+    fn len(&self) -> usize {
+        self.0.len()
+    }
+    fn eps(&self) -> &[f64] {
+        self.0.eps()
+    }
+    fn rhs(&mut self, t: f64, y: &[f64], out: &mut [f64]) {
+        self.0.rhs(t, y, out)
+    }
+}
+
+impl<B: Backend> Backend for Staged<B> {
+    fn initial_state(&self) -> Vec<f64> {
+        self.0.initial_state()
+    }
+    fn observe(&mut self, t: f64, y: &[f64], out: &mut [f64]) {
+        self.0.observe(t, y, out)
+    }
+    fn n_neurons(&self) -> usize {
+        self.0.n_neurons()
+    }
+    fn state_neurons(&self) -> &[rnnc::ir::NeuronId] {
+        self.0.state_neurons()
+    }
+}
+
+/// A trace's bits (every NaN alike), for exact comparisons.
+fn bits(t: &Trace) -> Result<Vec<(u64, Vec<u64>)>, String> {
+    let b = |x: f64| if x.is_nan() { f64::NAN.to_bits() } else { x.to_bits() };
+    t.clone().map(|rows| rows.into_iter().map(|(t, v)| (b(t), v.into_iter().map(b).collect())).collect())
+}
+
+/// Coupled oscillator pairs plus weak random couplings, ~4 terms per equation, like the
+/// benchmark circuits; `w` weights the pairs (a param, so rebinding changes the CSR weights) and
+/// the terms come in every form the CSR shape recognises.
+fn oscillators(n: usize) -> String {
+    let mut seed = 0x2545_f491_4f6c_dd1du64 ^ n as u64;
+    let mut next = move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        seed
+    };
+    let mut s = String::from("circuit osc {\n param w = 1.25;\n param c = 0.01;\n");
+    for i in 0..n {
+        let eps = [0.1, 0.25, 0.5, 1.0][(next() % 4) as usize];
+        s += &format!(" var x{i}({eps}) = {};\n", (i as f64 * 0.71).sin());
+    }
+    for i in 0..n {
+        let (a, b) = (i & !1, (i | 1).min(n - 1));
+        let (r1, r2) = ((next() % n as u64) as usize, (next() % n as u64) as usize);
+        let k = (next() % 100) as f64 / 1000.0;
+        let pair = if i == a { format!("x{a} + w * x{b}") } else { format!("-w * x{a} + x{b}") };
+        s += &match i % 4 {
+            0 => format!(" x{i} := {pair} + {k} * x{r1} - c * x{r2};\n"),
+            1 => format!(" x{i} := {pair} - x{r1} * {k} + -(c * x{r2});\n"),
+            2 => format!(" x{i} := {pair} + (2 * c) * -x{r1} - {k} * x{r2};\n"),
+            _ => format!(" x{i} := {pair} + c * x{r1} + {k} * x{r2};\n"),
+        };
+    }
+    s + "}\n"
+}
+
+/// Simulates `c` under `method` with the interpreter, the JIT stage by stage and the JIT's fused
+/// steps, in both shapes: the JIT's two paths must agree bit for bit, and with the interpreter
+/// bit for bit when `exact`, else to 1e-12.
+fn check_fused(c: &Circuit, b: &Bound, opts: &SimOptions, inputs: &dyn Fn() -> Box<dyn Inputs>, exact: bool) {
+    let ti = trace(c, &mut Interp::new(c, b, inputs()), opts);
+    assert!(ti.is_ok(), "{}: {ti:?}", c.name);
+    for shape in SHAPES {
+        let what = format!("{} under {:?}, {shape:?}", c.name, opts.method);
+        let mut jit = jit_shaped(c, b, inputs(), shape);
+        let mut y = jit.initial_state();
+        assert!(jit.fused_step(opts.method, 0.0, &mut y, opts.dt), "{what}: no fused step");
+        let fused = trace(c, &mut jit_shaped(c, b, inputs(), shape), opts);
+        let staged = trace(c, &mut Staged(jit_shaped(c, b, inputs(), shape)), opts);
+        assert_eq!(bits(&fused), bits(&staged), "{what}: fused and stage-by-stage differ");
+        if exact {
+            assert_eq!(bits(&fused), bits(&ti), "{what}: fused and interpreter differ");
+        } else {
+            assert_agree(&ti, &fused, &what);
+        }
+    }
+}
+
+#[test]
+fn fused_steps_match_the_interpreter_bit_for_bit_in_both_shapes() {
+    for n in [1, 2, 7, 64] {
+        let c = compile(&oscillators(n));
+        let b = c.bind(&[]).unwrap();
+        for method in [Method::Euler, Method::Rk4] {
+            let opts = SimOptions { duration: 1.0, dt: 1e-3, sample: 0.1, method };
+            check_fused(&c, &b, &opts, &|| Box::new(ConstInputs(vec![])), true);
+        }
+    }
+}
+
+#[test]
+fn fused_steps_with_dead_neurons_builtins_and_inputs() {
+    let chain = "@two_way circuit chain {
+        param k = 1.5;
+        input u = 0.3;
+        output y(0);
+        var c(0);
+        var b(0);
+        var a(0);
+        var gain(0) = 2.0;
+        var x(0.5) = 1.0;
+        var z(1) = -0.5;
+        var hold(0.1) = 0.25;
+        var lin(0.2) = 0.1;
+        y := c * gain + b;
+        c := b - a * k;
+        b := tanh(a) + u;
+        a := x * z + 0.5 * u;
+        x := -1.0 * z + 0.9 * x + y * 0.1;
+        z := x;
+        lin := 0.5 * x - k * z + a + gain * y - u + tanh(lin) * 0.3 + 0.1 * lin;
+    }";
+    let mixed = "circuit mixed {
+        param lo = -0.25;
+        input u;
+        var a(0.2) = 0.3;
+        var b(0.5) = -0.7;
+        var t(1) = 0;
+        var f(0);
+        f := tanh(a) + sigmoid(b) + min(a, u) + clamp(b, lo, 0.5) + step(a - 0.1);
+        a := 0.5 * a - 0.2 * f + min(u, b) * 0.1;
+        b := f;
+        t := t + 1 + b / 3;
+    }";
+    for src in [chain, mixed] {
+        let c = compile(src);
+        let b = c.bind(&[]).unwrap();
+        for method in [Method::Euler, Method::Rk4] {
+            let opts = SimOptions { duration: 2.0, dt: 0.01, sample: 0.05, method };
+            // Constant inputs: exact. Time-varying ones: the last RK4 stage is read at t + h,
+            // not the grid time, so within rounding of the time.
+            check_fused(&c, &b, &opts, &const_inputs(&c), false);
+            check_fused(&c, &b, &SimOptions { method, ..opts }, &series_inputs(&c), false);
+        }
+    }
+}
+
+#[test]
+fn fused_euler_with_dt_equal_eps_is_an_exact_unit_delay() {
+    let c = compile(
+        "@two_way circuit delay {
+            param g = 0.7;
+            var a(0.1) = 0.3;
+            var b(0.1) = -0.2;
+            var s(0.35) = 0.5;
+            var d(0);
+            d := a * b + 0.25;
+            a := 0.9 * b + g * a - 0.3 * s;
+            b := tanh(a * 1.3) + 0.2 * d;
+            s := 0.7 * a - 0.2 * s + d;
+        }",
+    );
+    let b = c.bind(&[]).unwrap();
+    let dt = 0.1;
+    for shape in SHAPES {
+        let mut jit = jit_shaped(&c, &b, Box::new(ConstInputs(vec![])), shape);
+        let mut interp = Interp::new(&c, &b, Box::new(ConstInputs(vec![])));
+        let mut stepper = Stepper::new(Method::Euler, 3);
+        let mut y = jit.initial_state();
+        let mut hand = y.clone();
+        let mut u = vec![0.0; 3];
+        for k in 0..300u32 {
+            let (t0, t1) = (f64::from(k) * dt, f64::from(k + 1) * dt);
+            stepper.advance(&mut jit, &mut y, t0, t1, dt).unwrap();
+            interp.rhs(t0, &hand, &mut u);
+            let alpha = dt / 0.35;
+            hand = vec![u[0], u[1], hand[2] + alpha * (u[2] - hand[2])];
+            assert_eq!(
+                y.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+                hand.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+                "{shape:?}, step {k}"
+            );
+        }
+        assert_eq!(stepper.stats().steps, 300);
+    }
+}
+
+#[test]
+fn fused_steps_follow_rebinding_without_recompiling() {
+    let c = compile(&oscillators(30));
+    let b1 = c.bind(&[]).unwrap();
+    let b2 =
+        c.bind(&[Override::Param(c.param("w").unwrap(), -3.5), Override::Param(c.param("c").unwrap(), 0.2)]).unwrap();
+    let none = || Box::new(ConstInputs(vec![])) as Box<dyn Inputs>;
+    for shape in SHAPES {
+        for method in [Method::Euler, Method::Rk4] {
+            let opts = SimOptions { duration: 0.5, dt: 1e-3, sample: 0.1, method };
+            let mut jit = jit_shaped(&c, &b1, none(), shape);
+            let before = trace(&c, &mut jit, &opts);
+            assert_eq!(bits(&before), bits(&trace(&c, &mut Interp::new(&c, &b1, none()), &opts)));
+            jit.rebind(&b2);
+            let after = trace(&c, &mut jit, &opts);
+            assert_eq!(bits(&after), bits(&trace(&c, &mut Interp::new(&c, &b2, none()), &opts)), "{shape:?}");
+            assert_ne!(bits(&before), bits(&after));
+            // A step of another size after rebinding (the Euler alphas are recomputed).
+            let other = SimOptions { dt: 2e-3, ..opts };
+            assert_eq!(bits(&trace(&c, &mut jit, &other)), bits(&trace(&c, &mut Interp::new(&c, &b2, none()), &other)));
+        }
+    }
+}
+
+#[test]
+fn the_shape_is_chosen_by_size_and_csr_code_does_not_grow() {
+    let small = compile(&oscillators(20));
+    let b = small.bind(&[]).unwrap();
+    let jit = Jit::new(&small, &b, Box::new(ConstInputs(vec![]))).unwrap();
+    assert_eq!(jit.shape(), Shape::Straight);
+    assert_eq!(jit.stats().csr_entries, 0);
+    let large = compile(&oscillators(2000));
+    let b = large.bind(&[]).unwrap();
+    let jit = Jit::new(&large, &b, Box::new(ConstInputs(vec![]))).unwrap();
+    assert_eq!(jit.shape(), Shape::Csr);
+    // Every equation is linear: all in the tables, no compiled code at all.
+    assert_eq!(jit.stats().csr_entries, 2000 * 4);
+    assert_eq!(jit.stats().instructions, 0, "{:?}", jit.stats());
+    let mut y = jit_shaped(&large, &b, Box::new(ConstInputs(vec![])), Shape::Csr).initial_state();
+    let mut j = jit;
+    assert!(!j.fused_step(Method::Dopri5 { rtol: 1e-6, atol: 1e-6 }, 0.0, &mut y, 0.01));
+    let opts = SimOptions { duration: 0.05, dt: 1e-3, sample: 0.01, method: Method::Rk4 };
+    let none = || Box::new(ConstInputs(vec![])) as Box<dyn Inputs>;
+    assert_eq!(bits(&trace(&large, &mut j, &opts)), bits(&trace(&large, &mut Interp::new(&large, &b, none()), &opts)));
 }

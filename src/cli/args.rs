@@ -47,6 +47,8 @@ pub enum MethodArg {
     Rk4,
     /// Adaptive Dormand–Prince 5(4), controlled by --rtol and --atol.
     Dopri5,
+    /// Adaptive Rodas4, implicit (Rosenbrock, L-stable) for stiff circuits; --rtol and --atol.
+    Rodas4,
 }
 
 /// Back-ends that evaluate a circuit.
@@ -69,7 +71,7 @@ pub struct RunArgs {
     /// End time T in seconds.
     #[arg(long, default_value_t = 10.0, value_parser = non_negative)]
     pub duration: f64,
-    /// Step size H in seconds (the first trial step for dopri5).
+    /// Step size H in seconds (the first trial step for dopri5 and rodas4).
     #[arg(long, default_value_t = 1e-3, value_parser = positive)]
     pub dt: f64,
     /// Integration method.
@@ -78,10 +80,10 @@ pub struct RunArgs {
     /// How the circuit is evaluated.
     #[arg(long, value_enum, default_value_t = BackendArg::Jit)]
     pub backend: BackendArg,
-    /// Relative tolerance of dopri5.
+    /// Relative tolerance of dopri5 and rodas4.
     #[arg(long, default_value_t = 1e-6, value_parser = positive)]
     pub rtol: f64,
-    /// Absolute tolerance of dopri5.
+    /// Absolute tolerance of dopri5 and rodas4.
     #[arg(long, default_value_t = 1e-9, value_parser = positive)]
     pub atol: f64,
     /// Sample interval S: one CSV row at 0, S, 2S, ... (default: H).

@@ -5,10 +5,11 @@ use super::output::Output;
 use super::{Report, inputs, load_file};
 use crate::diag::Diag;
 use crate::exec::jit::Jit;
-use crate::exec::{Backend, Interp};
-use crate::ir::format_number;
+use crate::exec::{Backend, Interp, WithJacobian};
+use crate::ir::{Bound, Circuit, format_number};
 use crate::sim::{SimError, SimOptions, simulate};
 use crate::solve::Method;
+use crate::solve::stability::{self, Stiffness};
 use std::io::Write;
 
 /// More integration steps than this is surely a typo in --duration or --dt, not a wish.
@@ -58,8 +59,9 @@ pub fn run(args: &RunArgs, report: &mut Report) -> bool {
             Ok(jit) => Box::new(jit),
             Err(e) => {
                 report.diags.push(
-                    Diag::warning("rnnc::jit_fallback", format!("the JIT could not compile this circuit: {e}"))
-                        .help("running it with the interpreter instead (same results, slower); please report this circuit"),
+                    Diag::warning("rnnc::jit_fallback", format!("the JIT could not compile this circuit: {e}")).help(
+                        "running it with the interpreter instead (same results, slower); please report this circuit",
+                    ),
                 );
                 // The failed attempt consumed the input source: build it again (it was valid once).
                 let Some(source) = inputs::build(&circuit, &bound, &args.inputs, args.inputs_csv.as_deref(), report)
@@ -74,6 +76,17 @@ pub fn run(args: &RunArgs, report: &mut Report) -> bool {
         MethodArg::Euler => Method::Euler,
         MethodArg::Rk4 => Method::Rk4,
         MethodArg::Dopri5 => Method::Dopri5 { rtol: args.rtol, atol: args.atol },
+        MethodArg::Rodas4 => Method::Rodas4 { rtol: args.rtol, atol: args.atol },
+    };
+    report.diags.extend(stiffness_warning(&circuit, &bound, method, args.dt));
+    // The implicit method needs a Jacobian: a back-end without its own (the JIT) gets the
+    // symbolic one, evaluated from the values it observes.
+    let mut with_jacobian;
+    let backend: &mut dyn Backend = if matches!(method, Method::Rodas4 { .. }) && backend.jacobian_pattern().is_none() {
+        with_jacobian = WithJacobian::new(backend.as_mut(), &circuit, &bound.params);
+        &mut with_jacobian
+    } else {
+        backend.as_mut()
     };
     let opts = SimOptions { duration: args.duration, dt: args.dt, sample, method };
     let mut out = match Output::open(args.out.as_deref()) {
@@ -90,7 +103,7 @@ pub fn run(args: &RunArgs, report: &mut Report) -> bool {
         }
     };
     let result = write_header(&mut out, &circuit).map_err(SimError::Sink).and_then(|_| {
-        simulate(&circuit, backend.as_mut(), &opts, |t, values| {
+        simulate(&circuit, backend, &opts, |t, values| {
             let mut line = String::with_capacity(16 * (values.len() + 1));
             line.push_str(&format_number(t));
             for v in values {
@@ -117,6 +130,54 @@ pub fn run(args: &RunArgs, report: &mut Report) -> bool {
             false
         }
     }
+}
+
+/// A warning when an explicit method's step is past its stability bound on the circuit's fastest
+/// neuron (or, for dopri5, when the delays are spread so far that the circuit is stiff).
+fn stiffness_warning(circuit: &Circuit, bound: &Bound, method: Method, dt: f64) -> Option<Diag> {
+    let states = circuit.states();
+    let eps: Vec<f64> = states.iter().map(|&n| bound.eps[n]).collect();
+    let (name, limit) = match method {
+        Method::Euler => ("euler", stability::EULER_LIMIT),
+        Method::Rk4 => ("rk4", stability::RK4_LIMIT),
+        Method::Dopri5 { .. } => ("dopri5", stability::DOPRI5_LIMIT),
+        Method::Rodas4 { .. } => return None,
+    };
+    let diag = match stability::check(method, dt, &eps)? {
+        Stiffness::Unstable { index, eps, max_dt } => {
+            let n = &circuit.neurons[states[index]];
+            Diag::warning(
+                "rnnc::stiff",
+                format!(
+                    "{name} with --dt {} is unstable on neuron `{}` (eps = {}): an explicit step must not exceed {limit}*eps",
+                    format_number(dt),
+                    n.name,
+                    format_number(eps)
+                ),
+            )
+            .label(n.span, "the fastest neuron")
+            .help(format!(
+                "use --method rodas4 or --dt <= {}; the run goes on, but expect it to diverge",
+                format_number(stability::round_down(max_dt))
+            ))
+        }
+        Stiffness::Stiff { index, eps_min, eps_max } => {
+            let n = &circuit.neurons[states[index]];
+            Diag::warning(
+                "rnnc::stiff",
+                format!(
+                    "the circuit is stiff: delays range from {} (`{}`) to {}, so {name}'s step stays near {limit}*{} for the whole run",
+                    format_number(eps_min),
+                    n.name,
+                    format_number(eps_max),
+                    format_number(eps_min)
+                ),
+            )
+            .label(n.span, "the fastest neuron")
+            .help("use --method rodas4 (implicit: its step follows the accuracy asked for, not the smallest eps)")
+        }
+    };
+    Some(diag)
 }
 
 fn write_header(out: &mut Output, circuit: &crate::ir::Circuit) -> std::io::Result<()> {

@@ -1,9 +1,10 @@
 //! The reference interpreter: walks the IR expressions directly. Slow but obviously right; every
 //! other back-end is tested against it.
 
-use super::{Backend, Inputs};
+use super::{Backend, Inputs, SparseJacobian};
 use crate::ir::{Bound, Circuit, NeuronId};
-use crate::solve::Rhs;
+use crate::solve::{Csr, Rhs};
+use std::cell::OnceCell;
 
 /// A bound circuit evaluated by walking its expressions.
 pub struct Interp<'c> {
@@ -17,6 +18,8 @@ pub struct Interp<'c> {
     /// Every neuron's current value; dead neurons without equations hold their initial value.
     values: Vec<f64>,
     init: Vec<f64>,
+    /// The symbolic Jacobian, derived on first use.
+    jac: OnceCell<SparseJacobian>,
 }
 
 impl<'c> Interp<'c> {
@@ -34,6 +37,7 @@ impl<'c> Interp<'c> {
             source,
             values: bound.init.clone(),
             init: bound.init.clone(),
+            jac: OnceCell::new(),
         }
     }
 
@@ -75,6 +79,18 @@ impl Rhs for Interp<'_> {
                 None => y[i],
             };
         }
+    }
+
+    fn jacobian_pattern(&self) -> Option<Csr> {
+        Some(self.jac.get_or_init(|| SparseJacobian::new(self.circuit)).pattern())
+    }
+
+    fn jacobian(&mut self, t: f64, y: &[f64], jac: &mut Csr) {
+        self.settle(t, y);
+        let c = self.circuit;
+        self.jac.get_or_init(|| SparseJacobian::new(c));
+        let j = self.jac.get_mut().expect("initialised above");
+        j.eval(&self.values, &self.params, jac);
     }
 }
 

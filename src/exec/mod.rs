@@ -5,10 +5,12 @@
 
 mod inputs;
 mod interp;
+mod jacobian;
 pub mod jit;
 
 pub use inputs::{ConstInputs, Inputs, SeriesInputs};
 pub use interp::Interp;
+pub use jacobian::{SparseJacobian, WithJacobian};
 
 use crate::solve;
 

@@ -12,6 +12,7 @@
 //!   dead neurons it reads. There is no algebraic loop.
 
 mod bind;
+mod deriv;
 mod dot;
 mod expr;
 mod print;

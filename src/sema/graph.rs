@@ -97,21 +97,26 @@ fn path_within(deps: &[Vec<NeuronId>], comp: &[usize], from: NeuronId, to: Neuro
             break;
         }
         for &w in &readers[v] {
+            // `to` may be `from` itself (a loop back to the start), so test it first.
+            if w == to && prev[w] == usize::MAX {
+                prev[w] = v;
+                found = true;
+                break;
+            }
             if prev[w] == usize::MAX && w != from {
                 prev[w] = v;
-                if w == to {
-                    found = true;
-                    break;
-                }
                 queue.push_back(w);
             }
         }
     }
     let mut path = vec![to];
     let mut cur = to;
-    while cur != from && prev[cur] != usize::MAX {
+    while prev[cur] != usize::MAX {
         cur = prev[cur];
         path.push(cur);
+        if cur == from {
+            break;
+        }
     }
     path.reverse();
     path

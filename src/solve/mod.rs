@@ -10,10 +10,15 @@
 
 mod dopri5;
 mod euler;
+mod implicit;
 mod rk4;
+mod sparse_lu;
+pub mod stability;
 
 use dopri5::Dopri5;
 use euler::Euler;
+pub use implicit::LinearStats;
+use implicit::Rodas4;
 use rk4::Rk4;
 
 /// What an integrator needs from a circuit: the state neurons' delays and right-hand sides.
@@ -80,6 +85,17 @@ pub enum Method {
         /// Absolute tolerance.
         atol: f64,
     },
+    /// Adaptive Rodas4, a linearly implicit (Rosenbrock) method of order 4(3), L-stable, for
+    /// stiff circuits: its step follows the accuracy asked for, not the smallest eps. It needs
+    /// the system's Jacobian ([`Rhs::jacobian_pattern`], [`Rhs::jacobian`]); without one
+    /// [`Stepper::advance`] returns [`SolveError::StepTooSmall`] with a NaN step at once.
+    /// Tolerances as for [`Method::Dopri5`].
+    Rodas4 {
+        /// Relative tolerance.
+        rtol: f64,
+        /// Absolute tolerance.
+        atol: f64,
+    },
 }
 
 /// Why an integration stopped.
@@ -133,6 +149,7 @@ enum Scratch {
     Euler(Euler),
     Rk4(Rk4),
     Dopri5(Dopri5),
+    Rodas4(Box<Rodas4>),
 }
 
 impl Stepper {
@@ -142,6 +159,7 @@ impl Stepper {
             Method::Euler => Scratch::Euler(Euler::new(n)),
             Method::Rk4 => Scratch::Rk4(Rk4::new(n)),
             Method::Dopri5 { rtol, atol } => Scratch::Dopri5(Dopri5::new(n, rtol, atol)),
+            Method::Rodas4 { rtol, atol } => Scratch::Rodas4(Box::new(Rodas4::new(n, rtol, atol))),
         };
         Stepper { method, n, stats: Stats::default(), scratch }
     }
@@ -154,6 +172,14 @@ impl Stepper {
     /// Work done so far.
     pub fn stats(&self) -> Stats {
         self.stats
+    }
+
+    /// The implicit method's Jacobians and factorisations so far; `None` for explicit methods.
+    pub fn linear_stats(&self) -> Option<LinearStats> {
+        match &self.scratch {
+            Scratch::Rodas4(r) => Some(r.linear_stats),
+            _ => None,
+        }
     }
 
     /// Advances y from t0 to t1 (t1 > t0; usually the next output sample time).
@@ -196,15 +222,28 @@ impl Stepper {
         }
         let stats = &mut self.stats;
         match &mut self.scratch {
+            // A back-end's fused step (one call per step) when it has one; the stages it ran
+            // count as right-hand-side evaluations.
             Scratch::Euler(e) => fixed_grid(t0, t1, h, |t, hs, t_end| {
-                e.step(sys, y, t, hs, stats);
+                if sys.fused_step(Method::Euler, t, y, hs) {
+                    stats.steps += 1;
+                    stats.rhs_evals += 1;
+                } else {
+                    e.step(sys, y, t, hs, stats);
+                }
                 check_finite(y, t_end)
             }),
             Scratch::Rk4(r) => fixed_grid(t0, t1, h, |t, hs, t_end| {
-                r.step(sys, y, t, hs, t_end, stats);
+                if sys.fused_step(Method::Rk4, t, y, hs) {
+                    stats.steps += 1;
+                    stats.rhs_evals += 4;
+                } else {
+                    r.step(sys, y, t, hs, t_end, stats);
+                }
                 check_finite(y, t_end)
             }),
             Scratch::Dopri5(d) => d.advance(sys, y, t0, t1, h, stats),
+            Scratch::Rodas4(r) => r.advance(sys, y, t0, t1, h, stats),
         }
     }
 }

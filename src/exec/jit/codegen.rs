@@ -2,8 +2,10 @@
 //! `fn(values: *mut f64, params: *const f64, out: *mut f64)`.
 
 use super::JitError;
+use super::fused::{Fused, FusedFn};
 use super::plan::{Inst, Plan};
 use crate::ir::Func;
+use crate::solve::Method;
 use cranelift_codegen::Context;
 use cranelift_codegen::ir::condcodes::FloatCC;
 use cranelift_codegen::ir::{AbiParam, FuncRef, InstBuilder, MemFlagsData, UserFuncName, Value, types};
@@ -45,13 +47,18 @@ const CALLED: [(Func, &str, extern "C" fn(f64) -> f64); 5] = [
 
 /// A module holding the compiled chunks of a plan.
 pub(crate) struct Compiled {
-    /// Owns the code: every pointer in `dead` and `out` is valid while it lives.
+    /// Owns the code: every pointer in `dead`, `out` and `fused` is valid while it lives.
     pub module: JITModule,
     /// The dead-neuron chunks, in order.
     pub dead: Vec<ChunkFn>,
     /// The right-hand-side chunks, in order.
     pub out: Vec<ChunkFn>,
+    /// The fused Euler and RK4 steps, when asked for.
+    pub fused: Option<(FusedFn, FusedFn)>,
 }
+
+/// The builtins compiled as calls, declared in a module.
+pub(crate) type Helpers = [(Func, FuncId)];
 
 /// A JIT module for the host, optimising for speed, with the helpers registered.
 fn new_module() -> Result<JITModule, JitError> {
@@ -76,11 +83,11 @@ fn new_module() -> Result<JITModule, JitError> {
 
 /// Compiles every chunk of `plan`. A panic inside cranelift (an internal error) is caught and
 /// becomes [`JitError::Internal`].
-pub(crate) fn compile(plan: &Plan) -> Result<Compiled, JitError> {
+pub(crate) fn compile(plan: &Plan, fused: Option<&Fused>) -> Result<Compiled, JitError> {
     let mut module = new_module()?;
     // The module is freed, never used again, if compilation unwinds, so a half-updated module
     // cannot be observed.
-    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| compile_into(&mut module, plan)))
+    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| compile_into(&mut module, plan, fused)))
         .unwrap_or_else(|payload| {
             let msg = payload
                 .downcast_ref::<&str>()
@@ -90,7 +97,7 @@ pub(crate) fn compile(plan: &Plan) -> Result<Compiled, JitError> {
             Err(JitError::Internal(msg))
         });
     match result {
-        Ok((dead, out)) => Ok(Compiled { module, dead, out }),
+        Ok((dead, out, fused)) => Ok(Compiled { module, dead, out, fused }),
         Err(e) => {
             // SAFETY: no pointer into the module has been handed out.
             unsafe { module.free_memory() };
@@ -99,7 +106,9 @@ pub(crate) fn compile(plan: &Plan) -> Result<Compiled, JitError> {
     }
 }
 
-fn compile_into(module: &mut JITModule, plan: &Plan) -> Result<(Vec<ChunkFn>, Vec<ChunkFn>), JitError> {
+type Fns = (Vec<ChunkFn>, Vec<ChunkFn>, Option<(FusedFn, FusedFn)>);
+
+fn compile_into(module: &mut JITModule, plan: &Plan, fused: Option<&Fused>) -> Result<Fns, JitError> {
     let mut unary = module.make_signature();
     unary.params.push(AbiParam::new(types::F64));
     unary.returns.push(AbiParam::new(types::F64));
@@ -116,6 +125,13 @@ fn compile_into(module: &mut JITModule, plan: &Plan) -> Result<(Vec<ChunkFn>, Ve
     for chunk in &plan.out {
         ids.1.push(define(module, &mut ctx, &mut fctx, &helpers, chunk)?);
     }
+    let fused_ids = match fused {
+        Some(f) => Some((
+            f.define(module, &mut ctx, &mut fctx, &helpers, Method::Euler, plan.values_len)?,
+            f.define(module, &mut ctx, &mut fctx, &helpers, Method::Rk4, plan.values_len)?,
+        )),
+        None => None,
+    };
     module.finalize_definitions()?;
     let ptr = |id: &FuncId| {
         let code = module.get_finalized_function(*id);
@@ -124,7 +140,14 @@ fn compile_into(module: &mut JITModule, plan: &Plan) -> Result<(Vec<ChunkFn>, Ve
         // C convention; it stays valid while `module` lives (see `ChunkFn` for calling it).
         unsafe { std::mem::transmute::<*const u8, ChunkFn>(code) }
     };
-    Ok((ids.0.iter().map(ptr).collect(), ids.1.iter().map(ptr).collect()))
+    let fused_ptr = |id: &FuncId| {
+        let code = module.get_finalized_function(*id);
+        // SAFETY: as above, for a function defined by `Fused::define` with the signature
+        // (ptr, ptr, ptr, ptr) -> ().
+        unsafe { std::mem::transmute::<*const u8, FusedFn>(code) }
+    };
+    let fused = fused_ids.map(|(e, r)| (fused_ptr(&e), fused_ptr(&r)));
+    Ok((ids.0.iter().map(ptr).collect(), ids.1.iter().map(ptr).collect(), fused))
 }
 
 /// Defines one chunk as a function.
@@ -163,6 +186,7 @@ fn define(
                 Inst::Const(c) => b.ins().f64const(c),
                 Inst::Load(k) => b.ins().load(types::F64, mem, values, offset(k)),
                 Inst::Param(k) => b.ins().load(types::F64, mem.with_readonly(), params, offset(k)),
+                Inst::LoadOut(k) => b.ins().load(types::F64, mem, out, offset(k)),
                 Inst::Neg(x) => b.ins().fneg(v(x)),
                 Inst::Add(x, y) => b.ins().fadd(v(x), v(y)),
                 Inst::Sub(x, y) => b.ins().fsub(v(x), v(y)),
@@ -222,14 +246,54 @@ fn define(
     Ok(id)
 }
 
+/// Applies builtin `f` to `args` (the first `f.arity()` are used), as the interpreter does.
+pub(crate) fn builtin(
+    b: &mut FunctionBuilder,
+    module: &mut JITModule,
+    helpers: &Helpers,
+    refs: &mut Vec<(Func, FuncRef)>,
+    f: Func,
+    args: [Value; 3],
+) -> Value {
+    let [x, y, z] = args;
+    match f {
+        Func::Abs => b.ins().fabs(x),
+        Func::Step => {
+            let zero = b.ins().f64const(0.0);
+            let one = b.ins().f64const(1.0);
+            let ge = b.ins().fcmp(FloatCC::GreaterThanOrEqual, x, zero);
+            b.ins().select(ge, one, zero)
+        }
+        Func::Min => min(b, x, y),
+        Func::Max => max(b, x, y),
+        Func::Clamp => {
+            let m = max(b, x, y);
+            min(b, m, z)
+        }
+        Func::Tanh | Func::Sigmoid | Func::Exp | Func::Sin | Func::Cos => {
+            let r = match refs.iter().find(|(g, _)| *g == f) {
+                Some(&(_, r)) => r,
+                None => {
+                    let (_, fid) = helpers.iter().find(|(g, _)| *g == f).expect("every called builtin has a helper");
+                    let r = module.declare_func_in_func(*fid, b.func);
+                    refs.push((f, r));
+                    r
+                }
+            };
+            let call = b.ins().call(r, &[x]);
+            b.inst_results(call)[0]
+        }
+    }
+}
+
 /// Byte offset of f64 slot `k` (the plan keeps `8 * k` within i32).
-fn offset(k: u32) -> i32 {
+pub(crate) fn offset(k: u32) -> i32 {
     (k as i32) * 8
 }
 
 /// Rust's `f64::min` as x86-64 computes it: `b` if `a` is NaN, else `b < a ? b : a` (so the
 /// non-NaN operand wins, and of two equal values, zeros of either sign included, `a`).
-fn min(b: &mut FunctionBuilder, x: Value, y: Value) -> Value {
+pub(crate) fn min(b: &mut FunctionBuilder, x: Value, y: Value) -> Value {
     let lt = b.ins().fcmp(FloatCC::LessThan, y, x);
     let m = b.ins().select(lt, y, x);
     let nan = b.ins().fcmp(FloatCC::Unordered, x, x);
@@ -237,7 +301,7 @@ fn min(b: &mut FunctionBuilder, x: Value, y: Value) -> Value {
 }
 
 /// Rust's `f64::max` likewise: `b` if `a` is NaN, else `b > a ? b : a`.
-fn max(b: &mut FunctionBuilder, x: Value, y: Value) -> Value {
+pub(crate) fn max(b: &mut FunctionBuilder, x: Value, y: Value) -> Value {
     let gt = b.ins().fcmp(FloatCC::GreaterThan, y, x);
     let m = b.ins().select(gt, y, x);
     let nan = b.ins().fcmp(FloatCC::Unordered, x, x);

@@ -12,20 +12,68 @@
 //! `values`, as the interpreter does; the code then computes every dead neuron of
 //! [`crate::ir::Circuit::dead_order`] in order and, for [`crate::solve::Rhs::rhs`], writes the
 //! state neurons' right-hand sides. The code is cut into functions of about [`CHUNK`]
-//! instructions each so that compile time stays linear in the circuit's size.
+//! instructions each so that compile time stays linear in the circuit's size. Neuron slots are
+//! laid out state neurons first (in state order), then the others in declaration order.
+//!
+//! # Fused steps and code shapes
+//!
+//! [`Rhs::fused_step`] advances a whole Euler or RK4 step in one go, bit for bit as
+//! `solve::Stepper` would by calling [`Rhs::rhs`] stage by stage. The code takes one of two
+//! shapes ([`Shape`]), chosen by the circuit's size unless forced with [`JitOptions::shape`]:
+//!
+//! - **Straight** (small circuits): one native function per method runs every stage inline, the
+//!   whole circuit as straight-line code with constants folded and the state in registers
+//!   (`fused.rs`). Its size grows with the circuit, so it is only worth it while it fits the
+//!   instruction cache.
+//! - **Csr** (large circuits): each right-hand side's leading run of `weight * neuron` terms is a
+//!   row of CSR tables (weights, `u32` slots, row starts), summed in the tree's own order by a
+//!   tight Rust loop that also does the stage's RK4/Euler arithmetic in the same pass, into
+//!   double-buffered stage states; only the non-linear remainders and the dead neurons are
+//!   compiled (`linear.rs` explains why the sums are bit-exact).
+//!
+//! Inputs: before a fused step the Rust side reads the input source at the stage times `t`,
+//! `t + h/2` and `t + h`. The stage-by-stage RK4 evaluates its last stage at the grid time the
+//! step lands on, which can differ from `t + h` in the last bit, so with time-varying inputs a
+//! fused RK4 step can differ from the stage-by-stage one by that rounding of the stage time (far
+//! below 1e-12 relative); with constant inputs or none the two are identical.
 
 mod codegen;
+mod fused;
+mod linear;
 mod plan;
 
 use super::{Backend, Inputs};
-use crate::ir::{Bound, Circuit, NeuronId};
-use crate::solve::Rhs;
+use crate::ir::{Arena, Bound, Circuit, NeuronId};
+use crate::solve::{Method, Rhs};
 use codegen::ChunkFn;
 use cranelift_jit::JITModule;
+use fused::{Aux, FusedFn};
 use std::mem::ManuallyDrop;
+
+pub use plan::Shape;
 
 /// Instructions per compiled function, at most (about: a chunk ends at the first node past it).
 pub const CHUNK: usize = 2000;
+
+/// Circuits whose expressions have at most this many nodes get the [`Shape::Straight`] code when
+/// the shape is left to the JIT (the fused straight-line step stops paying off when it no longer
+/// fits the instruction cache; measured on the coupled-oscillator benchmark circuits).
+pub const STRAIGHT_MAX_NODES: usize = 4000;
+
+/// How to compile.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct JitOptions {
+    /// Instructions per compiled function, at most about (at least 1).
+    pub chunk_limit: usize,
+    /// The code shape; `None` chooses by size ([`STRAIGHT_MAX_NODES`]).
+    pub shape: Option<Shape>,
+}
+
+impl Default for JitOptions {
+    fn default() -> Self {
+        JitOptions { chunk_limit: CHUNK, shape: None }
+    }
+}
 
 /// Why a circuit could not be compiled.
 #[derive(Debug, thiserror::Error)]
@@ -63,14 +111,46 @@ impl From<cranelift_module::ModuleError> for JitError {
     }
 }
 
+/// The CSR tables.
+struct Tables {
+    row_start: Vec<u32>,
+    cols: Vec<u32>,
+    weights: Vec<f64>,
+    /// Whether row i has no remainder (its sum is its right-hand side).
+    pure: Vec<bool>,
+    impure: Vec<u32>,
+}
+
+/// The CSR shape's tables and buffers.
+struct Csr {
+    t: Tables,
+    /// Where each weight comes from, to recompute them on [`Jit::rebind`].
+    weight_src: Vec<linear::Weight>,
+    /// The expressions the weights are computed from.
+    exprs: Arena,
+    /// The second stage-state buffer (the first is `Jit::values`).
+    values2: Vec<f64>,
+    /// RK4's running `k1 + 2 (k2 + k3)`, its `k2`, and the remainders' right-hand sides.
+    acc: Vec<f64>,
+    k2: Vec<f64>,
+    rem: Vec<f64>,
+}
+
 /// A bound circuit compiled to native code.
 pub struct Jit<'c> {
-    /// Owns the code behind `dead` and `out`; freed on drop, after which they are never called.
+    /// Owns the code behind `dead`, `out` and `fused`; freed on drop, after which they are never
+    /// called.
     module: ManuallyDrop<JITModule>,
     dead: Vec<ChunkFn>,
     out: Vec<ChunkFn>,
-    /// Length `plan.values_len`: neurons, then temps.
+    /// The fused Euler and RK4 steps of the straight shape.
+    fused: Option<(FusedFn, FusedFn)>,
+    csr: Option<Csr>,
+    shape: Shape,
+    /// Length `plan.values_len`: neurons (at `layout` slots), then temps.
     values: Vec<f64>,
+    /// The slot of every neuron.
+    layout: Vec<u32>,
     /// Length `plan.params_len`.
     params: Vec<f64>,
     n_neurons: usize,
@@ -80,6 +160,11 @@ pub struct Jit<'c> {
     input_values: Vec<f64>,
     source: Box<dyn Inputs + 'c>,
     init: Vec<f64>,
+    /// The fused steps' numbers (see [`Aux`]).
+    aux: Vec<f64>,
+    aux_layout: Aux,
+    /// The step the Euler `alpha`s in `aux` were computed for.
+    alpha_h: Option<f64>,
     /// Number of compiled functions and instructions, for reports.
     stats: JitStats,
 }
@@ -87,16 +172,19 @@ pub struct Jit<'c> {
 /// Size of the compiled code.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct JitStats {
-    /// Compiled functions (chunks).
+    /// Compiled functions (chunks and fused steps).
     pub functions: usize,
-    /// Straight-line instructions over all functions (before cranelift's optimisations).
+    /// Straight-line instructions over all chunks (before cranelift's optimisations; the fused
+    /// steps are not counted).
     pub instructions: usize,
+    /// Entries of the CSR tables (0 in the straight shape).
+    pub csr_entries: usize,
 }
 
 impl<'c> Jit<'c> {
     /// Compiles `circuit` and binds it with the numbers of `bound`, with inputs from `inputs`.
     pub fn new(circuit: &Circuit, bound: &Bound, inputs: Box<dyn Inputs + 'c>) -> Result<Jit<'c>, JitError> {
-        Self::with_chunk_limit(circuit, bound, inputs, CHUNK)
+        Self::with_options(circuit, bound, inputs, JitOptions::default())
     }
 
     /// [`Jit::new`] with functions of about `limit` instructions (at least 1) rather than
@@ -107,32 +195,111 @@ impl<'c> Jit<'c> {
         inputs: Box<dyn Inputs + 'c>,
         limit: usize,
     ) -> Result<Jit<'c>, JitError> {
+        Self::with_options(circuit, bound, inputs, JitOptions { chunk_limit: limit, ..JitOptions::default() })
+    }
+
+    /// [`Jit::new`] with explicit options (chunk size, code shape).
+    pub fn with_options(
+        circuit: &Circuit,
+        bound: &Bound,
+        inputs: Box<dyn Inputs + 'c>,
+        options: JitOptions,
+    ) -> Result<Jit<'c>, JitError> {
         check_bound(circuit, bound)?;
-        let plan = plan::Plan::new(circuit, limit)?;
-        let compiled = codegen::compile(&plan)?;
+        let shape = options.shape.unwrap_or(if circuit.exprs.len() <= STRAIGHT_MAX_NODES {
+            Shape::Straight
+        } else {
+            Shape::Csr
+        });
+        let plan = plan::Plan::new(circuit, options.chunk_limit, shape)?;
         let states = circuit.states();
         let circuit_inputs = circuit.inputs();
+        let mut aux_layout = Aux { states: states.len(), inputs: circuit_inputs.len(), consts: 0 };
+        let folded;
+        let fused_spec = match shape {
+            Shape::Straight => {
+                folded = plan::fold(circuit)?;
+                let f = fused::Fused::new(circuit, &folded, &plan.layout, aux_layout);
+                aux_layout = f.aux;
+                Some(f)
+            }
+            Shape::Csr => None,
+        };
+        let compiled = codegen::compile(&plan, fused_spec.as_ref())?;
         debug_assert_eq!(plan.out_len, states.len());
         debug_assert_eq!(plan.params_len, bound.params.len());
-        let mut values = vec![0.0; plan.values_len];
-        values[..circuit.neurons.len()].copy_from_slice(&bound.init);
+        let scratch = if fused_spec.is_some() { fused::scratch_len(states.len()) } else { 0 };
+        let mut values = vec![0.0; plan.values_len + scratch];
+        for (n, &v) in bound.init.iter().enumerate() {
+            values[plan.layout[n] as usize] = v;
+        }
         let chunks = plan.dead.iter().chain(&plan.out);
-        let stats = JitStats { functions: chunks.clone().count(), instructions: chunks.map(Vec::len).sum() };
-        Ok(Jit {
+        let mut stats = JitStats {
+            functions: chunks.clone().count() + if compiled.fused.is_some() { 2 } else { 0 },
+            instructions: chunks.map(Vec::len).sum(),
+            csr_entries: 0,
+        };
+        let csr = match plan.csr {
+            Some(t) => {
+                stats.csr_entries = t.cols.len();
+                // The pass indexes without bounds checks: every index is checked here.
+                let n = states.len();
+                let ok = t.row_start.len() == n + 1
+                    && t.row_start.windows(2).all(|w| w[0] <= w[1])
+                    && t.row_start.last().is_some_and(|&e| e as usize == t.cols.len())
+                    && t.cols.iter().all(|&c| (c as usize) < values.len())
+                    && t.impure.iter().all(|&i| (i as usize) < n);
+                if !ok {
+                    return Err(JitError::InvalidCircuit("inconsistent CSR tables".into()));
+                }
+                let mut pure = vec![true; n];
+                for &i in &t.impure {
+                    pure[i as usize] = false;
+                }
+                let mut c = Csr {
+                    t: Tables { row_start: t.row_start, cols: t.cols, weights: Vec::new(), pure, impure: t.impure },
+                    weight_src: t.weights,
+                    exprs: circuit.exprs.clone(),
+                    values2: values.clone(),
+                    acc: vec![0.0; n],
+                    k2: vec![0.0; n],
+                    rem: vec![0.0; n],
+                };
+                c.reweigh(&bound.params);
+                Some(c)
+            }
+            None => None,
+        };
+        let state_eps: Vec<f64> = states.iter().map(|&n| bound.eps[n]).collect();
+        let mut jit = Jit {
             module: ManuallyDrop::new(compiled.module),
             dead: compiled.dead,
             out: compiled.out,
+            fused: compiled.fused,
+            csr,
+            shape,
             values,
+            layout: plan.layout.clone(),
             params: bound.params.clone(),
             n_neurons: circuit.neurons.len(),
-            state_eps: states.iter().map(|&n| bound.eps[n]).collect(),
+            state_eps,
             input_values: circuit_inputs.iter().map(|&n| bound.init[n]).collect(),
             states,
             inputs: circuit_inputs,
             source: inputs,
             init: bound.init.clone(),
+            aux: vec![0.0; aux_layout.len()],
+            aux_layout,
+            alpha_h: None,
             stats,
-        })
+        };
+        if let Some(f) = &fused_spec {
+            for (k, &c) in f.consts.iter().enumerate() {
+                jit.aux[aux_layout.constant(k)] = c;
+            }
+        }
+        jit.load_eps();
+        Ok(jit)
     }
 
     /// Takes the numbers of another bind of the same circuit, without recompiling: params,
@@ -154,8 +321,15 @@ impl<'c> Jit<'c> {
         for (v, &n) in self.input_values.iter_mut().zip(&self.inputs) {
             *v = bound.init[n];
         }
-        self.values[..self.n_neurons].copy_from_slice(&bound.init);
+        for (n, &v) in bound.init.iter().enumerate() {
+            self.values[self.layout[n] as usize] = v;
+        }
         self.init.copy_from_slice(&bound.init);
+        if let Some(c) = &mut self.csr {
+            c.values2.copy_from_slice(&self.values);
+            c.reweigh(&bound.params);
+        }
+        self.load_eps();
     }
 
     /// The size of the compiled code.
@@ -163,24 +337,212 @@ impl<'c> Jit<'c> {
         self.stats
     }
 
+    /// The code shape in use.
+    pub fn shape(&self) -> Shape {
+        self.shape
+    }
+
+    /// Copies the delays into `aux` and forgets the Euler `alpha`s.
+    fn load_eps(&mut self) {
+        for (i, &e) in self.state_eps.iter().enumerate() {
+            self.aux[self.aux_layout.eps(i)] = e;
+        }
+        self.alpha_h = None;
+    }
+
     /// Loads state and inputs into `values` and computes the dead neurons.
     fn settle(&mut self, t: f64, y: &[f64]) {
         assert!(y.len() >= self.states.len(), "state vector too short");
-        for (i, &n) in self.states.iter().enumerate() {
-            self.values[n] = y[i];
-        }
+        let n = self.states.len();
+        self.values[..n].copy_from_slice(&y[..n]);
         if !self.inputs.is_empty() {
             self.source.at(t, &mut self.input_values);
-            for (j, &n) in self.inputs.iter().enumerate() {
-                self.values[n] = self.input_values[j];
+            put_inputs(&mut self.values, &self.layout, &self.inputs, &self.input_values);
+        }
+        run(&self.dead, &mut self.values, &self.params, &mut []);
+    }
+
+    /// The straight shape's fused step.
+    fn fused_straight(&mut self, f: FusedFn, method: Method, t: f64, y: &mut [f64], h: f64) {
+        let half = 0.5 * h;
+        self.aux[Aux::H] = h;
+        self.aux[Aux::HALF] = half;
+        self.aux[Aux::SIXTH] = h / 6.0;
+        if !self.inputs.is_empty() {
+            let times = [t, t + half, t + h];
+            let stages = if method == Method::Euler { 1 } else { 3 };
+            for (k, &tk) in times.iter().enumerate().take(stages) {
+                self.source.at(tk, &mut self.input_values);
+                for (j, &v) in self.input_values.iter().enumerate() {
+                    self.aux[self.aux_layout.input(k, j)] = v;
+                }
             }
         }
-        let mut nothing = [0.0; 0];
-        for f in &self.dead {
-            // SAFETY: `values` and `params` have the lengths the plan was made for (fixed at
-            // construction; `rebind` keeps them) and dead chunks never write `out`; the module
-            // owning the code is alive (it is only freed on drop).
-            unsafe { f(self.values.as_mut_ptr(), self.params.as_ptr(), nothing.as_mut_ptr()) };
+        if method == Method::Euler {
+            self.set_alpha(h);
+        }
+        // SAFETY: `y` holds exactly the state vector (checked by the caller), `values`,
+        // `params` and `aux` have the lengths the code was compiled for (fixed at construction);
+        // the module owning the code is alive.
+        unsafe { f(y.as_mut_ptr(), self.values.as_mut_ptr(), self.params.as_ptr(), self.aux.as_ptr()) };
+    }
+
+    /// Makes the Euler `alpha = h / eps` of every state current for step `h`.
+    fn set_alpha(&mut self, h: f64) {
+        if self.alpha_h.is_some_and(|a| a.to_bits() == h.to_bits()) {
+            return;
+        }
+        for (i, &e) in self.state_eps.iter().enumerate() {
+            self.aux[self.aux_layout.alpha(i)] = h / e;
+        }
+        self.alpha_h = Some(h);
+    }
+
+    /// Reads the inputs at `t` into `input_values`.
+    fn read_inputs(&mut self, t: f64) {
+        if !self.inputs.is_empty() {
+            self.source.at(t, &mut self.input_values);
+        }
+    }
+
+    /// The CSR shape's fused Euler step.
+    fn csr_euler(&mut self, t: f64, y: &mut [f64], h: f64) {
+        self.set_alpha(h);
+        self.read_inputs(t);
+        let n = self.states.len();
+        let Some(c) = &mut self.csr else { return };
+        self.values[..n].copy_from_slice(y);
+        let alpha = &self.aux[self.aux_layout.alpha(0)..][..n];
+        let ins = (&self.layout[..], &self.inputs[..], &self.input_values[..]);
+        let code = (&self.dead[..], &self.out[..], &self.params[..]);
+        let tables = &c.t;
+        stage(tables, &mut self.values, &mut c.rem, code, ins, |i, r, _| {
+            let a = alpha[i];
+            y[i] = if a == 1.0 { r } else { y[i] + a * (r - y[i]) };
+        });
+    }
+
+    /// The CSR shape's fused RK4 step, the operations of `solve::rk4` in their order.
+    fn csr_rk4(&mut self, t: f64, y: &mut [f64], h: f64) {
+        let n = self.states.len();
+        let half = 0.5 * h;
+        let tmid = t + half;
+        let sixth = h / 6.0;
+        let code = (&self.dead[..], &self.out[..], &self.params[..]);
+        let eps = &self.state_eps[..];
+        let Some(c) = &mut self.csr else { return };
+        let tables = &c.t;
+        let (v0, v1) = (&mut self.values, &mut c.values2);
+        let (acc, k2, rem) = (&mut c.acc[..], &mut c.k2[..], &mut c.rem[..]);
+        let (layout, inputs) = (&self.layout[..], &self.inputs[..]);
+        let (source, input_values) = (&mut self.source, &mut self.input_values);
+        let mut read = |t: f64, values: &mut Vec<f64>| {
+            if !inputs.is_empty() {
+                source.at(t, values);
+            }
+        };
+        v0[..n].copy_from_slice(y);
+        read(t, input_values);
+        stage(tables, v0, rem, code, (layout, inputs, input_values), |i, r, cur| {
+            let k = (r - cur) / eps[i];
+            acc[i] = k;
+            v1[i] = y[i] + half * k;
+        });
+        read(tmid, input_values);
+        stage(tables, v1, rem, code, (layout, inputs, input_values), |i, r, cur| {
+            let k = (r - cur) / eps[i];
+            k2[i] = k;
+            v0[i] = y[i] + half * k;
+        });
+        stage(tables, v0, rem, code, (layout, inputs, input_values), |i, r, cur| {
+            let k = (r - cur) / eps[i];
+            acc[i] += 2.0 * (k2[i] + k);
+            v1[i] = y[i] + h * k;
+        });
+        read(t + h, input_values);
+        stage(tables, v1, rem, code, (layout, inputs, input_values), |i, r, cur| {
+            let k = (r - cur) / eps[i];
+            y[i] += sixth * (acc[i] + k);
+        });
+    }
+}
+
+impl Csr {
+    /// Evaluates every weight under `params`.
+    fn reweigh(&mut self, params: &[f64]) {
+        let mut cache = std::collections::HashMap::new();
+        let exprs = &self.exprs;
+        self.t.weights = self
+            .weight_src
+            .iter()
+            .map(|w| {
+                let v = match w.coef {
+                    None => 1.0,
+                    Some(c) => *cache.entry(c).or_insert_with(|| exprs.eval(c, &[], params)),
+                };
+                if w.negate { -v } else { v }
+            })
+            .collect();
+    }
+}
+
+/// Runs compiled chunks on the buffers.
+fn run(chunks: &[ChunkFn], values: &mut [f64], params: &[f64], out: &mut [f64]) {
+    for f in chunks {
+        // SAFETY: `values` and `params` have the lengths the plan was made for (fixed at
+        // construction; `rebind` keeps them); `out` holds one slot per state neuron when chunks
+        // writing it are run (dead chunks never touch it); the module owning the code is alive
+        // (it is only freed on drop).
+        unsafe { f(values.as_mut_ptr(), params.as_ptr(), out.as_mut_ptr()) };
+    }
+}
+
+/// Writes the input values into their slots.
+fn put_inputs(values: &mut [f64], layout: &[u32], inputs: &[NeuronId], input_values: &[f64]) {
+    for (j, &n) in inputs.iter().enumerate() {
+        values[layout[n] as usize] = input_values[j];
+    }
+}
+
+/// One CSR-shape stage on the stage state in `v` (its first slots): the inputs and dead neurons
+/// into `v`, then `fin(i, rhs_i, v[i])` for every state i.
+#[inline(always)]
+fn stage(
+    t: &Tables,
+    v: &mut [f64],
+    rem: &mut [f64],
+    (dead, out, params): (&[ChunkFn], &[ChunkFn], &[f64]),
+    (layout, inputs, input_values): (&[u32], &[NeuronId], &[f64]),
+    mut fin: impl FnMut(usize, f64, f64),
+) {
+    put_inputs(v, layout, inputs, input_values);
+    run(dead, v, params, &mut []);
+    let n = t.pure.len();
+    {
+        let v: &[f64] = v;
+        for i in 0..n {
+            // SAFETY: `Jit::with_options` checked that `row_start` has n + 1 ascending entries
+            // ending at `cols.len() == weights.len()`, that every col is a slot of `values` (whose
+            // length never changes), and n <= `v.len()` (states come first in the layout).
+            unsafe {
+                let (a, b) = (*t.row_start.get_unchecked(i) as usize, *t.row_start.get_unchecked(i + 1) as usize);
+                let mut acc = -0.0;
+                for j in a..b {
+                    acc += t.weights.get_unchecked(j) * v.get_unchecked(*t.cols.get_unchecked(j) as usize);
+                }
+                if *t.pure.get_unchecked(i) {
+                    fin(i, acc, *v.get_unchecked(i));
+                } else {
+                    *rem.get_unchecked_mut(i) = acc;
+                }
+            }
+        }
+    }
+    if !t.impure.is_empty() {
+        run(out, v, params, rem);
+        for &i in &t.impure {
+            let i = i as usize;
+            fin(i, rem[i], v[i]);
         }
     }
 }
@@ -210,13 +572,39 @@ impl Rhs for Jit<'_> {
     }
 
     fn rhs(&mut self, t: f64, y: &[f64], out: &mut [f64]) {
-        assert!(out.len() >= self.states.len(), "rhs buffer too short");
-        self.settle(t, y);
-        for f in &self.out {
-            // SAFETY: as in `settle`; `out` holds at least one slot per state neuron (checked
-            // above), which is all the plan writes.
-            unsafe { f(self.values.as_mut_ptr(), self.params.as_ptr(), out.as_mut_ptr()) };
+        let n = self.states.len();
+        assert!(out.len() >= n, "rhs buffer too short");
+        assert!(y.len() >= n, "state vector too short");
+        match &mut self.csr {
+            None => {
+                self.settle(t, y);
+                run(&self.out, &mut self.values, &self.params, out);
+            }
+            Some(c) => {
+                self.values[..n].copy_from_slice(&y[..n]);
+                if !self.inputs.is_empty() {
+                    self.source.at(t, &mut self.input_values);
+                }
+                let tables = &c.t;
+                let code = (&self.dead[..], &self.out[..], &self.params[..]);
+                let ins = (&self.layout[..], &self.inputs[..], &self.input_values[..]);
+                stage(tables, &mut self.values, &mut c.rem, code, ins, |i, r, _| out[i] = r);
+            }
         }
+    }
+
+    fn fused_step(&mut self, method: Method, t: f64, y: &mut [f64], h: f64) -> bool {
+        if y.len() != self.states.len() {
+            return false;
+        }
+        match (method, self.fused) {
+            (Method::Euler, Some((euler, _))) => self.fused_straight(euler, method, t, y, h),
+            (Method::Rk4, Some((_, rk4))) => self.fused_straight(rk4, method, t, y, h),
+            (Method::Euler, None) if self.csr.is_some() => self.csr_euler(t, y, h),
+            (Method::Rk4, None) if self.csr.is_some() => self.csr_rk4(t, y, h),
+            _ => return false,
+        }
+        true
     }
 }
 
@@ -227,7 +615,9 @@ impl Backend for Jit<'_> {
 
     fn observe(&mut self, t: f64, y: &[f64], out: &mut [f64]) {
         self.settle(t, y);
-        out.copy_from_slice(&self.values[..self.n_neurons]);
+        for (o, &s) in out.iter_mut().zip(&self.layout) {
+            *o = self.values[s as usize];
+        }
     }
 
     fn n_neurons(&self) -> usize {
@@ -243,6 +633,7 @@ impl Drop for Jit<'_> {
     fn drop(&mut self) {
         self.dead.clear();
         self.out.clear();
+        self.fused = None;
         // SAFETY: the module is taken once, here; the function pointers into it are gone and
         // no call can be running (drop has `&mut self`).
         unsafe { ManuallyDrop::take(&mut self.module).free_memory() };

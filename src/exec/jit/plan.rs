@@ -11,8 +11,8 @@
 //! Every slot index in a plan is checked against the circuit, so the generated code never reads
 //! or writes outside its buffers when they have the lengths the plan gives.
 
-use super::JitError;
-use crate::ir::{Circuit, Expr, ExprId, Func, NeuronId};
+use super::{JitError, linear};
+use crate::ir::{Circuit, Expr, ExprId, Func, NeuronId, Role};
 use std::collections::HashMap;
 
 /// Index of an earlier instruction of the same chunk (its value).
@@ -39,19 +39,36 @@ pub(crate) enum Inst {
     Div(Local, Local),
     /// A builtin; the first `arity` slots are used.
     Call(Func, [Local; 3]),
+    /// `out[k]` (a right-hand side's linear part, summed by the CSR pass).
+    LoadOut(u32),
     /// `values[k] = a` (no value of its own).
     Store(u32, Local),
     /// `out[k] = a` (no value of its own).
     Out(u32, Local),
 }
 
+/// How the state neurons' right-hand sides are computed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Shape {
+    /// Every equation as straight-line code.
+    Straight,
+    /// The linear prefix of every equation in CSR tables, the rest as straight-line code.
+    Csr,
+}
+
 /// The code of one circuit.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug)]
 pub(crate) struct Plan {
     /// Chunks computing the dead neurons, to run in order.
     pub dead: Vec<Vec<Inst>>,
-    /// Chunks writing the state neurons' right-hand sides to `out`, to run after `dead`.
+    /// Chunks writing the state neurons' right-hand sides to `out`, to run after `dead`. In the
+    /// CSR shape they only finish the rows with a non-linear remainder, continuing from the
+    /// linear part the CSR pass left in `out`.
     pub out: Vec<Vec<Inst>>,
+    /// The slot of every neuron in `values` (state neurons first, in state order).
+    pub layout: Vec<u32>,
+    /// The CSR tables (CSR shape only).
+    pub csr: Option<Tables>,
     /// Length of the `values` buffer: the neurons, then the temp slots.
     pub values_len: usize,
     /// Length of the `params` buffer.
@@ -60,29 +77,93 @@ pub(crate) struct Plan {
     pub out_len: usize,
 }
 
+/// The linear parts of the state neurons' right-hand sides, row by row.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Tables {
+    /// Row i (state i) is `row_start[i]..row_start[i + 1]`.
+    pub row_start: Vec<u32>,
+    /// The `values` slot each entry reads.
+    pub cols: Vec<u32>,
+    /// Each entry's weight.
+    pub weights: Vec<linear::Weight>,
+    /// The rows whose right-hand side has a non-linear remainder (finished by `Plan::out`).
+    pub impure: Vec<u32>,
+}
+
+/// The slot of every neuron: the state neurons first, in state order (so a state vector is one
+/// contiguous run of `values`), then the others in declaration order.
+pub(crate) fn layout(circuit: &Circuit) -> Result<Vec<u32>, JitError> {
+    let n = circuit.neurons.len();
+    slot(n)?;
+    let mut out = vec![0; n];
+    let mut next = 0;
+    for pass_states in [true, false] {
+        for (i, neuron) in circuit.neurons.iter().enumerate() {
+            if (neuron.role == Role::State) == pass_states {
+                out[i] = next;
+                next += 1;
+            }
+        }
+    }
+    Ok(out)
+}
+
 impl Plan {
-    /// Plans `circuit` with chunks of about `limit` instructions (at least 1).
-    pub(crate) fn new(circuit: &Circuit, limit: usize) -> Result<Plan, JitError> {
+    /// Plans `circuit` in `shape` with chunks of about `limit` instructions (at least 1).
+    pub(crate) fn new(circuit: &Circuit, limit: usize, shape: Shape) -> Result<Plan, JitError> {
         let folded = fold(circuit)?;
         let n_neurons = circuit.neurons.len();
-        let mut p = Planner::new(circuit, &folded, limit.max(1));
+        let layout = layout(circuit)?;
+        let mut p = Planner::new(circuit, &folded, &layout, limit.max(1));
         for &d in &circuit.dead_order {
             let Some(n) = circuit.neurons.get(d) else {
                 return Err(JitError::InvalidCircuit(format!("dead_order names neuron {d}, which does not exist")));
             };
             if let Some(r) = n.rhs {
-                p.task(r, Dest::Value(slot(d)?))?;
+                p.task(r, Dest::Value(d), None)?;
             }
         }
         let dead = p.finish();
         let states = circuit.states();
-        for (i, &s) in states.iter().enumerate() {
-            match circuit.neurons[s].rhs {
-                Some(r) => p.task(r, Dest::Out(slot(i)?))?,
-                None => {
-                    let v = p.neuron(s)?;
-                    p.push(Inst::Out(slot(i)?, v));
+        let mut csr = None;
+        match shape {
+            Shape::Straight => {
+                for (i, &s) in states.iter().enumerate() {
+                    match circuit.neurons[s].rhs {
+                        Some(r) => p.task(r, Dest::Out(slot(i)?), None)?,
+                        None => {
+                            let v = p.neuron(s)?;
+                            p.push(Inst::Out(slot(i)?, v));
+                        }
+                    }
                 }
+            }
+            Shape::Csr => {
+                let free = linear::neuron_free(&circuit.exprs);
+                let mut t = Tables { row_start: vec![0], ..Tables::default() };
+                for (i, &s) in states.iter().enumerate() {
+                    let split = match circuit.neurons[s].rhs {
+                        Some(r) => linear::split(&circuit.exprs, &free, r),
+                        None => linear::Split::neuron(s),
+                    };
+                    for term in &split.terms {
+                        if term.neuron >= n_neurons {
+                            return Err(JitError::InvalidCircuit(format!(
+                                "an expression reads neuron {}, which does not exist",
+                                term.neuron
+                            )));
+                        }
+                        t.cols.push(layout[term.neuron]);
+                        t.weights.push(term.weight);
+                    }
+                    t.row_start.push(slot(t.cols.len())?);
+                    if let Some(rest) = split.remainder {
+                        t.impure.push(slot(i)?);
+                        let k = slot(i)?;
+                        p.task(rest.root, Dest::Out(k), rest.prefix.map(|node| (node, k)))?;
+                    }
+                }
+                csr = Some(t);
             }
         }
         let out = p.finish();
@@ -94,7 +175,7 @@ impl Plan {
                 return Err(JitError::TooLarge(len));
             }
         }
-        Ok(Plan { dead, out, values_len, params_len, out_len: states.len() })
+        Ok(Plan { dead, out, layout, csr, values_len, params_len, out_len: states.len() })
     }
 }
 
@@ -104,7 +185,7 @@ fn slot(k: usize) -> Result<u32, JitError> {
 }
 
 /// The value of every constant subtree (reads no neuron and no param), checking operand order.
-fn fold(circuit: &Circuit) -> Result<Vec<Option<f64>>, JitError> {
+pub(crate) fn fold(circuit: &Circuit) -> Result<Vec<Option<f64>>, JitError> {
     let a = &circuit.exprs;
     let mut out: Vec<Option<f64>> = Vec::with_capacity(a.len());
     for id in 0..a.len() as ExprId {
@@ -139,13 +220,15 @@ fn fold(circuit: &Circuit) -> Result<Vec<Option<f64>>, JitError> {
 /// Where a task's value goes.
 #[derive(Clone, Copy)]
 enum Dest {
-    Value(u32),
+    /// The slot of this (dead) neuron.
+    Value(NeuronId),
     Out(u32),
 }
 
 struct Planner<'a> {
     circuit: &'a Circuit,
     folded: &'a [Option<f64>],
+    layout: &'a [u32],
     limit: usize,
     chunks: Vec<Vec<Inst>>,
     cur: Vec<Inst>,
@@ -161,10 +244,11 @@ struct Planner<'a> {
 }
 
 impl<'a> Planner<'a> {
-    fn new(circuit: &'a Circuit, folded: &'a [Option<f64>], limit: usize) -> Self {
+    fn new(circuit: &'a Circuit, folded: &'a [Option<f64>], layout: &'a [u32], limit: usize) -> Self {
         Planner {
             circuit,
             folded,
+            layout,
             limit,
             chunks: Vec::new(),
             cur: Vec::new(),
@@ -210,7 +294,7 @@ impl<'a> Planner<'a> {
         if let Some(&l) = self.neurons.get(&n) {
             return Ok(l);
         }
-        let l = self.push(Inst::Load(slot(n)?));
+        let l = self.push(Inst::Load(self.layout[n]));
         self.neurons.insert(n, l);
         Ok(l)
     }
@@ -282,10 +366,18 @@ impl<'a> Planner<'a> {
         Ok(())
     }
 
-    /// Computes expression `root` and stores it at `dest`.
-    fn task(&mut self, root: ExprId, dest: Dest) -> Result<(), JitError> {
+    /// Computes expression `root` and stores it at `dest`. With `preset = Some((node, k))` the
+    /// interior node `node` is not computed but read from `out[k]` (where the CSR pass left it).
+    fn task(&mut self, root: ExprId, dest: Dest, preset: Option<(ExprId, u32)>) -> Result<(), JitError> {
         if self.cur.len() >= self.limit {
             self.cut();
+        }
+        if let Some((node, k)) = preset
+            && !self.is_leaf(node)
+            && !self.memo.contains_key(&node)
+        {
+            let l = self.push(Inst::LoadOut(k));
+            self.memo.insert(node, l);
         }
         let nodes = self.pending(root);
         for (k, &id) in nodes.iter().enumerate() {
@@ -313,9 +405,9 @@ impl<'a> Planner<'a> {
         }
         let v = self.operand(root)?;
         match dest {
-            Dest::Value(k) => {
-                self.push(Inst::Store(k, v));
-                self.neurons.insert(k as NeuronId, v);
+            Dest::Value(n) => {
+                self.push(Inst::Store(self.layout[n], v));
+                self.neurons.insert(n, v);
             }
             Dest::Out(k) => {
                 self.push(Inst::Out(k, v));

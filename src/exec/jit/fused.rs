@@ -1,0 +1,575 @@
+//! The straight-line shape's fused steps: one native function advancing the whole state by one
+//! Euler or RK4 step, every stage inlined, constants folded, state kept in registers.
+//!
+//! The function is `fn(y: *mut f64, values: *mut f64, params: *const f64, aux: *const f64)`:
+//! `y` is the state vector (read, then overwritten with the step's result), `values` the neuron
+//! slots (the dead neurons without an equation are read there: they hold their initial value;
+//! circuits of [`MEMORY_MIN`] states or more keep their stage states in the state slots and
+//! [`scratch_len`] slots after the plan's), `params` the bound params and `aux` the step's
+//! numbers laid out as [`Aux`] says (including the folded constants). Each
+//! stage computes the dead neurons of [`Circuit::dead_order`] in order, then every right-hand
+//! side, with exactly the operations of [`super::plan`] (so of the interpreter), then combines
+//! them exactly as `solve::rk4` and `solve::euler` do, two neurons per SIMD operation (IEEE
+//! arithmetic lane by lane is the scalar arithmetic, so the bits are the same).
+
+use super::JitError;
+use super::codegen::{Helpers, builtin, offset};
+use crate::ir::{Circuit, Expr, ExprId, NeuronId, Role};
+use crate::solve::Method;
+use cranelift_codegen::Context;
+use cranelift_codegen::ir::condcodes::FloatCC;
+use cranelift_codegen::ir::{AbiParam, FuncRef, InstBuilder, MemFlagsData, Type, UserFuncName, Value, types};
+use cranelift_frontend::{FunctionBuilder, FunctionBuilderContext};
+use cranelift_jit::JITModule;
+use cranelift_module::{FuncId, Module};
+use std::collections::HashMap;
+
+/// A compiled fused step. Calling it is sound when `y` holds the state vector, `values`,
+/// `params` and `aux` point to buffers of the lengths the plan and [`Aux`] give, and no other
+/// reference to `y` is in use.
+pub(crate) type FusedFn = unsafe extern "C" fn(y: *mut f64, values: *mut f64, params: *const f64, aux: *const f64);
+
+/// Where the numbers of a step are in the `aux` buffer.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct Aux {
+    /// Number of state neurons.
+    pub states: usize,
+    /// Number of input ports.
+    pub inputs: usize,
+    /// Number of constants.
+    pub consts: usize,
+}
+
+impl Aux {
+    /// `h`, `0.5 * h` and `h / 6`.
+    pub const H: usize = 0;
+    pub const HALF: usize = 1;
+    pub const SIXTH: usize = 2;
+
+    /// Input `j`'s value at stage time `k` (0: `t`, 1: `t + h/2`, 2: `t + h`).
+    pub fn input(self, k: usize, j: usize) -> usize {
+        3 + k * self.inputs + j
+    }
+
+    /// State `i`'s eps (RK4).
+    pub fn eps(self, i: usize) -> usize {
+        3 + 3 * self.inputs + i
+    }
+
+    /// State `i`'s `alpha = h / eps` (Euler).
+    pub fn alpha(self, i: usize) -> usize {
+        3 + 3 * self.inputs + self.states + i
+    }
+
+    /// Constant `k` of the code.
+    pub fn constant(self, k: usize) -> usize {
+        3 + 3 * self.inputs + 2 * self.states + k
+    }
+
+    /// Length of the buffer.
+    pub fn len(self) -> usize {
+        3 + 3 * self.inputs + 2 * self.states + self.consts
+    }
+}
+
+/// What a fused step is made of.
+pub(crate) struct Fused<'a> {
+    pub circuit: &'a Circuit,
+    pub folded: &'a [Option<f64>],
+    pub layout: &'a [u32],
+    pub aux: Aux,
+    /// The folded constants the code reads (from `aux`: a load folded into the instruction
+    /// using it is much shorter code than an immediate, which matters once the code is large).
+    pub consts: Vec<f64>,
+    const_index: HashMap<u64, usize>,
+}
+
+impl<'a> Fused<'a> {
+    /// The fused steps of `circuit`; `aux.consts` is filled in.
+    pub(crate) fn new(circuit: &'a Circuit, folded: &'a [Option<f64>], layout: &'a [u32], mut aux: Aux) -> Self {
+        let mut consts = Vec::new();
+        let mut const_index = HashMap::new();
+        let exprs = &circuit.exprs;
+        for id in 0..exprs.len() as ExprId {
+            if folded[id as usize].is_some() {
+                continue;
+            }
+            for op in exprs.operands(id) {
+                if let Some(c) = folded[op as usize] {
+                    const_index.entry(c.to_bits()).or_insert_with(|| {
+                        consts.push(c);
+                        consts.len() - 1
+                    });
+                }
+            }
+        }
+        aux.consts = consts.len();
+        Fused { circuit, folded, layout, aux, consts, const_index }
+    }
+}
+
+/// How a neuron is read inside a stage.
+#[derive(Clone, Copy)]
+enum Source {
+    /// State neuron `i`: the stage's state.
+    State(usize),
+    /// Input `j`: from `aux`.
+    Input(usize),
+    /// A dead neuron with an equation: computed in the stage.
+    Dead,
+    /// Anything else holds its value in `values`.
+    Held,
+}
+
+/// A state-sized buffer in memory: slot i is `ptrs[ptr][base + i]`.
+#[derive(Clone, Copy)]
+struct Buf {
+    ptr: usize,
+    base: usize,
+}
+
+struct Emitter<'a, 'm> {
+    f: &'a Fused<'a>,
+    module: &'m mut JITModule,
+    helpers: &'a Helpers,
+    calls: Vec<(crate::ir::Func, FuncRef)>,
+    sources: Vec<Source>,
+    ptrs: [Value; 4],
+    /// Where the stage's state is read from, when it is in memory rather than in registers.
+    state_buf: Option<Buf>,
+    /// Values of neuron-free nodes, params and held neurons: the same in every stage.
+    invariant: HashMap<ExprId, Value>,
+    held: HashMap<NeuronId, Value>,
+    /// Values of nodes computed in the current stage, and of the stage's neurons.
+    memo: HashMap<ExprId, Value>,
+    neurons: HashMap<NeuronId, Value>,
+    free: Vec<bool>,
+}
+
+const Y: usize = 0;
+const VALUES: usize = 1;
+const PARAMS: usize = 2;
+const AUXP: usize = 3;
+
+impl Emitter<'_, '_> {
+    fn mem() -> MemFlagsData {
+        MemFlagsData::trusted()
+    }
+
+    fn flags(ty: Type) -> MemFlagsData {
+        // Vectors are only 8-byte aligned.
+        if ty == types::F64 { Self::mem() } else { MemFlagsData::new().with_notrap() }
+    }
+
+    fn load(&self, b: &mut FunctionBuilder, ty: Type, ptr: usize, k: usize) -> Value {
+        b.ins().load(ty, Self::flags(ty), self.ptrs[ptr], offset(k as u32))
+    }
+
+    fn store(&self, b: &mut FunctionBuilder, v: Value, ptr: usize, k: usize) {
+        let ty = b.func.dfg.value_type(v);
+        b.ins().store(Self::flags(ty), v, self.ptrs[ptr], offset(k as u32));
+    }
+
+    fn is_leaf(&self, id: ExprId) -> bool {
+        self.f.folded[id as usize].is_some()
+            || matches!(self.f.circuit.exprs.get(id), Expr::Neuron(_) | Expr::Param(_))
+    }
+
+    /// Whether the value of `id` is a load that can become an operand of its (only) user.
+    fn is_load(&self, id: ExprId) -> bool {
+        match self.f.circuit.exprs.get(id) {
+            Expr::Neuron(n) => self.state_buf.is_some() && matches!(self.sources[n], Source::State(_)),
+            _ => self.f.folded[id as usize].is_some(),
+        }
+    }
+
+    fn known(&self, id: ExprId) -> bool {
+        self.memo.contains_key(&id) || self.invariant.contains_key(&id)
+    }
+
+    /// The value of a leaf or of an already computed node, in stage `k` (stage time index).
+    fn operand(&mut self, b: &mut FunctionBuilder, id: ExprId, k: usize) -> Value {
+        if let Some(c) = self.f.folded[id as usize] {
+            return match self.f.const_index.get(&c.to_bits()) {
+                Some(&j) => b.ins().load(
+                    types::F64,
+                    Self::mem().with_readonly().with_can_move(),
+                    self.ptrs[AUXP],
+                    offset(self.f.aux.constant(j) as u32),
+                ),
+                None => b.ins().f64const(c),
+            };
+        }
+        match self.f.circuit.exprs.get(id) {
+            Expr::Neuron(n) => self.neuron(b, n, k),
+            Expr::Param(p) => {
+                if let Some(&v) = self.invariant.get(&id) {
+                    return v;
+                }
+                let v = b.ins().load(types::F64, Self::mem().with_readonly(), self.ptrs[PARAMS], offset(p as u32));
+                self.invariant.insert(id, v);
+                v
+            }
+            _ => match self.memo.get(&id) {
+                Some(&v) => v,
+                None => self.invariant[&id],
+            },
+        }
+    }
+
+    fn neuron(&mut self, b: &mut FunctionBuilder, n: NeuronId, k: usize) -> Value {
+        if let Some(&v) = self.neurons.get(&n) {
+            return v;
+        }
+        let v = match self.sources[n] {
+            // In memory: a fresh load per use, so that each can be folded into its user.
+            Source::State(i) => {
+                let buf = self.state_buf.expect("states in registers are set before use");
+                return self.load(b, types::F64, buf.ptr, buf.base + i);
+            }
+            Source::Dead => unreachable!("dead neurons are computed before use"),
+            Source::Input(j) => self.load(b, types::F64, AUXP, self.f.aux.input(k, j)),
+            Source::Held => {
+                if let Some(&v) = self.held.get(&n) {
+                    return v;
+                }
+                let v = self.load(b, types::F64, VALUES, self.f.layout[n] as usize);
+                self.held.insert(n, v);
+                return v;
+            }
+        };
+        self.neurons.insert(n, v);
+        v
+    }
+
+    /// Computes expression `root` in the current stage.
+    fn eval(&mut self, b: &mut FunctionBuilder, root: ExprId, k: usize) -> Value {
+        let c: &Circuit = self.f.circuit;
+        let exprs = &c.exprs;
+        let mut nodes = Vec::new();
+        let mut seen = std::collections::HashSet::new();
+        let mut stack = vec![root];
+        while let Some(id) = stack.pop() {
+            if self.is_leaf(id) || self.known(id) || !seen.insert(id) {
+                continue;
+            }
+            nodes.push(id);
+            stack.extend(exprs.operands(id));
+        }
+        nodes.sort_unstable();
+        for id in nodes {
+            let op = |b: &mut FunctionBuilder, e: &mut Self, a: ExprId| e.operand(b, a, k);
+            let v = match exprs.get(id) {
+                Expr::Neg(x) => {
+                    let x = op(b, self, x);
+                    b.ins().fneg(x)
+                }
+                Expr::Add(x, y) | Expr::Sub(x, y) | Expr::Mul(x, y) | Expr::Div(x, y) => {
+                    let commutes = matches!(exprs.get(id), Expr::Add(..) | Expr::Mul(..));
+                    // x86 folds a load into the second operand only; `+` and `*` commute
+                    // exactly (NaN payloads aside), so put a load there.
+                    let (x, y) = if commutes && self.is_load(x) && !self.is_load(y) { (y, x) } else { (x, y) };
+                    let (x, y) = (op(b, self, x), op(b, self, y));
+                    match exprs.get(id) {
+                        Expr::Add(..) => b.ins().fadd(x, y),
+                        Expr::Sub(..) => b.ins().fsub(x, y),
+                        Expr::Mul(..) => b.ins().fmul(x, y),
+                        _ => b.ins().fdiv(x, y),
+                    }
+                }
+                Expr::Call(f, args) => {
+                    let n = f.arity();
+                    let mut a = [Value::from_u32(0); 3];
+                    for (j, slot) in a.iter_mut().enumerate() {
+                        *slot = op(b, self, args[if j < n { j } else { 0 }]);
+                    }
+                    builtin(b, self.module, self.helpers, &mut self.calls, f, a)
+                }
+                Expr::Const(_) | Expr::Param(_) | Expr::Neuron(_) => unreachable!("leaves are not pending"),
+            };
+            if self.free[id as usize] {
+                self.invariant.insert(id, v);
+            } else {
+                self.memo.insert(id, v);
+            }
+        }
+        self.operand(b, root, k)
+    }
+
+    /// Starts a stage: its state is `cur` (in registers) or `buf` (in memory), its inputs are
+    /// those of stage time `k`; the dead neurons are computed.
+    fn begin_stage(&mut self, b: &mut FunctionBuilder, cur: &[Value], buf: Option<Buf>, k: usize, states: &[NeuronId]) {
+        self.memo.clear();
+        self.neurons.clear();
+        self.state_buf = buf;
+        if buf.is_none() {
+            for (i, &n) in states.iter().enumerate() {
+                self.neurons.insert(n, cur[i]);
+            }
+        }
+        let c = self.f.circuit;
+        for &d in &c.dead_order {
+            if let Some(r) = c.neurons[d].rhs {
+                let v = self.eval(b, r, k);
+                self.neurons.insert(d, v);
+            }
+        }
+    }
+
+    /// The right-hand sides of the states of group `g` in the current stage.
+    fn rhs(&mut self, b: &mut FunctionBuilder, g: Group, k: usize, states: &[NeuronId]) -> Vec<Value> {
+        let c = self.f.circuit;
+        (g.i..g.i + g.len)
+            .map(|i| match c.neurons[states[i]].rhs {
+                Some(r) => self.eval(b, r, k),
+                None => self.neuron(b, states[i], k),
+            })
+            .collect()
+    }
+}
+
+/// Circuits with fewer state neurons keep the arithmetic of the step scalar.
+pub(crate) const PAIR_MIN: usize = 4;
+
+/// Circuits with at least this many state neurons keep the stage states in memory (registers
+/// would spill anyway, and loads fold into the instructions using them).
+pub(crate) const MEMORY_MIN: usize = 16;
+
+/// Extra `values` slots the fused steps of `states` state neurons use after the plan's.
+pub(crate) fn scratch_len(states: usize) -> usize {
+    if states >= MEMORY_MIN { 3 * states } else { 0 }
+}
+
+/// Neurons `i..i + len` (1 or 2) of a state-sized vector, as one value.
+#[derive(Clone, Copy)]
+struct Group {
+    i: usize,
+    len: usize,
+}
+
+impl Group {
+    fn ty(self) -> Type {
+        if self.len == 2 { types::F64X2 } else { types::F64 }
+    }
+
+    fn pack(self, b: &mut FunctionBuilder, v: &[Value]) -> Value {
+        if self.len == 1 {
+            return v[0];
+        }
+        let lo = b.ins().scalar_to_vector(types::F64X2, v[0]);
+        b.ins().insertlane(lo, v[1], 1)
+    }
+
+    fn unpack(self, b: &mut FunctionBuilder, v: Value, out: &mut Vec<Value>) {
+        if self.len == 1 {
+            out.push(v);
+        } else {
+            for lane in 0..2 {
+                out.push(b.ins().extractlane(v, lane));
+            }
+        }
+    }
+
+    fn splat(self, b: &mut FunctionBuilder, x: Value) -> Value {
+        if self.len == 1 { x } else { b.ins().splat(types::F64X2, x) }
+    }
+}
+
+impl Fused<'_> {
+    /// Defines the fused step of `method` (Euler or RK4) in `module`; `scratch` is the first
+    /// of the [`scratch_len`] extra slots of `values`.
+    pub(crate) fn define(
+        &self,
+        module: &mut JITModule,
+        ctx: &mut Context,
+        fctx: &mut FunctionBuilderContext,
+        helpers: &Helpers,
+        method: Method,
+        scratch: usize,
+    ) -> Result<FuncId, JitError> {
+        let c = self.circuit;
+        let states = c.states();
+        let mut sources = vec![Source::Held; c.neurons.len()];
+        for (i, &n) in states.iter().enumerate() {
+            sources[n] = Source::State(i);
+        }
+        for (j, n) in c.inputs().into_iter().enumerate() {
+            sources[n] = Source::Input(j);
+        }
+        for &d in &c.dead_order {
+            if c.neurons[d].rhs.is_some() && c.neurons[d].role == Role::Dead {
+                sources[d] = Source::Dead;
+            }
+        }
+        let ptr = module.target_config().pointer_type();
+        let mut sig = module.make_signature();
+        for _ in 0..4 {
+            sig.params.push(AbiParam::new(ptr));
+        }
+        let id = module.declare_anonymous_function(&sig)?;
+        ctx.func.signature = sig;
+        ctx.func.name = UserFuncName::user(1, id.as_u32());
+        {
+            let mut b = FunctionBuilder::new(&mut ctx.func, fctx);
+            let block = b.create_block();
+            b.append_block_params_for_function_params(block);
+            b.switch_to_block(block);
+            b.seal_block(block);
+            let p = b.block_params(block);
+            let ptrs = [p[0], p[1], p[2], p[3]];
+            let mut e = Emitter {
+                f: self,
+                module,
+                helpers,
+                calls: Vec::new(),
+                sources,
+                ptrs,
+                state_buf: None,
+                invariant: HashMap::new(),
+                held: HashMap::new(),
+                memo: HashMap::new(),
+                neurons: HashMap::new(),
+                free: super::linear::neuron_free(&c.exprs),
+            };
+            let n = states.len();
+            // Pairs halve the number of divisions, which bounds the throughput of larger
+            // circuits; packing and unpacking lengthen the chain of dependent operations, which
+            // bounds tiny ones.
+            let width = if n < PAIR_MIN { 1 } else { 2 };
+            let groups: Vec<Group> = (0..n).step_by(width).map(|i| Group { i, len: (n - i).min(width) }).collect();
+            let memory = n >= MEMORY_MIN;
+            debug_assert_eq!(scratch_len(n) > 0, memory);
+            // In memory: the stage states alternate between the state slots of `values` (A) and
+            // scratch (B); RK4's running sum and k2 follow in scratch.
+            let y_buf = Buf { ptr: Y, base: 0 };
+            let a_buf = Buf { ptr: VALUES, base: 0 };
+            let b_buf = Buf { ptr: VALUES, base: scratch };
+            let acc_buf = Buf { ptr: VALUES, base: scratch + n };
+            let k2_buf = Buf { ptr: VALUES, base: scratch + 2 * n };
+            let y: Vec<Value> = if memory { Vec::new() } else { (0..n).map(|i| e.load(&mut b, types::F64, Y, i)).collect() };
+            match method {
+                Method::Euler => {
+                    if memory {
+                        for &g in &groups {
+                            let v = e.load(&mut b, g.ty(), Y, g.i);
+                            e.store(&mut b, v, VALUES, g.i);
+                        }
+                    }
+                    e.begin_stage(&mut b, &y, memory.then_some(a_buf), 0, &states);
+                    let one = b.ins().f64const(1.0);
+                    for &g in &groups {
+                        let r = e.rhs(&mut b, g, 0, &states);
+                        let rv = g.pack(&mut b, &r);
+                        let yv = e.load(&mut b, g.ty(), Y, g.i);
+                        let alpha = e.load(&mut b, g.ty(), AUXP, self.aux.alpha(g.i));
+                        let d = b.ins().fsub(rv, yv);
+                        let m = b.ins().fmul(alpha, d);
+                        let moved = b.ins().fadd(yv, m);
+                        let onev = g.splat(&mut b, one);
+                        let eq = b.ins().fcmp(FloatCC::Equal, alpha, onev);
+                        let v = if g.len == 1 {
+                            b.ins().select(eq, rv, moved)
+                        } else {
+                            let mask = b.ins().bitcast(types::F64X2, MemFlagsData::new(), eq);
+                            b.ins().bitselect(mask, rv, moved)
+                        };
+                        e.store(&mut b, v, Y, g.i);
+                    }
+                }
+                _ => {
+                    let h = e.load(&mut b, types::F64, AUXP, Aux::H);
+                    let half = e.load(&mut b, types::F64, AUXP, Aux::HALF);
+                    let sixth = e.load(&mut b, types::F64, AUXP, Aux::SIXTH);
+                    let two = b.ins().f64const(2.0);
+                    let reads = [y_buf, a_buf, b_buf, a_buf];
+                    let writes = [a_buf, b_buf, a_buf, y_buf];
+                    let mut cur = y.clone();
+                    let mut curv: Vec<Option<Value>> = vec![None; groups.len()];
+                    let mut acc: Vec<Value> = Vec::with_capacity(groups.len());
+                    let mut k2: Vec<Value> = Vec::with_capacity(groups.len());
+                    for stage in 0..4 {
+                        let time = [0, 1, 1, 2][stage];
+                        e.begin_stage(&mut b, &cur, memory.then_some(reads[stage]), time, &states);
+                        let mut next = Vec::with_capacity(n);
+                        let step = match stage {
+                            0 | 1 => half,
+                            2 => h,
+                            _ => sixth,
+                        };
+                        for (gi, &g) in groups.iter().enumerate() {
+                            let r = e.rhs(&mut b, g, time, &states);
+                            let rv = g.pack(&mut b, &r);
+                            let yv = e.load(&mut b, g.ty(), Y, g.i);
+                            let cv = match (memory, curv[gi]) {
+                                (false, Some(v)) => v,
+                                (false, None) => yv,
+                                (true, _) => e.load(&mut b, g.ty(), reads[stage].ptr, reads[stage].base + g.i),
+                            };
+                            let eps = e.load(&mut b, g.ty(), AUXP, self.aux.eps(g.i));
+                            let d = b.ins().fsub(rv, cv);
+                            let kv = b.ins().fdiv(d, eps);
+                            let stepv = g.splat(&mut b, step);
+                            match stage {
+                                0 if memory => e.store(&mut b, kv, acc_buf.ptr, acc_buf.base + g.i),
+                                0 => acc.push(kv),
+                                1 if memory => e.store(&mut b, kv, k2_buf.ptr, k2_buf.base + g.i),
+                                1 => k2.push(kv),
+                                _ => {
+                                    let (a, k2v) = if memory {
+                                        (
+                                            e.load(&mut b, g.ty(), acc_buf.ptr, acc_buf.base + g.i),
+                                            e.load(&mut b, g.ty(), k2_buf.ptr, k2_buf.base + g.i),
+                                        )
+                                    } else {
+                                        (acc[gi], k2[gi])
+                                    };
+                                    if stage == 2 {
+                                        let s = b.ins().fadd(k2v, kv);
+                                        let twov = g.splat(&mut b, two);
+                                        let s2 = b.ins().fmul(twov, s);
+                                        let a = b.ins().fadd(a, s2);
+                                        if memory {
+                                            e.store(&mut b, a, acc_buf.ptr, acc_buf.base + g.i);
+                                        } else {
+                                            acc[gi] = a;
+                                        }
+                                    } else {
+                                        let s = b.ins().fadd(a, kv);
+                                        let m = b.ins().fmul(stepv, s);
+                                        let nv = b.ins().fadd(yv, m);
+                                        e.store(&mut b, nv, Y, g.i);
+                                    }
+                                }
+                            }
+                            if stage < 3 {
+                                let m = b.ins().fmul(stepv, kv);
+                                let nv = b.ins().fadd(yv, m);
+                                if memory {
+                                    e.store(&mut b, nv, writes[stage].ptr, writes[stage].base + g.i);
+                                } else {
+                                    curv[gi] = Some(nv);
+                                    g.unpack(&mut b, nv, &mut next);
+                                }
+                            }
+                        }
+                        cur = next;
+                    }
+                }
+            }
+            b.ins().return_(&[]);
+            b.finalize(e.module.target_config());
+        }
+        let dump = std::env::var_os("RNNC_DUMP_FUSED").is_some();
+        ctx.set_disasm(dump);
+        let r = module.define_function(id, ctx);
+        if dump && let Some(code) = ctx.compiled_code() {
+            eprintln!("{}", code.vcode.as_deref().unwrap_or(""));
+        }
+        if std::env::var_os("RNNC_FUSED_SIZE").is_some() && let Some(code) = ctx.compiled_code() {
+            eprintln!("fused {method:?}: {} bytes", code.buffer.data().len());
+        }
+        module.clear_context(ctx);
+        r?;
+        Ok(id)
+    }
+}

@@ -1,0 +1,252 @@
+//! The `:commands`: names, help, and the parsing of their arguments.
+
+use super::session::RunSpec;
+use crate::solve::Method;
+
+/// A REPL command.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Cmd {
+    /// `:load FILE`
+    Load,
+    /// `:reload`
+    Reload,
+    /// `:use [NAME]`
+    Use,
+    /// `:new NAME`
+    New,
+    /// `:run T [DT] [SAMPLE] [METHOD]`
+    Run,
+    /// `:set NAME=VALUE...`
+    Set,
+    /// `:unset [NAME...]`
+    Unset,
+    /// `:plot [NAME...]`
+    Plot,
+    /// `:csv PATH [NAME...]`
+    Csv,
+    /// `:info NAME`
+    Info,
+    /// `:graph [PATH]`
+    Graph,
+    /// `:check`
+    Check,
+    /// `:show [NAME]`
+    Show,
+    /// `:save PATH`
+    Save,
+    /// `:del NAME...`
+    Del,
+    /// `:undo`
+    Undo,
+    /// `:help`
+    Help,
+    /// `:quit`
+    Quit,
+}
+
+/// Every command: name, usage, what it does.
+pub const COMMANDS: &[(&str, Cmd, &str, &str)] = &[
+    ("load", Cmd::Load, ":load FILE", "load a file's circuits; the last one becomes current"),
+    ("reload", Cmd::Reload, ":reload", "load the last loaded file again"),
+    ("use", Cmd::Use, ":use [NAME]", "switch to another circuit of the session (or list them)"),
+    ("new", Cmd::New, ":new NAME", "start a new, empty circuit"),
+    (
+        "run",
+        Cmd::Run,
+        ":run T [DT] [SAMPLE] [euler|rk4|dopri5]",
+        "simulate the current circuit to time T (JIT; dt 0.001, sample = dt, rk4)",
+    ),
+    ("set", Cmd::Set, ":set NAME=VALUE...", "set params or initial values and re-run, without recompiling"),
+    ("unset", Cmd::Unset, ":unset [NAME...]", "drop `:set` values (all of them without a name)"),
+    ("plot", Cmd::Plot, ":plot [NAME...]", "plot neurons of the last result in the terminal"),
+    ("csv", Cmd::Csv, ":csv PATH [NAME...]", "save the last result as CSV (every neuron without names)"),
+    ("info", Cmd::Info, ":info NAME", "a neuron's eps, init, equation and readers; a param's value and uses"),
+    ("graph", Cmd::Graph, ":graph [PATH]", "the current circuit as Graphviz DOT"),
+    ("check", Cmd::Check, ":check", "every diagnostic of the session's circuits"),
+    ("show", Cmd::Show, ":show [NAME]", "the source of the current (or the named) circuit"),
+    ("save", Cmd::Save, ":save PATH", "write the session's circuits to a file"),
+    ("del", Cmd::Del, ":del NAME...", "remove a declaration and its equation (an instance: its inputs' too)"),
+    ("undo", Cmd::Undo, ":undo", "take back the last change to the circuits"),
+    ("help", Cmd::Help, ":help", "this list"),
+    ("quit", Cmd::Quit, ":quit", "leave the REPL (Ctrl-D does too)"),
+];
+
+/// Other names of commands.
+const ALIASES: &[(&str, Cmd)] = &[("q", Cmd::Quit), ("exit", Cmd::Quit), ("h", Cmd::Help), ("?", Cmd::Help)];
+
+/// Splits `:name rest` into the name and the trimmed rest.
+pub fn split(line: &str) -> (&str, &str) {
+    let body = line.trim().trim_start_matches(':');
+    match body.find(char::is_whitespace) {
+        Some(i) => (&body[..i], body[i..].trim()),
+        None => (body, ""),
+    }
+}
+
+/// The command called `name`, an alias, or the only one `name` abbreviates; else a close name.
+pub fn lookup(name: &str) -> Result<Cmd, Option<String>> {
+    if let Some(&(_, c, _, _)) = COMMANDS.iter().find(|c| c.0 == name) {
+        return Ok(c);
+    }
+    if let Some(&(_, c)) = ALIASES.iter().find(|a| a.0 == name) {
+        return Ok(c);
+    }
+    let starts: Vec<_> = COMMANDS.iter().filter(|c| !name.is_empty() && c.0.starts_with(name)).collect();
+    match starts.as_slice() {
+        [one] => Ok(one.1),
+        [] => Err(crate::sema::suggest(name, COMMANDS.iter().map(|c| c.0))),
+        more => Err(Some(more.iter().map(|c| c.0).collect::<Vec<_>>().join("`, `:"))),
+    }
+}
+
+/// The usage line of a command.
+pub fn usage(cmd: Cmd) -> &'static str {
+    COMMANDS.iter().find(|c| c.1 == cmd).map_or("", |c| c.2)
+}
+
+/// The command names, for completion.
+pub fn names() -> impl Iterator<Item = &'static str> {
+    COMMANDS.iter().map(|c| c.0)
+}
+
+/// The `:help` text.
+pub fn help() -> String {
+    let mut s = String::from(
+        "Type declarations and equations (`var y1(0.1) = 0.0;`, `y1 := 1.0 * y1 + 1.0 * y2;`) to add\n\
+         them to the current circuit; typing one again replaces it. A `circuit NAME { ... }` block\n\
+         (over several lines) replaces that whole circuit. Commands:\n",
+    );
+    let w = COMMANDS.iter().map(|c| c.2.len()).max().unwrap_or(0);
+    for (_, _, u, what) in COMMANDS {
+        s.push_str(&format!("  {u:<w$}  {what}\n"));
+    }
+    s.push_str("Commands can be shortened (`:r` is ambiguous, `:ru` is `:run`). Ctrl-C stops a run; Ctrl-D leaves.\n");
+    s
+}
+
+fn number(s: &str, what: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        _ => Err(format!("{what} must be a finite number, got `{s}`")),
+    }
+}
+
+/// `T [DT] [SAMPLE] [METHOD]`; also `dt=DT`, `sample=S`, `method=M`.
+pub fn parse_run(rest: &str) -> Result<RunSpec, String> {
+    let mut spec = RunSpec { duration: f64::NAN, dt: 1e-3, sample: None, method: Method::Rk4 };
+    let mut numbers = 0;
+    for word in rest.split_whitespace() {
+        let (key, value) = match word.split_once('=') {
+            Some((k, v)) => (Some(k), v),
+            None => (None, word),
+        };
+        let method = match value {
+            "euler" => Some(Method::Euler),
+            "rk4" => Some(Method::Rk4),
+            "dopri5" => Some(Method::Dopri5 { rtol: 1e-6, atol: 1e-9 }),
+            _ => None,
+        };
+        match (key, method) {
+            (None | Some("method"), Some(m)) => spec.method = m,
+            (Some("method"), None) => return Err(format!("unknown method `{value}` (euler, rk4 or dopri5)")),
+            (Some("t" | "duration"), _) => spec.duration = number(value, "T")?,
+            (Some("dt"), _) => spec.dt = number(value, "dt")?,
+            (Some("sample"), _) => spec.sample = Some(number(value, "the sample interval")?),
+            (Some(k), _) => return Err(format!("unknown option `{k}=` (dt=, sample=, method=)")),
+            (None, None) => {
+                match numbers {
+                    0 => spec.duration = number(value, "T")?,
+                    1 => spec.dt = number(value, "dt")?,
+                    2 => spec.sample = Some(number(value, "the sample interval")?),
+                    _ => return Err(format!("too many numbers: `{value}`")),
+                }
+                numbers += 1;
+            }
+        }
+    }
+    if spec.duration.is_nan() {
+        return Err("`:run` needs the end time T".into());
+    }
+    if spec.duration < 0.0 {
+        return Err(format!("T must be 0 or more, got {}", spec.duration));
+    }
+    if spec.dt <= 0.0 {
+        return Err(format!("dt must be greater than 0, got {}", spec.dt));
+    }
+    if let Some(s) = spec.sample
+        && s <= 0.0
+    {
+        return Err(format!("the sample interval must be greater than 0, got {s}"));
+    }
+    Ok(spec)
+}
+
+/// `NAME=VALUE ...` (spaces around `=` and commas between pairs are allowed).
+pub fn parse_sets(rest: &str) -> Result<Vec<(String, f64)>, String> {
+    let text = rest.replace(',', " ");
+    let words: Vec<&str> = text.split_whitespace().collect();
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < words.len() {
+        // Glue `a = 1`, `a= 1` and `a =1` into `a=1`.
+        let mut pair = words[i].to_string();
+        i += 1;
+        while i < words.len() && (pair.ends_with('=') || words[i].starts_with('=')) {
+            pair.push_str(words[i]);
+            i += 1;
+        }
+        let Some((name, value)) = pair.split_once('=') else {
+            return Err(format!("expected NAME=VALUE, got `{pair}`"));
+        };
+        if name.is_empty() {
+            return Err(format!("expected NAME=VALUE, got `{pair}`"));
+        }
+        out.push((name.to_string(), number(value, name)?));
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lookup_by_name_alias_and_prefix() {
+        assert_eq!(lookup("run"), Ok(Cmd::Run));
+        assert_eq!(lookup("q"), Ok(Cmd::Quit));
+        assert_eq!(lookup("ru"), Ok(Cmd::Run));
+        assert_eq!(lookup("pl"), Ok(Cmd::Plot));
+        assert!(matches!(lookup("r"), Err(Some(s)) if s.contains("run") && s.contains("reload")));
+        assert_eq!(lookup("polt"), Err(Some("plot".into())));
+    }
+
+    #[test]
+    fn run_arguments() {
+        let s = parse_run("1").expect("valid");
+        assert_eq!((s.duration, s.dt, s.sample, s.method), (1.0, 1e-3, None, Method::Rk4));
+        let s = parse_run("2 0.01 0.1 euler").expect("valid");
+        assert_eq!((s.duration, s.dt, s.sample, s.method), (2.0, 0.01, Some(0.1), Method::Euler));
+        let s = parse_run("dopri5 5 sample=0.5").expect("valid");
+        assert_eq!((s.duration, s.sample), (5.0, Some(0.5)));
+        assert!(parse_run("").is_err());
+        assert!(parse_run("1 0").is_err());
+        assert!(parse_run("1 x").is_err());
+        assert!(parse_run("-1").is_err());
+        assert!(parse_run("1 method=rk5").is_err());
+    }
+
+    #[test]
+    fn set_arguments() {
+        assert_eq!(parse_sets("a=1 b = 2, c =3").expect("valid"), [("a".into(), 1.0), ("b".into(), 2.0), ("c".into(), 3.0)]);
+        assert!(parse_sets("a").is_err());
+        assert!(parse_sets("a=x").is_err());
+        assert!(parse_sets("=1").is_err());
+        assert!(parse_sets("").expect("valid").is_empty());
+    }
+
+    #[test]
+    fn split_line() {
+        assert_eq!(split(":run  1 0.01 "), ("run", "1 0.01"));
+        assert_eq!(split(":quit"), ("quit", ""));
+    }
+}
