@@ -32,10 +32,10 @@ fn main() {
     }
     let src = rnnc::bench_family::sparse_family(n as usize, seed);
     let mut out = std::io::stdout().lock();
-    if let Err(e) = out.write_all(src.as_bytes()).and_then(|_| out.flush()) {
-        if e.kind() != std::io::ErrorKind::BrokenPipe {
-            eprintln!("family: {e}");
-            std::process::exit(1);
-        }
+    if let Err(e) = out.write_all(src.as_bytes()).and_then(|_| out.flush())
+        && e.kind() != std::io::ErrorKind::BrokenPipe
+    {
+        eprintln!("family: {e}");
+        std::process::exit(1);
     }
 }

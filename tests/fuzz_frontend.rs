@@ -328,7 +328,7 @@ fn program() -> impl Strategy<Value = Program> {
             let param_values = proptest::collection::vec(prop_oneof![Just("1"), Just("0.5"), Just("2")], params);
             (Just((k, params, two_way, with_inst)), eps, inits, eqs, param_values, expr(k, params, 2))
         })
-        .prop_map(|((k, params, two_way, with_inst), eps, inits, eqs, param_values, drive)| {
+        .prop_map(|((k, _params, two_way, with_inst), eps, inits, eqs, param_values, drive)| {
             let mut s = String::new();
             if two_way {
                 s.push_str("@two_way\n");

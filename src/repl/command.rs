@@ -48,24 +48,24 @@ pub enum Cmd {
 pub const COMMANDS: &[(&str, Cmd, &str, &str)] = &[
     ("load", Cmd::Load, ":load FILE", "load a file's circuits; the last one becomes current"),
     ("reload", Cmd::Reload, ":reload", "load the last loaded file again"),
-    ("use", Cmd::Use, ":use [NAME]", "switch to another circuit of the session (or list them)"),
+    ("use", Cmd::Use, ":use [NAME]", "switch to another circuit (or list them)"),
     ("new", Cmd::New, ":new NAME", "start a new, empty circuit"),
     (
         "run",
         Cmd::Run,
-        ":run T [DT] [SAMPLE] [euler|rk4|dopri5]",
-        "simulate the current circuit to time T (JIT; dt 0.001, sample = dt, rk4)",
+        ":run T [DT] [SAMPLE] [METHOD]",
+        "simulate to time T (dt 0.001, sample = dt, rk4; or euler, dopri5)",
     ),
-    ("set", Cmd::Set, ":set NAME=VALUE...", "set params or initial values and re-run, without recompiling"),
-    ("unset", Cmd::Unset, ":unset [NAME...]", "drop `:set` values (all of them without a name)"),
-    ("plot", Cmd::Plot, ":plot [NAME...]", "plot neurons of the last result in the terminal"),
-    ("csv", Cmd::Csv, ":csv PATH [NAME...]", "save the last result as CSV (every neuron without names)"),
-    ("info", Cmd::Info, ":info NAME", "a neuron's eps, init, equation and readers; a param's value and uses"),
+    ("set", Cmd::Set, ":set NAME=VALUE...", "set params or initial values; re-run without recompiling"),
+    ("unset", Cmd::Unset, ":unset [NAME...]", "drop `:set` values (all, without a name)"),
+    ("plot", Cmd::Plot, ":plot [NAME...]", "plot the last result in the terminal"),
+    ("csv", Cmd::Csv, ":csv PATH [NAME...]", "save the last result as CSV (all neurons, without names)"),
+    ("info", Cmd::Info, ":info NAME", "a neuron's eps, init, equation, readers; a param's uses"),
     ("graph", Cmd::Graph, ":graph [PATH]", "the current circuit as Graphviz DOT"),
     ("check", Cmd::Check, ":check", "every diagnostic of the session's circuits"),
     ("show", Cmd::Show, ":show [NAME]", "the source of the current (or the named) circuit"),
     ("save", Cmd::Save, ":save PATH", "write the session's circuits to a file"),
-    ("del", Cmd::Del, ":del NAME...", "remove a declaration and its equation (an instance: its inputs' too)"),
+    ("del", Cmd::Del, ":del NAME...", "remove a declaration and its equation"),
     ("undo", Cmd::Undo, ":undo", "take back the last change to the circuits"),
     ("help", Cmd::Help, ":help", "this list"),
     ("quit", Cmd::Quit, ":quit", "leave the REPL (Ctrl-D does too)"),
@@ -237,7 +237,10 @@ mod tests {
 
     #[test]
     fn set_arguments() {
-        assert_eq!(parse_sets("a=1 b = 2, c =3").expect("valid"), [("a".into(), 1.0), ("b".into(), 2.0), ("c".into(), 3.0)]);
+        assert_eq!(
+            parse_sets("a=1 b = 2, c =3").expect("valid"),
+            [("a".into(), 1.0), ("b".into(), 2.0), ("c".into(), 3.0)]
+        );
         assert!(parse_sets("a").is_err());
         assert!(parse_sets("a=x").is_err());
         assert!(parse_sets("=1").is_err());

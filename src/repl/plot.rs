@@ -38,7 +38,7 @@ fn dot(x: usize, y: usize) -> u8 {
 /// and their spacing.
 pub fn nice_ticks(lo: f64, hi: f64, target: usize) -> (Vec<f64>, f64) {
     let span = hi - lo;
-    if !(span > 0.0) || !span.is_finite() {
+    if span.is_nan() || span <= 0.0 || !span.is_finite() {
         return (vec![lo], 1.0);
     }
     let raw = span / target.max(1) as f64;
@@ -81,7 +81,7 @@ pub fn render(t: &[f64], series: &[(String, Vec<f64>)], opts: &PlotOptions) -> S
         return "nothing to plot\n".into();
     }
     let (t0, mut t1) = (t[0], t[t.len() - 1]);
-    if !(t1 > t0) {
+    if t1.is_nan() || t1 <= t0 {
         t1 = t0 + 1.0;
     }
     let finite = series.iter().flat_map(|(_, v)| v.iter().copied()).filter(|v| v.is_finite());
@@ -95,10 +95,14 @@ pub fn render(t: &[f64], series: &[(String, Vec<f64>)], opts: &PlotOptions) -> S
         ymax += pad;
     }
     let height = opts.height.max(2);
-    let (yticks, ystep) = nice_ticks(ymin, ymax, 4);
+    // Widen the range to round numbers, so that the top and bottom rows carry labels.
+    let (_, step) = nice_ticks(ymin, ymax, 5);
+    (ymin, ymax) = ((ymin / step).floor() * step, (ymax / step).ceil() * step);
+    let (yticks, ystep) = nice_ticks(ymin, ymax, 5);
     let ylabels: Vec<String> = yticks.iter().map(|&v| tick_label(v, ystep)).collect();
     let lw = ylabels.iter().map(|l| l.chars().count()).max().unwrap_or(1);
-    let w = opts.width.saturating_sub(lw + 2).max(10);
+    // Labels, a space and the axis; the time axis ends in ` t`.
+    let w = opts.width.saturating_sub(lw + 4).max(10);
     let (pw, ph) = (2 * w, 4 * height);
     let px = |tv: f64| (((tv - t0) / (t1 - t0)) * (pw - 1) as f64).round().clamp(0.0, (pw - 1) as f64) as usize;
     let py = |v: f64| (((ymax - v) / (ymax - ymin)) * (ph - 1) as f64).round().clamp(0.0, (ph - 1) as f64) as usize;
@@ -183,21 +187,21 @@ pub fn render(t: &[f64], series: &[(String, Vec<f64>)], opts: &PlotOptions) -> S
     // The time axis.
     let (xticks, xstep) = nice_ticks(t0, t1, (w / 12).max(2));
     let mut axis: Vec<char> = vec!['─'; w];
-    let mut labels: Vec<char> = vec![' '; w + lw + 8];
+    let mut labels: Vec<char> = vec![' '; lw + 4 + w];
     let mut free_from = 0;
     for &x in &xticks {
         let c = px(x) / 2;
         axis[c] = '┬';
         let l: Vec<char> = tick_label(x, xstep).chars().collect();
-        let start = (lw + 2 + c).saturating_sub(l.len() / 2).max(free_from);
-        if start + l.len() <= labels.len() {
+        let start = (lw + 2 + c).saturating_sub(l.len() / 2).max(free_from).min(labels.len().saturating_sub(l.len()));
+        if start >= free_from {
             labels[start..start + l.len()].copy_from_slice(&l);
             free_from = start + l.len() + 1;
         }
     }
-    let _ = writeln!(out, "{:lw$} └{}", "", axis.iter().collect::<String>());
+    let _ = writeln!(out, "{:lw$} └{} t", "", axis.iter().collect::<String>());
     let labels: String = labels.iter().collect();
-    let _ = writeln!(out, "{}   t", labels.trim_end());
+    let _ = writeln!(out, "{}", labels.trim_end());
     // The legend.
     let mut legend = String::from(" ");
     let mut len = 1;
@@ -301,8 +305,8 @@ mod tests {
         let p = render(&t, &[("y1".into(), s), ("y2".into(), c)], &PlotOptions::default());
         assert!(p.chars().any(|ch| ('\u{2801}'..='\u{28ff}').contains(&ch)), "{p}");
         assert!(p.contains("1.0 ┤") && p.contains("-1.0 ┤"), "{p}");
-        assert!(p.contains('└') && p.contains("0.2") && p.contains("   t"), "{p}");
-        assert!(p.contains("* y1 [-1 .. 1]") && p.contains("+ y2 [-0.839072 .. 1]"), "{p}");
+        assert!(p.contains('└') && p.contains("0.2") && p.contains("┬ t"), "{p}");
+        assert!(p.contains("* y1 [-0.999997 .. 1]") && p.contains("+ y2 [-0.999999 .. 1]"), "{p}");
         assert!(p.lines().all(|l| l.chars().count() <= 72), "{p}");
     }
 
@@ -310,7 +314,8 @@ mod tests {
     fn flat_and_single_sample_series_still_plot() {
         let p = render(&[0.0], &[("k".into(), vec![2.0])], &PlotOptions::default());
         assert!(p.contains("⣿ k [2 .. 2]"), "{p}");
-        let p = render(&[0.0, 1.0], &[("z".into(), vec![0.0, 0.0])], &PlotOptions { color: true, ..Default::default() });
+        let p =
+            render(&[0.0, 1.0], &[("z".into(), vec![0.0, 0.0])], &PlotOptions { color: true, ..Default::default() });
         assert!(p.contains("\x1b[36m"), "{p}");
     }
 }

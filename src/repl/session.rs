@@ -220,8 +220,10 @@ pub struct Session {
     circuit: Option<ir::Circuit>,
     /// The errors of the last check.
     errors: Vec<Diag>,
-    /// The compiled current circuit, made on the first run after a check.
+    /// The compiled current circuit, made on the first run after a check that changed its code.
     jit: Option<Jit<'static>>,
+    /// What `jit` was compiled from.
+    jit_code: Option<CodeSig>,
     jit_failed: bool,
     input_values: Rc<RefCell<Vec<f64>>>,
     /// `:set` values, in order.
@@ -261,6 +263,7 @@ impl Session {
             circuit: None,
             errors: Vec::new(),
             jit: None,
+            jit_code: None,
             jit_failed: false,
             input_values: Rc::new(RefCell::new(Vec::new())),
             sets: Vec::new(),
@@ -330,6 +333,8 @@ impl Session {
     /// Evaluates one line (or several, from a multi-line editor): a `:command`, statements, or
     /// `circuit` blocks. An unfinished input returns [`Status::More`] and waits for more lines.
     pub fn eval_line(&mut self, line: &str) -> Output {
+        // A Ctrl-C from now on stops this line's run, even one that has not started yet.
+        self.interrupt.cancel.store(false, Ordering::SeqCst);
         let line = line.strip_suffix('\n').unwrap_or(line);
         let first = self.lines + 1;
         self.lines += line.matches('\n').count() + 1;
@@ -504,10 +509,15 @@ impl Session {
             let f = *session_file.get_or_insert_with(|| map.add("<session>", synth.text.clone()));
             Span { file: f, ..span }
         };
-        self.jit = None;
         self.jit_failed = false;
         match result {
             Ok(mut c) => {
+                // Delays, initial values and params are runtime data: when only they changed,
+                // the compiled code still fits and is rebound at the next run.
+                if self.jit_code.as_ref() != Some(&CodeSig::of(&c)) {
+                    self.jit = None;
+                    self.jit_code = None;
+                }
                 for n in &mut c.neurons {
                     n.span = fix(n.span, &mut self.map);
                     n.eq_span = n.eq_span.map(|s| fix(s, &mut self.map));
@@ -526,6 +536,8 @@ impl Session {
                     }
                 }
                 self.circuit = None;
+                self.jit = None;
+                self.jit_code = None;
                 self.errors = diags.iter().filter(|d| d.severity == Severity::Error).cloned().collect();
                 diags
             }
@@ -756,7 +768,8 @@ impl Session {
             return self.emit(out, &Diag::error("rnnc::too_long", msg).help("shorten the run or enlarge dt"));
         }
         if rows * (c.neurons.len() + 1) as f64 > MAX_VALUES {
-            let msg = format!("{} would keep {:.0} samples of {} neurons in memory", spec.command(), rows, c.neurons.len());
+            let msg =
+                format!("{} would keep {:.0} samples of {} neurons in memory", spec.command(), rows, c.neurons.len());
             let help = "give a coarser sample interval: `:run T DT SAMPLE`";
             return self.emit(out, &Diag::error("rnnc::too_long", msg).help(help));
         }
@@ -771,6 +784,7 @@ impl Session {
             match Jit::new(c, &bound, Box::new(SharedInputs(Rc::clone(&self.input_values)))) {
                 Ok(j) => {
                     self.jit = Some(j);
+                    self.jit_code = Some(CodeSig::of(c));
                     compile_time = Some(start.elapsed());
                 }
                 Err(e) => {
@@ -796,7 +810,6 @@ impl Session {
             values: Vec::with_capacity(rows as usize * n),
         };
         let flag = Arc::clone(&self.interrupt);
-        flag.cancel.store(false, Ordering::SeqCst);
         flag.running.store(true, Ordering::SeqCst);
         let start = Instant::now();
         let result = simulate(c, backend, &opts, |t, values| {
@@ -830,11 +843,12 @@ impl Session {
         }
         if ok {
             let mut line = format!(
-                "ran `{name}` to t = {} ({}, dt = {}): {} samples of {n} neurons in {}",
+                "ran `{name}` to t = {} ({}, dt = {}): {} of {} in {}",
                 short(spec.duration),
                 spec.method_name(),
                 short(spec.dt),
-                table.rows(),
+                plural(table.rows(), "sample"),
+                plural(n, "neuron"),
                 ms(took)
             );
             if let Some(ct) = compile_time {
@@ -862,8 +876,12 @@ impl Session {
             }
             return;
         }
-        if self.circuit.is_none() {
-            return self.no_circuit(out);
+        let Some(c) = &self.circuit else { return self.no_circuit(out) };
+        if let Err(diags) = sema::overrides(c, &pairs) {
+            for d in diags {
+                self.emit(out, &Diag { message: d.message.replacen("--set ", ":set ", 1), ..d });
+            }
+            return;
         }
         let old = self.sets.clone();
         for (n, v) in &pairs {
@@ -875,7 +893,6 @@ impl Session {
         let failed = check.status == Status::Failed || bound.is_none();
         out.merge(check);
         if failed {
-            out.diags = out.diags.replace("--set ", ":set ");
             self.sets = old;
             out.status = Status::Failed;
             return;
@@ -913,7 +930,11 @@ impl Session {
         if rest.is_empty() {
             let n = table.names.len().min(limit);
             if n < table.names.len() {
-                let _ = writeln!(out.diags, "showing the first {n} of {} neurons; name the ones you want", table.names.len());
+                let _ = writeln!(
+                    out.diags,
+                    "showing the first {n} of {} neurons; name the ones you want",
+                    table.names.len()
+                );
             }
             return Some((0..n).collect());
         }
@@ -1046,9 +1067,15 @@ impl Session {
         let mut scratch = Output::new();
         let bound = self.bind(&mut scratch);
         let Some(c) = &self.circuit else { return };
-        let shown = |v: f64, text: &str| if text == format_number(v) || text == short(v) { String::new() } else { format!(" = {}", short(v)) };
+        let shown = |v: f64, text: &str| {
+            if text == format_number(v) || text == short(v) { String::new() } else { format!(" = {}", short(v)) }
+        };
         let names = |ids: &[usize]| -> String {
-            if ids.is_empty() { "nothing".into() } else { ids.iter().map(|&i| c.neurons[i].name.as_str()).collect::<Vec<_>>().join(", ") }
+            if ids.is_empty() {
+                "nothing".into()
+            } else {
+                ids.iter().map(|&i| c.neurons[i].name.as_str()).collect::<Vec<_>>().join(", ")
+            }
         };
         let mut s = String::new();
         if let Some(id) = c.neuron(rest) {
@@ -1168,18 +1195,42 @@ impl Session {
     }
 }
 
+/// What the JIT's code depends on: the neurons in order with their roles and equations, the
+/// params in order (not their values), the order of the dead neurons. Two circuits with the same
+/// signature compute the same functions of the same buffers, so one's code serves the other.
+#[derive(Clone, Debug, PartialEq)]
+struct CodeSig {
+    neurons: Vec<(String, Role, Option<String>)>,
+    params: Vec<String>,
+    dead_order: Vec<ir::NeuronId>,
+}
+
+impl CodeSig {
+    fn of(c: &ir::Circuit) -> CodeSig {
+        CodeSig {
+            neurons: c.neurons.iter().map(|n| (n.name.clone(), n.role, n.rhs.map(|r| c.expr_to_string(r)))).collect(),
+            params: c.params.iter().map(|p| p.name.clone()).collect(),
+            dead_order: c.dead_order.clone(),
+        }
+    }
+}
+
 fn seen(d: &Diag) -> Seen {
     (d.code, d.message.clone(), d.primary())
 }
 
 fn is_name(s: &str) -> bool {
     let mut c = s.chars();
-    c.next().is_some_and(|ch| ch.is_ascii_alphabetic() || ch == '_') && c.all(|ch| ch.is_ascii_alphanumeric() || ch == '_')
+    c.next().is_some_and(|ch| ch.is_ascii_alphabetic() || ch == '_')
+        && c.all(|ch| ch.is_ascii_alphanumeric() || ch == '_')
+}
+
+fn plural(n: usize, w: &str) -> String {
+    format!("{n} {w}{}", if n == 1 { "" } else { "s" })
 }
 
 fn sizes(c: &ir::Circuit) -> String {
     let count = |r: Role| c.neurons.iter().filter(|n| n.role == r).count();
-    let plural = |n: usize, w: &str| format!("{n} {w}{}", if n == 1 { "" } else { "s" });
     format!(
         "{} ({} delayed, {} dead, {}), {}",
         plural(c.neurons.len(), "neuron"),

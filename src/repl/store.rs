@@ -208,18 +208,21 @@ pub enum Change {
 
 /// What the lexer sees in a text: the nesting left open and the last token.
 struct Shape {
-    depth: i64,
+    braces: i64,
+    parens: i64,
     first: Option<Tok>,
     last: Option<(Tok, usize)>,
 }
 
 fn shape(text: &str) -> Shape {
-    let mut s = Shape { depth: 0, first: None, last: None };
+    let mut s = Shape { braces: 0, parens: 0, first: None, last: None };
     for t in Lexer::new(text).flatten() {
         let (_, tok, end) = t;
         match tok {
-            Tok::LBrace | Tok::LParen => s.depth += 1,
-            Tok::RBrace | Tok::RParen => s.depth -= 1,
+            Tok::LBrace => s.braces += 1,
+            Tok::RBrace => s.braces -= 1,
+            Tok::LParen => s.parens += 1,
+            Tok::RParen => s.parens -= 1,
             _ => {}
         }
         if s.first.is_none() {
@@ -237,37 +240,42 @@ pub fn is_command(text: &str) -> bool {
     c.next() == Some(':') && c.next().is_none_or(|ch| ch.is_ascii_alphabetic() || ch == '?' || ch.is_whitespace())
 }
 
-/// Whether `text` is a whole input, or more lines must follow: a `{` or `(` is still open, or
-/// the last token is an operator, `=`, `:=`, `,` or `@`.
+/// Whether `text` is a whole input, or more lines must follow: a `{` is still open, or the
+/// input does not end in `;` and a `(` is still open or the last token is an operator, `=`,
+/// `:=`, `,`, `@` or a keyword.
 pub fn is_complete(text: &str) -> bool {
     if is_command(text) {
         return true;
     }
     let s = shape(text);
-    if s.depth > 0 {
+    if s.braces > 0 {
         return false;
     }
-    !matches!(
-        s.last,
-        Some((
-            Tok::Plus
-                | Tok::Minus
-                | Tok::Star
-                | Tok::Slash
-                | Tok::Assign
-                | Tok::Define
-                | Tok::Comma
-                | Tok::Dot
-                | Tok::At
-                | Tok::Circuit
-                | Tok::Var
-                | Tok::Param
-                | Tok::Input
-                | Tok::Output
-                | Tok::Inst,
-            _
-        ))
-    )
+    if matches!(s.last, None | Some((Tok::Semi, _))) {
+        return true;
+    }
+    s.parens <= 0
+        && !matches!(
+            s.last,
+            Some((
+                Tok::Plus
+                    | Tok::Minus
+                    | Tok::Star
+                    | Tok::Slash
+                    | Tok::Assign
+                    | Tok::Define
+                    | Tok::Comma
+                    | Tok::Dot
+                    | Tok::At
+                    | Tok::Circuit
+                    | Tok::Var
+                    | Tok::Param
+                    | Tok::Input
+                    | Tok::Output
+                    | Tok::Inst,
+                _
+            ))
+        )
 }
 
 /// Whether the text holds nothing but whitespace and comments.
@@ -363,7 +371,8 @@ pub fn parse_blocks(file: FileId, text: &str) -> Result<Vec<CircuitDef>, Vec<Dia
     if !diags.is_empty() {
         return Err(diags);
     }
-    let piece = |sp: Span| Piece { text: text[sp.start..sp.end].to_string(), origin: Some(Origin { file, offset: sp.start }) };
+    let piece =
+        |sp: Span| Piece { text: text[sp.start..sp.end].to_string(), origin: Some(Origin { file, offset: sp.start }) };
     Ok(parsed
         .circuits
         .iter()
@@ -405,6 +414,9 @@ mod tests {
         assert!(is_complete(":plot y1 y2 ("));
         assert!(!is_complete("y1\n:="));
         assert!(is_complete("x := 1; } "));
+        // A statement that ends in `;` is whole, even with a `(` left open (a syntax error).
+        assert!(is_complete("var y(0.1 = 0;"));
+        assert!(!is_complete("var y(0.1 = 0"));
     }
 
     #[test]

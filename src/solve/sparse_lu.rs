@@ -39,6 +39,9 @@ pub(super) struct SparseLu {
     work: Vec<f64>,
 }
 
+/// Set insertions the minimum-degree elimination may spend, beyond 50 per edge of the graph.
+const MIN_DEGREE_BUDGET: usize = 20_000_000;
+
 /// A pivot smaller than this times the largest entry of its row counts as zero.
 const TINY_PIVOT: f64 = 1e-14;
 
@@ -61,7 +64,8 @@ impl SparseLu {
             a.sort_unstable();
             a.dedup();
         }
-        let perm = min_degree(&adj).unwrap_or_else(|| {
+        let edges: usize = adj.iter().map(Vec::len).sum();
+        let perm = min_degree(&adj, MIN_DEGREE_BUDGET + 50 * edges).unwrap_or_else(|| {
             // Too dense for explicit elimination to pay: fewest neighbours first.
             let mut p: Vec<usize> = (0..n).collect();
             p.sort_by_key(|&v| (adj[v].len(), v));
@@ -78,8 +82,8 @@ impl SparseLu {
         const NONE: usize = usize::MAX;
         let mut parent = vec![NONE; n];
         let mut ancestor = vec![NONE; n];
-        for k in 0..n {
-            for &j in &padj[k] {
+        for (k, nbrs) in padj.iter().enumerate() {
+            for &j in nbrs {
                 let mut i = j;
                 while i != NONE && i < k {
                     let next = ancestor[i];
@@ -209,12 +213,10 @@ impl SparseLu {
 
 /// A minimum-degree order of the graph `adj` (sorted neighbour lists, no self loops), ties to
 /// the smaller index, by explicit elimination (each eliminated vertex's neighbours become a
-/// clique). `None` when that would cost more than a budget proportional to the graph (a dense
-/// graph, where the order matters little and the cliques cost O(n^3)).
-fn min_degree(adj: &[Vec<usize>]) -> Option<Vec<usize>> {
+/// clique). `None` when the cliques would cost more than `budget` set insertions (a dense graph,
+/// where the order matters less and the cliques cost O(n^3)).
+fn min_degree(adj: &[Vec<usize>], mut budget: usize) -> Option<Vec<usize>> {
     let n = adj.len();
-    let edges: usize = adj.iter().map(Vec::len).sum();
-    let mut budget = 1_000_000 + 50 * edges;
     let mut g: Vec<BTreeSet<usize>> = adj.iter().map(|a| a.iter().copied().collect()).collect();
     let mut heap: BinaryHeap<Reverse<(usize, usize)>> = (0..n).map(|v| Reverse((g[v].len(), v))).collect();
     let mut eliminated = vec![false; n];
@@ -380,8 +382,9 @@ mod tests {
             }
         }
         let j = csr(n, &entries);
-        let complete: Vec<Vec<usize>> = (0..200).map(|v| (0..200).filter(|&u| u != v).collect()).collect();
-        assert!(min_degree(&complete).is_none());
+        let complete: Vec<Vec<usize>> = (0..50).map(|v| (0..50).filter(|&u| u != v).collect()).collect();
+        assert!(min_degree(&complete, 10_000).is_none());
+        assert_eq!(min_degree(&complete, 100_000).map(|p| p.len()), Some(50));
         let mut lu = SparseLu::new(&j);
         let d = vec![4.0; n];
         assert!(lu.factor(&d, &j));

@@ -171,8 +171,7 @@ impl Emitter<'_, '_> {
     }
 
     fn is_leaf(&self, id: ExprId) -> bool {
-        self.f.folded[id as usize].is_some()
-            || matches!(self.f.circuit.exprs.get(id), Expr::Neuron(_) | Expr::Param(_))
+        self.f.folded[id as usize].is_some() || matches!(self.f.circuit.exprs.get(id), Expr::Neuron(_) | Expr::Param(_))
     }
 
     /// Whether the value of `id` is a load that can become an operand of its (only) user.
@@ -191,12 +190,9 @@ impl Emitter<'_, '_> {
     fn operand(&mut self, b: &mut FunctionBuilder, id: ExprId, k: usize) -> Value {
         if let Some(c) = self.f.folded[id as usize] {
             return match self.f.const_index.get(&c.to_bits()) {
-                Some(&j) => b.ins().load(
-                    types::F64,
-                    Self::mem().with_readonly().with_can_move(),
-                    self.ptrs[AUXP],
-                    offset(self.f.aux.constant(j) as u32),
-                ),
+                Some(&j) => {
+                    b.ins().load(types::F64, Self::mem(), self.ptrs[AUXP], offset(self.f.aux.constant(j) as u32))
+                }
                 None => b.ins().f64const(c),
             };
         }
@@ -356,7 +352,8 @@ impl Group {
         if self.len == 1 {
             return v[0];
         }
-        let lo = b.ins().scalar_to_vector(types::F64X2, v[0]);
+        // A splat is one instruction; `scalar_to_vector` would also zero lane 1 first.
+        let lo = b.ins().splat(types::F64X2, v[0]);
         b.ins().insertlane(lo, v[1], 1)
     }
 
@@ -446,7 +443,8 @@ impl Fused<'_> {
             let b_buf = Buf { ptr: VALUES, base: scratch };
             let acc_buf = Buf { ptr: VALUES, base: scratch + n };
             let k2_buf = Buf { ptr: VALUES, base: scratch + 2 * n };
-            let y: Vec<Value> = if memory { Vec::new() } else { (0..n).map(|i| e.load(&mut b, types::F64, Y, i)).collect() };
+            let y: Vec<Value> =
+                if memory { Vec::new() } else { (0..n).map(|i| e.load(&mut b, types::F64, Y, i)).collect() };
             match method {
                 Method::Euler => {
                     if memory {
@@ -559,15 +557,7 @@ impl Fused<'_> {
             b.ins().return_(&[]);
             b.finalize(e.module.target_config());
         }
-        let dump = std::env::var_os("RNNC_DUMP_FUSED").is_some();
-        ctx.set_disasm(dump);
         let r = module.define_function(id, ctx);
-        if dump && let Some(code) = ctx.compiled_code() {
-            eprintln!("{}", code.vcode.as_deref().unwrap_or(""));
-        }
-        if std::env::var_os("RNNC_FUSED_SIZE").is_some() && let Some(code) = ctx.compiled_code() {
-            eprintln!("fused {method:?}: {} bytes", code.buffer.data().len());
-        }
         module.clear_context(ctx);
         r?;
         Ok(id)

@@ -56,9 +56,12 @@ pub use plan::Shape;
 pub const CHUNK: usize = 2000;
 
 /// Circuits whose expressions have at most this many nodes get the [`Shape::Straight`] code when
-/// the shape is left to the JIT (the fused straight-line step stops paying off when it no longer
-/// fits the instruction cache; measured on the coupled-oscillator benchmark circuits).
-pub const STRAIGHT_MAX_NODES: usize = 4000;
+/// the shape is left to the JIT. Measured on the benchmark's coupled-oscillator circuits (~16
+/// nodes per neuron): the fused RK4 step is ~28 bytes of code per node, so at 2,500 nodes (150
+/// neurons) it outgrows the 64 KiB instruction cache and the straight step's advantage over the
+/// CSR one falls from 2.3x to 1.2x, while its compile time (~0.2 ms per neuron, against ~0.01
+/// for the CSR shape) keeps growing.
+pub const STRAIGHT_MAX_NODES: usize = 2500;
 
 /// How to compile.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -116,8 +119,6 @@ struct Tables {
     row_start: Vec<u32>,
     cols: Vec<u32>,
     weights: Vec<f64>,
-    /// Whether row i has no remainder (its sum is its right-hand side).
-    pure: Vec<bool>,
     impure: Vec<u32>,
 }
 
@@ -252,12 +253,8 @@ impl<'c> Jit<'c> {
                 if !ok {
                     return Err(JitError::InvalidCircuit("inconsistent CSR tables".into()));
                 }
-                let mut pure = vec![true; n];
-                for &i in &t.impure {
-                    pure[i as usize] = false;
-                }
                 let mut c = Csr {
-                    t: Tables { row_start: t.row_start, cols: t.cols, weights: Vec::new(), pure, impure: t.impure },
+                    t: Tables { row_start: t.row_start, cols: t.cols, weights: Vec::new(), impure: t.impure },
                     weight_src: t.weights,
                     exprs: circuit.exprs.clone(),
                     values2: values.clone(),
@@ -416,9 +413,11 @@ impl<'c> Jit<'c> {
         let ins = (&self.layout[..], &self.inputs[..], &self.input_values[..]);
         let code = (&self.dead[..], &self.out[..], &self.params[..]);
         let tables = &c.t;
-        stage(tables, &mut self.values, &mut c.rem, code, ins, |i, r, _| {
-            let a = alpha[i];
-            y[i] = if a == 1.0 { r } else { y[i] + a * (r - y[i]) };
+        stage(tables, &mut self.values, &mut c.rem, code, ins, |lo, r, _| {
+            let y = &mut y[lo..][..r.len()];
+            for ((y, &r), &a) in y.iter_mut().zip(r).zip(&alpha[lo..]) {
+                *y = if a == 1.0 { r } else { *y + a * (r - *y) };
+            }
         });
     }
 
@@ -443,26 +442,43 @@ impl<'c> Jit<'c> {
         };
         v0[..n].copy_from_slice(y);
         read(t, input_values);
-        stage(tables, v0, rem, code, (layout, inputs, input_values), |i, r, cur| {
-            let k = (r - cur) / eps[i];
-            acc[i] = k;
-            v1[i] = y[i] + half * k;
+        stage(tables, v0, rem, code, (layout, inputs, input_values), |lo, r, cur| {
+            let m = r.len();
+            let out = acc[lo..][..m].iter_mut().zip(&mut v1[lo..][..m]);
+            for (((((acc, next), &r), &cur), &e), &y) in out.zip(r).zip(cur).zip(&eps[lo..]).zip(&y[lo..]) {
+                let k = (r - cur) / e;
+                *acc = k;
+                *next = y + half * k;
+            }
         });
         read(tmid, input_values);
-        stage(tables, v1, rem, code, (layout, inputs, input_values), |i, r, cur| {
-            let k = (r - cur) / eps[i];
-            k2[i] = k;
-            v0[i] = y[i] + half * k;
+        stage(tables, v1, rem, code, (layout, inputs, input_values), |lo, r, cur| {
+            let m = r.len();
+            let out = k2[lo..][..m].iter_mut().zip(&mut v0[lo..][..m]);
+            for (((((k2, next), &r), &cur), &e), &y) in out.zip(r).zip(cur).zip(&eps[lo..]).zip(&y[lo..]) {
+                let k = (r - cur) / e;
+                *k2 = k;
+                *next = y + half * k;
+            }
         });
-        stage(tables, v0, rem, code, (layout, inputs, input_values), |i, r, cur| {
-            let k = (r - cur) / eps[i];
-            acc[i] += 2.0 * (k2[i] + k);
-            v1[i] = y[i] + h * k;
+        stage(tables, v0, rem, code, (layout, inputs, input_values), |lo, r, cur| {
+            let m = r.len();
+            let out = acc[lo..][..m].iter_mut().zip(&mut v1[lo..][..m]);
+            let ins = r.iter().zip(cur).zip(&eps[lo..]).zip(&y[lo..]).zip(&k2[lo..]);
+            for ((acc, next), ((((&r, &cur), &e), &y), &k2)) in out.zip(ins) {
+                let k = (r - cur) / e;
+                *acc += 2.0 * (k2 + k);
+                *next = y + h * k;
+            }
         });
         read(t + h, input_values);
-        stage(tables, v1, rem, code, (layout, inputs, input_values), |i, r, cur| {
-            let k = (r - cur) / eps[i];
-            y[i] += sixth * (acc[i] + k);
+        stage(tables, v1, rem, code, (layout, inputs, input_values), |lo, r, cur| {
+            let m = r.len();
+            for ((((y, &r), &cur), &e), &acc) in y[lo..][..m].iter_mut().zip(r).zip(cur).zip(&eps[lo..]).zip(&acc[lo..])
+            {
+                let k = (r - cur) / e;
+                *y += sixth * (acc + k);
+            }
         });
     }
 }
@@ -504,46 +520,54 @@ fn put_inputs(values: &mut [f64], layout: &[u32], inputs: &[NeuronId], input_val
     }
 }
 
+/// Rows per block of the CSR pass: the sums of a block are finished while they are in L1.
+const BLOCK: usize = 256;
+
 /// One CSR-shape stage on the stage state in `v` (its first slots): the inputs and dead neurons
-/// into `v`, then `fin(i, rhs_i, v[i])` for every state i.
+/// into `v`, the right-hand sides into `r`, and `fin(lo, &r[lo..hi], &v[lo..hi])` for blocks of
+/// states covering them all (in loops the compiler vectorises: two divisions per instruction).
 #[inline(always)]
 fn stage(
     t: &Tables,
     v: &mut [f64],
-    rem: &mut [f64],
+    r: &mut [f64],
     (dead, out, params): (&[ChunkFn], &[ChunkFn], &[f64]),
     (layout, inputs, input_values): (&[u32], &[NeuronId], &[f64]),
-    mut fin: impl FnMut(usize, f64, f64),
+    mut fin: impl FnMut(usize, &[f64], &[f64]),
 ) {
     put_inputs(v, layout, inputs, input_values);
     run(dead, v, params, &mut []);
-    let n = t.pure.len();
-    {
-        let v: &[f64] = v;
-        for i in 0..n {
-            // SAFETY: `Jit::with_options` checked that `row_start` has n + 1 ascending entries
-            // ending at `cols.len() == weights.len()`, that every col is a slot of `values` (whose
-            // length never changes), and n <= `v.len()` (states come first in the layout).
-            unsafe {
-                let (a, b) = (*t.row_start.get_unchecked(i) as usize, *t.row_start.get_unchecked(i + 1) as usize);
-                let mut acc = -0.0;
-                for j in a..b {
-                    acc += t.weights.get_unchecked(j) * v.get_unchecked(*t.cols.get_unchecked(j) as usize);
-                }
-                if *t.pure.get_unchecked(i) {
-                    fin(i, acc, *v.get_unchecked(i));
-                } else {
-                    *rem.get_unchecked_mut(i) = acc;
-                }
+    let n = t.row_start.len() - 1;
+    if t.impure.is_empty() {
+        let mut lo = 0;
+        while lo < n {
+            let hi = (lo + BLOCK).min(n);
+            sums(t, v, &mut r[lo..hi], lo);
+            fin(lo, &r[lo..hi], &v[lo..hi]);
+            lo = hi;
+        }
+    } else {
+        // The remainders need every row's prefix and write rows in their own order.
+        sums(t, v, &mut r[..n], 0);
+        run(out, v, params, r);
+        fin(0, &r[..n], &v[..n]);
+    }
+}
+
+/// `r[i - lo]` = the CSR sum of row i, for the rows `lo..lo + r.len()`.
+#[inline(always)]
+fn sums(t: &Tables, v: &[f64], r: &mut [f64], lo: usize) {
+    let rows = &t.row_start[lo..lo + r.len() + 1];
+    for (ri, w) in r.iter_mut().zip(rows.windows(2)) {
+        let mut acc = -0.0;
+        // SAFETY: `Jit::with_options` checked that `row_start` ascends to `cols.len()` (==
+        // `weights.len()`) and that every col is a slot of `values` (whose length never changes).
+        unsafe {
+            for j in w[0] as usize..w[1] as usize {
+                acc += t.weights.get_unchecked(j) * v.get_unchecked(*t.cols.get_unchecked(j) as usize);
             }
         }
-    }
-    if !t.impure.is_empty() {
-        run(out, v, params, rem);
-        for &i in &t.impure {
-            let i = i as usize;
-            fin(i, rem[i], v[i]);
-        }
+        *ri = acc;
     }
 }
 
@@ -588,7 +612,9 @@ impl Rhs for Jit<'_> {
                 let tables = &c.t;
                 let code = (&self.dead[..], &self.out[..], &self.params[..]);
                 let ins = (&self.layout[..], &self.inputs[..], &self.input_values[..]);
-                stage(tables, &mut self.values, &mut c.rem, code, ins, |i, r, _| out[i] = r);
+                stage(tables, &mut self.values, &mut c.rem, code, ins, |lo, r, _| {
+                    out[lo..][..r.len()].copy_from_slice(r)
+                });
             }
         }
     }
