@@ -272,6 +272,19 @@ diag!(
 );
 
 diag!(
+    bad_instance_arguments_point_at_the_inst,
+    ["rnnc::bad_eps", "instantiated here", "rnnc::not_finite", "<stdlib>/lag.rnn"],
+    "circuit top {
+    param z = 0;
+    inst l = lag(y0 = 1 / z);
+    inst m = lag(tau = -1);
+    l.u := 1;
+    m.u := 1;
+}
+"
+);
+
+diag!(
     eps_negative_via_param,
     ["rnnc::bad_eps", "is -0.5"],
     "circuit a {

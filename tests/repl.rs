@@ -258,6 +258,58 @@ fn session_redefining_keeps_the_order_and_marks_results_stale() {
 }
 
 #[test]
+fn session_reuses_the_jit_when_only_runtime_data_changed() {
+    let mut s = Session::new(false);
+    let run = |s: &mut Session| {
+        let out = s.eval_line(":run 0.1");
+        assert_eq!(out.status, Status::Ok, "{}", out.diags);
+        out.text.contains("JIT compile")
+    };
+    assert_eq!(s.eval_line(&format!(":load {}", sin_path())).status, Status::Ok);
+    assert!(run(&mut s), "the first run compiles");
+    assert!(!run(&mut s), "a second run does not");
+    assert_eq!(s.eval_line("var y1(0.2) = 0.5;").status, Status::Ok);
+    assert!(!run(&mut s), "another eps and init: rebound");
+    assert_eq!(s.eval_line("y1 := 1.0 * y1 + 2.0 * y2;").status, Status::Ok);
+    assert!(run(&mut s), "another equation: recompiled");
+    // An error in between keeps the compiled code for when it is fixed.
+    assert_eq!(s.eval_line("y1 := 1.0 * y1 + 2.0 * nope;").status, Status::Failed);
+    assert_eq!(s.eval_line("y1 := 1.0 * y1 + 2.0 * y2;").status, Status::Ok);
+    assert!(!run(&mut s), "the same code as before the error");
+}
+
+/// A rebound JIT computes what a fresh one computes.
+#[test]
+fn session_rebound_results_match_a_fresh_session() {
+    let src = |eps: &str, init: &str, tau: &str| {
+        format!(
+            "circuit c {{\n param k = 2;\n input u = 0.5;\n inst osc = sine(omega = 10);\n inst f = lag(tau = {tau});\n\
+             f.u := osc.y1 + u;\n var x({eps}) = {init};\n var d(0);\n d := tanh(k * x) + f.y;\n\
+             x := 1.0 * x - 0.5 * d;\n}}\n"
+        )
+    };
+    let csv = |s: &mut Session| {
+        let out = s.eval_line(":run 1 0.001 0.1");
+        assert_eq!(out.status, Status::Ok, "{}", out.diags);
+        let t = s.result().expect("a result");
+        (t.csv(&(0..t.names.len()).collect::<Vec<_>>()), out.text.contains("JIT compile"))
+    };
+    let mut a = Session::new(false);
+    assert_eq!(a.eval_line(&src("0.3", "1", "0.1")).status, Status::Ok);
+    let _ = csv(&mut a);
+    // Only runtime data changes: another eps, initial value and instance argument.
+    assert_eq!(a.eval_line("var x(0.7) = -2;").status, Status::Ok);
+    assert_eq!(a.eval_line("inst f = lag(tau = 0.25);").status, Status::Ok);
+    assert_eq!(a.eval_line(":set k=3 u=1.5").status, Status::Ok);
+    let (rebound, compiled) = csv(&mut a);
+    assert!(!compiled, "the code did not change");
+    let mut b = Session::new(false);
+    assert_eq!(b.eval_line(&src("0.7", "-2", "0.25")).status, Status::Ok);
+    assert_eq!(b.eval_line(":set k=3 u=1.5").status, Status::Ok);
+    assert_eq!(rebound, csv(&mut b).0);
+}
+
+#[test]
 fn session_errors_point_at_the_typed_line() {
     let mut s = Session::new(false);
     let _ = s.eval_line("var x(1) = 0;");

@@ -535,9 +535,8 @@ impl Session {
                         l.span = fix(l.span, &mut self.map);
                     }
                 }
+                // The JIT is kept: fixing the error may well bring back the same code.
                 self.circuit = None;
-                self.jit = None;
-                self.jit_code = None;
                 self.errors = diags.iter().filter(|d| d.severity == Severity::Error).cloned().collect();
                 diags
             }

@@ -63,6 +63,9 @@ pub(super) struct Elab<'l> {
     pub(super) two_way: Vec<bool>,
     /// Circuits being elaborated, outermost first, to catch recursion.
     stack: Vec<String>,
+    /// The `inst` statements being elaborated, outermost first: errors found inside an
+    /// instance also point at the user's instantiation, where its arguments are.
+    sites: Vec<Span>,
     /// The same names as a set, so that the recursion check does not walk the stack.
     on_stack: std::collections::HashSet<String>,
 }
@@ -78,6 +81,7 @@ impl<'l> Elab<'l> {
             param_values: Vec::new(),
             two_way: Vec::new(),
             stack: Vec::new(),
+            sites: Vec::new(),
             on_stack: std::collections::HashSet::new(),
         }
     }
@@ -125,16 +129,19 @@ impl<'l> Elab<'l> {
                 if !self.declare_check(scope_id, name) {
                     continue;
                 }
-                let v = match args.get(&name.name) {
-                    Some(v) => *v,
-                    None => self.lower(ast, scope_id, *value, Ctx::Constant("param value"), &later_params),
+                let (v, value_span) = match args.get(&name.name) {
+                    Some(v) => (*v, self.spans[*v as usize]),
+                    None => {
+                        (self.lower(ast, scope_id, *value, Ctx::Constant("param value"), &later_params), ast.expr(*value).span)
+                    }
                 };
                 let value_now = self.out.exprs.eval(v, &[], &self.param_values);
                 if !value_now.is_finite() {
                     self.errors.push(CheckError::NotFinite {
                         what: "param value",
                         value: value_now,
-                        span: ast.expr(*value).span,
+                        span: value_span,
+                        site: self.site(value_span),
                     });
                 }
                 let id = self.out.params.len();
@@ -155,11 +162,8 @@ impl<'l> Elab<'l> {
                     let e = self.out.exprs.eval(eps_id, &[], &self.param_values);
                     let full = format!("{prefix}{}", name.name);
                     if !e.is_finite() || e < 0.0 {
-                        self.errors.push(CheckError::BadEps {
-                            name: full.clone(),
-                            value: e,
-                            span: ast.expr(*eps).span,
-                        });
+                        let span = ast.expr(*eps).span;
+                        self.errors.push(CheckError::BadEps { name: full.clone(), value: e, span, site: self.site(span) });
                     }
                     let init_id = self.constant_or_zero(ast, scope_id, *init, "initial value", name.span);
                     let id = self.new_neuron(ir::Neuron {
@@ -267,6 +271,11 @@ impl<'l> Elab<'l> {
         scope_id
     }
 
+    /// The outermost instantiation, when an error at `span` lies in another file than it.
+    fn site(&self, span: Span) -> Option<Span> {
+        self.sites.first().copied().filter(|site| site.file != span.file)
+    }
+
     fn new_neuron(&mut self, n: ir::Neuron) -> NeuronId {
         self.out.neurons.push(n);
         self.two_way.push(false);
@@ -286,7 +295,8 @@ impl<'l> Elab<'l> {
                 let id = self.lower(ast, scope, e, Ctx::Constant(what), &HashMap::new());
                 let v = self.out.exprs.eval(id, &[], &self.param_values);
                 if !v.is_finite() {
-                    self.errors.push(CheckError::NotFinite { what, value: v, span: ast.expr(e).span });
+                    let span = ast.expr(e).span;
+                    self.errors.push(CheckError::NotFinite { what, value: v, span, site: self.site(span) });
                 }
                 id
             }
@@ -377,7 +387,10 @@ impl<'l> Elab<'l> {
                 args.insert(a.name.name.clone(), v);
             }
         }
-        Some(self.circuit(file, circ, prefix, &args))
+        self.sites.push(span);
+        let scope = self.circuit(file, circ, prefix, &args);
+        self.sites.pop();
+        Some(scope)
     }
 
     /// Resolves an equation's target to the neuron it defines, reporting why when it cannot.

@@ -177,6 +177,8 @@ pub enum CheckError {
         value: f64,
         /// The eps expression.
         span: Span,
+        /// The user's `inst` statement, when the delay is inside an instantiated circuit.
+        site: Option<Span>,
     },
     /// A constant that is not finite.
     #[error("the {what} evaluates to {value}")]
@@ -187,6 +189,8 @@ pub enum CheckError {
         value: f64,
         /// Where.
         span: Span,
+        /// The user's `inst` statement, when the constant is inside an instantiated circuit.
+        site: Option<Span>,
     },
     /// A cycle made only of dead neurons.
     #[error("algebraic loop among dead neurons: {}", show_path(cycle))]
@@ -330,6 +334,14 @@ fn one_of(names: &[String]) -> String {
     format!("{}{more}", shown.join(", "))
 }
 
+/// Puts the user's instantiation first, so the diagnostic opens on the line they wrote.
+fn with_site(d: Diag, site: Option<Span>) -> Diag {
+    match site {
+        Some(s) => d.label(s, "instantiated here; its arguments give this value"),
+        None => d,
+    }
+}
+
 /// The closest of `candidates` to `name`, if it is close enough to be a likely typo.
 pub fn suggest<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<String> {
     candidates
@@ -419,12 +431,18 @@ impl CheckError {
                 .label(*span, "used here")
                 .label(*decl, "declared later here")
                 .help("move the param's declaration above this line"),
-            BadEps { span, .. } => Diag::error("rnnc::bad_eps", msg)
+            BadEps { span, site, .. } => with_site(Diag::error("rnnc::bad_eps", msg), *site)
                 .label(*span, "this delay")
-                .help("use eps > 0 for a delayed neuron, or eps = 0 for a dead (instantaneous) one"),
-            NotFinite { span, .. } => Diag::error("rnnc::not_finite", msg)
+                .help(format!(
+                    "use eps > 0 for a delayed neuron, or eps = 0 for a dead (instantaneous) one{}",
+                    if site.is_some() { "; check the instance's arguments" } else { "" }
+                )),
+            NotFinite { span, site, .. } => with_site(Diag::error("rnnc::not_finite", msg), *site)
                 .label(*span, "this value")
-                .help("constants must evaluate to finite numbers"),
+                .help(format!(
+                    "constants must evaluate to finite numbers{}",
+                    if site.is_some() { "; check the instance's arguments" } else { "" }
+                )),
             AlgebraicLoop { cycle, spans } => {
                 let mut d = Diag::error("rnnc::algebraic_loop", msg);
                 // Mark the first steps only: a loop through 10,000 neurons is one mistake.

@@ -17,7 +17,8 @@ pub mod limits {
     /// Deepest nesting of instances.
     pub const MAX_INSTANCE_DEPTH: u64 = 1000;
     /// Statements and expression nodes of all circuits of a file, instances expanded.
-    pub const MAX_NODES: u64 = 2_000_000;
+    /// About 400,000 neurons of the benchmark family: far beyond a robot's circuits.
+    pub const MAX_NODES: u64 = 5_000_000;
     /// Bytes of the dotted names of all the params and neurons of a file, instances expanded.
     pub const MAX_NAME_BYTES: u64 = 64 << 20;
     /// The most diagnostics shown for one file (each shows its source lines, so thousands of

@@ -119,6 +119,11 @@ struct Tables {
     row_start: Vec<u32>,
     cols: Vec<u32>,
     weights: Vec<f64>,
+    /// One more than the largest col (0 without entries): the `values` slots the sums read.
+    min_len: usize,
+    /// The sums read state slots only and nothing else is computed in a stage (no dead
+    /// neurons, inputs or remainders), so a state vector can stand in for `values`.
+    states_only: bool,
     impure: Vec<u32>,
 }
 
@@ -254,7 +259,17 @@ impl<'c> Jit<'c> {
                     return Err(JitError::InvalidCircuit("inconsistent CSR tables".into()));
                 }
                 let mut c = Csr {
-                    t: Tables { row_start: t.row_start, cols: t.cols, weights: Vec::new(), impure: t.impure },
+                    t: Tables {
+                        min_len: t.cols.iter().map(|&c| c as usize + 1).max().unwrap_or(0),
+                        states_only: t.impure.is_empty()
+                            && plan.dead.is_empty()
+                            && circuit_inputs.is_empty()
+                            && t.cols.iter().all(|&c| (c as usize) < n),
+                        row_start: t.row_start,
+                        cols: t.cols,
+                        weights: Vec::new(),
+                        impure: t.impure,
+                    },
                     weight_src: t.weights,
                     exprs: circuit.exprs.clone(),
                     values2: values.clone(),
@@ -440,15 +455,21 @@ impl<'c> Jit<'c> {
                 source.at(t, values);
             }
         };
-        v0[..n].copy_from_slice(y);
         read(t, input_values);
-        stage(tables, v0, rem, code, (layout, inputs, input_values), |lo, r, cur| {
+        // The first stage's state is `y` itself (so `cur` is `y` here).
+        let first: &mut [f64] = if tables.states_only {
+            y
+        } else {
+            v0[..n].copy_from_slice(y);
+            v0
+        };
+        stage(tables, first, rem, code, (layout, inputs, input_values), |lo, r, cur| {
             let m = r.len();
             let out = acc[lo..][..m].iter_mut().zip(&mut v1[lo..][..m]);
-            for (((((acc, next), &r), &cur), &e), &y) in out.zip(r).zip(cur).zip(&eps[lo..]).zip(&y[lo..]) {
+            for ((((acc, next), &r), &cur), &e) in out.zip(r).zip(cur).zip(&eps[lo..]) {
                 let k = (r - cur) / e;
                 *acc = k;
-                *next = y + half * k;
+                *next = cur + half * k;
             }
         });
         read(tmid, input_values);
@@ -557,17 +578,21 @@ fn stage(
 /// `r[i - lo]` = the CSR sum of row i, for the rows `lo..lo + r.len()`.
 #[inline(always)]
 fn sums(t: &Tables, v: &[f64], r: &mut [f64], lo: usize) {
+    assert!(v.len() >= t.min_len, "stage state too short");
     let rows = &t.row_start[lo..lo + r.len() + 1];
     for (ri, w) in r.iter_mut().zip(rows.windows(2)) {
-        let mut acc = -0.0;
+        let (a, b) = (w[0] as usize, w[1] as usize);
         // SAFETY: `Jit::with_options` checked that `row_start` ascends to `cols.len()` (==
-        // `weights.len()`) and that every col is a slot of `values` (whose length never changes).
+        // `weights.len()`) and that every col is below `t.min_len` (<= `v.len()`).
         unsafe {
-            for j in w[0] as usize..w[1] as usize {
-                acc += t.weights.get_unchecked(j) * v.get_unchecked(*t.cols.get_unchecked(j) as usize);
+            let term = |j: usize| t.weights.get_unchecked(j) * v.get_unchecked(*t.cols.get_unchecked(j) as usize);
+            // `-0.0 + x == x`: starting from the first term is starting from -0.0.
+            let mut acc = if a < b { term(a) } else { -0.0 };
+            for j in a + 1..b {
+                acc += term(j);
             }
+            *ri = acc;
         }
-        *ri = acc;
     }
 }
 
