@@ -175,9 +175,9 @@ impl SourceCode for Clipped {
         if hi > bytes.len() || (bytes.contains(&b'\r') && lone_cr()) {
             return bytes.read_span(span, before, after);
         }
-        let nl = self.newlines.get_or_init(|| {
-            bytes.iter().enumerate().filter(|&(_, &b)| b == b'\n').map(|(i, _)| i).collect()
-        });
+        let nl = self
+            .newlines
+            .get_or_init(|| bytes.iter().enumerate().filter(|&(_, &b)| b == b'\n').map(|(i, _)| i).collect());
         let breaks_before = |at: usize| nl.partition_point(|&p| p < at);
         let line_start = |at: usize| match breaks_before(at) {
             0 => 0,

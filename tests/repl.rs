@@ -408,15 +408,24 @@ mod pty {
     #[test]
     fn ctrl_c_cancels_a_run_and_the_session_goes_on() {
         let dir = temp_dir("pty_ctrlc");
-        let mut p = spawn(&dir, 30_000);
+        let mut p = spawn(&dir, 5_000);
         p.exp_string("main> ").expect("first prompt");
         p.send_line(":load circuits/paper/sin.rnn").expect("send");
         p.exp_string("sin> ").expect("loaded");
         // 1e9 steps: far too long to finish.
         p.send_line(":run 1000000 0.001 100").expect("send");
-        std::thread::sleep(std::time::Duration::from_millis(500));
-        p.send_control('c').expect("Ctrl-C");
-        p.exp_string("cancelled at t = ").expect("cancelled");
+        // A Ctrl-C that reaches the editor before the run starts is taken as a key, not a signal:
+        // try again until the run is cancelled.
+        let mut cancelled = false;
+        for _ in 0..6 {
+            std::thread::sleep(std::time::Duration::from_millis(300));
+            p.send_control('c').expect("Ctrl-C");
+            if p.exp_string("cancelled at t = ").is_ok() {
+                cancelled = true;
+                break;
+            }
+        }
+        assert!(cancelled, "Ctrl-C did not stop the run");
         p.exp_string("sin> ").expect("back at the prompt");
         p.send_line(":run 1").expect("send");
         p.exp_string("1001 samples of 2 neurons").expect("runs again");

@@ -131,10 +131,12 @@ fn number(s: &str, what: &str) -> Result<f64, String> {
     }
 }
 
-/// `T [DT] [SAMPLE] [METHOD]`; also `dt=DT`, `sample=S`, `method=M`.
+/// `T [DT] [SAMPLE] [METHOD]`; also `dt=DT`, `sample=S`, `method=M`, and `rtol=R`, `atol=A`
+/// for dopri5.
 pub fn parse_run(rest: &str) -> Result<RunSpec, String> {
     let mut spec = RunSpec { duration: f64::NAN, dt: 1e-3, sample: None, method: Method::Rk4 };
     let mut numbers = 0;
+    let (mut rtol, mut atol) = (1e-6, 1e-9);
     for word in rest.split_whitespace() {
         let (key, value) = match word.split_once('=') {
             Some((k, v)) => (Some(k), v),
@@ -152,7 +154,9 @@ pub fn parse_run(rest: &str) -> Result<RunSpec, String> {
             (Some("t" | "duration"), _) => spec.duration = number(value, "T")?,
             (Some("dt"), _) => spec.dt = number(value, "dt")?,
             (Some("sample"), _) => spec.sample = Some(number(value, "the sample interval")?),
-            (Some(k), _) => return Err(format!("unknown option `{k}=` (dt=, sample=, method=)")),
+            (Some("rtol"), _) => rtol = number(value, "rtol")?,
+            (Some("atol"), _) => atol = number(value, "atol")?,
+            (Some(k), _) => return Err(format!("unknown option `{k}=` (dt=, sample=, method=, rtol=, atol=)")),
             (None, None) => {
                 match numbers {
                     0 => spec.duration = number(value, "T")?,
@@ -177,6 +181,12 @@ pub fn parse_run(rest: &str) -> Result<RunSpec, String> {
         && s <= 0.0
     {
         return Err(format!("the sample interval must be greater than 0, got {s}"));
+    }
+    if rtol <= 0.0 || atol <= 0.0 {
+        return Err("rtol and atol must be greater than 0".into());
+    }
+    if let Method::Dopri5 { .. } = spec.method {
+        spec.method = Method::Dopri5 { rtol, atol };
     }
     Ok(spec)
 }
@@ -226,8 +236,9 @@ mod tests {
         assert_eq!((s.duration, s.dt, s.sample, s.method), (1.0, 1e-3, None, Method::Rk4));
         let s = parse_run("2 0.01 0.1 euler").expect("valid");
         assert_eq!((s.duration, s.dt, s.sample, s.method), (2.0, 0.01, Some(0.1), Method::Euler));
-        let s = parse_run("dopri5 5 sample=0.5").expect("valid");
+        let s = parse_run("dopri5 5 sample=0.5 rtol=1e-8").expect("valid");
         assert_eq!((s.duration, s.sample), (5.0, Some(0.5)));
+        assert_eq!(s.method, Method::Dopri5 { rtol: 1e-8, atol: 1e-9 });
         assert!(parse_run("").is_err());
         assert!(parse_run("1 0").is_err());
         assert!(parse_run("1 x").is_err());

@@ -162,15 +162,27 @@ impl RunSpec {
 
     /// The command that asks for this run.
     pub fn command(&self) -> String {
-        let mut s = format!(":run {}", short(self.duration));
+        let num = |v: f64| {
+            let s = format_number(v);
+            s.strip_suffix(".0").map(str::to_string).unwrap_or(s)
+        };
+        let mut s = format!(":run {}", num(self.duration));
         if self.dt != 1e-3 || self.sample.is_some() {
-            let _ = write!(s, " {}", short(self.dt));
+            let _ = write!(s, " {}", num(self.dt));
         }
         if let Some(sample) = self.sample {
-            let _ = write!(s, " {}", short(sample));
+            let _ = write!(s, " {}", num(sample));
         }
         if self.method_name() != "rk4" {
             let _ = write!(s, " {}", self.method_name());
+        }
+        if let Method::Dopri5 { rtol, atol } = self.method {
+            if rtol != 1e-6 {
+                let _ = write!(s, " rtol={}", num(rtol));
+            }
+            if atol != 1e-9 {
+                let _ = write!(s, " atol={}", num(atol));
+            }
         }
         s
     }
@@ -831,7 +843,11 @@ impl Session {
                 false
             }
             Err(e) => {
-                let d = e.to_diag();
+                // The help speaks of `rnnc run`'s options; say it with `:run`'s.
+                let mut d = e.to_diag();
+                d.help = d.help.map(|h| {
+                    h.replace("--dt", "dt (`:run T DT`)").replace("--rtol/--atol", "`:run ... rtol=R atol=A`")
+                });
                 self.emit(out, &d);
                 false
             }

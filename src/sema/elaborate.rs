@@ -131,9 +131,10 @@ impl<'l> Elab<'l> {
                 }
                 let (v, value_span) = match args.get(&name.name) {
                     Some(v) => (*v, self.spans[*v as usize]),
-                    None => {
-                        (self.lower(ast, scope_id, *value, Ctx::Constant("param value"), &later_params), ast.expr(*value).span)
-                    }
+                    None => (
+                        self.lower(ast, scope_id, *value, Ctx::Constant("param value"), &later_params),
+                        ast.expr(*value).span,
+                    ),
                 };
                 let value_now = self.out.exprs.eval(v, &[], &self.param_values);
                 if !value_now.is_finite() {
@@ -163,7 +164,12 @@ impl<'l> Elab<'l> {
                     let full = format!("{prefix}{}", name.name);
                     if !e.is_finite() || e < 0.0 {
                         let span = ast.expr(*eps).span;
-                        self.errors.push(CheckError::BadEps { name: full.clone(), value: e, span, site: self.site(span) });
+                        self.errors.push(CheckError::BadEps {
+                            name: full.clone(),
+                            value: e,
+                            span,
+                            site: self.site(span),
+                        });
                     }
                     let init_id = self.constant_or_zero(ast, scope_id, *init, "initial value", name.span);
                     let id = self.new_neuron(ir::Neuron {
@@ -576,9 +582,10 @@ impl<'l> Elab<'l> {
                     BinOp::Div => Expr::Div(a, b),
                 }
             }
-            ExprKind::Call(f, args) => {
+            ExprKind::Call(call) => {
+                let f = &call.func;
                 let lowered: Vec<ir::ExprId> =
-                    args.iter().map(|a| self.lower(ast, scope, *a, ctx, later_params)).collect();
+                    call.args.iter().map(|a| self.lower(ast, scope, *a, ctx, later_params)).collect();
                 match Func::from_name(&f.name) {
                     None => {
                         self.errors.push(CheckError::UnknownFunction { name: f.name.clone(), span: f.span });

@@ -254,7 +254,8 @@ pub(super) fn two_way_cables(c: &Circuit, spans: &[Span], two_way: &[bool], erro
                 let (cable_factor, u) = dependent[if wire == 0 { 1 } else { 0 }];
                 // The path costs a walk of the whole graph: work it out only for the errors shown
                 // (see `limits::MAX_ERRORS`); the others say just `target -> cable`.
-                let path = if errors.len() < super::limits::MAX_ERRORS { path_within(&deps, &comp, v, u) } else { vec![v, u] };
+                let path =
+                    if errors.len() < super::limits::MAX_ERRORS { path_within(&deps, &comp, v, u) } else { vec![v, u] };
                 let back_span = if path.len() >= 2 {
                     let prev = path[path.len() - 2];
                     c.neurons[u].rhs.and_then(|r| reference_span(c, spans, r, prev)).unwrap_or(c.neurons[u].span)

@@ -163,7 +163,7 @@ fn subtree_sizes_of(ast: &Ast) -> Vec<u64> {
             ExprKind::Num(_) | ExprKind::Path(_) => 0,
             ExprKind::Neg(a) | ExprKind::Paren(a) => size[*a],
             ExprKind::Bin(_, a, b) => size[*a].saturating_add(size[*b]),
-            ExprKind::Call(_, args) => args.iter().fold(0u64, |acc, a| acc.saturating_add(size[*a])),
+            ExprKind::Call(call) => call.args.iter().fold(0u64, |acc, a| acc.saturating_add(size[*a])),
         };
         size[i] = below.saturating_add(1);
     }

@@ -54,16 +54,26 @@ pub enum BinOp {
 pub enum ExprKind {
     /// A numeric literal, already known to be finite.
     Num(f64),
-    /// A name: a neuron, a param, or a member of an instance.
-    Path(Path),
+    /// A name: a neuron, a param, or a member of an instance. Boxed, like `Call`, to keep every
+    /// node small: a 100,000-neuron circuit has over a million of them.
+    Path(Box<Path>),
     /// Unary minus.
     Neg(ExprId),
     /// A binary operation.
     Bin(BinOp, ExprId, ExprId),
     /// A builtin function call `name(args)`.
-    Call(Ident, Vec<ExprId>),
+    Call(Box<Call>),
     /// A parenthesised expression, kept so that spans and pretty-printing follow the source.
     Paren(ExprId),
+}
+
+/// A call `func(args)`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Call {
+    /// The function's name.
+    pub func: Ident,
+    /// The arguments.
+    pub args: Vec<ExprId>,
 }
 
 /// An expression node and its span.
@@ -204,7 +214,7 @@ impl Ast {
                 ExprKind::Num(_) | ExprKind::Path(_) => 0,
                 ExprKind::Neg(a) | ExprKind::Paren(a) => depth[*a],
                 ExprKind::Bin(_, a, b) => depth[*a].max(depth[*b]),
-                ExprKind::Call(_, args) => args.iter().map(|a| depth[*a]).max().unwrap_or(0),
+                ExprKind::Call(call) => call.args.iter().map(|a| depth[*a]).max().unwrap_or(0),
             };
             depth[i] = d.saturating_add(1);
         }

@@ -586,9 +586,8 @@ fn sums(t: &Tables, v: &[f64], r: &mut [f64], lo: usize) {
         // `weights.len()`) and that every col is below `t.min_len` (<= `v.len()`).
         unsafe {
             let term = |j: usize| t.weights.get_unchecked(j) * v.get_unchecked(*t.cols.get_unchecked(j) as usize);
-            // `-0.0 + x == x`: starting from the first term is starting from -0.0.
-            let mut acc = if a < b { term(a) } else { -0.0 };
-            for j in a + 1..b {
+            let mut acc = -0.0;
+            for j in a..b {
                 acc += term(j);
             }
             *ri = acc;
