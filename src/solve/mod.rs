@@ -130,7 +130,7 @@ pub struct Stats {
     pub steps: u64,
     /// Rejected steps (adaptive methods only).
     pub rejected: u64,
-    /// Calls to [`Rhs::rhs`].
+    /// Right-hand-side evaluations: calls to [`Rhs::rhs`], and the stages of fused steps.
     pub rhs_evals: u64,
 }
 
