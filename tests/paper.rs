@@ -8,7 +8,7 @@
 
 mod common;
 
-use common::{Csv, assert_success, rnnc};
+use common::{Csv, assert_success, rnnc, run_both};
 
 fn paper(name: &str) -> String {
     format!("{}/circuits/paper/{name}", env!("CARGO_MANIFEST_DIR"))
@@ -17,7 +17,7 @@ fn paper(name: &str) -> String {
 /// `rnnc run circuits/paper/<name> args...`, parsed.
 fn run_paper(name: &str, args: &[&str]) -> Csv {
     let file = paper(name);
-    let out = rnnc(&[&["run", file.as_str()], args].concat());
+    let out = run_both(&[&["run", file.as_str()], args].concat());
     assert_success(&out, &format!("rnnc run {name} {args:?}"));
     Csv::parse(&String::from_utf8(out.stdout).expect("CSV is UTF-8"))
 }

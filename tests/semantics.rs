@@ -7,7 +7,7 @@
 
 mod common;
 
-use common::{Csv, check, remove_temp, rnnc, run_csv, write_temp};
+use common::{Csv, check, remove_temp, rnnc, run_both, run_csv, write_temp};
 
 /// Asserts |a - b| <= tol for every row, naming the column and time of the first failure.
 fn assert_close(csv: &Csv, col: &str, exact: impl Fn(f64) -> f64, tol: f64) {
@@ -35,7 +35,7 @@ fn max_dev(csv: &Csv, col: &str, f: impl Fn(f64) -> f64) -> f64 {
 /// Runs `rnnc run <src> args...` expecting failure; returns (exit code, stderr).
 fn run_fail(src: &str, args: &[&str]) -> (Option<i32>, String) {
     let path = write_temp("fail.rnn", src);
-    let out = rnnc(&[&["run", path.to_str().unwrap()], args].concat());
+    let out = run_both(&[&["run", path.to_str().unwrap()], args].concat());
     remove_temp(&path);
     (out.status.code(), String::from_utf8_lossy(&out.stderr).into_owned())
 }

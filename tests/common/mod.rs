@@ -11,6 +11,36 @@ pub fn rnnc(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_rnnc")).args(args).output().expect("cannot start the rnnc binary")
 }
 
+/// Runs `rnnc run ...` (`args` start with `run FILE`) once per back-end, the interpreter and
+/// the JIT, and checks they agree: the same exit status, and CSV values equal to 1e-12 relative
+/// (the JIT is bit-exact in practice; time-varying inputs may differ in the last bit). Returns
+/// the JIT's output. A test that names `--backend` itself runs only that back-end.
+pub fn run_both(args: &[&str]) -> Output {
+    if args.contains(&"--backend") {
+        return rnnc(args);
+    }
+    let interp = rnnc(&[args, &["--backend", "interp"]].concat());
+    let jit = rnnc(&[args, &["--backend", "jit"]].concat());
+    assert_eq!(interp.status.code(), jit.status.code(), "back-ends disagree on success for {args:?}");
+    if jit.status.success() && !args.contains(&"--out") {
+        let (a, b) = (String::from_utf8_lossy(&interp.stdout), String::from_utf8_lossy(&jit.stdout));
+        let (a, b) = (Csv::parse(&a), Csv::parse(&b));
+        assert_eq!(a.header, b.header, "back-ends disagree on the header for {args:?}");
+        assert_eq!(a.rows.len(), b.rows.len(), "back-ends disagree on the rows for {args:?}");
+        for (ra, rb) in a.rows.iter().zip(&b.rows) {
+            for (k, (x, y)) in ra.iter().zip(rb).enumerate() {
+                let scale = x.abs().max(y.abs()).max(1e-300);
+                assert!(
+                    x == y || (x - y).abs() / scale <= 1e-12,
+                    "interp {x} vs jit {y} in column `{}` for {args:?}",
+                    a.header[k]
+                );
+            }
+        }
+    }
+    jit
+}
+
 /// Writes `src` to `<fresh temp dir>/name` and returns the path. Each call gets its own
 /// directory (process id + counter), so parallel tests never share a file.
 pub fn write_temp(name: &str, src: &str) -> PathBuf {
@@ -85,7 +115,7 @@ pub fn assert_success(out: &Output, what: &str) {
 pub fn run_csv(src: &str, args: &[&str]) -> Csv {
     let path = write_temp("test.rnn", src);
     let file = path.to_str().expect("temp path is UTF-8");
-    let out = rnnc(&[&["run", file], args].concat());
+    let out = run_both(&[&["run", file], args].concat());
     remove_temp(&path);
     assert_success(&out, &format!("rnnc run {args:?} on\n{src}\n"));
     Csv::parse(&String::from_utf8(out.stdout).expect("CSV is UTF-8"))
