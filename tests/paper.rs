@@ -8,7 +8,7 @@
 
 mod common;
 
-use common::{Csv, assert_success, rnnc, run_both};
+use common::{Csv, assert_success, run_both};
 
 fn paper(name: &str) -> String {
     format!("{}/circuits/paper/{name}", env!("CARGO_MANIFEST_DIR"))
