@@ -402,6 +402,15 @@ mod pty {
         assert_eq!(data.rows.len(), 1001);
         let history = std::fs::read_to_string(dir.join("rnnc").join("history")).expect("history kept");
         assert!(history.contains(":plot y1 y2") && history.contains("var y1(0.2) = 0.0;"), "{history}");
+        // The next session starts with that history: Up brings back the last input, the block.
+        let mut p = spawn(&dir, 20_000);
+        p.exp_string("main> ").expect("first prompt");
+        send(&mut p, "\x1b[A");
+        std::thread::sleep(std::time::Duration::from_millis(200));
+        send(&mut p, "\r");
+        p.exp_string("circuit `relax`: 1 neuron").expect("the block again, from the history");
+        p.send_control('d').expect("Ctrl-D");
+        p.exp_eof().expect("Ctrl-D leaves");
         let _ = std::fs::remove_dir_all(dir);
     }
 
