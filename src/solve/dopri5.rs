@@ -71,11 +71,6 @@ impl Dopri5 {
         }
     }
 
-    fn tolerances_usable(&self) -> bool {
-        let ok = |v: f64| v.is_finite() && v >= 0.0;
-        ok(self.rtol) && ok(self.atol) && (self.rtol > 0.0 || self.atol > 0.0)
-    }
-
     /// Integrates from t0 to t1 (t1 > t0, both finite, checked by the caller).
     pub(super) fn advance<R: Rhs + ?Sized>(
         &mut self,
@@ -87,7 +82,7 @@ impl Dopri5 {
         stats: &mut Stats,
     ) -> Result<(), SolveError> {
         let mut h = self.h_next.unwrap_or(h_first);
-        if h.is_nan() || h <= 0.0 || !self.tolerances_usable() {
+        if h.is_nan() || h <= 0.0 || !super::tolerances_usable(self.rtol, self.atol) {
             return Err(SolveError::StepTooSmall { t: t0, h });
         }
         // FSAL is only used within a call: the caller may change y or the system between

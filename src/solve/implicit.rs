@@ -140,11 +140,6 @@ impl Rodas4 {
         }
     }
 
-    fn tolerances_usable(&self) -> bool {
-        let ok = |v: f64| v.is_finite() && v >= 0.0;
-        ok(self.rtol) && ok(self.atol) && (self.rtol > 0.0 || self.atol > 0.0)
-    }
-
     /// Integrates from t0 to t1 (t1 > t0, both finite, n > 0: checked by the caller).
     ///
     /// Needs [`Rhs::jacobian_pattern`]: a system without one (or with a malformed one) gets
@@ -159,7 +154,7 @@ impl Rodas4 {
         stats: &mut Stats,
     ) -> Result<(), SolveError> {
         let mut h = self.h_next.unwrap_or(h_first);
-        if h.is_nan() || h <= 0.0 || !self.tolerances_usable() {
+        if h.is_nan() || h <= 0.0 || !super::tolerances_usable(self.rtol, self.atol) {
             return Err(SolveError::StepTooSmall { t: t0, h });
         }
         if self.linear.is_none() {

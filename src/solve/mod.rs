@@ -57,6 +57,12 @@ pub trait Rhs {
     fn jacobian(&mut self, _t: f64, _y: &[f64], _jac: &mut Csr) {}
 }
 
+/// Whether error-controlled methods can meet these tolerances: finite, >= 0, not both 0.
+fn tolerances_usable(rtol: f64, atol: f64) -> bool {
+    let ok = |v: f64| v.is_finite() && v >= 0.0;
+    ok(rtol) && ok(atol) && (rtol > 0.0 || atol > 0.0)
+}
+
 /// A sparse matrix in compressed sparse row form, its pattern fixed when it is made.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Csr {
