@@ -79,9 +79,14 @@ pub fn to_dot(c: &Circuit) -> String {
     let _ = writeln!(s, "digraph {} {{", quote(&c.name));
     let _ =
         writeln!(s, "  rankdir=LR;\n  node [fontname=\"Helvetica\"];\n  edge [fontname=\"Helvetica\", fontsize=10];");
+    // Show delays and initial values as the numbers the defaults give (`(0.1) = 0.0`, as in the
+    // paper's figures); fall back to their expressions if the defaults cannot be bound.
+    let bound = c.bind(&[]).ok();
     for (i, n) in c.neurons.iter().enumerate() {
-        let eps = c.expr_to_string(n.eps);
-        let init = c.expr_to_string(n.init);
+        let (eps, init) = match &bound {
+            Some(b) => (super::format_number(b.eps[i]), super::format_number(b.init[i])),
+            None => (c.expr_to_string(n.eps), c.expr_to_string(n.init)),
+        };
         let (shape, label) = match n.role {
             Role::Input => ("invhouse", format!("{}\\nsensor", n.name)),
             Role::Dead => ("circle", format!("{}\\n(0)", n.name)),
