@@ -580,19 +580,54 @@ fn stage(
 fn sums(t: &Tables, v: &[f64], r: &mut [f64], lo: usize) {
     assert!(v.len() >= t.min_len, "stage state too short");
     let rows = &t.row_start[lo..lo + r.len() + 1];
+    // The rows of a sparse circuit mostly share one short length: those are summed by code
+    // specialised to it (no inner loop), the others by the loop. The block's first row picks it.
+    match rows.get(1).map_or(0, |&end| (end - rows[0]) as usize) {
+        1 => sums_k::<1>(t, v, r, rows),
+        2 => sums_k::<2>(t, v, r, rows),
+        3 => sums_k::<3>(t, v, r, rows),
+        4 => sums_k::<4>(t, v, r, rows),
+        5 => sums_k::<5>(t, v, r, rows),
+        6 => sums_k::<6>(t, v, r, rows),
+        7 => sums_k::<7>(t, v, r, rows),
+        8 => sums_k::<8>(t, v, r, rows),
+        _ => sums_k::<0>(t, v, r, rows),
+    }
+}
+
+/// [`sums`] with rows of exactly `K` terms (`K > 0`) unrolled. The additions and their order
+/// are the loop's, so the bits are the same.
+#[inline(always)]
+fn sums_k<const K: usize>(t: &Tables, v: &[f64], r: &mut [f64], rows: &[u32]) {
     for (ri, w) in r.iter_mut().zip(rows.windows(2)) {
         let (a, b) = (w[0] as usize, w[1] as usize);
         // SAFETY: `Jit::with_options` checked that `row_start` ascends to `cols.len()` (==
-        // `weights.len()`) and that every col is below `t.min_len` (<= `v.len()`).
+        // `weights.len()`) and that every col is below `t.min_len` (<= `v.len()`, asserted by
+        // `sums`).
         unsafe {
             let term = |j: usize| t.weights.get_unchecked(j) * v.get_unchecked(*t.cols.get_unchecked(j) as usize);
-            let mut acc = -0.0;
-            for j in a..b {
-                acc += term(j);
-            }
-            *ri = acc;
+            *ri = if K > 0 && b - a == K {
+                row_sum::<K>(&term, a)
+            } else {
+                let mut acc = -0.0;
+                for j in a..b {
+                    acc += term(j);
+                }
+                acc
+            };
         }
     }
+}
+
+/// `-0.0 + term(a) + ... + term(a + K - 1)`, in that order; `K` is known, so it compiles to
+/// straight-line code.
+#[inline(always)]
+fn row_sum<const K: usize>(term: &impl Fn(usize) -> f64, a: usize) -> f64 {
+    let mut acc = -0.0;
+    for k in 0..K {
+        acc += term(a + k);
+    }
+    acc
 }
 
 /// Checks that `bound` is a bind of `circuit`.
