@@ -38,11 +38,8 @@ const E5: f64 = -17253.0 / 339200.0;
 const E6: f64 = 22.0 / 525.0;
 const E7: f64 = -1.0 / 40.0;
 
-/// Safety factor applied to the optimal step estimate.
-const SAFETY: f64 = 0.9;
-/// Bounds on the step-size change per step; they keep one odd error estimate from derailing h.
-const FAC_MIN: f64 = 0.2;
-const FAC_MAX: f64 = 5.0;
+/// Step-size control for a 4th-order error estimate.
+const CONTROL: super::Controller = super::Controller { exponent: 0.2, fac_max: 5.0, fac_reject: 1.0 };
 /// A final step up to this much longer than the controlled step is stretched to reach t1,
 /// rather than leaving a tiny last step.
 const STRETCH: f64 = 1.01;
@@ -113,12 +110,7 @@ impl Dopri5 {
                 self.k.swap(0, 6);
                 t = t_new;
                 check_finite(y, t)?;
-                let mut fac = if err == 0.0 { FAC_MAX } else { (SAFETY * err.powf(-0.2)).clamp(FAC_MIN, FAC_MAX) };
-                // Growing right after a rejection tends to cause another one.
-                if after_reject {
-                    fac = fac.min(1.0);
-                }
-                let proposal = hs * fac;
+                let proposal = CONTROL.accepted(err, hs, after_reject);
                 after_reject = false;
                 bad = None;
                 if last {
@@ -130,9 +122,7 @@ impl Dopri5 {
                 h = proposal;
             } else {
                 stats.rejected += 1;
-                // NaN errors (overflow in the stages) fall back to the largest cut.
-                let fac = SAFETY * err.powf(-0.2);
-                h = hs * if fac.is_nan() { FAC_MIN } else { fac.clamp(FAC_MIN, 1.0) };
+                h = CONTROL.rejected(err, hs, after_reject);
                 after_reject = true;
                 bad = self.ynew.iter().position(|v| !v.is_finite()).map(|index| (index, t_new, self.ynew[index]));
             }

@@ -63,12 +63,9 @@ const M: [f64; S] =
 /// Error estimate weights (`y_new` minus the embedded order-3 solution): `k_6` alone.
 const E: [f64; S] = [0.0, 0.0, 0.0, 0.0, 0.0, 1.0];
 
-/// Step-size control (Hairer & Wanner's defaults for RODAS).
-const SAFETY: f64 = 0.9;
-const FAC_MIN: f64 = 0.2;
-const FAC_MAX: f64 = 6.0;
-/// Cut after two rejections in a row.
-const FAC_REJECT: f64 = 0.1;
+/// Step-size control for a 3rd-order error estimate (Hairer & Wanner's defaults for RODAS:
+/// growth up to 6, a cut to at most 0.1 after two rejections in a row).
+const CONTROL: super::Controller = super::Controller { exponent: 0.25, fac_max: 6.0, fac_reject: 0.1 };
 /// Cut after a singular matrix.
 const FAC_SINGULAR: f64 = 0.5;
 /// As in Dopri5: a last step up to this much longer than the controlled step reaches t1.
@@ -202,11 +199,7 @@ impl Rodas4 {
                 t = t_new;
                 fresh = false;
                 check_finite(y, t)?;
-                let mut fac = if err == 0.0 { FAC_MAX } else { (SAFETY * err.powf(-0.25)).clamp(FAC_MIN, FAC_MAX) };
-                if after_reject {
-                    fac = fac.min(1.0);
-                }
-                let proposal = hs * fac;
+                let proposal = CONTROL.accepted(err, hs, after_reject);
                 after_reject = false;
                 bad = None;
                 if last {
@@ -216,9 +209,7 @@ impl Rodas4 {
                 h = proposal;
             } else {
                 stats.rejected += 1;
-                let fac = SAFETY * err.powf(-0.25);
-                let fac = if fac.is_nan() { FAC_MIN } else { fac.clamp(FAC_MIN, 1.0) };
-                h = hs * if after_reject { fac.min(FAC_REJECT) } else { fac };
+                h = CONTROL.rejected(err, hs, after_reject);
                 after_reject = true;
                 bad = self.ynew.iter().position(|v| !v.is_finite()).map(|index| (index, t_new, self.ynew[index]));
             }

@@ -63,6 +63,46 @@ fn tolerances_usable(rtol: f64, atol: f64) -> bool {
     ok(rtol) && ok(atol) && (rtol > 0.0 || atol > 0.0)
 }
 
+/// Step-size control shared by the adaptive methods: the standard rule `h * SAFETY * err^-exponent`,
+/// with bounds on the change per step.
+struct Controller {
+    /// `1 / (q + 1)` for an error estimate of order `q`.
+    exponent: f64,
+    /// Largest growth per accepted step.
+    fac_max: f64,
+    /// Largest factor after a second rejection in a row (1 for no extra cut).
+    fac_reject: f64,
+}
+
+impl Controller {
+    /// Safety factor applied to the optimal step estimate.
+    const SAFETY: f64 = 0.9;
+    /// Smallest factor per step; keeps one odd error estimate from derailing h.
+    const FAC_MIN: f64 = 0.2;
+
+    /// The next step after accepting step `hs` with scaled error `err` (<= 1).
+    fn accepted(&self, err: f64, hs: f64, after_reject: bool) -> f64 {
+        let mut fac = if err == 0.0 {
+            self.fac_max
+        } else {
+            (Self::SAFETY * err.powf(-self.exponent)).clamp(Self::FAC_MIN, self.fac_max)
+        };
+        // Growing right after a rejection tends to cause another one.
+        if after_reject {
+            fac = fac.min(1.0);
+        }
+        hs * fac
+    }
+
+    /// The retry after rejecting step `hs` with scaled error `err` (> 1, or NaN on overflow).
+    fn rejected(&self, err: f64, hs: f64, after_reject: bool) -> f64 {
+        // NaN errors (overflow in the stages) fall back to the largest cut.
+        let fac = Self::SAFETY * err.powf(-self.exponent);
+        let fac = if fac.is_nan() { Self::FAC_MIN } else { fac.clamp(Self::FAC_MIN, 1.0) };
+        hs * if after_reject { fac.min(self.fac_reject) } else { fac }
+    }
+}
+
 /// A sparse matrix in compressed sparse row form, its pattern fixed when it is made.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Csr {
