@@ -9,6 +9,9 @@
 //! part; the results are dropped outside it too). At the end a table of milliseconds (median over
 //! criterion's samples, and the best sample) is printed. See docs/performance.md.
 
+mod common;
+
+use common::{SAMPLES, best, median};
 use criterion::{BenchmarkId, Criterion, SamplingMode};
 use rnnc::bench_family::sparse_family;
 use rnnc::exec::ConstInputs;
@@ -20,7 +23,6 @@ use std::time::{Duration, Instant};
 
 const SIZES: [usize; 4] = [100, 1_000, 10_000, 100_000];
 const SEED: u64 = 1;
-const SAMPLES: usize = 10;
 
 fn parse_check(map: &mut SourceMap, file: FileId) -> rnnc::ir::Circuit {
     rnnc::sema::compile(map, file, None).expect("the family compiles")
@@ -60,21 +62,6 @@ fn bench<T>(
             total
         })
     });
-}
-
-fn median(v: &[f64]) -> Option<f64> {
-    let mut last: Vec<f64> = v[v.len().saturating_sub(SAMPLES)..].to_vec();
-    if last.is_empty() {
-        return None;
-    }
-    last.sort_by(f64::total_cmp);
-    let m = last.len() / 2;
-    Some(if last.len() % 2 == 1 { last[m] } else { 0.5 * (last[m - 1] + last[m]) })
-}
-
-/// The fastest of the last [`SAMPLES`] records.
-fn best(v: &[f64]) -> Option<f64> {
-    v[v.len().saturating_sub(SAMPLES)..].iter().copied().min_by(f64::total_cmp)
 }
 
 fn main() {

@@ -11,6 +11,9 @@
 //! criterion's samples, and
 //! the best sample) and the ratios is printed. See docs/performance.md.
 
+mod common;
+
+use common::{SAMPLES, best, median};
 use criterion::{BenchmarkId, Criterion, SamplingMode, Throughput};
 use rnnc::bench_family::{sparse_family, sparse_family_csr, sparse_family_init};
 use rnnc::exec::jit::Jit;
@@ -23,8 +26,6 @@ use std::time::{Duration, Instant};
 const SIZES: [usize; 5] = [2, 100, 1_000, 10_000, 100_000];
 const SEED: u64 = 1;
 const DT: f64 = 1e-3;
-/// Criterion samples per benchmark (its minimum).
-const SAMPLES: usize = 10;
 
 /// Steps per timed iteration: about 2e5 neuron-steps, between 2 and 1000 steps.
 fn steps_for(n: usize) -> usize {
@@ -123,22 +124,6 @@ fn bench(
             elapsed
         })
     });
-}
-
-/// Median of the last [`SAMPLES`] records (criterion's measurement samples come after warm-up).
-fn median(v: &[f64]) -> Option<f64> {
-    let mut last: Vec<f64> = v[v.len().saturating_sub(SAMPLES)..].to_vec();
-    if last.is_empty() {
-        return None;
-    }
-    last.sort_by(f64::total_cmp);
-    let m = last.len() / 2;
-    Some(if last.len() % 2 == 1 { last[m] } else { 0.5 * (last[m - 1] + last[m]) })
-}
-
-/// The fastest of the last [`SAMPLES`] records.
-fn best(v: &[f64]) -> Option<f64> {
-    v[v.len().saturating_sub(SAMPLES)..].iter().copied().min_by(f64::total_cmp)
 }
 
 fn max_diff(a: &[f64], b: &[f64]) -> f64 {
