@@ -346,6 +346,25 @@ mod pty {
         p.flush().expect("flush");
     }
 
+    /// Ctrl-D at the prompt ends the session. A Ctrl-D that reaches the terminal while the editor is
+    /// between lines (cooked mode, on a loaded machine) is eaten by the line discipline, so press it
+    /// again until the process has gone; a REPL that ignores Ctrl-D still fails after ten presses.
+    fn ctrl_d_leaves(p: &mut PtySession) {
+        use rexpect::process::WaitStatus;
+        for _ in 0..10 {
+            std::thread::sleep(std::time::Duration::from_millis(200));
+            p.send_control('d').expect("Ctrl-D");
+            for _ in 0..20 {
+                std::thread::sleep(std::time::Duration::from_millis(100));
+                if !matches!(p.process().status(), Some(WaitStatus::StillAlive)) {
+                    p.exp_eof().expect("Ctrl-D leaves");
+                    return;
+                }
+            }
+        }
+        panic!("Ctrl-D did not end the session");
+    }
+
     fn spawn(state: &Path, timeout_ms: u64) -> PtySession {
         let mut cmd = Command::new(env!("CARGO_BIN_EXE_rnnc"));
         cmd.arg("repl")
@@ -395,8 +414,7 @@ mod pty {
         p.send_line("y := 1; }").expect("send");
         p.exp_string("circuit `relax`: 1 neuron").expect("block");
         p.exp_string("relax> ").expect("prompt follows the circuit");
-        p.send_control('d').expect("Ctrl-D");
-        p.exp_eof().expect("Ctrl-D leaves");
+        ctrl_d_leaves(&mut p);
         let data = Csv::parse(&std::fs::read_to_string(&csv).expect("the CSV"));
         assert_eq!(data.header, ["t", "y1", "y2"]);
         assert_eq!(data.rows.len(), 1001);
@@ -409,8 +427,7 @@ mod pty {
         std::thread::sleep(std::time::Duration::from_millis(200));
         send(&mut p, "\r");
         p.exp_string("circuit `relax`: 1 neuron").expect("the block again, from the history");
-        p.send_control('d').expect("Ctrl-D");
-        p.exp_eof().expect("Ctrl-D leaves");
+        ctrl_d_leaves(&mut p);
         let _ = std::fs::remove_dir_all(dir);
     }
 
@@ -464,8 +481,7 @@ mod pty {
         p.exp_regex("y1\\s+y2").expect("listed the names");
         send(&mut p, "2\r");
         p.exp_string("y2: var, delayed").expect("ran the completed line");
-        p.send_control('d').expect("Ctrl-D");
-        p.exp_eof().expect("Ctrl-D leaves");
+        ctrl_d_leaves(&mut p);
         let _ = std::fs::remove_dir_all(dir);
     }
 }
