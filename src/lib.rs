@@ -10,6 +10,7 @@ pub mod diag;
 pub mod exec;
 pub mod ir;
 pub mod repl;
+pub mod robot;
 pub mod sema;
 pub mod sim;
 pub mod solve;

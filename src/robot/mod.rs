@@ -1,0 +1,5 @@
+//! Simulated robots: models read from URDF, rapier3d physics, servos, sensors, terrain, the closed
+//! loop with a circuit, gait metrics and the pictures of a run.
+
+pub mod model;
+pub mod record;
