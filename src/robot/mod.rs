@@ -1,5 +1,6 @@
 //! Simulated robots: models read from URDF, rapier3d physics, servos, sensors, terrain, the closed
 //! loop with a circuit, gait metrics and the pictures of a run.
 
+pub mod metrics;
 pub mod model;
 pub mod record;
