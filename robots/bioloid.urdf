@@ -501,8 +501,9 @@
        stand-in for the compliance slope (how the AX-12's default slope of 32 maps to N·m/rad is not
        documented: UNVERIFIED).
        kd 0.24 N·m·s/rad: small; it is the motor's back-EMF damping seen at the horn, stall torque over
-       no-load speed (1.5 / 6.2), which a voltage-driven DC motor always has; it is about 2/3 of
-       critical damping for a swinging leg (I ≈ 2e-3 kg·m²: 2·sqrt(kp·I) ≈ 0.35).
+       no-load speed (1.5 / 6.2), which a voltage-driven DC motor always has. For a leg swinging
+       about the hip (I ≈ 4.9e-3 kg·m²) critical damping is 2·sqrt(kp·I) ≈ 0.54, so the swing is
+       underdamped (ζ ≈ 0.45), as the real servo overshoots a little.
        quantum: goals are whole counts, 300° / 1023 = 0.005118 rad (0.29°).
        deadband: one count, the default compliance margin of 1. -->
   <rnnc:servo joint="*" kp="15" kd="0.24" quantum="0.005118267601156392" deadband="0.005118267601156392"/>

@@ -374,12 +374,14 @@
   <!-- Effort 2 N·m and velocity 10 rad/s (the joint <limit>s above): the seed's motorController drives
        these joints with PyBullet POSITION_CONTROL at force 1.5–2 N·m and maxVelocity 5–10 rad/s
        (robots.md §3.2), the torque of an AX-12-class servo; the URDF's own effort 10 is a placeholder
-       that no servo of this size has. We take the top of both ranges, which the seed's gait needs.
+       that no servo of this size has. We take the top of both ranges, so that the servos are no weaker
+       than in any of the seed's demos.
        kp 20 N·m/rad: the torque limit is reached at an error of 0.1 rad, like the Bioloid's AX-12
        model, and it is the gain of the indicative rapier benchmark that marched this biped in place
-       (robots.md §4.7). kd 0.5 N·m·s/rad: about critical damping for a swinging leg
-       (I ≈ 3e-3 kg·m² about the hip: 2·sqrt(kp·I) ≈ 0.49). Goals are continuous: quantum and
-       deadband 0. These are rnnc's choices, not the source's (PyBullet gains are not N·m/rad). -->
+       (robots.md §4.7). kd 0.5 N·m·s/rad: the benchmark's too; for a leg swinging about the hip
+       (I ≈ 8.9e-3 kg·m²) critical damping is 2·sqrt(kp·I) ≈ 0.84, so ζ ≈ 0.6. Goals are
+       continuous: quantum and deadband 0. These are rnnc's choices, not the source's (PyBullet's
+       gains are not in N·m/rad). -->
   <rnnc:servo joint="*" kp="20" kd="0.5" quantum="0" deadband="0"/>
 
   <!-- A slight crouch, a = 0.25 rad: hip_pitch = -a, knee = 2a, ankle_pitch = -a keeps the soles flat.

@@ -55,8 +55,9 @@
       <mass value="2.4826"/>
       <inertia ixx="0.009265" iyy="0.01179" izz="0.008515" ixy="0" ixz="0" iyz="0"/>
     </inertial>
-    <!-- Chest and waist: HOAP-2's main torso box 0.100 x 0.134 (x, y; its bounding object), extended
-         down to 0.030 above the hip joints' plane (the pelvis); 0.030 m clear of the hip links. -->
+    <!-- Chest and waist: HOAP-2's main torso box, 0.100 x 0.134 in x and y (its bounding object),
+         extended down to z = -0.030 over the pelvis: 0.025 above the hip joints, 10 mm clear of the
+         hip blocks. -->
     <collision>
       <origin xyz="0.013 0 0.04675" rpy="0 0 0"/>
       <geometry><box size="0.1 0.134 0.1535"/></geometry>
@@ -75,7 +76,7 @@
 
   <!-- Leg chain: hip yaw -> hip roll -> hip pitch -> knee -> ankle pitch -> ankle roll. HOAP-2's Webots model
        has hip pitch before hip roll (robots.md §1.2). The three hip axes meet in one point, so both
-       orders reach the same leg poses; roll before pitch is the order of the Bioloid and of biped12,
+       orders give the thigh the same orientations (up to joint limits); roll before pitch is the order of the Bioloid and of biped12,
        so that one gait convention (and one inverse kinematics) serves all three robots. Limits are
        HOAP-2's lleg/rleg_joint_1..6 (Hoap2.proto), whose axes and signs equal rnnc's; HOAP-3's
        (robots.md §1.3) are close (knee [0.087, 2.27], ankle pitch ±1.047, ankle roll ±0.436).
@@ -575,8 +576,9 @@
 
   <!-- ================================================================== servos and posture -->
   <!-- kp 60 N·m/rad and kd 0.6 N·m·s/rad for every joint: the torque limit of 9 N·m is reached at an
-       error of 0.15 rad, and kd/kp = 10 ms. rnnc's choice (HOAP's servo gains are not public);
-       HOAP used DC servos with continuous goals: quantum and deadband 0. -->
+       error of 0.15 rad, kd/kp = 10 ms, and a leg swinging about the hip (I ≈ 0.018 kg·m²) is damped
+       at ζ ≈ 0.3. rnnc's choice (HOAP's servo gains are not public).
+       HOAP's DC servos are taken to follow continuous goals: quantum and deadband 0 (assumption). -->
   <rnnc:servo joint="*" kp="60" kd="0.6" quantum="0" deadband="0"/>
 
   <!-- A slight crouch, a = 0.25 rad: hip_pitch = -a, knee = 2a, ankle_pitch = -a keeps the soles flat.

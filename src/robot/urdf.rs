@@ -1306,9 +1306,13 @@ impl<'t> Reader<'t> {
     /// Resolves names, checks the tree, merges fixed joints and builds the model.
     fn assemble(&mut self, name: String, links: Vec<RawLink>, joints: Vec<RawJoint>, ext: Ext) -> Option<RobotModel> {
         let mut link_index: HashMap<&str, usize> = HashMap::new();
+        let mut duplicate_links = false;
         for (i, l) in links.iter().enumerate() {
             match link_index.get(l.name).and_then(|&f| links.get(f)) {
-                Some(first) => self.duplicate("link", l.name, l.name_span, first.name_span),
+                Some(first) => {
+                    duplicate_links = true;
+                    self.duplicate("link", l.name, l.name_span, first.name_span);
+                }
                 None => {
                     link_index.insert(l.name, i);
                 }
@@ -1344,8 +1348,9 @@ impl<'t> Reader<'t> {
             ends.push(p.zip(c));
         }
 
-        // The tree can only be judged when every joint's ends are known.
-        let tree_ok = ends.iter().all(Option::is_some) && self.check_tree(&links, &joints, &ends);
+        // The tree can only be judged when every joint's ends are known and every link name means
+        // one link (a second `arm` would otherwise show up as a second root).
+        let tree_ok = !duplicate_links && ends.iter().all(Option::is_some) && self.check_tree(&links, &joints, &ends);
         let mut merged = if tree_ok { self.merge(&links, &joints, &ends) } else { None };
         let provenance = Provenance { text: ext.provenance.join("\n\n") };
         let ext_ok = self.resolve_ext(&ext, &links, &link_index, &joints, &joint_index, merged.as_mut());
@@ -2523,6 +2528,7 @@ mod tests {
     fn duplicates_are_reported_at_the_second() {
         let text = with("<link name=\"arm\">", &format!("<link name=\"arm\">{INERTIAL}</link>\n  <link name=\"arm\">"));
         let (map, d) = errors(&text);
+        assert_eq!(d.len(), 1, "{d:#?}");
         let (diag, marked) = the(&map, &d, code::DUPLICATE);
         assert_eq!(marked, "name=\"arm\"");
         let spans: Vec<Span> = diag.labels.iter().map(|l| l.span).collect();
