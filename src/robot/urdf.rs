@@ -24,13 +24,15 @@
 //! by the parallel-axis theorem; shapes, pads and IMUs are re-expressed in the parent's frame and
 //! joints hanging from the welded link start from the parent instead. So the model has only
 //! revolute joints, and every link of it is a body with mass (massless bodies make physics engines
-//! misbehave, which is why a body without mass is an error, not a default).
+//! misbehave, which is why a body without mass is an error, not a default). A body keeps the name
+//! of its topmost link; massless links are fine as long as they are welded to a body with mass.
 //!
 //! **Default servo.** A revolute joint that no `<rnnc:servo>` covers gets kp = effort / 0.2 rad
 //! (the servo reaches its torque limit at an error of 0.2 rad, stiff enough to hold a pose, soft
 //! enough not to saturate on every small error) and kd = kp / 50 (a damping time constant of 20 ms,
 //! short against a gait's 50–100 ms samples); see [`DEFAULT_SATURATION`] and [`DEFAULT_KD_RATIO`].
-//! An attribute missing from every `<rnnc:servo>` that covers a joint takes the same default.
+//! An attribute missing from every `<rnnc:servo>` that covers a joint takes the same default (kd
+//! then being kp / 50 of the kp in force); quantum and deadband default to 0.
 //!
 //! **Errors.** Every problem is a [`Diag`] with a code under `rnnc::urdf::` (see [`code`]), a label
 //! on the offending element (its start tag) or attribute, a one-line message and a help saying how
@@ -105,7 +107,10 @@ pub mod code {
 
 /// Reads the URDF text of `file` into a robot model, or returns every problem found.
 ///
-/// `file` must come from `map` (like every [`FileId`]).
+/// The model's links are the bodies left after welding, in file order; its joints are the revolute
+/// and continuous joints in file order (never [`JointKind::Fixed`]); `initial` holds the
+/// `<rnnc:initial>` angles by joint (0 for the others). `file` must come from `map` (like every
+/// [`FileId`]).
 pub fn parse(map: &SourceMap, file: FileId) -> Result<RobotModel, Vec<Diag>> {
     let text: &str = map.get(file).text.as_str();
     let mut r = Reader { file, text, diags: Vec::new(), dropped: 0 };
@@ -693,7 +698,8 @@ impl<'t> Reader<'t> {
         if !ok {
             let span = self.attr_span(n, name);
             let want = if zero_ok { "must not be negative" } else { "must be positive" };
-            self.error(code::VALUE, span, format!("`{name}` {want}, not {v}"), want, help.to_string());
+            let tag = shown_tag(n);
+            self.error(code::VALUE, span, format!("`{name}` of <{tag}> {want}, not {v}"), want, help.to_string());
         }
         ok
     }
@@ -1500,6 +1506,14 @@ impl<'t> Reader<'t> {
                 *slot = Some(k);
             }
         }
+        // The links of each body, in file order (grouped once: a body-by-link scan would be
+        // quadratic in a file with many links).
+        let mut members: Vec<Vec<usize>> = vec![Vec::new(); n];
+        for (l, &b) in body_of.iter().enumerate() {
+            if let Some(list) = members.get_mut(b) {
+                list.push(l);
+            }
+        }
         let mut out_links = Vec::with_capacity(bodies.len());
         let mut ok = true;
         for &b in &bodies {
@@ -1509,10 +1523,8 @@ impl<'t> Reader<'t> {
             let mut visuals = Vec::new();
             let mut welded = Vec::new();
             let mut reported = false;
-            for (l, raw) in links.iter().enumerate() {
-                if body_of.get(l) != Some(&b) {
-                    continue;
-                }
+            for &l in members.get(b).map(Vec::as_slice).unwrap_or(&[]) {
+                let Some(raw) = links.get(l) else { continue };
                 reported |= raw.inertial_error;
                 let f = in_body.get(l).copied().unwrap_or(Frame::IDENTITY);
                 if l != b {
@@ -1730,6 +1742,10 @@ impl<'t> Reader<'t> {
             }
         }
 
+        let model_joint: HashMap<String, usize> = merged
+            .as_deref()
+            .map(|m| m.joints.iter().enumerate().map(|(k, j)| (j.name.clone(), k)).collect())
+            .unwrap_or_default();
         let mut initial_seen: HashMap<&str, Span> = HashMap::new();
         for i in &ext.initial {
             let Some(ji) = motor(self, i.joint, i.joint_span, "servo to hold an initial angle") else { continue };
@@ -1754,7 +1770,7 @@ impl<'t> Reader<'t> {
                 continue;
             }
             if let Some(m) = merged.as_deref_mut()
-                && let Some(k) = m.joints.iter().position(|mj| mj.name == i.joint)
+                && let Some(&k) = model_joint.get(i.joint)
                 && let Some(slot) = m.initial.get_mut(k)
             {
                 *slot = i.angle;
@@ -2670,6 +2686,33 @@ mod tests {
         let (_, d) = errors(&format!("<robot name=\"t\">{many}</robot>"));
         assert_eq!(d.len(), MAX_DIAGS + 1);
         assert_eq!(d.last().map(|x| x.code), Some(code::TOO_MANY));
+    }
+
+    #[test]
+    fn large_robots_are_read_in_linear_time() {
+        // 20000 links in one chain, each with a servo and an initial angle, plus 20000 welded
+        // markers: quadratic work would take minutes here.
+        let n = 20_000;
+        let mut t = String::from("<robot name=\"big\" xmlns:rnnc=\"https://rnnc.dev/urdf\">");
+        for i in 0..n {
+            t += &format!("<link name=\"l{i}\">{INERTIAL}</link><link name=\"m{i}\"/>");
+            t += &format!("<joint name=\"w{i}\" type=\"fixed\"><parent link=\"l{i}\"/><child link=\"m{i}\"/></joint>");
+            if i > 0 {
+                let p = i - 1;
+                t += &format!(
+                    "<joint name=\"j{i}\" type=\"revolute\"><parent link=\"m{p}\"/><child link=\"l{i}\"/>\
+                     <limit lower=\"-1\" upper=\"1\" effort=\"1\" velocity=\"1\"/></joint>\
+                     <rnnc:servo joint=\"j{i}\" kp=\"3\"/><rnnc:initial joint=\"j{i}\" angle=\"0.5\"/>"
+                );
+            }
+        }
+        t += "</robot>";
+        let start = std::time::Instant::now();
+        let (map, file) = load(&t);
+        let m = parse(&map, file).expect("parses");
+        assert_eq!((m.links.len(), m.joints.len()), (n, n - 1));
+        assert!(m.initial.iter().all(|&a| a == 0.5) && m.joints.iter().all(|j| j.servo.kp == 3.0));
+        assert!(start.elapsed().as_secs() < 20, "took {:?}", start.elapsed());
     }
 
     #[test]
