@@ -107,14 +107,16 @@
     <!-- The 2-servo hip block: the bodies of IDs 10 and 12 (2 x 54.6 g) + brackets 25 g (estimate).
          Centre of mass and inertia: its collision box. -->
     <inertial>
-      <origin xyz="0 0 -0.01" rpy="0 0 0"/>
+      <origin xyz="0 0 -0.0135" rpy="0 0 0"/>
       <mass value="0.1342"/>
-      <inertia ixx="8.706e-5" iyy="7.587e-5" izz="4.698e-5" ixy="0" ixz="0" iyz="0"/>
+      <inertia ixx="4.698e-5" iyy="8.706e-5" izz="7.587e-5" ixy="0" ixz="0" iyz="0"/>
     </inertial>
-    <!-- The xacro's hip-lateral collision box 0.04 x 0.051 x 0.0721, set 3 mm clear of the torso. -->
+    <!-- The xacro's hip-lateral collision box 0.04 x 0.051 x 0.0721 in its rotated link frame, which is
+         0.072 x 0.04 x 0.051 in x, y, z here, 0.0135 below the roll axis (the xacro also puts it 0.02
+         behind the axis; centred here, as the two servos sit across the axes). -->
     <collision>
-      <origin xyz="0 0 -0.01" rpy="0 0 0"/>
-      <geometry><box size="0.04 0.051 0.072"/></geometry>
+      <origin xyz="0 0 -0.0135" rpy="0 0 0"/>
+      <geometry><box size="0.072 0.04 0.051"/></geometry>
     </collision>
   </link>
   <!-- Servo ID 12 (hip swing). xacro: at the roll joint; its range [-2, 0.4] / [-0.4, 2] (mirrored
@@ -248,14 +250,16 @@
     <!-- The 2-servo hip block: the bodies of IDs 9 and 11 (2 x 54.6 g) + brackets 25 g (estimate).
          Centre of mass and inertia: its collision box. -->
     <inertial>
-      <origin xyz="0 0 -0.01" rpy="0 0 0"/>
+      <origin xyz="0 0 -0.0135" rpy="0 0 0"/>
       <mass value="0.1342"/>
-      <inertia ixx="8.706e-5" iyy="7.587e-5" izz="4.698e-5" ixy="0" ixz="0" iyz="0"/>
+      <inertia ixx="4.698e-5" iyy="8.706e-5" izz="7.587e-5" ixy="0" ixz="0" iyz="0"/>
     </inertial>
-    <!-- The xacro's hip-lateral collision box 0.04 x 0.051 x 0.0721, set 3 mm clear of the torso. -->
+    <!-- The xacro's hip-lateral collision box 0.04 x 0.051 x 0.0721 in its rotated link frame, which is
+         0.072 x 0.04 x 0.051 in x, y, z here, 0.0135 below the roll axis (the xacro also puts it 0.02
+         behind the axis; centred here, as the two servos sit across the axes). -->
     <collision>
-      <origin xyz="0 0 -0.01" rpy="0 0 0"/>
-      <geometry><box size="0.04 0.051 0.072"/></geometry>
+      <origin xyz="0 0 -0.0135" rpy="0 0 0"/>
+      <geometry><box size="0.072 0.04 0.051"/></geometry>
     </collision>
   </link>
   <!-- Servo ID 11 (hip swing). xacro: at the roll joint; its range [-2, 0.4] / [-0.4, 2] (mirrored
@@ -509,11 +513,15 @@
   <rnnc:servo joint="*" kp="15" kd="0.24" quantum="0.005118267601156392" deadband="0.005118267601156392"/>
 
   <!-- A slight crouch, a = 0.25 rad: hip_pitch = -a, knee = 2a, ankle_pitch = -a keeps the soles flat.
-       The torso frame is then 0.284 m above the ground (0.296 m with straight legs); arms hang. -->
+       The torso frame is then 0.284 m above the ground (0.296 m with straight legs). The arms are
+       0.2 rad out (shoulder roll), the usual Bioloid ready pose: hanging straight down (all angles
+       0) the forearms would touch the hip blocks. -->
   <rnnc:initial joint="l_hip_pitch" angle="-0.25"/>
   <rnnc:initial joint="l_knee" angle="0.5"/>
   <rnnc:initial joint="l_ankle_pitch" angle="-0.25"/>
   <rnnc:initial joint="r_hip_pitch" angle="-0.25"/>
   <rnnc:initial joint="r_knee" angle="0.5"/>
   <rnnc:initial joint="r_ankle_pitch" angle="-0.25"/>
+  <rnnc:initial joint="l_shoulder_roll" angle="0.2"/>
+  <rnnc:initial joint="r_shoulder_roll" angle="-0.2"/>
 </robot>

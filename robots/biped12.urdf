@@ -135,9 +135,11 @@
       <mass value="0.03"/>
       <inertia ixx="3.425e-5" iyy="3.125e-5" izz="5e-6" ixy="0" ixz="0" iyz="0"/>
     </inertial>
+    <!-- The plate, its top 5 mm below the hip axis (the source's starts at the axis, so its corners
+         would dip into the hip bridge when the hip bends; PyBullet does not collide a robot with itself). -->
     <collision>
-      <origin xyz="0 0 -0.055" rpy="0 0 0"/>
-      <geometry><box size="0.02 0.04 0.11"/></geometry>
+      <origin xyz="0 0 -0.0575" rpy="0 0 0"/>
+      <geometry><box size="0.02 0.04 0.105"/></geometry>
     </collision>
   </link>
   <!-- Source: jointKneeLY, 0.110 m below the hip (thigh length). -->
@@ -159,9 +161,10 @@
       <origin xyz="0 0 -0.01225" rpy="0 0 0"/>
       <geometry><box size="0.034 0.0285 0.0465"/></geometry>
     </collision>
+    <!-- The plate, its bottom 5 mm above the ankle axis (the source's reaches the axis; see the thigh). -->
     <collision>
-      <origin xyz="0 0 -0.073625" rpy="0 0 0"/>
-      <geometry><box size="0.02 0.04 0.07475"/></geometry>
+      <origin xyz="0 0 -0.071125" rpy="0 0 0"/>
+      <geometry><box size="0.02 0.04 0.06975"/></geometry>
     </collision>
   </link>
   <!-- Source: jointankleLY, 0.110 m below the knee (shank length). -->
@@ -283,9 +286,11 @@
       <mass value="0.03"/>
       <inertia ixx="3.425e-5" iyy="3.125e-5" izz="5e-6" ixy="0" ixz="0" iyz="0"/>
     </inertial>
+    <!-- The plate, its top 5 mm below the hip axis (the source's starts at the axis, so its corners
+         would dip into the hip bridge when the hip bends; PyBullet does not collide a robot with itself). -->
     <collision>
-      <origin xyz="0 0 -0.055" rpy="0 0 0"/>
-      <geometry><box size="0.02 0.04 0.11"/></geometry>
+      <origin xyz="0 0 -0.0575" rpy="0 0 0"/>
+      <geometry><box size="0.02 0.04 0.105"/></geometry>
     </collision>
   </link>
   <!-- Source: jointKneeRY, 0.110 m below the hip (thigh length). -->
@@ -307,9 +312,10 @@
       <origin xyz="0 0 -0.01225" rpy="0 0 0"/>
       <geometry><box size="0.034 0.0285 0.0465"/></geometry>
     </collision>
+    <!-- The plate, its bottom 5 mm above the ankle axis (the source's reaches the axis; see the thigh). -->
     <collision>
-      <origin xyz="0 0 -0.073625" rpy="0 0 0"/>
-      <geometry><box size="0.02 0.04 0.07475"/></geometry>
+      <origin xyz="0 0 -0.071125" rpy="0 0 0"/>
+      <geometry><box size="0.02 0.04 0.06975"/></geometry>
     </collision>
   </link>
   <!-- Source: jointankleRY, 0.110 m below the knee (shank length). -->

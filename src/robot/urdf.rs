@@ -2254,6 +2254,43 @@ mod tests {
         }
     }
 
+    #[test]
+    fn only_neighbours_touch_in_the_initial_posture() {
+        // Collision boxes of links that no joint connects stay apart (checked with their world
+        // bounding boxes, which over-approximate), so a simulation that ignores contacts between
+        // a joint's two links sees no self-contact at rest.
+        for name in BUILTIN {
+            let m = builtin_model(name);
+            let frames = forward(&m, &m.initial);
+            let boxes: Vec<(usize, V3, V3)> = m
+                .links
+                .iter()
+                .enumerate()
+                .flat_map(|(l, link)| {
+                    let f = frames[l];
+                    link.collisions.iter().filter_map(move |s| {
+                        let Geometry::Box { size } = s.geometry else { return None };
+                        let g = f.then(&Frame::of(&s.origin));
+                        let half = [0, 1, 2].map(|i| (0..3).map(|j| g.rot[i][j].abs() * size[j] / 2.0).sum::<f64>());
+                        Some((l, sub(g.pos, half), add(g.pos, half)))
+                    })
+                })
+                .collect();
+            let joined = |a: usize, b: usize| {
+                m.joints.iter().any(|j| (j.parent, j.child) == (a, b) || (j.parent, j.child) == (b, a))
+            };
+            for (i, (la, lo_a, hi_a)) in boxes.iter().enumerate() {
+                for (lb, lo_b, hi_b) in boxes.iter().skip(i + 1) {
+                    if la == lb || joined(*la, *lb) {
+                        continue;
+                    }
+                    let overlap = (0..3).all(|k| lo_a[k] < hi_b[k] - 1e-9 && lo_b[k] < hi_a[k] - 1e-9);
+                    assert!(!overlap, "{name}: {} and {} overlap", m.links[*la].name, m.links[*lb].name);
+                }
+            }
+        }
+    }
+
     // -- merging fixed joints ----------------------------------------------------------------
 
     const WELDED: &str = r#"<robot name="w" xmlns:rnnc="https://rnnc.dev/urdf">
