@@ -17,7 +17,10 @@
     frame (the joint). Here each mass sits at the centre of its box, where the geometry says it is.
   - The torso box ("body", 0.8 kg, 0.092 above the waist) stays a separate link welded by a fixed
     joint; rnnc's reader merges it into the root link `waist`.
-  - Feet: four rnnc force pads per sole (the source has none), 2 mm below the sole box.
+  - Feet: four rnnc force pads per sole (the source has none), 2 mm below the sole box, so the sole
+    is 0.032 m below the ankle rather than the source's 0.030.
+  - Collision boxes: the thigh and shank plates stop 5 mm short of the hip and ankle axes, so that
+    links no joint connects do not touch when the legs bend (PyBullet ignores such self-contacts).
   - Servos: effort 2 N·m and velocity 10 rad/s instead of the source's placeholder 10 N·m (see the
     <rnnc:servo> comment). Joint limits: the source's ±3 rad, kept as given (placeholders too).
   Frames: z up, x forward, y left; every link frame sits at its joint, all rpy = 0.
