@@ -512,6 +512,12 @@
        deadband: one count, the default compliance margin of 1. -->
   <rnnc:servo joint="*" kp="15" kd="0.24" quantum="0.005118267601156392" deadband="0.005118267601156392"/>
 
+  <!-- Physics: the Bioloid's brackets weigh 10-30 g against a 0.53 kg torso. rapier's iterative
+       solver converges slowly on such mass ratios: at the default 4 iterations the standing robot
+       chatters and falls within seconds, at 8 it stands (measured with circuits/bioloid/stand.rnn:
+       torso pitch RMS 1.0 deg over 20 s). -->
+  <rnnc:physics solver_iterations="8"/>
+
   <!-- A slight crouch, a = 0.25 rad: hip_pitch = -a, knee = 2a, ankle_pitch = -a keeps the soles flat.
        The torso frame is then 0.284 m above the ground (0.296 m with straight legs). The arms are
        0.2 rad out (shoulder roll), the usual Bioloid ready pose: hanging straight down (all angles

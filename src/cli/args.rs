@@ -28,6 +28,14 @@ pub enum Command {
         /// A `.rnn` file to load first.
         file: Option<PathBuf>,
     },
+    /// Describe a simulated robot: its model, and with --ports every motor and sensor port.
+    Robot {
+        /// A built-in robot (hoap1, bioloid, biped12) or the path of a URDF file.
+        robot: String,
+        /// List every joint and sensor name with its unit and range.
+        #[arg(long)]
+        ports: bool,
+    },
     /// Print a circuit as a Graphviz DOT graph (neurons, wires, cables).
     Graph {
         /// The `.rnn` file.
@@ -98,9 +106,48 @@ pub struct RunArgs {
     /// Read input ports from a CSV time series (header `t,NAME,...`; linear between rows).
     #[arg(long = "inputs", value_name = "CSV")]
     pub inputs_csv: Option<PathBuf>,
-    /// Write the CSV here instead of stdout (atomically: a temporary file, then a rename).
+    /// Write the CSV here instead of stdout (atomically: a temporary file, then a rename). With
+    /// --robot: the whole trajectory (base pose, joint angles and targets, sensors).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Run the circuit in closed loop with a simulated robot: hoap1, bioloid, biped12, or a URDF file.
+    #[arg(long, value_name = "NAME|URDF")]
+    pub robot: Option<String>,
+    /// The ground: flat, stairs:RISE:TREAD (m) or slope:DEG.
+    #[arg(long, requires = "robot", value_parser = terrain, default_value = "flat")]
+    pub terrain: crate::robot::terrain::Terrain,
+    /// Control rate (Hz): sensors are read and motor targets set this often.
+    #[arg(long, requires = "robot", default_value_t = 200.0, value_parser = positive)]
+    pub control_rate: f64,
+    /// Physics rate (Hz); a whole multiple of the control rate.
+    #[arg(long, requires = "robot", default_value_t = 1000.0, value_parser = positive)]
+    pub physics_rate: f64,
+    /// Physics solver iterations per step (more: stiffer joints and contacts, slower); default: the
+    /// robot file's `<rnnc:physics>`, else 4.
+    #[arg(long, requires = "robot", value_parser = clap::value_parser!(u32).range(1..=64))]
+    pub solver_iterations: Option<u32>,
+    /// Foot–ground friction coefficient.
+    #[arg(long, requires = "robot", default_value_t = 0.9, value_parser = non_negative)]
+    pub friction: f64,
+    /// Sensor noise, as a multiple of the documented standard deviations (0: exact readings).
+    #[arg(long, requires = "robot", default_value_t = 0.0, value_parser = non_negative)]
+    pub noise: f64,
+    /// Seed of the sensor noise (runs with the same seed are identical).
+    #[arg(long, requires = "robot", default_value_t = 0)]
+    pub seed: u64,
+    /// Write the gait metrics as JSON here.
+    #[arg(long, requires = "robot", value_name = "PATH")]
+    pub metrics: Option<PathBuf>,
+    /// Write a self-contained HTML page that replays the run in 3D.
+    #[arg(long, requires = "robot", value_name = "PATH.html")]
+    pub replay: Option<PathBuf>,
+    /// Plot joint angles, CoP and torso tilt as SVG.
+    #[arg(long, requires = "robot", value_name = "PATH.svg")]
+    pub plot: Option<PathBuf>,
+}
+
+fn terrain(s: &str) -> Result<crate::robot::terrain::Terrain, String> {
+    crate::robot::terrain::Terrain::parse(s)
 }
 
 fn number(s: &str) -> Result<f64, String> {

@@ -7,6 +7,7 @@ mod check;
 mod graph;
 mod inputs;
 mod output;
+mod robot;
 mod run;
 
 use crate::diag::{Diag, render};
@@ -106,6 +107,7 @@ pub fn run_command(cmd: &Command, report: &mut Report) -> bool {
     match cmd {
         Command::Check { files } => check::check(files, report),
         Command::Run(args) => run::run(args, report),
+        Command::Robot { robot, ports } => robot::describe(robot, *ports, report),
         Command::Graph { file, circuit } => graph::graph(file, circuit.as_deref(), report),
         Command::Repl { file } => crate::repl::run(file.as_deref(), report),
     }

@@ -39,6 +39,9 @@ pub fn run(args: &RunArgs, report: &mut Report) -> bool {
             return false;
         }
     };
+    if args.robot.is_some() {
+        return super::robot::run(args, &circuit, &bound, report);
+    }
     let sample = args.sample.unwrap_or(args.dt);
     if args.duration / args.dt.min(sample) > MAX_STEPS {
         report.diags.push(

@@ -71,3 +71,23 @@ impl Inputs for SeriesInputs {
         }
     }
 }
+
+/// Inputs the environment overwrites between steps (a robot's sensors): the back-end reads the
+/// buffer as it is, and the owner of the other handle writes new readings into it.
+#[derive(Clone, Debug, Default)]
+pub struct SharedInputs(pub std::rc::Rc<std::cell::RefCell<Vec<f64>>>);
+
+impl SharedInputs {
+    /// A buffer holding `values`.
+    pub fn new(values: Vec<f64>) -> Self {
+        SharedInputs(std::rc::Rc::new(std::cell::RefCell::new(values)))
+    }
+}
+
+impl Inputs for SharedInputs {
+    fn at(&mut self, _t: f64, out: &mut [f64]) {
+        let v = self.0.borrow();
+        let n = out.len().min(v.len());
+        out[..n].copy_from_slice(&v[..n]);
+    }
+}

@@ -8,7 +8,7 @@ mod interp;
 mod jacobian;
 pub mod jit;
 
-pub use inputs::{ConstInputs, Inputs, SeriesInputs};
+pub use inputs::{ConstInputs, Inputs, SeriesInputs, SharedInputs};
 pub use interp::Interp;
 pub use jacobian::{SparseJacobian, WithJacobian};
 

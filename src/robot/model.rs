@@ -164,6 +164,8 @@ pub struct RobotModel {
     pub initial: Vec<f64>,
     /// Where the figures came from.
     pub provenance: Provenance,
+    /// Physics solver iterations this robot needs (`<rnnc:physics>`), when the default is not enough.
+    pub solver_iterations: Option<usize>,
 }
 
 impl RobotModel {

@@ -377,6 +377,8 @@ struct Ext<'a> {
     servos: Vec<RawServo<'a>>,
     initial: Vec<RawInitial<'a>>,
     provenance: Vec<String>,
+    /// `<rnnc:physics solver_iterations>`, if given.
+    solver_iterations: Option<usize>,
 }
 
 /// The attributes each rnnc element takes (others are typos worth reporting).
@@ -386,6 +388,7 @@ fn ext_attributes(element: &str) -> &'static [&'static str] {
         "imu" => &["name", "link"],
         "servo" => &["joint", "kp", "kd", "quantum", "deadband"],
         "initial" => &["joint", "angle"],
+        "physics" => &["solver_iterations"],
         _ => &[],
     }
 }
@@ -1260,6 +1263,23 @@ impl<'t> Reader<'t> {
                     ext.initial.push(RawInitial { joint, joint_span, angle, angle_span: self.attr_span(n, "angle") });
                 }
             }
+            "physics" => {
+                let help = "give a whole number of solver iterations from 1 to 64: solver_iterations=\"8\"";
+                if let Some(v) = self.req_num(n, "solver_iterations", help) {
+                    if v.fract() == 0.0 && (1.0..=64.0).contains(&v) {
+                        ext.solver_iterations = Some(v as usize);
+                    } else {
+                        let span = self.attr_span(n, "solver_iterations");
+                        self.error(
+                            code::VALUE,
+                            span,
+                            format!("{v} solver iterations"),
+                            "not a whole number in 1..=64",
+                            help.to_string(),
+                        );
+                    }
+                }
+            }
             "provenance" => {
                 let text: String = n.descendants().filter(Node::is_text).filter_map(|t| t.text()).collect();
                 ext.provenance.push(paragraphs(&text));
@@ -1271,7 +1291,7 @@ impl<'t> Reader<'t> {
                     span,
                     format!("unknown rnnc element <rnnc:{}>", short(other)),
                     "not an rnnc element",
-                    "the rnnc elements are <rnnc:pad>, <rnnc:imu>, <rnnc:servo>, <rnnc:initial> and <rnnc:provenance>"
+                    "the rnnc elements are <rnnc:pad>, <rnnc:imu>, <rnnc:servo>, <rnnc:initial>, <rnnc:physics> and <rnnc:provenance>"
                         .to_string(),
                 );
             }
@@ -1373,6 +1393,7 @@ impl<'t> Reader<'t> {
             pads: m.pads,
             initial: m.initial,
             provenance,
+            solver_iterations: ext.solver_iterations,
         })
     }
 

@@ -1,0 +1,83 @@
+//! Circuit ↔ robot binding: output neurons named after joints drive the servos; input neurons
+//! named after sensors receive the readings. A name the robot does not have is an error that
+//! lists the names it does have.
+
+use super::ports::{Port, Ports};
+use crate::diag::Diag;
+use crate::ir::{Circuit, NeuronId};
+
+/// How a circuit's ports map onto a robot's.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Binding {
+    /// For each circuit input (in [`Circuit::inputs`] order), the sensor port index feeding it.
+    pub inputs: Vec<usize>,
+    /// For each driven motor: the output neuron and the motor index.
+    pub outputs: Vec<(NeuronId, usize)>,
+}
+
+fn closest<'a>(name: &str, ports: &'a [Port]) -> Option<&'a str> {
+    ports
+        .iter()
+        .map(|p| (strsim::jaro_winkler(name, &p.name), p.name.as_str()))
+        .filter(|(score, _)| *score > 0.8)
+        .max_by(|a, b| a.0.total_cmp(&b.0))
+        .map(|(_, n)| n)
+}
+
+fn listing(ports: &[Port]) -> String {
+    let names: Vec<&str> = ports.iter().map(|p| p.name.as_str()).collect();
+    names.join(", ")
+}
+
+/// Binds `circuit` to a robot with `ports`; `robot` names the robot in messages.
+pub fn bind(circuit: &Circuit, ports: &Ports, robot: &str) -> Result<Binding, Vec<Diag>> {
+    let mut diags = Vec::new();
+    let mut inputs = Vec::new();
+    for id in circuit.inputs() {
+        let n = &circuit.neurons[id];
+        match ports.sensors.iter().position(|p| p.name == n.name) {
+            Some(k) => inputs.push(k),
+            None => {
+                let mut help = match closest(&n.name, &ports.sensors) {
+                    Some(c) => format!("did you mean `{c}`? "),
+                    None => String::new(),
+                };
+                help.push_str(&format!("the sensors of {robot} are: {}", listing(&ports.sensors)));
+                if ports.motors.iter().any(|m| m.name == n.name) {
+                    help = format!(
+                        "`{0}` is a motor: drive it with `output {0}(EPS) = INIT;`, or read its angle with `input {0}_pos;`",
+                        n.name
+                    );
+                }
+                let d = Diag::error("rnnc::unknown_sensor", format!("{robot} has no sensor `{}`", n.name))
+                    .label(n.span, "this input is not a sensor of the robot")
+                    .help(help);
+                diags.push(d);
+            }
+        }
+    }
+    let mut outputs: Vec<(NeuronId, usize)> = Vec::new();
+    for id in circuit.outputs() {
+        let n = &circuit.neurons[id];
+        // Outputs of instances (dotted names) are the instance's business, not motors.
+        if n.name.contains('.') {
+            continue;
+        }
+        match ports.motors.iter().position(|p| p.name == n.name) {
+            Some(k) => outputs.push((id, k)),
+            None => {
+                let mut help = match closest(&n.name, &ports.motors) {
+                    Some(c) => format!("did you mean `{c}`? "),
+                    None => String::new(),
+                };
+                help.push_str(&format!("the motors of {robot} are: {}", listing(&ports.motors)));
+                diags.push(
+                    Diag::error("rnnc::unknown_motor", format!("{robot} has no joint `{}`", n.name))
+                        .label(n.span, "this output does not name a joint of the robot")
+                        .help(help),
+                );
+            }
+        }
+    }
+    if diags.is_empty() { Ok(Binding { inputs, outputs }) } else { Err(diags) }
+}

@@ -1,0 +1,259 @@
+//! The closed loop: a circuit and a robot stepped in lockstep.
+//!
+//! Every control tick (e.g. 200 Hz) the sensors are read into the circuit's input neurons, its
+//! output neurons are observed and become the servo goals, and then the physics (e.g. 1 kHz) and
+//! the circuit (its own `--dt`) both advance to the next tick, the inputs held meanwhile.
+//! Dead neurons therefore answer a reading in the same tick; delayed ones integrate over it.
+
+use super::bind::Binding;
+use super::math::{self, Iso};
+use super::metrics::{Accumulator, Metrics, MetricsConfig, Tick};
+use super::ports::Ports;
+use super::record::{Frame, LinkGeom, Recording};
+use super::sensors::{self, SensorReader};
+use super::world::{BlowUp, World};
+use crate::exec::{Backend, SharedInputs};
+use crate::ir::{Circuit, format_number};
+use crate::sim::SimError;
+use crate::solve::{Method, SolveError, Stepper};
+
+/// How to run the loop.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LoopOptions {
+    /// Simulated time (s).
+    pub duration: f64,
+    /// Control interval (s): a whole number of physics steps.
+    pub control_dt: f64,
+    /// The circuit's integration step (s).
+    pub circuit_dt: f64,
+    /// The circuit's integration method.
+    pub method: Method,
+    /// Sensor noise scale (0: none).
+    pub noise: f64,
+    /// Seed of the sensor noise.
+    pub seed: u64,
+    /// Stop this long after a fall (None: run to the end).
+    pub stop_after_fall: Option<f64>,
+    /// Record every control tick (false: only the metrics are kept).
+    pub record: bool,
+}
+
+/// Why a run ended early.
+#[derive(Debug, thiserror::Error)]
+pub enum LoopError {
+    /// The physics left the physical.
+    #[error(transparent)]
+    BlowUp(#[from] BlowUp),
+    /// The circuit diverged.
+    #[error(transparent)]
+    Circuit(#[from] SimError),
+}
+
+/// What a run produced; on an early end, everything recorded until then.
+pub struct Outcome {
+    /// The trajectory.
+    pub recording: Recording,
+    /// Gait metrics up to the end (or the fall).
+    pub metrics: Metrics,
+    /// Physics steps taken.
+    pub physics_steps: u64,
+    /// Why the run stopped early, if it did.
+    pub error: Option<LoopError>,
+}
+
+/// The torso: the link of the first IMU, else the root.
+fn torso_link(world: &World) -> usize {
+    world.model().imus.first().map_or(world.model().root, |i| i.link)
+}
+
+fn tilt_of(r: math::Q) -> f64 {
+    let up = math::qrot(r, [0.0, 0.0, 1.0]);
+    up[2].clamp(-1.0, 1.0).acos()
+}
+
+/// Runs `backend` (whose inputs read `inputs`) on `world` as `binding` says.
+pub fn run_loop(
+    circuit: &Circuit,
+    backend: &mut dyn Backend,
+    inputs: &SharedInputs,
+    binding: &Binding,
+    ports: &Ports,
+    mut world: World,
+    opts: &LoopOptions,
+) -> Outcome {
+    let model = world.model().clone();
+    let physics_dt = world.options().dt;
+    let per_tick = ((opts.control_dt / physics_dt).round() as u64).max(1);
+    let control_dt = per_tick as f64 * physics_dt;
+    let n_ticks = (opts.duration / control_dt - 1e-9).ceil().max(0.0) as u64;
+    let torso = torso_link(&world);
+    let feet_n = model.feet().len();
+    let limits: Vec<f64> = model.motors().map(|(_, j)| j.effort).collect();
+
+    let mut reader = SensorReader::new(ports, opts.noise, opts.seed);
+    let mut readings = vec![0.0; ports.sensors.len()];
+    let mut values = vec![0.0; backend.n_neurons()];
+    let mut y = backend.initial_state();
+    let mut stepper = Stepper::new(opts.method, y.len());
+    let mut goals = world.goals();
+
+    let mut recording = Recording {
+        robot: model.name.clone(),
+        links: model
+            .links
+            .iter()
+            .map(|l| LinkGeom { name: l.name.clone(), shapes: display_shapes(&model, l) })
+            .collect(),
+        terrain: world.options().terrain.boxes(),
+        joints: model.motors().map(|(_, j)| j.name.clone()).collect(),
+        sensors: ports.sensors.iter().map(|p| p.name.clone()).collect(),
+        frames: Vec::new(),
+    };
+
+    let mut torque = vec![0.0; goals.len()];
+    let mut vel = vec![0.0; goals.len()];
+    let tick_of = |world: &World, torque: &mut Vec<f64>, vel: &mut Vec<f64>| {
+        for k in 0..world.n_motors() {
+            torque[k] = world.motor_torque(k);
+            vel[k] = world.motor_velocity(k);
+        }
+        let c = sensors::contact(world);
+        let root = sensors::root_pose(world);
+        let tr = world.link_pose(torso).r;
+        (root, tr, c)
+    };
+    let (root0, tr0, c0) = tick_of(&world, &mut torque, &mut vel);
+    let standing = root0.t[2] - world.options().terrain.height_at(root0.t[0]);
+    let first = Tick {
+        t: 0.0,
+        dt: physics_dt,
+        base: root0.t,
+        torso_rpy: math::rpy_of(tr0),
+        torso_tilt: tilt_of(tr0),
+        joint_torque: &torque,
+        joint_vel: &vel,
+        torque_limit: &limits,
+        foot_force: &c0.foot_force,
+        cop: c0.cop,
+        support: &c0.support,
+    };
+    let mut acc = Accumulator::new(MetricsConfig::new(model.mass(), standing), &first);
+    let _ = feet_n;
+
+    let mut error: Option<LoopError> = None;
+    let mut steps = 0u64;
+    let mut fall_time: Option<f64> = None;
+    for tick in 0..=n_ticks {
+        let t = tick as f64 * control_dt;
+        // Sense, then think: the circuit sees the readings of this instant.
+        reader.read(&world, &mut readings);
+        {
+            let mut buf = inputs.0.borrow_mut();
+            for (slot, &k) in buf.iter_mut().zip(&binding.inputs) {
+                *slot = readings[k];
+            }
+        }
+        backend.observe(t, &y, &mut values);
+        if let Some(i) = values.iter().position(|v| !v.is_finite()) {
+            error = Some(LoopError::Circuit(SimError::Diverged {
+                neuron: circuit.neurons[i].name.clone(),
+                t,
+                what: format_number(values[i]),
+            }));
+            break;
+        }
+        for &(id, k) in &binding.outputs {
+            goals[k] = values[id];
+        }
+        world.set_goals(&goals);
+        if opts.record {
+            recording.frames.push(frame(&world, t, torso, &readings));
+        }
+        if tick == n_ticks {
+            break;
+        }
+        if let (Some(tf), Some(after)) = (fall_time, opts.stop_after_fall) {
+            if t >= tf + after {
+                break;
+            }
+        }
+        // Act: physics to the next tick ...
+        for _ in 0..per_tick {
+            if let Err(e) = world.step() {
+                error = Some(LoopError::BlowUp(e));
+                break;
+            }
+            steps += 1;
+            let (root, tr, c) = tick_of(&world, &mut torque, &mut vel);
+            acc.push(&Tick {
+                t: world.time(),
+                dt: physics_dt,
+                base: root.t,
+                torso_rpy: math::rpy_of(tr),
+                torso_tilt: tilt_of(tr),
+                joint_torque: &torque,
+                joint_vel: &vel,
+                torque_limit: &limits,
+                foot_force: &c.foot_force,
+                cop: c.cop,
+                support: &c.support,
+            });
+        }
+        if error.is_some() {
+            break;
+        }
+        if fall_time.is_none() {
+            fall_time = acc.finish().time_to_fall_s;
+        }
+        // ... and the circuit with it.
+        if let Err(e) = stepper.advance(backend, &mut y, t, t + control_dt, opts.circuit_dt) {
+            let e = match e {
+                SolveError::NonFinite { index, t, value } => {
+                    let n = backend.state_neurons()[index];
+                    SimError::Diverged { neuron: circuit.neurons[n].name.clone(), t, what: format_number(value) }
+                }
+                SolveError::StepTooSmall { t, h } => SimError::StepTooSmall { t, h },
+            };
+            error = Some(LoopError::Circuit(e));
+            break;
+        }
+    }
+    Outcome { recording, metrics: acc.finish(), physics_steps: steps, error }
+}
+
+/// A link's drawn shapes, with its pads added so that the feet show where they touch.
+fn display_shapes(model: &super::model::RobotModel, link: &super::model::Link) -> Vec<super::model::Shape> {
+    let mut shapes = link.visuals.clone();
+    if let Some(l) = model.link(&link.name) {
+        for pad in model.pads.iter().filter(|p| p.link == l) {
+            shapes.push(super::model::Shape {
+                origin: super::model::Pose {
+                    xyz: [pad.xyz[0], pad.xyz[1], pad.xyz[2] + pad.size[2] / 2.0],
+                    rpy: [0.0; 3],
+                },
+                geometry: super::model::Geometry::Box { size: pad.size },
+            });
+        }
+    }
+    shapes
+}
+
+fn frame(world: &World, t: f64, torso: usize, readings: &[f64]) -> Frame {
+    let model = world.model();
+    let links = (0..model.links.len())
+        .map(|l| {
+            let Iso { t: p, r } = world.link_pose(l);
+            [p[0], p[1], p[2], r[0], r[1], r[2], r[3]]
+        })
+        .collect();
+    let c = sensors::contact(world);
+    Frame {
+        t,
+        links,
+        angles: (0..world.n_motors()).map(|k| world.motor_angle(k)).collect(),
+        targets: world.goals(),
+        sensors: readings.to_vec(),
+        cop: c.cop,
+        torso_rpy: math::rpy_of(world.link_pose(torso).r),
+    }
+}

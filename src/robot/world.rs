@@ -1,0 +1,679 @@
+//! The physics of one robot on one terrain: rapier3d bodies, impulse joints with position servos,
+//! foot pads, and the per-step readings the sensors and metrics need.
+//!
+//! Choices (docs/robots.md explains them): impulse joints, not multibody ones, because they step
+//! 5–8× faster and hold a motor-driven humanoid at 1 kHz; ForceBased motors so that stiffness and
+//! damping are N·m/rad and N·m·s/rad, not mass-scaled; the robot collides only with the terrain.
+
+use super::math::{self, Iso, Q, V3};
+use super::model::{Geometry, JointKind, RobotModel, Shape};
+use super::terrain::Terrain;
+use rapier3d::prelude::*;
+
+/// Body speeds beyond these mean the simulation has blown up, not that the robot moves.
+const MAX_LINEAR_SPEED: f64 = 50.0;
+const MAX_ANGULAR_SPEED: f64 = 500.0;
+/// Gap between the lowest point of the robot and the ground when it is placed (m).
+const DROP_CLEARANCE: f64 = 0.0005;
+
+/// Solver iterations per physics step unless asked otherwise.
+pub const DEFAULT_SOLVER_ITERATIONS: u32 = 4;
+
+/// How to simulate.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PhysicsOptions {
+    /// Physics step (s).
+    pub dt: f64,
+    /// Solver iterations per step (rapier substeps).
+    pub solver_iterations: usize,
+    /// Coulomb friction between feet and ground.
+    pub friction: f64,
+    /// The ground.
+    pub terrain: Terrain,
+    /// Extra height above the ground at which the robot is placed (m), e.g. 0.05 for a drop test.
+    pub drop_height: f64,
+}
+
+impl Default for PhysicsOptions {
+    fn default() -> Self {
+        PhysicsOptions {
+            dt: 1e-3,
+            solver_iterations: DEFAULT_SOLVER_ITERATIONS as usize,
+            friction: 0.9,
+            terrain: Terrain::Flat,
+            drop_height: 0.0,
+        }
+    }
+}
+
+/// A physics blow-up: the state stopped being physical.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("the physics blew up at t = {t:.4} s: link `{link}` {what}")]
+pub struct BlowUp {
+    /// Time (s).
+    pub t: f64,
+    /// The first bad link.
+    pub link: String,
+    /// What went wrong, e.g. "has a non-finite position".
+    pub what: String,
+}
+
+/// One motor's servo state.
+#[derive(Clone, Copy, Debug)]
+struct ServoState {
+    /// The (quantised, clamped) goal the circuit asked for.
+    goal: f64,
+    /// The set point the motor tracks, moving towards `goal` no faster than the speed limit.
+    setpoint: f64,
+    /// What the rapier motor was last given (set point, velocity, stiffness): touching a joint
+    /// marks it modified and costs rapier work, so unchanged motors are left alone.
+    applied: (f32, f32, f32),
+}
+
+/// A simulated robot in its world.
+pub struct World {
+    model: RobotModel,
+    pw: PhysicsWorld,
+    opts: PhysicsOptions,
+    /// Rapier body of every link.
+    bodies: Vec<RigidBodyHandle>,
+    /// For each motor: model joint index and rapier joint.
+    motors: Vec<(usize, ImpulseJointHandle)>,
+    /// Joint frames in the parent and child bodies (as rapier sees them), per motor.
+    frames: Vec<(Q, Q)>,
+    servos: Vec<ServoState>,
+    /// Pad colliders, parallel to `model.pads`.
+    pads: Vec<ColliderHandle>,
+    /// Normal force on every pad after the last step (N).
+    pad_force: Vec<f64>,
+    /// Torque each motor applied in the last step (N·m).
+    torque: Vec<f64>,
+    /// Velocity of each IMU point before the last step, for the accelerometer.
+    imu_vel_prev: Vec<V3>,
+    imu_acc: Vec<V3>,
+    t: f64,
+}
+
+fn f(v: f64) -> f32 {
+    v as f32
+}
+
+fn vec(v: V3) -> Vector {
+    Vector::new(f(v[0]), f(v[1]), f(v[2]))
+}
+
+fn quat(q: Q) -> Rotation {
+    Rotation::from_xyzw(f(q[1]), f(q[2]), f(q[3]), f(q[0])).normalize()
+}
+
+fn iso(p: &Iso) -> Pose {
+    Pose::from_parts(vec(p.t), quat(p.r))
+}
+
+fn v3(v: Vector) -> V3 {
+    [v.x as f64, v.y as f64, v.z as f64]
+}
+
+fn q4(r: &Rotation) -> Q {
+    [r.w as f64, r.x as f64, r.y as f64, r.z as f64]
+}
+
+/// World poses of every link for the given motor angles (by joint index), root at `root`.
+pub fn forward_kinematics(model: &RobotModel, angles: &[f64], root: Iso) -> Vec<Iso> {
+    let mut poses = vec![Iso::ID; model.links.len()];
+    let mut done = vec![false; model.links.len()];
+    if let Some(p) = poses.get_mut(model.root) {
+        *p = root;
+    }
+    if let Some(d) = done.get_mut(model.root) {
+        *d = true;
+    }
+    // Joints may come in any order in the file: sweep until every reachable link is placed
+    // (at most one sweep per tree level).
+    for _ in 0..model.joints.len() + 1 {
+        let mut progress = false;
+        for (j, joint) in model.joints.iter().enumerate() {
+            if done[joint.parent] && !done[joint.child] {
+                let q = if joint.kind == JointKind::Revolute { angles.get(j).copied().unwrap_or(0.0) } else { 0.0 };
+                let rot = Iso { t: [0.0; 3], r: math::qaxis(joint.axis, q) };
+                poses[joint.child] = poses[joint.parent].mul(&Iso::from_pose(&joint.origin)).mul(&rot);
+                done[joint.child] = true;
+                progress = true;
+            }
+        }
+        if !progress {
+            break;
+        }
+    }
+    poses
+}
+
+/// The corners (or extreme points) of a shape in its link frame.
+fn shape_points(s: &Shape) -> Vec<V3> {
+    let o = Iso::from_pose(&s.origin);
+    let local: Vec<V3> = match s.geometry {
+        Geometry::Box { size } => {
+            let h = math::scale(size, 0.5);
+            let mut v = Vec::with_capacity(8);
+            for sx in [-1.0, 1.0] {
+                for sy in [-1.0, 1.0] {
+                    for sz in [-1.0, 1.0] {
+                        v.push([sx * h[0], sy * h[1], sz * h[2]]);
+                    }
+                }
+            }
+            v
+        }
+        Geometry::Sphere { radius } => vec![[0.0, 0.0, -radius], [0.0, 0.0, radius]],
+        Geometry::Cylinder { radius, length } => {
+            let mut v = Vec::new();
+            for z in [-length / 2.0, length / 2.0] {
+                for k in 0..8 {
+                    let a = k as f64 * std::f64::consts::FRAC_PI_4;
+                    v.push([radius * a.cos(), radius * a.sin(), z]);
+                }
+            }
+            v
+        }
+    };
+    local.into_iter().map(|p| o.apply(p)).collect()
+}
+
+fn collider_for(shape: &Shape) -> ColliderBuilder {
+    let o = Iso::from_pose(&shape.origin);
+    match shape.geometry {
+        Geometry::Box { size } => {
+            ColliderBuilder::cuboid(f(size[0] / 2.0), f(size[1] / 2.0), f(size[2] / 2.0)).position(iso(&o))
+        }
+        Geometry::Sphere { radius } => ColliderBuilder::ball(f(radius)).position(iso(&o)),
+        Geometry::Cylinder { radius, length } => {
+            // rapier's cylinders run along y, URDF's along z.
+            let turn = Iso { t: [0.0; 3], r: math::qaxis([1.0, 0.0, 0.0], std::f64::consts::FRAC_PI_2) };
+            ColliderBuilder::cylinder(f(length / 2.0), f(radius)).position(iso(&o.mul(&turn)))
+        }
+    }
+}
+
+const TERRAIN_GROUP: Group = Group::GROUP_1;
+const ROBOT_GROUP: Group = Group::GROUP_2;
+
+impl World {
+    /// Builds the robot in its initial posture, standing on the terrain at the origin facing +x.
+    pub fn new(model: RobotModel, opts: PhysicsOptions) -> World {
+        let mut pw = PhysicsWorld::new();
+        pw.gravity = Vector::new(0.0, 0.0, -9.81);
+        pw.integration_parameters.dt = f(opts.dt);
+        pw.integration_parameters.num_solver_iterations = opts.solver_iterations.max(1);
+        // The defaults are tuned for metre-sized objects: a 5 mm slop is large against a 2 cm sole.
+        pw.integration_parameters.length_unit = 0.1;
+
+        let ground = pw.bodies.insert(RigidBodyBuilder::fixed());
+        for b in opts.terrain.boxes() {
+            let c = ColliderBuilder::cuboid(f(b.half[0]), f(b.half[1]), f(b.half[2]))
+                .position(iso(&Iso { t: b.center, r: b.rotation }))
+                .friction(f(opts.friction))
+                .collision_groups(InteractionGroups::new(TERRAIN_GROUP, ROBOT_GROUP, InteractionTestMode::And));
+            pw.colliders.insert_with_parent(c, ground, &mut pw.bodies);
+        }
+
+        // Place the robot: initial posture, then lift so that its lowest point clears the ground.
+        let poses0 = forward_kinematics(&model, &model.initial, Iso::ID);
+        let mut lowest = f64::INFINITY;
+        for (l, link) in model.links.iter().enumerate() {
+            for s in &link.collisions {
+                for p in shape_points(s) {
+                    lowest = lowest.min(poses0[l].apply(p)[2]);
+                }
+            }
+        }
+        for pad in &model.pads {
+            lowest = lowest.min(poses0[pad.link].apply(pad.xyz)[2]);
+        }
+        if !lowest.is_finite() {
+            lowest = 0.0;
+        }
+        let ground_z = opts.terrain.height_at(0.0);
+        let lift = Iso { t: [0.0, 0.0, ground_z - lowest + DROP_CLEARANCE + opts.drop_height], r: math::QI };
+        let poses: Vec<Iso> = poses0.iter().map(|p| lift.mul(p)).collect();
+
+        let groups = InteractionGroups::new(ROBOT_GROUP, TERRAIN_GROUP, InteractionTestMode::And);
+        let mut bodies = Vec::with_capacity(model.links.len());
+        for (l, link) in model.links.iter().enumerate() {
+            let i = link.inertia;
+            let inertia = Mat3::from_cols(
+                Vector::new(f(i[0]), f(i[3]), f(i[4])),
+                Vector::new(f(i[3]), f(i[1]), f(i[5])),
+                Vector::new(f(i[4]), f(i[5]), f(i[2])),
+            );
+            let mprops = MassProperties::with_inertia_matrix(vec(link.com), f(link.mass), inertia);
+            let rb =
+                RigidBodyBuilder::dynamic().pose(iso(&poses[l])).additional_mass_properties(mprops).can_sleep(false);
+            let h = pw.bodies.insert(rb);
+            for s in &link.collisions {
+                let c = collider_for(s).density(0.0).friction(f(opts.friction)).collision_groups(groups);
+                pw.colliders.insert_with_parent(c, h, &mut pw.bodies);
+            }
+            bodies.push(h);
+        }
+        let mut pads = Vec::with_capacity(model.pads.len());
+        for pad in &model.pads {
+            let half = math::scale(pad.size, 0.5);
+            let centre = [pad.xyz[0], pad.xyz[1], pad.xyz[2] + half[2]];
+            let c = ColliderBuilder::cuboid(f(half[0]), f(half[1]), f(half[2]))
+                .translation(vec(centre))
+                .density(0.0)
+                .friction(f(opts.friction))
+                .collision_groups(groups);
+            pads.push(pw.colliders.insert_with_parent(c, bodies[pad.link], &mut pw.bodies));
+        }
+
+        let mut motors = Vec::new();
+        let mut frames = Vec::new();
+        let mut servos = Vec::new();
+        for (j, joint) in model.joints.iter().enumerate() {
+            let (b1, b2) = (bodies[joint.parent], bodies[joint.child]);
+            // rapier turns a revolute joint about its frames' x axis: align x with the URDF axis.
+            let align = math::qbetween([1.0, 0.0, 0.0], joint.axis);
+            let origin = Iso::from_pose(&joint.origin);
+            let frame1 = Iso { t: origin.t, r: math::qmul(origin.r, align) };
+            let frame2 = Iso { t: [0.0; 3], r: align };
+            let mut g = GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
+                .local_frame1(iso(&frame1))
+                .local_frame2(iso(&frame2))
+                .contacts_enabled(false);
+            if joint.kind == JointKind::Fixed {
+                g = GenericJointBuilder::new(JointAxesMask::LOCKED_FIXED_AXES)
+                    .local_frame1(iso(&frame1))
+                    .local_frame2(iso(&frame2))
+                    .contacts_enabled(false);
+                pw.impulse_joints.insert(b1, b2, g, true);
+                continue;
+            }
+            if joint.lower.is_finite() && joint.upper.is_finite() {
+                g = g.limits(JointAxis::AngX, [f(joint.lower), f(joint.upper)]);
+            }
+            let q0 = model.initial.get(j).copied().unwrap_or(0.0);
+            g = g
+                .motor_model(JointAxis::AngX, MotorModel::ForceBased)
+                .set_motor(JointAxis::AngX, f(q0), 0.0, f(joint.servo.kp), f(joint.servo.kd + joint.damping))
+                .motor_max_force(JointAxis::AngX, f(joint.effort));
+            let h = pw.impulse_joints.insert(b1, b2, g, true);
+            motors.push((j, h));
+            frames.push((frame1.r, frame2.r));
+            servos.push(ServoState { goal: q0, setpoint: q0, applied: (f(q0), 0.0, f(joint.servo.kp)) });
+        }
+        let n_motors = motors.len();
+        let n_imus = model.imus.len();
+        let n_pads = model.pads.len();
+        let mut world = World {
+            model,
+            pw,
+            opts,
+            bodies,
+            motors,
+            frames,
+            servos,
+            pads,
+            pad_force: vec![0.0; n_pads],
+            torque: vec![0.0; n_motors],
+            imu_vel_prev: vec![[0.0; 3]; n_imus],
+            imu_acc: vec![[0.0; 3]; n_imus],
+            t: 0.0,
+        };
+        // At rest before the first step: the accelerometer reads +g.
+        for a in &mut world.imu_acc {
+            *a = [0.0, 0.0, 9.81];
+        }
+        for i in 0..n_imus {
+            world.imu_acc[i] =
+                world.imu_rotation(i).map_or([0.0, 0.0, 9.81], |r| math::qrot(math::qconj(r), [0.0, 0.0, 9.81]));
+        }
+        world
+    }
+
+    /// The model.
+    pub fn model(&self) -> &RobotModel {
+        &self.model
+    }
+
+    /// The options it was built with.
+    pub fn options(&self) -> &PhysicsOptions {
+        &self.opts
+    }
+
+    /// Simulated time (s).
+    pub fn time(&self) -> f64 {
+        self.t
+    }
+
+    /// Number of motors.
+    pub fn n_motors(&self) -> usize {
+        self.motors.len()
+    }
+
+    /// Sets the servo goals (rad), one per motor in model motor order. Goals are clamped to the
+    /// joint limits and quantised as the servo's position register is; non-finite goals are ignored.
+    pub fn set_goals(&mut self, goals: &[f64]) {
+        for (k, &g) in goals.iter().enumerate().take(self.motors.len()) {
+            if !g.is_finite() {
+                continue;
+            }
+            let joint = &self.model.joints[self.motors[k].0];
+            let mut g = g.clamp(joint.lower.min(joint.upper), joint.upper.max(joint.lower));
+            if joint.servo.quantum > 0.0 {
+                g = (g / joint.servo.quantum).round() * joint.servo.quantum;
+            }
+            self.servos[k].goal = g;
+        }
+    }
+
+    /// The current goals (rad).
+    pub fn goals(&self) -> Vec<f64> {
+        self.servos.iter().map(|s| s.goal).collect()
+    }
+
+    /// Advances one physics step.
+    pub fn step(&mut self) -> Result<(), BlowUp> {
+        let dt = self.opts.dt;
+        for k in 0..self.motors.len() {
+            let (j, h) = self.motors[k];
+            let joint = &self.model.joints[j];
+            let angle = self.motor_angle(k);
+            let s = &mut self.servos[k];
+            // Speed limit: the set point slews towards the goal at most at the rated speed.
+            let max_step = joint.velocity * dt;
+            let delta = (s.goal - s.setpoint).clamp(-max_step, max_step);
+            s.setpoint += delta;
+            let kp = if (s.goal - angle).abs() < joint.servo.deadband { 0.0 } else { joint.servo.kp };
+            let applied = (f(s.setpoint), f(delta / dt), f(kp));
+            if applied != s.applied {
+                s.applied = applied;
+                if let Some(ij) = self.pw.impulse_joints.get_mut(h, false) {
+                    ij.data.set_motor(
+                        JointAxis::AngX,
+                        applied.0,
+                        applied.1,
+                        applied.2,
+                        f(joint.servo.kd + joint.damping),
+                    );
+                }
+            }
+        }
+        for i in 0..self.model.imus.len() {
+            self.imu_vel_prev[i] = self.imu_velocity(i);
+        }
+        self.pw.step();
+        self.t += dt;
+        self.check()?;
+        let substeps = self.pw.integration_parameters.num_solver_iterations as f64;
+        for (k, &(_, h)) in self.motors.iter().enumerate() {
+            let impulse =
+                self.pw.impulse_joints.get(h).map_or(0.0, |j| j.data.motors[JointAxis::AngX as usize].impulse);
+            // rapier writes back the impulse of the last substep: scale to the whole step.
+            self.torque[k] = impulse as f64 * substeps / dt;
+        }
+        for (p, &c) in self.pads.iter().enumerate() {
+            self.pad_force[p] = self
+                .pw
+                .narrow_phase
+                .contact_pairs_with(c)
+                .map(|pair| pair.total_impulse_magnitude() as f64)
+                .sum::<f64>()
+                / dt;
+        }
+        for i in 0..self.model.imus.len() {
+            let v = self.imu_velocity(i);
+            let a = math::scale(math::sub(v, self.imu_vel_prev[i]), 1.0 / dt);
+            let specific = math::sub(a, [0.0, 0.0, -9.81]);
+            self.imu_acc[i] = match self.imu_rotation(i) {
+                Some(r) => math::qrot(math::qconj(r), specific),
+                None => specific,
+            };
+        }
+        Ok(())
+    }
+
+    fn check(&self) -> Result<(), BlowUp> {
+        for (l, &h) in self.bodies.iter().enumerate() {
+            let Some(b) = self.pw.bodies.get(h) else { continue };
+            let p = v3(b.translation());
+            let bad = |what: &str| BlowUp { t: self.t, link: self.model.links[l].name.clone(), what: what.to_string() };
+            if p.iter().any(|x| !x.is_finite()) || q4(b.rotation()).iter().any(|x| !x.is_finite()) {
+                return Err(bad("has a non-finite pose"));
+            }
+            let v = math::norm(v3(b.linvel()));
+            let w = math::norm(v3(b.angvel()));
+            if !(v <= MAX_LINEAR_SPEED) {
+                return Err(bad(&format!("moves at {v:.3e} m/s (over {MAX_LINEAR_SPEED} m/s)")));
+            }
+            if !(w <= MAX_ANGULAR_SPEED) {
+                return Err(bad(&format!("spins at {w:.3e} rad/s (over {MAX_ANGULAR_SPEED} rad/s)")));
+            }
+        }
+        Ok(())
+    }
+
+    /// World pose of a link frame.
+    pub fn link_pose(&self, link: usize) -> Iso {
+        match self.bodies.get(link).and_then(|&h| self.pw.bodies.get(h)) {
+            Some(b) => Iso { t: v3(b.translation()), r: q4(b.rotation()) },
+            None => Iso::ID,
+        }
+    }
+
+    /// World linear and angular velocity of a link (at its frame origin).
+    pub fn link_velocity(&self, link: usize) -> (V3, V3) {
+        match self.bodies.get(link).and_then(|&h| self.pw.bodies.get(h)) {
+            Some(b) => (v3(b.velocity_at_point(b.translation())), v3(b.angvel())),
+            None => ([0.0; 3], [0.0; 3]),
+        }
+    }
+
+    /// Joint angle of motor k (rad), measured as rapier's revolute joint measures it.
+    pub fn motor_angle(&self, k: usize) -> f64 {
+        let (j, _) = self.motors[k];
+        let joint = &self.model.joints[j];
+        let (f1, f2) = self.frames[k];
+        let r1 = math::qmul(self.link_pose(joint.parent).r, f1);
+        let r2 = math::qmul(self.link_pose(joint.child).r, f2);
+        let rel = math::qmul(math::qconj(r1), r2);
+        let dotq = r1[0] * r2[0] + r1[1] * r2[1] + r1[2] * r2[2] + r1[3] * r2[3];
+        let a = rel[1].clamp(-1.0, 1.0).asin() * 2.0;
+        if dotq < 0.0 { -a } else { a }
+    }
+
+    /// Joint angular velocity of motor k (rad/s).
+    pub fn motor_velocity(&self, k: usize) -> f64 {
+        let (j, _) = self.motors[k];
+        let joint = &self.model.joints[j];
+        let (_, w1) = self.link_velocity(joint.parent);
+        let (_, w2) = self.link_velocity(joint.child);
+        let axis = math::qrot(self.link_pose(joint.child).r, joint.axis);
+        math::dot(math::sub(w2, w1), axis)
+    }
+
+    /// Torque motor k applied in the last step (N·m).
+    pub fn motor_torque(&self, k: usize) -> f64 {
+        self.torque[k]
+    }
+
+    /// Normal force on every pad after the last step (N).
+    pub fn pad_forces(&self) -> &[f64] {
+        &self.pad_force
+    }
+
+    /// World position of the centre of pad p's contact face.
+    pub fn pad_position(&self, p: usize) -> V3 {
+        let pad = &self.model.pads[p];
+        self.link_pose(pad.link).apply(pad.xyz)
+    }
+
+    fn imu_pose(&self, i: usize) -> Option<Iso> {
+        let imu = self.model.imus.get(i)?;
+        Some(self.link_pose(imu.link).mul(&Iso::from_pose(&imu.origin)))
+    }
+
+    /// World orientation of IMU i.
+    pub fn imu_rotation(&self, i: usize) -> Option<Q> {
+        self.imu_pose(i).map(|p| p.r)
+    }
+
+    fn imu_velocity(&self, i: usize) -> V3 {
+        let Some(p) = self.imu_pose(i) else { return [0.0; 3] };
+        let link = self.model.imus[i].link;
+        match self.bodies.get(link).and_then(|&h| self.pw.bodies.get(h)) {
+            Some(b) => v3(b.velocity_at_point(vec(p.t))),
+            None => [0.0; 3],
+        }
+    }
+
+    /// Angular rate of IMU i in its own frame (rad/s).
+    pub fn imu_gyro(&self, i: usize) -> V3 {
+        let link = self.model.imus[i].link;
+        let (_, w) = self.link_velocity(link);
+        match self.imu_rotation(i) {
+            Some(r) => math::qrot(math::qconj(r), w),
+            None => w,
+        }
+    }
+
+    /// Specific force of IMU i in its own frame over the last step (m/s²).
+    pub fn imu_acc(&self, i: usize) -> V3 {
+        self.imu_acc[i]
+    }
+
+    /// Total mass (kg).
+    pub fn mass(&self) -> f64 {
+        self.model.mass()
+    }
+
+    /// Gives a link a velocity kick (for tests of the sensors).
+    pub fn set_link_angvel(&mut self, link: usize, w: V3) {
+        if let Some(b) = self.bodies.get(link).and_then(|&h| self.pw.bodies.get_mut(h)) {
+            b.set_angvel(vec(w), true);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::robot::model::{Joint, Link, Pad, Pose, Provenance, Servo};
+
+    fn link(name: &str, mass: f64, size: [f64; 3], at: [f64; 3]) -> Link {
+        let [a, b, c] = size;
+        let shape = Shape { origin: Pose { xyz: at, rpy: [0.0; 3] }, geometry: Geometry::Box { size } };
+        Link {
+            name: name.into(),
+            mass,
+            com: at,
+            inertia: [
+                mass * (b * b + c * c) / 12.0,
+                mass * (a * a + c * c) / 12.0,
+                mass * (a * a + b * b) / 12.0,
+                0.0,
+                0.0,
+                0.0,
+            ],
+            collisions: vec![shape],
+            visuals: vec![shape],
+        }
+    }
+
+    /// A 2 kg block on four pads, with an arm on a +y hinge at its top.
+    pub(super) fn block() -> RobotModel {
+        let base = link("base", 2.0, [0.2, 0.1, 0.05], [0.0, 0.0, 0.025]);
+        let arm = link("arm", 0.1, [0.02, 0.02, 0.1], [0.0, 0.0, 0.05]);
+        let pads = [("fl", 0.09, 0.04), ("fr", 0.09, -0.04), ("rl", -0.09, 0.04), ("rr", -0.09, -0.04)]
+            .iter()
+            .map(|&(n, x, y)| Pad {
+                name: n.into(),
+                foot: "f".into(),
+                link: 0,
+                xyz: [x, y, -0.002],
+                size: [0.01, 0.01, 0.004],
+            })
+            .collect();
+        let joint = Joint {
+            name: "hinge".into(),
+            kind: JointKind::Revolute,
+            parent: 0,
+            child: 1,
+            origin: Pose { xyz: [0.0, 0.0, 0.05], rpy: [0.0; 3] },
+            axis: [0.0, 1.0, 0.0],
+            lower: -1.5,
+            upper: 1.5,
+            effort: 5.0,
+            velocity: 5.0,
+            damping: 0.0,
+            servo: Servo { kp: 20.0, kd: 0.2, quantum: 0.0, deadband: 0.0 },
+        };
+        RobotModel {
+            name: "block".into(),
+            links: vec![base, arm],
+            joints: vec![joint],
+            root: 0,
+            imus: vec![],
+            pads,
+            initial: vec![0.0],
+            provenance: Provenance::default(),
+            solver_iterations: None,
+        }
+    }
+
+    #[test]
+    fn a_resting_block_weighs_m_g_on_its_pads_and_its_cop_is_its_centre() {
+        let mut w = World::new(block(), PhysicsOptions::default());
+        for _ in 0..1000 {
+            w.step().expect("no blow-up");
+        }
+        let total: f64 = w.pad_forces().iter().sum();
+        let mg = 2.1 * 9.81;
+        assert!((total - mg).abs() < 0.02 * mg, "{total} vs {mg}");
+        let c = crate::robot::sensors::contact(&w);
+        let cop = c.cop.expect("loaded");
+        assert!(cop[0].abs() < 2e-3 && cop[1].abs() < 2e-3, "{cop:?}");
+        assert_eq!(c.support.len(), 4);
+    }
+
+    #[test]
+    fn the_servo_reaches_its_goal_with_the_right_sign() {
+        let mut w = World::new(block(), PhysicsOptions::default());
+        w.set_goals(&[0.5]);
+        for _ in 0..1000 {
+            w.step().expect("no blow-up");
+        }
+        let a = w.motor_angle(0);
+        assert!((a - 0.5).abs() < 0.02, "angle {a}");
+        // +0.5 about +y swings the arm's top towards +x.
+        let tip = w.link_pose(1).apply([0.0, 0.0, 0.1]);
+        let base = w.link_pose(0).apply([0.0, 0.0, 0.05]);
+        assert!(tip[0] - base[0] > 0.04, "{tip:?} {base:?}");
+        // Goals beyond the limit are clamped to it.
+        w.set_goals(&[9.0]);
+        assert_eq!(w.goals(), vec![1.5]);
+    }
+
+    #[test]
+    fn the_reported_torque_holds_the_arm_against_gravity() {
+        for iterations in [2, 4, 8] {
+            let opts = PhysicsOptions { solver_iterations: iterations, ..PhysicsOptions::default() };
+            let mut w = World::new(block(), opts);
+            w.set_goals(&[1.0]);
+            for _ in 0..2000 {
+                w.step().expect("no blow-up");
+            }
+            // At rest the servo torque balances m g r sin(angle) about the hinge.
+            let a = w.motor_angle(0);
+            let gravity = 0.1 * 9.81 * 0.05 * a.sin();
+            let tau = w.motor_torque(0);
+            assert!((tau.abs() - gravity).abs() < 0.03 * gravity, "{iterations} iterations: {tau} vs {gravity}");
+            // The servo's own law agrees: the angle sits past the goal by torque / kp.
+            // The servo's own law: the angle sits past the goal by about torque / kp. rapier's
+            // soft constraint makes the joint a little softer than kp, less so with more
+            // iterations (measured: +47 % at 2, +17 % at 4, +6 % at 8).
+            let ratio = (a - 1.0) / (gravity / 20.0);
+            assert!((1.0..1.6).contains(&ratio), "{iterations} iterations: deflection {ratio} × torque/kp");
+        }
+    }
+}
