@@ -2,4 +2,6 @@
 //! loop with a circuit, gait metrics and the pictures of a run.
 
 pub mod model;
+pub mod plot;
 pub mod record;
+pub mod replay;

@@ -1,0 +1,209 @@
+//! A run as an SVG chart: joint angles, centre of pressure and torso attitude against time.
+//!
+//! plotters is built without its `ttf` feature, so there are no font files and no glyph
+//! rendering; the SVG back-end does not need any: it writes `<text>` elements and leaves the glyphs
+//! to whatever shows the file. Layout uses plotters' built-in estimate of text width.
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+use super::record::Recording;
+
+/// Picture width (px).
+const WIDTH: u32 = 1000;
+/// Height of one of the three panels (px).
+const PANEL_HEIGHT: u32 = 280;
+/// Width of the legend column right of each chart (px).
+const LEGEND_WIDTH: u32 = 190;
+/// Legend row height (px).
+const ROW: i32 = 14;
+
+type Area<'a> = DrawingArea<SVGBackend<'a>, Shift>;
+
+/// One line of a panel: its legend text and its points; `None` is a gap in the line.
+struct Series {
+    name: String,
+    points: Vec<(f64, Option<f64>)>,
+}
+
+/// The run as an SVG document with three panels stacked against time (s): the joint angles (rad,
+/// one line per joint), the centre of pressure x and y (m) and the torso roll and pitch
+/// (degrees), each with a legend.
+///
+/// A recording with fewer than two frames, or whose frames do not span a positive time, has
+/// nothing to plot and gives an error. Values that are not finite (and frames without a CoP) are
+/// left as gaps in the lines.
+pub fn to_svg(rec: &Recording) -> Result<String, String> {
+    if rec.frames.len() < 2 {
+        return Err(format!("the recording has {} frame(s); a plot needs at least 2", rec.frames.len()));
+    }
+    let times = rec.frames.iter().map(|f| f.t).filter(|t| t.is_finite());
+    let (t0, t1) = times.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), t| (lo.min(t), hi.max(t)));
+    // Both are finite unless no time is (then t0 = +inf > t1 = -inf).
+    if t1 <= t0 {
+        return Err("the recording's frames do not span a positive time".to_string());
+    }
+
+    let joint_count = rec.frames.iter().map(|f| f.angles.len()).max().unwrap_or(0).max(rec.joints.len());
+    let joints: Vec<Series> = (0..joint_count)
+        .map(|j| Series {
+            name: rec.joints.get(j).cloned().unwrap_or_else(|| format!("joint {j}")),
+            points: rec.frames.iter().map(|f| (f.t, f.angles.get(j).copied())).collect(),
+        })
+        .collect();
+    let cop: Vec<Series> = ["CoP x", "CoP y"]
+        .iter()
+        .enumerate()
+        .map(|(k, name)| Series {
+            name: (*name).to_string(),
+            points: rec.frames.iter().map(|f| (f.t, f.cop.map(|c| c[k]))).collect(),
+        })
+        .collect();
+    let attitude: Vec<Series> = ["roll", "pitch"]
+        .iter()
+        .enumerate()
+        .map(|(k, name)| Series {
+            name: (*name).to_string(),
+            points: rec.frames.iter().map(|f| (f.t, Some(f.torso_rpy[k].to_degrees()))).collect(),
+        })
+        .collect();
+
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (WIDTH, 3 * PANEL_HEIGHT)).into_drawing_area();
+        root.fill(&WHITE).map_err(err)?;
+        let panels = root.split_evenly((3, 1));
+        let specs = [
+            ("Joint angles", "angle (rad)", &joints, "no joints recorded"),
+            ("Centre of pressure", "position (m)", &cop, "no centre of pressure recorded"),
+            ("Torso attitude", "angle (deg)", &attitude, ""),
+        ];
+        for (panel, (title, y_desc, series, empty_note)) in panels.iter().zip(specs) {
+            draw_panel(panel, title, y_desc, series, empty_note, (t0, t1))?;
+        }
+        root.present().map_err(err)?;
+    }
+    Ok(svg)
+}
+
+/// One panel: the chart on the left, the legend on the right.
+fn draw_panel(
+    panel: &Area,
+    title: &str,
+    y_desc: &str,
+    series: &[Series],
+    empty_note: &str,
+    (t0, t1): (f64, f64),
+) -> Result<(), String> {
+    let (chart_area, legend_area) = panel.split_horizontally(WIDTH - LEGEND_WIDTH);
+    let (y0, y1) = y_range(series);
+    let mut chart = ChartBuilder::on(&chart_area)
+        .caption(title, ("sans-serif", 16))
+        .margin(8)
+        .x_label_area_size(36)
+        .y_label_area_size(64)
+        .build_cartesian_2d(t0..t1, y0..y1)
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .x_desc("time (s)")
+        .y_desc(y_desc)
+        .label_style(("sans-serif", 12))
+        .axis_desc_style(("sans-serif", 13))
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()
+        .map_err(err)?;
+    let has_data = series.iter().any(|s| s.points.iter().any(|(t, v)| t.is_finite() && v.is_some_and(f64::is_finite)));
+    for (i, s) in series.iter().enumerate() {
+        let color = Palette99::pick(i);
+        for seg in segments(&s.points) {
+            chart.draw_series(LineSeries::new(seg, color.stroke_width(1))).map_err(err)?;
+        }
+    }
+    if !has_data && !empty_note.is_empty() {
+        let (w, h) = chart_area.dim_in_pixel();
+        let style = ("sans-serif", 14).into_font().color(&RGBColor(120, 120, 120));
+        chart_area.draw(&Text::new(empty_note, (w as i32 / 2 - 90, h as i32 / 2), style)).map_err(err)?;
+    }
+    draw_legend(&legend_area, series)
+}
+
+/// The legend in as many columns as the panel's height needs; names are shortened to fit a
+/// column, and if even that is too tight the rest is summed up as "+N more".
+fn draw_legend(area: &Area, series: &[Series]) -> Result<(), String> {
+    if series.is_empty() {
+        return Ok(());
+    }
+    let (w, h) = area.dim_in_pixel();
+    let top = 30;
+    let rows = ((h as i32 - top - 8) / ROW).max(1) as usize;
+    // Columns narrower than 60 px hold no readable name: cap the columns and cut the list.
+    let cols = series.len().div_ceil(rows).clamp(1, (w as usize / 60).max(1));
+    let col_w = w as i32 / cols as i32;
+    let shown = (rows * cols).min(series.len());
+    // The back-end's text estimate is about 0.56 em per character at these sizes.
+    let chars = ((col_w - 30) as f64 / (11.0 * 0.56)).max(3.0) as usize;
+    for (i, s) in series.iter().take(shown).enumerate() {
+        let (col, row) = (i / rows, i % rows);
+        let x = col as i32 * col_w + 4;
+        let y = top + row as i32 * ROW;
+        let color = Palette99::pick(i);
+        let label = if i + 1 == shown && shown < series.len() {
+            format!("+{} more", series.len() - shown + 1)
+        } else {
+            shorten(&s.name, chars)
+        };
+        area.draw(&PathElement::new(vec![(x, y + 6), (x + 20, y + 6)], color.stroke_width(2))).map_err(err)?;
+        area.draw(&Text::new(label, (x + 24, y), ("sans-serif", 11))).map_err(err)?;
+    }
+    Ok(())
+}
+
+/// `s` cut to `n` characters, marking the cut with an ellipsis.
+fn shorten(s: &str, n: usize) -> String {
+    if s.chars().count() <= n {
+        s.to_string()
+    } else {
+        let mut out: String = s.chars().take(n.saturating_sub(1)).collect();
+        out.push('…');
+        out
+    }
+}
+
+/// The y range that shows every finite value with a little room; a flat or empty set still gets
+/// a non-empty range (plotters needs one).
+fn y_range(series: &[Series]) -> (f64, f64) {
+    let values =
+        series.iter().flat_map(|s| s.points.iter()).filter_map(|&(t, v)| v.filter(|v| t.is_finite() && v.is_finite()));
+    let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)));
+    // Only finite values got here, so lo > hi means there were none.
+    if lo > hi {
+        return (-1.0, 1.0);
+    }
+    let pad = if hi > lo { 0.06 * (hi - lo) } else { (0.1 * lo.abs()).max(0.1) };
+    (lo - pad, hi + pad)
+}
+
+/// The runs of consecutive known points: a line is broken where a value is missing.
+fn segments(points: &[(f64, Option<f64>)]) -> Vec<Vec<(f64, f64)>> {
+    let mut out = Vec::new();
+    let mut cur = Vec::new();
+    for &(t, v) in points {
+        match v {
+            Some(v) if v.is_finite() && t.is_finite() => cur.push((t, v)),
+            _ => {
+                if !cur.is_empty() {
+                    out.push(std::mem::take(&mut cur));
+                }
+            }
+        }
+    }
+    if !cur.is_empty() {
+        out.push(cur);
+    }
+    out
+}
+
+fn err(e: impl std::fmt::Display) -> String {
+    format!("cannot draw the plot: {e}")
+}

@@ -1,0 +1,358 @@
+//! The replay page and the SVG plot of a run, built from a synthetic recording through the library
+//! API. The page is loaded in headless Chromium with networking made impossible; without a
+//! browser these tests fail (set `RNNC_SKIP_BROWSER=1` to skip them knowingly).
+
+use std::f64::consts::PI;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use rnnc::robot::model::{Geometry, Pose, Shape};
+use rnnc::robot::plot::to_svg;
+use rnnc::robot::record::{Frame, LinkGeom, Recording, TerrainBox};
+use rnnc::robot::replay::to_html;
+
+const HOSTILE: &str = "</script><script>alert(1)</script>";
+
+/// Quaternion `[w, x, y, z]` of a rotation by `a` about y.
+fn rot_y(a: f64) -> [f64; 4] {
+    [(a / 2.0).cos(), 0.0, (a / 2.0).sin(), 0.0]
+}
+
+/// `v` rotated by `a` about y.
+fn turn_y(a: f64, v: [f64; 3]) -> [f64; 3] {
+    [v[0] * a.cos() + v[2] * a.sin(), v[1], -v[0] * a.sin() + v[2] * a.cos()]
+}
+
+fn boxed(size: [f64; 3], xyz: [f64; 3]) -> Shape {
+    Shape { origin: Pose { xyz, rpy: [0.0; 3] }, geometry: Geometry::Box { size } }
+}
+
+/// A walking-stick figure: a torso gliding forward at 0.2 m/s and a two-box leg swinging under it
+/// (hip ±0.5 rad and knee 0.4 rad at 1 Hz), then `extra` small boxes (arms, say) swinging at the
+/// torso's sides; a sphere foot and a cylinder on the torso exercise the other shapes. Ground and
+/// one step as terrain. Frames at `hz` for `seconds`, t = i / hz for i in 0..seconds*hz.
+fn synthetic(extra: usize, seconds: f64, hz: f64) -> Recording {
+    let mut links = vec![
+        LinkGeom {
+            name: "torso".into(),
+            shapes: vec![
+                boxed([0.16, 0.24, 0.28], [0.0, 0.0, 0.0]),
+                Shape {
+                    origin: Pose { xyz: [0.0, 0.0, 0.2], rpy: [PI / 2.0, 0.0, 0.0] },
+                    geometry: Geometry::Cylinder { radius: 0.05, length: 0.1 },
+                },
+            ],
+        },
+        LinkGeom { name: "thigh".into(), shapes: vec![boxed([0.07, 0.08, 0.26], [0.0, 0.0, -0.13])] },
+        LinkGeom {
+            name: "shin".into(),
+            shapes: vec![
+                boxed([0.06, 0.07, 0.24], [0.0, 0.0, -0.12]),
+                Shape {
+                    origin: Pose { xyz: [0.03, 0.0, -0.25], rpy: [0.0; 3] },
+                    geometry: Geometry::Sphere { radius: 0.04 },
+                },
+            ],
+        },
+    ];
+    for k in 0..extra {
+        links.push(LinkGeom { name: format!("arm{k}"), shapes: vec![boxed([0.04, 0.04, 0.2], [0.0, 0.0, -0.1])] });
+    }
+    let n = (seconds * hz).round() as usize;
+    let frames = (0..n)
+        .map(|i| {
+            let t = i as f64 / hz;
+            let w = 2.0 * PI * t;
+            let torso = [0.2 * t, 0.0, 0.68];
+            let (hip, knee) = (0.5 * w.sin(), 0.4 * (1.0 - w.cos()));
+            let hip_at = [torso[0], torso[1], torso[2] - 0.14];
+            let knee_off = turn_y(hip, [0.0, 0.0, -0.26]);
+            let knee_at = [hip_at[0] + knee_off[0], hip_at[1], hip_at[2] + knee_off[2]];
+            let pose = |p: [f64; 3], q: [f64; 4]| [p[0], p[1], p[2], q[0], q[1], q[2], q[3]];
+            let mut poses =
+                vec![pose(torso, [1.0, 0.0, 0.0, 0.0]), pose(hip_at, rot_y(hip)), pose(knee_at, rot_y(hip - knee))];
+            for k in 0..extra {
+                let side = if k % 2 == 0 { 0.14 } else { -0.14 };
+                let at = [torso[0], side, torso[2] + 0.1 - 0.02 * (k / 2) as f64];
+                poses.push(pose(at, rot_y(-0.6 * w.sin() * side.signum())));
+            }
+            Frame {
+                t,
+                links: poses,
+                angles: vec![hip, -knee],
+                targets: vec![hip, -knee],
+                sensors: vec![],
+                // No pad is loaded for a quarter of each cycle: the CoP goes missing.
+                cop: if (t % 1.0) < 0.75 { Some([0.2 * t + 0.03, 0.01 * w.cos()]) } else { None },
+                torso_rpy: [0.05 * w.sin(), 0.1 * w.cos(), 0.0],
+            }
+        })
+        .collect();
+    Recording {
+        robot: "stick".into(),
+        links,
+        terrain: vec![
+            TerrainBox { center: [0.0, 0.0, -0.05], half: [10.0, 10.0, 0.05], rotation: [1.0, 0.0, 0.0, 0.0] },
+            TerrainBox { center: [0.9, 0.0, 0.02], half: [0.15, 0.4, 0.02], rotation: [1.0, 0.0, 0.0, 0.0] },
+        ],
+        joints: vec!["hip".into(), "knee".into()],
+        sensors: vec![],
+        frames,
+    }
+}
+
+/// Where this test's files go: cargo's per-target scratch directory, so nothing is left in /tmp.
+fn scratch(name: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("replay").join(name);
+    // A previous run's files are stale by definition.
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("create scratch directory");
+    dir
+}
+
+/// The Chromium binary, or `None` when the browser tests are knowingly skipped.
+fn chromium() -> Option<PathBuf> {
+    let on_path = std::env::var_os("PATH")
+        .map(|p| std::env::split_paths(&p).map(|d| d.join("chromium")).find(|c| c.is_file()))
+        .unwrap_or(None);
+    if let Some(found) = on_path.or_else(|| Some(PathBuf::from("/usr/bin/chromium")).filter(|c| c.is_file())) {
+        return Some(found);
+    }
+    if std::env::var("RNNC_SKIP_BROWSER").as_deref() == Ok("1") {
+        eprintln!();
+        eprintln!("!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!");
+        eprintln!("!!! RNNC_SKIP_BROWSER=1: the replay page is NOT being tested in a browser !!!");
+        eprintln!("!!! Install Debian's `chromium` package to run these tests.              !!!");
+        eprintln!("!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!");
+        eprintln!();
+        return None;
+    }
+    panic!(
+        "chromium not found (neither on PATH nor /usr/bin/chromium): the replay page must be tested in a \
+         browser. Install Debian's chromium: `sudo apt-get install chromium` (or set RNNC_SKIP_BROWSER=1 \
+         to skip these tests knowingly)"
+    );
+}
+
+/// The flags every browser run uses. Networking is made impossible: every request goes to a proxy
+/// on a closed local port (`<-loopback>` removes the implicit exemption of localhost) and no host
+/// name resolves; the page's own Content Security Policy forbids such loads besides.
+fn chromium_args(profile: &Path) -> Vec<String> {
+    vec![
+        "--headless".into(),
+        "--no-sandbox".into(),
+        "--disable-gpu".into(),
+        "--disable-dev-shm-usage".into(),
+        "--disable-background-networking".into(),
+        "--no-first-run".into(),
+        format!("--user-data-dir={}", profile.display()),
+        "--proxy-server=127.0.0.1:9".into(),
+        "--proxy-bypass-list=<-loopback>".into(),
+        "--host-resolver-rules=MAP * ~NOTFOUND".into(),
+        "--virtual-time-budget=5000".into(),
+    ]
+}
+
+/// Loads `page` in headless Chromium and returns the DOM after the page has run for 5 s of virtual
+/// time. A stuck browser is killed after two minutes.
+fn dump_dom(browser: &Path, page: &Path, dir: &Path) -> String {
+    let profile = dir.join("profile");
+    let out_path = dir.join("dom.html");
+    let err_path = dir.join("chromium.stderr");
+    let out = std::fs::File::create(&out_path).expect("create dom file");
+    let err = std::fs::File::create(&err_path).expect("create stderr file");
+    let mut child = Command::new(browser)
+        .args(chromium_args(&profile))
+        .arg("--dump-dom")
+        .arg(format!("file://{}", page.display()))
+        .stdin(Stdio::null())
+        .stdout(out)
+        .stderr(err)
+        .spawn()
+        .expect("start chromium");
+    let start = Instant::now();
+    let status = loop {
+        if let Some(status) = child.try_wait().expect("wait for chromium") {
+            break status;
+        }
+        if start.elapsed() > Duration::from_secs(120) {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("chromium did not finish within 120 s; stderr in {}", err_path.display());
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    let dom = std::fs::read_to_string(&out_path).expect("read dom");
+    assert!(
+        status.success() && dom.contains("</html>"),
+        "chromium failed ({status}); stderr: {}",
+        std::fs::read_to_string(&err_path).unwrap_or_default()
+    );
+    // The profile is megabytes of browser state nobody needs afterwards.
+    let _ = std::fs::remove_dir_all(&profile);
+    dom
+}
+
+/// The value of attribute `name` on the `<body>` tag of `dom`.
+fn body_attr(dom: &str, name: &str) -> Option<String> {
+    let start = dom.find("<body")?;
+    let tag = &dom[start..start + dom[start..].find('>')?];
+    let key = format!("{name}=\"");
+    let at = tag.find(&key)? + key.len();
+    Some(tag[at..at + tag[at..].find('"')?].to_string())
+}
+
+/// The text of `<pre id="errors">`.
+fn errors(dom: &str) -> String {
+    let open = "<pre id=\"errors\">";
+    let at = dom.find(open).expect("the page has <pre id=\"errors\">") + open.len();
+    dom[at..at + dom[at..].find("</pre>").expect("</pre>")].to_string()
+}
+
+/// Writes the page, loads it and checks what the page says it did.
+fn load_and_check(rec: &Recording, title: &str, name: &str, expect_frames: usize) -> Option<String> {
+    let browser = chromium()?;
+    let dir = scratch(name);
+    let page = dir.join("page.html");
+    std::fs::write(&page, to_html(rec, title)).expect("write page");
+    let dom = dump_dom(&browser, &page, &dir);
+    let errs = errors(&dom);
+    assert!(errs.is_empty(), "the page reported errors ({}):\n{errs}", page.display());
+    let drawn: usize = body_attr(&dom, "data-drawn")
+        .unwrap_or_else(|| panic!("no data-drawn on <body>: the page never drew ({})", page.display()))
+        .parse()
+        .expect("data-drawn is a number");
+    assert!(drawn > 0, "data-drawn = 0 ({})", page.display());
+    assert_eq!(body_attr(&dom, "data-frames"), Some(expect_frames.to_string()), "{}", page.display());
+    Some(dom)
+}
+
+/// Every way a page could pull something from the network.
+fn assert_no_remote_refs(html: &str) {
+    let lower = html.to_ascii_lowercase();
+    for needle in ["http://", "https://", "src=", "href=", "url(", "@import", "import(", "<link", "<iframe"] {
+        assert!(!lower.contains(needle), "the page contains {needle:?}");
+    }
+}
+
+#[test]
+fn replay_page_draws_in_a_browser_without_network() {
+    let rec = synthetic(0, 2.0, 100.0);
+    assert_eq!(rec.frames.len(), 200);
+    let html = to_html(&rec, "synthetic stick");
+    assert_no_remote_refs(&html);
+    assert!(html.contains("<canvas"), "a canvas renderer");
+    // 200 frames at t = 0, 0.01, ..., 1.99 s, at most one per 1/60 s slot: every slot 0..=119 has
+    // a frame (slots are wider than the frame step), so 120 frames are kept.
+    let Some(dom) = load_and_check(&rec, "synthetic stick", "synthetic", 120) else { return };
+    assert!(dom.contains("synthetic stick"), "the title is shown");
+}
+
+#[test]
+fn the_browser_really_has_no_network() {
+    // The control experiment for the test above: a page that tries to load from an address that
+    // would answer (TEST-NET, never routed) and from a host name must see both loads fail.
+    let Some(browser) = chromium() else { return };
+    let dir = scratch("no-network");
+    let page = dir.join("probe.html");
+    let probe = "<!DOCTYPE html><html><body><script>\
+        var n = 0; function done(what) { n++; document.body.dataset[what] = (document.body.dataset[what] || '') + 'x'; }\
+        ['http://192.0.2.1/x.png', 'https://rnnc-probe.example/x.png'].forEach(function (u) {\
+          var i = new Image(); i.onload = function () { done('loaded'); }; i.onerror = function () { done('failed'); }; i.src = u; });\
+        </script></body></html>";
+    std::fs::write(&page, probe).expect("write probe");
+    let dom = dump_dom(&browser, &page, &dir);
+    assert_eq!(body_attr(&dom, "data-loaded"), None, "a remote load succeeded: {dom}");
+    assert_eq!(body_attr(&dom, "data-failed").as_deref(), Some("xx"), "both remote loads must fail fast: {dom}");
+}
+
+#[test]
+fn hostile_names_are_escaped() {
+    let mut rec = synthetic(0, 0.5, 100.0);
+    rec.links[1].name = HOSTILE.into();
+    rec.robot = HOSTILE.into();
+    rec.joints[0] = HOSTILE.into();
+    let title = "</title><script>alert(2)</script> & \"quotes\"";
+    let html = to_html(&rec, title);
+    assert!(!html.contains("<script>alert"), "injected script in the page");
+    assert!(!html.contains("</title><script>"), "title not escaped");
+    assert_eq!(html.matches("<script").count(), 3, "only the page's own three script elements");
+    assert_eq!(html.matches("</script>").count(), 3);
+    assert!(html.contains("&lt;/title&gt;&lt;script&gt;alert(2)&lt;/script&gt; &amp; &quot;quotes&quot;"));
+    // 50 frames at 0.01 s: slots 0..=29 of 1/60 s.
+    // An injected script would have called alert(), which the page reports in #errors, and
+    // would appear as an element of its own in the DOM.
+    let Some(dom) = load_and_check(&rec, title, "hostile", 30) else { return };
+    assert!(!dom.contains("<script>alert"), "the name became an element");
+}
+
+#[test]
+fn empty_recording_gives_a_page_without_frames() {
+    let mut rec = synthetic(0, 0.0, 100.0);
+    assert!(rec.frames.is_empty());
+    let html = to_html(&rec, "empty");
+    assert!(html.contains("\"t\":[]"));
+    // The terrain is still drawn.
+    load_and_check(&rec, "empty", "empty", 0);
+    rec.terrain.clear();
+    rec.links.clear();
+    let html = to_html(&rec, "");
+    assert!(html.starts_with("<!DOCTYPE html>"));
+}
+
+#[test]
+fn replay_of_a_long_run_stays_small() {
+    // 20 s of a 21-link robot at 200 Hz: 4000 frames, of which 1200 are kept.
+    let rec = synthetic(18, 20.0, 200.0);
+    assert_eq!(rec.links.len(), 21);
+    let html = to_html(&rec, "long");
+    eprintln!("replay of 20 s, 21 links, 200 Hz: {} bytes", html.len());
+    assert!(html.len() < 3_000_000, "{} bytes", html.len());
+    assert!(html.contains("\"t\":[0,0.02,0.035,"), "thinned to 60 frames a second, times to 0.1 ms");
+}
+
+#[test]
+fn svg_plot_has_a_line_per_series_and_labelled_axes() {
+    let rec = synthetic(0, 2.0, 100.0);
+    let svg = to_svg(&rec).expect("a plot");
+    // Kept for a look: target/tmp/replay/svg/plot.svg.
+    std::fs::write(scratch("svg").join("plot.svg"), &svg).expect("write svg");
+    assert!(svg.starts_with("<svg"), "{}", &svg[..svg.len().min(200)]);
+    assert!(svg.trim_end().ends_with("</svg>"));
+    // Two joints, CoP x and y, roll and pitch; the CoP is missing a quarter of each second, so its
+    // lines come in two pieces each.
+    let lines = svg.matches("<polyline").count() + svg.matches("<path").count();
+    assert!(lines >= 2 + 2 * 2 + 2, "{lines} lines");
+    for text in
+        ["time (s)", "angle (rad)", "position (m)", "angle (deg)", "hip", "knee", "CoP x", "CoP y", "roll", "pitch"]
+    {
+        assert!(svg.contains(text), "missing {text:?}");
+    }
+}
+
+#[test]
+fn svg_plot_escapes_names_and_handles_many_joints() {
+    let mut rec = synthetic(0, 1.0, 50.0);
+    let n = 24;
+    rec.joints = (0..n).map(|j| format!("{HOSTILE}_{j}")).collect();
+    for (i, f) in rec.frames.iter_mut().enumerate() {
+        f.angles = (0..n).map(|j| (i as f64 * 0.1 + j as f64).sin()).collect();
+        f.angles[3] = f64::NAN;
+    }
+    let svg = to_svg(&rec).expect("a plot");
+    std::fs::write(scratch("svg-many").join("plot.svg"), &svg).expect("write svg");
+    assert!(!svg.contains("<script"), "names are escaped");
+    assert!(svg.matches("<polyline").count() >= n - 1 + 4);
+}
+
+#[test]
+fn svg_plot_of_an_empty_recording_is_an_error() {
+    let mut rec = synthetic(0, 0.0, 100.0);
+    assert!(to_svg(&rec).is_err());
+    rec = synthetic(0, 0.01, 100.0);
+    assert_eq!(rec.frames.len(), 1);
+    let e = to_svg(&rec).expect_err("one frame is not a plot");
+    assert!(e.contains("frame"), "{e}");
+    assert!(to_svg(&Recording::default()).is_err());
+}
