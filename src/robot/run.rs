@@ -147,6 +147,7 @@ pub fn run_loop(
         let t = tick as f64 * control_dt;
         // Sense, then think: the circuit sees the readings of this instant.
         reader.read(&world, &mut readings);
+        world.mark_sensors();
         {
             let mut buf = inputs.0.borrow_mut();
             for (slot, &k) in buf.iter_mut().zip(&binding.inputs) {

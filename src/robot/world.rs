@@ -91,6 +91,11 @@ pub struct World {
     /// Velocity of each IMU point before the last step, for the accelerometer.
     imu_vel_prev: Vec<V3>,
     imu_acc: Vec<V3>,
+    /// IMU velocities and the time when the sensors were last read: the accelerometer reports
+    /// the mean acceleration since then, as a real one's decimation filter does. (One physics
+    /// step's velocity difference is dominated by contact chatter.)
+    imu_vel_mark: Vec<V3>,
+    t_mark: f64,
     t: f64,
 }
 
@@ -318,6 +323,8 @@ impl World {
             torque: vec![0.0; n_motors],
             imu_vel_prev: vec![[0.0; 3]; n_imus],
             imu_acc: vec![[0.0; 3]; n_imus],
+            imu_vel_mark: vec![[0.0; 3]; n_imus],
+            t_mark: 0.0,
             t: 0.0,
         };
         // At rest before the first step: the accelerometer reads +g.
@@ -359,9 +366,17 @@ impl World {
                 continue;
             }
             let joint = &self.model.joints[self.motors[k].0];
-            let mut g = g.clamp(joint.lower.min(joint.upper), joint.upper.max(joint.lower));
-            if joint.servo.quantum > 0.0 {
-                g = (g / joint.servo.quantum).round() * joint.servo.quantum;
+            let (lo, hi) = (joint.lower.min(joint.upper), joint.upper.max(joint.lower));
+            let mut g = g.clamp(lo, hi);
+            let q = joint.servo.quantum;
+            if q > 0.0 {
+                // A whole count, but never one past a limit (the register's angle limits are counts too).
+                g = (g / q).round() * q;
+                if g > hi {
+                    g -= q;
+                } else if g < lo {
+                    g += q;
+                }
             }
             self.servos[k].goal = g;
         }
@@ -537,9 +552,27 @@ impl World {
         }
     }
 
-    /// Specific force of IMU i in its own frame over the last step (m/s²).
+    /// Specific force of IMU i in its own frame (m/s²): the mean since [`World::mark_sensors`]
+    /// (or over the last step, right after a mark).
     pub fn imu_acc(&self, i: usize) -> V3 {
-        self.imu_acc[i]
+        let span = self.t - self.t_mark;
+        if span <= 0.0 {
+            return self.imu_acc[i];
+        }
+        let a = math::scale(math::sub(self.imu_velocity(i), self.imu_vel_mark[i]), 1.0 / span);
+        let specific = math::sub(a, [0.0, 0.0, -9.81]);
+        match self.imu_rotation(i) {
+            Some(r) => math::qrot(math::qconj(r), specific),
+            None => specific,
+        }
+    }
+
+    /// Starts a new averaging window for the accelerometers (call after reading the sensors).
+    pub fn mark_sensors(&mut self) {
+        for i in 0..self.model.imus.len() {
+            self.imu_vel_mark[i] = self.imu_velocity(i);
+        }
+        self.t_mark = self.t;
     }
 
     /// Total mass (kg).

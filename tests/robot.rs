@@ -1,0 +1,365 @@
+//! Physics sanity of the simulated robots, and the example circuits on them.
+//!
+//! Each check is one a wrong model or a wrong sensor would fail: weight on the pads against m·g,
+//! the CoP inside the support polygon, the gyro against the measured rate of the torso's pitch,
+//! a drop that settles, limits that hold on a limp robot, bit-identical reruns.
+
+use rnnc::ir::{Bound, Circuit};
+use rnnc::robot::metrics::{convex_hull, support_margin};
+use rnnc::robot::model::RobotModel;
+use rnnc::robot::ports::Ports;
+use rnnc::robot::rollout::{Evaluator, Rollout};
+use rnnc::robot::run::{LoopOptions, Outcome};
+use rnnc::robot::sensors::contact;
+use rnnc::robot::world::{PhysicsOptions, World};
+use rnnc::robot::{math, urdf};
+use rnnc::solve::Method;
+use rnnc::source::SourceMap;
+
+const ROBOTS: [&str; 3] = ["hoap1", "bioloid", "biped12"];
+
+fn model(name: &str) -> RobotModel {
+    let (file, text) = urdf::builtin(name).expect("a built-in robot");
+    let mut map = SourceMap::new();
+    let id = map.add(file, text);
+    urdf::parse(&map, id).unwrap_or_else(|d| panic!("{name} parses: {d:?}"))
+}
+
+fn physics(m: &RobotModel) -> PhysicsOptions {
+    PhysicsOptions { solver_iterations: m.solver_iterations.unwrap_or(4), ..PhysicsOptions::default() }
+}
+
+fn compile(src: &str) -> (Circuit, Bound) {
+    let mut map = SourceMap::new();
+    let file = map.add("test.rnn", src);
+    let circuit = rnnc::sema::compile(&mut map, file, None).unwrap_or_else(|d| panic!("compiles: {d:?}"));
+    let bound = circuit.bind(&[]).expect("binds");
+    (circuit, bound)
+}
+
+fn circuit_file(path: &str) -> String {
+    std::fs::read_to_string(format!("{}/{path}", env!("CARGO_MANIFEST_DIR"))).expect("the example circuit")
+}
+
+fn run(src: &str, robot: &str, duration: f64, noise: f64, seed: u64) -> Outcome {
+    let (circuit, bound) = compile(src);
+    let m = model(robot);
+    let p = physics(&m);
+    let rollout = Rollout::new(&circuit, m).unwrap_or_else(|d| panic!("binds to {robot}: {d:?}"));
+    let opts = LoopOptions {
+        duration,
+        control_dt: 0.005,
+        circuit_dt: 1e-3,
+        method: Method::Rk4,
+        noise,
+        seed,
+        stop_after_fall: None,
+        record: true,
+    };
+    rollout.run(&bound, p, &opts, Evaluator::Jit).expect("the JIT compiles it")
+}
+
+/// Steps a robot holding its initial posture; returns the mean total pad force over the last 0.2 s.
+fn settle(world: &mut World, seconds: f64) -> f64 {
+    let n = (seconds / world.options().dt).round() as usize;
+    let tail = (0.2 / world.options().dt).round() as usize;
+    let mut sum = 0.0;
+    for k in 0..n {
+        world.step().expect("no blow-up");
+        if k + tail >= n {
+            sum += world.pad_forces().iter().sum::<f64>();
+        }
+    }
+    sum / tail as f64
+}
+
+#[test]
+fn a_standing_robot_weighs_m_g_on_its_pads() {
+    for name in ROBOTS {
+        let m = model(name);
+        let mg = m.mass() * 9.81;
+        let mut w = World::new(m.clone(), physics(&m));
+        let total = settle(&mut w, 1.0);
+        assert!((total - mg).abs() < 0.02 * mg, "{name}: pads carry {total:.3} N, m·g = {mg:.3} N");
+    }
+}
+
+#[test]
+fn a_standing_robots_cop_lies_inside_its_support_polygon() {
+    for name in ROBOTS {
+        let m = model(name);
+        let mut w = World::new(m.clone(), physics(&m));
+        settle(&mut w, 1.0);
+        let c = contact(&w);
+        let cop = c.cop.expect("the robot stands on its pads");
+        assert_eq!(c.support.len(), 8, "{name}: every pad is loaded");
+        let hull = convex_hull(&c.support);
+        let margin = support_margin(cop, &hull);
+        assert!(margin > 0.01, "{name}: CoP {cop:?} only {margin:.4} m inside the soles");
+        // The CoP of a still robot is under its centre of mass.
+        let poses = (0..m.links.len()).map(|l| w.link_pose(l)).collect::<Vec<_>>();
+        let (mut cx, mut cy) = (0.0, 0.0);
+        for (l, link) in m.links.iter().enumerate() {
+            let p = poses[l].apply(link.com);
+            cx += link.mass * p[0];
+            cy += link.mass * p[1];
+        }
+        let (cx, cy) = (cx / m.mass(), cy / m.mass());
+        assert!(
+            (cop[0] - cx).abs() < 0.005 && (cop[1] - cy).abs() < 0.005,
+            "{name}: CoP {cop:?}, CoM ({cx:.4}, {cy:.4})"
+        );
+    }
+}
+
+#[test]
+fn the_gyro_follows_the_torso_pitch_rate_and_the_accelerometer_reads_g() {
+    // The ankles lean HOAP-1 forward by 0.08 rad through two 0.2 s lags; the chest gyro's y rate
+    // must match the time derivative of the measured chest pitch, sign and size.
+    let src = "circuit lean {
+        input chest_pitch; input chest_gyro_y; input chest_acc_z;
+        var r1(0.2) = 0; r1 := 1; var r(0.2) = 0; r := r1;
+        output l_hip_pitch(0) = -0.25; output r_hip_pitch(0) = -0.25;
+        output l_knee(0) = 0.5; output r_knee(0) = 0.5;
+        output l_ankle_pitch(0) = -0.25; output r_ankle_pitch(0) = -0.25;
+        l_ankle_pitch := -0.25 - 0.08 * r; r_ankle_pitch := -0.25 - 0.08 * r;
+    }";
+    let out = run(src, "hoap1", 2.0, 0.0, 0);
+    assert!(out.error.is_none(), "{:?}", out.error);
+    assert!(!out.metrics.fell && out.metrics.torso_tilt_max_deg < 10.0, "{:?}", out.metrics);
+    let rec = &out.recording;
+    let col = |name: &str| rec.sensors.iter().position(|s| s == name).expect(name);
+    let (pitch, gyro, acc) = (col("chest_pitch"), col("chest_gyro_y"), col("chest_acc_z"));
+    let f = &rec.frames;
+    // Over 0.1 .. 1.0 s, where it moves: compare the rates.
+    let (mut num, mut den, mut moved) = (0.0, 0.0, 0.0);
+    for k in 21..200 {
+        let rate = (f[k + 1].sensors[pitch] - f[k - 1].sensors[pitch]) / (f[k + 1].t - f[k - 1].t);
+        num += rate * f[k].sensors[gyro];
+        den += rate * rate;
+        moved += rate.abs() * (f[k + 1].t - f[k].t);
+    }
+    let gain = num / den;
+    assert!(moved > 0.03, "the torso pitched by only {moved} rad");
+    assert!((gain - 1.0).abs() < 0.1, "gyro / d(pitch)/dt = {gain}");
+    // Ankle angle down = toes up relative to the shank = shank, and torso, pitched forward.
+    assert!(f[300].sensors[pitch] > f[0].sensors[pitch] + 0.03, "the torso leaned forward");
+    // At rest at the end, the accelerometer reads +g along its (nearly vertical) z.
+    let last = f.last().expect("frames");
+    assert!((last.sensors[acc] - 9.81).abs() < 0.15, "acc_z = {}", last.sensors[acc]);
+}
+
+#[test]
+fn a_robot_dropped_from_5_cm_settles_upright() {
+    for name in ROBOTS {
+        let m = model(name);
+        let opts = PhysicsOptions { drop_height: 0.05, ..physics(&m) };
+        let mut w = World::new(m.clone(), opts);
+        let z0 = w.link_pose(m.root).t[2];
+        let total = settle(&mut w, 2.0);
+        let root = w.link_pose(m.root);
+        let (v, _) = w.link_velocity(m.root);
+        let tilt = math::qrot(root.r, [0.0, 0.0, 1.0])[2].acos().to_degrees();
+        assert!(root.t[2] < z0 - 0.045, "{name} fell {} m", z0 - root.t[2]);
+        assert!(math::norm(v) < 0.01, "{name} still moves at {v:?}");
+        assert!(tilt < 5.0, "{name} tilted {tilt}°");
+        let mg = m.mass() * 9.81;
+        assert!((total - mg).abs() < 0.03 * mg, "{name}: {total} N after the drop");
+    }
+}
+
+/// The worst excursion (rad) of any joint past its limits while `world` runs `steps` steps.
+fn worst_limit_excursion(world: &mut World, m: &RobotModel, steps: usize) -> f64 {
+    let mut worst = 0.0f64;
+    for _ in 0..steps {
+        world.step().expect("no blow-up");
+        for (k, (_, j)) in m.motors().enumerate() {
+            let a = world.motor_angle(k);
+            worst = worst.max(j.lower - a).max(a - j.upper);
+        }
+    }
+    worst
+}
+
+/// The worst limit excursion of limp arms while the legs sway the robot for 2 s.
+fn limp_arms_excursion(name: &str, solver_iterations: usize) -> f64 {
+    let mut m = model(name);
+    for j in m
+        .joints
+        .iter_mut()
+        .filter(|j| j.name.contains("shoulder") || j.name.contains("elbow") || j.name.contains("arm"))
+    {
+        j.servo.kp = 0.0;
+        j.servo.kd = 0.01;
+    }
+    let mut w = World::new(m.clone(), PhysicsOptions { solver_iterations, ..physics(&m) });
+    let mut worst = 0.0f64;
+    for tick in 0..400 {
+        let side = 0.06 * (tick as f64 * 0.005 * 2.0 * std::f64::consts::PI).sin();
+        let mut goals = w.goals();
+        for (k, (_, j)) in m.motors().enumerate() {
+            if j.name.ends_with("hip_roll") {
+                goals[k] = side;
+            } else if j.name.ends_with("ankle_roll") {
+                goals[k] = -side;
+            }
+        }
+        w.set_goals(&goals);
+        worst = worst.max(worst_limit_excursion(&mut w, &m, 5));
+    }
+    worst
+}
+
+#[test]
+fn joint_limits_hold_on_limp_arms_of_a_swaying_robot() {
+    // The legs stand under their servos; the arms have no servo torque at all, so gravity and the
+    // sway lay them on their limits (HOAP-1's right arm rests on its shoulder-roll stop). rapier's
+    // iterative solver lets a loaded limit give a little, less with more iterations (measured on
+    // HOAP-1: 0.056 rad at 4, 0.019 at 8, 0.007 at 16, 0.003 at 32). The bounds pin that down.
+    for (iterations, bound) in [(4, 0.06), (16, 0.01)] {
+        for name in ["hoap1", "bioloid"] {
+            let worst = limp_arms_excursion(name, iterations.max(model(name).solver_iterations.unwrap_or(0)));
+            assert!(worst < bound, "{name}, {iterations} iterations: a joint went {worst} rad past its limit");
+        }
+    }
+}
+
+#[test]
+fn joint_limits_hold_when_a_limp_robot_collapses_given_enough_iterations() {
+    // A robot with no servo torque anywhere, dropped: its whole weight lands on the joint limits.
+    // rapier's iterative solver needs many iterations for that (at the default 4 a limit gives
+    // way by up to ~1 rad for a fraction of a second; see docs/robots.md).
+    for name in ROBOTS {
+        let mut m = model(name);
+        for j in &mut m.joints {
+            j.servo.kp = 0.0;
+            j.servo.kd = 0.02;
+        }
+        let opts = PhysicsOptions { drop_height: 0.05, solver_iterations: 64, ..physics(&m) };
+        let mut w = World::new(m.clone(), opts);
+        let worst = worst_limit_excursion(&mut w, &m, 1000);
+        assert!(worst < 0.03, "{name}: a joint went {worst} rad past its limit");
+    }
+}
+
+#[test]
+fn goals_are_clamped_and_quantised_like_the_servos_registers() {
+    let m = model("bioloid");
+    let mut w = World::new(m.clone(), physics(&m));
+    let n = w.n_motors();
+    let mut goals = vec![0.1234; n];
+    goals[0] = 100.0;
+    w.set_goals(&goals);
+    let g = w.goals();
+    let (_, j0) = m.motors().next().expect("a motor");
+    let q = j0.servo.quantum;
+    // Clamped to the limit, then to a whole count that does not pass it.
+    assert!((g[0] - (j0.upper / q).floor() * q).abs() < 1e-12, "{} vs limit {}", g[0], j0.upper);
+    assert!(q > 0.005 && q < 0.0052, "AX-12 count {q}");
+    for v in &g[1..] {
+        assert!(((v / q) - (v / q).round()).abs() < 1e-9, "{v} is a whole number of counts");
+        assert!((v - 0.1234).abs() <= q / 2.0 + 1e-12);
+    }
+}
+
+#[test]
+fn runs_with_the_same_seed_are_bit_identical() {
+    let src = circuit_file("circuits/hoap1/sway.rnn");
+    let a = run(&src, "hoap1", 2.0, 1.0, 7);
+    let b = run(&src, "hoap1", 2.0, 1.0, 7);
+    let c = run(&src, "hoap1", 2.0, 1.0, 8);
+    assert_eq!(a.recording, b.recording);
+    assert_eq!(a.metrics, b.metrics);
+    assert_ne!(a.recording.frames, c.recording.frames, "another seed, other noise");
+}
+
+#[test]
+fn every_robot_stands_20_s_under_its_stand_circuit() {
+    for name in ROBOTS {
+        let src = circuit_file(&format!("circuits/{name}/stand.rnn"));
+        let out = run(&src, name, 20.0, 0.0, 0);
+        assert!(out.error.is_none(), "{name}: {:?}", out.error);
+        let m = &out.metrics;
+        assert!(!m.fell, "{name} fell at {:?}", m.time_to_fall_s);
+        assert!(m.torso_tilt_max_deg < 5.0, "{name}: tilt {}", m.torso_tilt_max_deg);
+        assert!(m.distance_m.abs() < 0.02 && m.lateral_drift_m.abs() < 0.02, "{name} wandered: {m:?}");
+        assert_eq!(m.steps, 0, "{name} stepped while standing");
+    }
+}
+
+#[test]
+fn hoap1_sways_its_weight_from_foot_to_foot() {
+    let out = run(&circuit_file("circuits/hoap1/sway.rnn"), "hoap1", 20.0, 0.0, 0);
+    assert!(out.error.is_none(), "{:?}", out.error);
+    assert!(!out.metrics.fell, "{:?}", out.metrics);
+    let rec = &out.recording;
+    let col = |name: &str| rec.sensors.iter().position(|s| s == name).expect(name);
+    let (l, r) = (col("l_force"), col("r_force"));
+    // After the ramp: the world CoP swings past ±2 cm (the feet are at ±3.9 cm), and the load
+    // goes from one foot to the other and back, once per 1.25 s period.
+    let mut crossings = 0;
+    let mut side = 0i32;
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for f in rec.frames.iter().filter(|f| f.t > 3.0) {
+        let Some([_, y]) = f.cop else { continue };
+        lo = lo.min(y);
+        hi = hi.max(y);
+        let s = if y > 0.02 {
+            1
+        } else if y < -0.02 {
+            -1
+        } else {
+            0
+        };
+        if s != 0 && s != side {
+            if side != 0 {
+                crossings += 1;
+            }
+            side = s;
+        }
+        assert!(f.sensors[l] + f.sensors[r] > 30.0, "the feet carry the robot at t = {}", f.t);
+    }
+    assert!(lo < -0.025 && hi > 0.025, "CoP y range {lo} .. {hi}");
+    // 17 s at 0.8 Hz: about 27 crossings of the midline region.
+    assert!((24..=30).contains(&crossings), "{crossings} crossings");
+    assert!(out.metrics.torso_roll_rms_deg < 2.0 && out.metrics.torso_tilt_max_deg < 5.0, "{:?}", out.metrics);
+}
+
+#[test]
+fn a_circuit_naming_ports_the_robot_lacks_is_rejected_with_the_valid_names() {
+    let (circuit, _) = compile("circuit c { input chest_pich; output l_knees(0) = 0; output l_knee(0) = 0; }");
+    let Err(diags) = Rollout::new(&circuit, model("hoap1")) else { panic!("bound a bad circuit") };
+    assert_eq!(diags.len(), 2, "{diags:?}");
+    assert!(diags[0].message.contains("no sensor `chest_pich`"), "{}", diags[0].message);
+    let help = diags[0].help.as_deref().unwrap_or("");
+    assert!(help.contains("did you mean `chest_pitch`") && help.contains("l_pad_fl"), "{help}");
+    assert!(diags[1].message.contains("no joint `l_knees`"), "{}", diags[1].message);
+    let help = diags[1].help.as_deref().unwrap_or("");
+    assert!(help.contains("did you mean `l_knee`") && help.contains("r_elbow"), "{help}");
+    // Every port of the robot is a name the binding accepts.
+    let ports = Ports::of(&model("hoap1"));
+    assert_eq!(ports.motors.len(), 20);
+    assert!(ports.sensors.iter().any(|p| p.name == "cop_y"));
+}
+
+#[test]
+fn a_physics_blow_up_ends_the_run_and_keeps_the_record() {
+    let m = model("biped12");
+    let mut w = World::new(m.clone(), physics(&m));
+    for _ in 0..10 {
+        w.step().expect("fine so far");
+    }
+    w.set_link_angvel(m.root, [1e4, 0.0, 0.0]);
+    let e = w.step().expect_err("a runaway spin is a blow-up");
+    assert!(e.to_string().contains("spins at"), "{e}");
+}
+
+#[test]
+fn a_diverging_circuit_stops_the_run_with_what_was_recorded() {
+    let src = "circuit boom { var x(0.01) = 1; x := 3 * x; output l_knee(0) = 0.5; l_knee := 0.5 + 0 * x; }";
+    let out = run(src, "biped12", 5.0, 0.0, 0);
+    let e = out.error.as_ref().expect("it diverges");
+    assert!(e.to_string().contains("`x`"), "{e}");
+    let frames = out.recording.frames.len();
+    assert!(frames > 10 && frames < 1000, "{frames} frames kept");
+}
