@@ -73,9 +73,14 @@ fn synthetic(extra: usize, seconds: f64, hz: f64) -> Recording {
             let mut poses =
                 vec![pose(torso, [1.0, 0.0, 0.0, 0.0]), pose(hip_at, rot_y(hip)), pose(knee_at, rot_y(hip - knee))];
             for k in 0..extra {
-                let side = if k % 2 == 0 { 0.14 } else { -0.14 };
-                let at = [torso[0], side, torso[2] + 0.1 - 0.02 * (k / 2) as f64];
-                poses.push(pose(at, rot_y(-0.6 * w.sin() * side.signum())));
+                // Swinging about a tilted axis and swaying a little, so that every number of the
+                // pose is non-zero, as in a real robot's recording (this sizes the file honestly).
+                let side = if k.is_multiple_of(2) { 0.14 } else { -0.14 };
+                let sway = 0.013 * (w + k as f64).sin();
+                let at = [torso[0] + sway, side + sway, torso[2] + 0.1 - 0.02 * (k / 2) as f64 + sway];
+                let (s, c) = (0.3 * (w + k as f64).sin()).sin_cos();
+                let axis = [0.29, 0.94, 0.19];
+                poses.push(pose(at, [c, axis[0] * s, axis[1] * s, axis[2] * s]));
             }
             Frame {
                 t,
@@ -111,25 +116,30 @@ fn scratch(name: &str) -> PathBuf {
     dir
 }
 
-/// The Chromium binary, or `None` when the browser tests are knowingly skipped.
+/// The Chromium binary, or `None` when the browser tests are knowingly skipped. `RNNC_CHROMIUM`
+/// names the binary explicitly (and then nothing else is tried); otherwise `chromium` on `PATH`
+/// or Debian's `/usr/bin/chromium`.
 fn chromium() -> Option<PathBuf> {
-    let on_path = std::env::var_os("PATH")
-        .map(|p| std::env::split_paths(&p).map(|d| d.join("chromium")).find(|c| c.is_file()))
-        .unwrap_or(None);
-    if let Some(found) = on_path.or_else(|| Some(PathBuf::from("/usr/bin/chromium")).filter(|c| c.is_file())) {
-        return Some(found);
+    let found = match std::env::var_os("RNNC_CHROMIUM") {
+        Some(explicit) => Some(PathBuf::from(explicit)).filter(|c| c.is_file()),
+        None => std::env::var_os("PATH")
+            .and_then(|p| std::env::split_paths(&p).map(|d| d.join("chromium")).find(|c| c.is_file()))
+            .or_else(|| Some(PathBuf::from("/usr/bin/chromium")).filter(|c| c.is_file())),
+    };
+    if found.is_some() {
+        return found;
     }
     if std::env::var("RNNC_SKIP_BROWSER").as_deref() == Ok("1") {
         eprintln!();
-        eprintln!("!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!");
+        eprintln!("!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!");
         eprintln!("!!! RNNC_SKIP_BROWSER=1: the replay page is NOT being tested in a browser !!!");
-        eprintln!("!!! Install Debian's `chromium` package to run these tests.              !!!");
-        eprintln!("!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!");
+        eprintln!("!!! Install Debian's `chromium` package to run these tests.               !!!");
+        eprintln!("!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!");
         eprintln!();
         return None;
     }
     panic!(
-        "chromium not found (neither on PATH nor /usr/bin/chromium): the replay page must be tested in a \
+        "chromium not found (RNNC_CHROMIUM, PATH, /usr/bin/chromium): the replay page must be tested in a \
          browser. Install Debian's chromium: `sudo apt-get install chromium` (or set RNNC_SKIP_BROWSER=1 \
          to skip these tests knowingly)"
     );
@@ -288,6 +298,45 @@ fn hostile_names_are_escaped() {
 }
 
 #[test]
+fn odd_recordings_do_not_break_the_page() {
+    // Broken numbers, missing and extra poses, absurd sizes and a root far away: the page must
+    // draw what it can and raise no error.
+    let mut rec = synthetic(0, 0.5, 100.0);
+    rec.links.push(LinkGeom { name: "huge".into(), shapes: vec![boxed([1e300, 1.0, 1.0], [0.0; 3])] });
+    rec.links.push(LinkGeom { name: "nan".into(), shapes: vec![boxed([f64::NAN, 1.0, 1.0], [0.0; 3])] });
+    rec.links.push(LinkGeom { name: "empty".into(), shapes: vec![] });
+    rec.terrain.push(TerrainBox { center: [f64::INFINITY, 0.0, 0.0], half: [1.0; 3], rotation: [0.0; 4] });
+    for (i, f) in rec.frames.iter_mut().enumerate() {
+        match i % 5 {
+            0 => f.links[1][3] = f64::NAN,
+            1 => f.links.truncate(1),
+            2 => f.links.push([1e300, -1e300, 1e300, 0.0, 0.0, 0.0, 0.0]),
+            3 => f.links[0] = [1e12, 1e12, 0.7, 1.0, 0.0, 0.0, 0.0],
+            _ => f.t = f64::NAN,
+        }
+        f.cop = Some([f64::NAN, 1e300]);
+        f.torso_rpy = [f64::INFINITY, f64::NAN, 1e300];
+    }
+    // 50 frames at 0.01 s fill the 30 slots of 1/60 s, but every fifth time is NaN and a frame
+    // without a time is dropped: frames 4, 9, 14, ... are each the only frame of their slot
+    // (slots 2, 5, 8, ...), so 10 slots stay empty and 20 frames are kept.
+    let html = to_html(&rec, "odd");
+    assert_no_remote_refs(&html);
+    load_and_check(&rec, "odd", "odd", 20);
+    // The same page in every view and at a late moment.
+    let Some(browser) = chromium() else { return };
+    for view in ["side", "front", "top"] {
+        let dir = scratch(&format!("odd-{view}"));
+        let page = dir.join("page.html");
+        std::fs::write(&page, &html).expect("write page");
+        let url = PathBuf::from(format!("{}#view={view}&t=0.4", page.display()));
+        let dom = dump_dom(&browser, &url, &dir);
+        assert!(errors(&dom).is_empty(), "view {view}: {}", errors(&dom));
+        assert!(body_attr(&dom, "data-drawn").is_some(), "view {view} never drew");
+    }
+}
+
+#[test]
 fn empty_recording_gives_a_page_without_frames() {
     let mut rec = synthetic(0, 0.0, 100.0);
     assert!(rec.frames.is_empty());
@@ -308,6 +357,7 @@ fn replay_of_a_long_run_stays_small() {
     assert_eq!(rec.links.len(), 21);
     let html = to_html(&rec, "long");
     eprintln!("replay of 20 s, 21 links, 200 Hz: {} bytes", html.len());
+    std::fs::write(scratch("long").join("page.html"), &html).expect("write page");
     assert!(html.len() < 3_000_000, "{} bytes", html.len());
     assert!(html.contains("\"t\":[0,0.02,0.035,"), "thinned to 60 frames a second, times to 0.1 ms");
 }

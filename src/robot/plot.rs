@@ -15,6 +15,9 @@ const WIDTH: u32 = 1000;
 const PANEL_HEIGHT: u32 = 280;
 /// Width of the legend column right of each chart (px).
 const LEGEND_WIDTH: u32 = 190;
+/// Values beyond this magnitude are drawn at it: nothing a robot measures gets near, and plotters'
+/// axis arithmetic overflows on ranges near `f64::MAX`.
+const LIMIT: f64 = 1e12;
 /// Legend row height (px).
 const ROW: i32 = 14;
 
@@ -39,9 +42,11 @@ pub fn to_svg(rec: &Recording) -> Result<String, String> {
     }
     let times = rec.frames.iter().map(|f| f.t).filter(|t| t.is_finite());
     let (t0, t1) = times.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), t| (lo.min(t), hi.max(t)));
-    // Both are finite unless no time is (then t0 = +inf > t1 = -inf).
-    if t1 <= t0 {
-        return Err("the recording's frames do not span a positive time".to_string());
+    // Both are finite unless no time is (then t0 = +inf > t1 = -inf). plotters' tick placement
+    // does not terminate on spans too small for f64 to tell the ends apart, so those are refused
+    // as well, like times far beyond any run.
+    if t1 <= t0 || t1 - t0 < 1e-9 * t0.abs().max(t1.abs()) || t0.abs().max(t1.abs()) > LIMIT {
+        return Err(format!("the recording's frames do not span a plottable time ({t0} s to {t1} s)"));
     }
 
     let joint_count = rec.frames.iter().map(|f| f.angles.len()).max().unwrap_or(0).max(rec.joints.len());
@@ -180,8 +185,15 @@ fn y_range(series: &[Series]) -> (f64, f64) {
     if lo > hi {
         return (-1.0, 1.0);
     }
-    let pad = if hi > lo { 0.06 * (hi - lo) } else { (0.1 * lo.abs()).max(0.1) };
-    (lo - pad, hi + pad)
+    let (lo, hi) = (lo.clamp(-LIMIT, LIMIT), hi.clamp(-LIMIT, LIMIT));
+    // A span that f64 can barely resolve counts as flat: plotters' ticks would not terminate.
+    if hi - lo > 1e-9 * lo.abs().max(hi.abs()) {
+        let pad = 0.06 * (hi - lo);
+        (lo - pad, hi + pad)
+    } else {
+        let pad = (0.1 * lo.abs()).max(0.1);
+        (lo - pad, lo + pad)
+    }
 }
 
 /// The runs of consecutive known points: a line is broken where a value is missing.
@@ -190,7 +202,7 @@ fn segments(points: &[(f64, Option<f64>)]) -> Vec<Vec<(f64, f64)>> {
     let mut cur = Vec::new();
     for &(t, v) in points {
         match v {
-            Some(v) if v.is_finite() && t.is_finite() => cur.push((t, v)),
+            Some(v) if v.is_finite() && t.is_finite() => cur.push((t, v.clamp(-LIMIT, LIMIT))),
             _ => {
                 if !cur.is_empty() {
                     out.push(std::mem::take(&mut cur));
@@ -206,4 +218,46 @@ fn segments(points: &[(f64, Option<f64>)]) -> Vec<Vec<(f64, f64)>> {
 
 fn err(e: impl std::fmt::Display) -> String {
     format!("cannot draw the plot: {e}")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::robot::record::Frame;
+
+    fn rec(times: &[f64], value: impl Fn(usize) -> f64) -> Recording {
+        let frames = times
+            .iter()
+            .enumerate()
+            .map(|(i, &t)| Frame {
+                t,
+                links: vec![],
+                angles: vec![value(i)],
+                targets: vec![],
+                sensors: vec![],
+                cop: Some([value(i), -value(i)]),
+                torso_rpy: [value(i); 3],
+            })
+            .collect();
+        Recording { joints: vec!["j".into()], frames, ..Recording::default() }
+    }
+
+    #[test]
+    fn extreme_values_give_a_plot_or_an_error_but_no_panic() {
+        let huge = |i: usize| if i.is_multiple_of(2) { f64::MAX } else { -f64::MAX };
+        for r in [
+            rec(&[0.0, 1.0, 2.0], huge),
+            rec(&[0.0, 1.0, 2.0], |_| f64::NAN),
+            rec(&[0.0, 1.0, 2.0], |i| if i == 1 { f64::INFINITY } else { 1.0 }),
+            rec(&[0.0, 1e-300, 2e-300], |i| i as f64),
+            rec(&[-1e300, 0.0, 1e300], |i| i as f64),
+            rec(&[f64::NAN, f64::NAN], |i| i as f64),
+            rec(&[1.0, 1.0, 1.0], |i| i as f64),
+        ] {
+            // Either answer is fine; what is tested is that there is one (no panic, no hang).
+            let _ = to_svg(&r);
+        }
+        assert!(to_svg(&rec(&[1.0, 1.0], |i| i as f64)).is_err());
+        assert!(to_svg(&rec(&[0.0, 1.0], |_| f64::NAN)).is_ok_and(|s| s.starts_with("<svg")));
+    }
 }
