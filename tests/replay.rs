@@ -259,6 +259,51 @@ fn replay_page_draws_in_a_browser_without_network() {
     assert!(dom.contains("synthetic stick"), "the title is shown");
 }
 
+/// Appended to a page: works every control once (views, speeds, play/pause, slider, orbit drag,
+/// wheel zoom, double click, keys), then reports the time readout when the page has redrawn.
+const EXERCISE: &str = r#"<script>
+(function () {
+  var c = document.getElementById("view");
+  function each(sel, f) { Array.prototype.forEach.call(document.querySelectorAll(sel), f); }
+  function pointer(type, x, y) {
+    c.dispatchEvent(new PointerEvent(type, { clientX: x, clientY: y, pointerId: 7, bubbles: true }));
+  }
+  function wheel(dy) { c.dispatchEvent(new WheelEvent("wheel", { deltaY: dy, bubbles: true, cancelable: true })); }
+  each("button[data-speed]", function (b) { b.click(); });
+  each("button[data-view]", function (b) {
+    b.click();
+    pointer("pointerdown", 300, 200); pointer("pointermove", 340, 230); pointer("pointerup", 340, 230);
+    wheel(-300); wheel(200);
+    c.dispatchEvent(new MouseEvent("dblclick", { bubbles: true }));
+  });
+  document.querySelector('button[data-view="persp"]').click();
+  pointer("pointerdown", 300, 200); pointer("pointermove", 200, 100); pointer("pointerup", 200, 100);
+  document.getElementById("play").click();
+  document.getElementById("play").click();
+  document.dispatchEvent(new KeyboardEvent("keydown", { key: "ArrowRight", bubbles: true }));
+  document.dispatchEvent(new KeyboardEvent("keydown", { key: " ", bubbles: true }));
+  document.dispatchEvent(new KeyboardEvent("keydown", { key: " ", bubbles: true }));
+  var s = document.getElementById("slider");
+  s.value = "90";
+  s.dispatchEvent(new Event("input", { bubbles: true }));
+  setTimeout(function () { document.body.dataset.exercised = document.getElementById("time").textContent; }, 1000);
+})();
+</script>"#;
+
+#[test]
+fn every_control_works_without_errors() {
+    let rec = synthetic(0, 2.0, 100.0);
+    let Some(browser) = chromium() else { return };
+    let dir = scratch("controls");
+    let page = dir.join("page.html");
+    let html = to_html(&rec, "controls").replace("</body>", &format!("{EXERCISE}</body>"));
+    std::fs::write(&page, html).expect("write page");
+    let dom = dump_dom(&browser, &page, &dir);
+    assert!(errors(&dom).is_empty(), "{}", errors(&dom));
+    // Frame 90 of the 120 kept is the first of slot 90 (1.5 s): t = 1.50 s, paused by the slider.
+    assert_eq!(body_attr(&dom, "data-exercised").as_deref(), Some("1.50 / 1.99 s"), "{}", page.display());
+}
+
 #[test]
 fn the_browser_really_has_no_network() {
     // The control experiment for the test above: a page that tries to load from an address that
