@@ -33,6 +33,9 @@ const TIME_DECIMALS: i32 = 4;
 /// second of run time are embedded. Any recording is accepted, including one without frames (the
 /// page then shows the terrain only); numbers that are not finite become gaps.
 ///
+/// The address can choose the view and moment: `page.html#view=side&t=1.5` (views `persp`,
+/// `side`, `front`, `top`), e.g. for a screenshot with `chromium --headless --screenshot`.
+///
 /// For tests, the page reports what it did: after the first picture `<body>` carries
 /// `data-drawn` (shapes drawn) and `data-frames` (frames embedded), and script errors are written
 /// into `<pre id="errors">`.
