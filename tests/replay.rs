@@ -451,3 +451,33 @@ fn svg_plot_of_an_empty_recording_is_an_error() {
     assert!(e.contains("frame"), "{e}");
     assert!(to_svg(&Recording::default()).is_err());
 }
+
+#[test]
+fn rnnc_run_writes_a_replay_of_hoap1_swaying_that_draws_in_a_browser() {
+    // The whole way: `rnnc run ... --robot hoap1 --replay` and `--plot`, then the page in Chromium.
+    let dir = scratch("hoap1_sway");
+    let (page, svg) = (dir.join("sway.html"), dir.join("sway.svg"));
+    let out = Command::new(env!("CARGO_BIN_EXE_rnnc"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args(["run", "circuits/hoap1/sway.rnn", "--robot", "hoap1", "--duration", "3", "--replay"])
+        .arg(&page)
+        .arg("--plot")
+        .arg(&svg)
+        .output()
+        .expect("run rnnc");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let html = std::fs::read_to_string(&page).expect("the replay page");
+    assert_no_remote_refs(&html);
+    assert!(html.contains("l_ankle_roll") || html.contains("l_foot"), "the page carries the robot's names");
+    let plot = std::fs::read_to_string(&svg).expect("the plot");
+    assert!(plot.starts_with("<svg") && plot.contains("l_hip_roll"), "the plot names the joints");
+    let Some(browser) = chromium() else { return };
+    let dom = dump_dom(&browser, &page, &dir);
+    let errs = errors(&dom);
+    assert!(errs.is_empty(), "the page reported errors:\n{errs}");
+    let drawn: usize = body_attr(&dom, "data-drawn").expect("the page drew").parse().expect("a number");
+    // 21 links, several shapes each, plus the pads, the ground and the CoP.
+    assert!(drawn > 30, "only {drawn} shapes drawn");
+    let frames: usize = body_attr(&dom, "data-frames").expect("frames").parse().expect("a number");
+    assert!((170..=190).contains(&frames), "{frames} frames for 3 s at most 60 per second");
+}

@@ -1,0 +1,191 @@
+//! `rnnc robot` and `rnnc run --robot` from the outside: ports, outputs, and every bad input
+//! turned into a diagnostic with the right exit code.
+
+mod common;
+
+use common::{remove_temp, rnnc, write_temp};
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+#[test]
+fn robot_ports_lists_every_joint_and_sensor_with_units_and_limits() {
+    let out = rnnc(&["robot", "hoap1", "--ports"]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let s = text(&out.stdout);
+    assert!(s.contains("robot `hoap1`: 21 links, 20 motors"), "{s}");
+    assert!(s.contains("6.000 kg"), "{s}");
+    for needle in [
+        "l_hip_yaw",
+        "r_elbow",
+        "l_knee_pos",
+        "chest_gyro_x",
+        "chest_acc_z",
+        "l_pad_fl",
+        "r_cop_y",
+        "cop_x",
+        "rad/s",
+        "m/s²",
+        "[-0.0175, 2.2689]",
+    ] {
+        assert!(s.contains(needle), "missing {needle} in\n{s}");
+    }
+    for robot in ["bioloid", "biped12"] {
+        let out = rnnc(&["robot", robot, "--ports"]);
+        assert!(out.status.success(), "{robot}: {}", text(&out.stderr));
+    }
+    let s = text(&rnnc(&["robot", "bioloid"]).stdout);
+    assert!(s.contains("18 motors") && s.contains("provenance"), "{s}");
+    let s = text(&rnnc(&["robot", "biped12"]).stdout);
+    assert!(s.contains("12 motors") && s.contains("1.744 kg"), "{s}");
+}
+
+#[test]
+fn an_unknown_robot_or_a_broken_urdf_is_a_diagnostic() {
+    let out = rnnc(&["robot", "asimo"]);
+    assert_eq!(out.status.code(), Some(1));
+    let e = text(&out.stderr);
+    assert!(e.contains("there is no robot `asimo`") && e.contains("hoap1, bioloid, biped12"), "{e}");
+    let bad = write_temp(
+        "bad_robot.urdf",
+        "<robot name=\"x\">\n  <link name=\"a\"><inertial><mass value=\"-1\"/></inertial></link>\n</robot>\n",
+    );
+    let out = rnnc(&["robot", bad.to_str().expect("utf-8 path")]);
+    assert_eq!(out.status.code(), Some(1));
+    let e = text(&out.stderr);
+    assert!(e.contains("bad_robot.urdf:2:"), "points into the file: {e}");
+    remove_temp(&bad);
+}
+
+#[test]
+fn a_robot_run_prints_the_metrics_and_writes_json_csv_and_pictures() {
+    let dir = std::env::temp_dir().join(format!("rnnc_robot_cli_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let (json, csv, html, svg) = (dir.join("m.json"), dir.join("t.csv"), dir.join("r.html"), dir.join("p.svg"));
+    let p = |x: &std::path::Path| x.to_str().expect("utf-8").to_string();
+    let args = [
+        "run",
+        "circuits/biped12/stand.rnn",
+        "--robot",
+        "biped12",
+        "--duration",
+        "1",
+        "--metrics",
+        &p(&json),
+        "--out",
+        &p(&csv),
+        "--replay",
+        &p(&html),
+        "--plot",
+        &p(&svg),
+    ];
+    let out = rnnc(&args);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let table = text(&out.stdout);
+    for row in
+        ["fell", "distance", "steps", "torso roll RMS", "CoP margin min", "cost of transport", "torque saturation"]
+    {
+        assert!(table.contains(row), "{row} missing from\n{table}");
+    }
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).expect("json")).expect("valid JSON");
+    for key in [
+        "fell",
+        "time_to_fall_s",
+        "distance_m",
+        "lateral_drift_m",
+        "steps",
+        "torso_roll_rms_deg",
+        "torso_pitch_rms_deg",
+        "torso_tilt_max_deg",
+        "cop_margin_min_m",
+        "energy_j",
+        "cost_of_transport",
+        "torque_saturation_s",
+    ] {
+        assert!(m.get(key).is_some(), "{key} missing from {m}");
+    }
+    assert_eq!(m["fell"], serde_json::Value::Bool(false));
+    let csv = std::fs::read_to_string(&csv).expect("csv");
+    let mut lines = csv.lines();
+    let header = lines.next().expect("a header");
+    assert!(header.starts_with("t,base_x,base_y,base_z,base_qw"), "{header}");
+    assert!(
+        header.contains(",l_knee,l_knee_target,") && header.contains(",l_pad_fl,") && header.ends_with("cop_world_y"),
+        "{header}"
+    );
+    let width = header.split(',').count();
+    let rows: Vec<&str> = lines.collect();
+    assert_eq!(rows.len(), 201, "200 Hz for 1 s, both ends");
+    assert!(rows.iter().all(|r| r.split(',').count() == width));
+    assert!(std::fs::read_to_string(&html).expect("html").contains("<canvas"));
+    assert!(std::fs::read_to_string(&svg).expect("svg").starts_with("<svg"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_circuit_with_ports_the_robot_lacks_points_at_them_and_lists_the_valid_names() {
+    let f = write_temp("wrong_ports.rnn", "circuit c {\n    input chest_pich;\n    output l_knees(0) = 0.5;\n}\n");
+    let out = rnnc(&["run", f.to_str().expect("utf-8"), "--robot", "hoap1", "--duration", "1"]);
+    assert_eq!(out.status.code(), Some(1));
+    let e = text(&out.stderr);
+    assert!(e.contains("hoap1 has no sensor `chest_pich`") && e.contains("wrong_ports.rnn:2:11"), "{e}");
+    assert!(e.contains("did you mean `chest_pitch`"), "{e}");
+    assert!(e.contains("hoap1 has no joint `l_knees`") && e.contains("wrong_ports.rnn:3:12"), "{e}");
+    assert!(e.contains("l_ankle_pitch, l_ankle_roll"), "the valid motor names: {e}");
+    remove_temp(&f);
+}
+
+#[test]
+fn bad_robot_options_are_usage_errors_or_diagnostics() {
+    let f = "circuits/biped12/stand.rnn";
+    // clap: a bad terrain, a robot option without --robot → exit 2.
+    for args in [
+        vec!["run", f, "--robot", "biped12", "--terrain", "hill"],
+        vec!["run", f, "--robot", "biped12", "--terrain", "stairs:0.02"],
+        vec!["run", f, "--terrain", "flat"],
+        vec!["run", f, "--metrics", "m.json"],
+        vec!["run", f, "--robot", "biped12", "--control-rate", "0"],
+        vec!["run", f, "--robot", "biped12", "--solver-iterations", "0"],
+    ] {
+        let out = rnnc(&args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {}", text(&out.stderr));
+    }
+    // Checked by rnnc → exit 1 with a help line.
+    for (args, needle) in [
+        (
+            vec!["run", f, "--robot", "biped12", "--physics-rate", "1000", "--control-rate", "300"],
+            "not a whole multiple",
+        ),
+        (vec!["run", f, "--robot", "biped12", "--dt", "0.01"], "longer than a control tick"),
+        (vec!["run", f, "--robot", "biped12", "--method", "rodas4"], "rodas4"),
+        (vec!["run", f, "--robot", "biped12", "--duration", "1e9"], "physics steps"),
+        (vec!["run", f, "--robot", "biped12", "--duration", "0.1", "--out", "/nonexistent/dir/t.csv"], "cannot write"),
+    ] {
+        let out = rnnc(&args);
+        assert_eq!(out.status.code(), Some(1), "{args:?}");
+        let e = text(&out.stderr);
+        assert!(e.contains(needle) && e.contains("help"), "{args:?}: {e}");
+    }
+}
+
+#[test]
+fn a_users_own_urdf_runs_like_a_built_in_robot() {
+    let text_of = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/robots/biped12.urdf")).expect("urdf");
+    let own = write_temp("my_biped.urdf", &text_of.replace("<robot name=\"biped12\"", "<robot name=\"mybot\""));
+    let out =
+        rnnc(&["run", "circuits/biped12/stand.rnn", "--robot", own.to_str().expect("utf-8"), "--duration", "0.5"]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert!(text(&out.stdout).contains("fell                   no"), "{}", text(&out.stdout));
+    remove_temp(&own);
+}
+
+#[test]
+fn terrains_are_built_and_the_robot_stands_on_a_gentle_slope() {
+    for terrain in ["flat", "stairs:0.02:0.12", "slope:3"] {
+        let out =
+            rnnc(&["run", "circuits/hoap1/stand.rnn", "--robot", "hoap1", "--duration", "1", "--terrain", terrain]);
+        assert!(out.status.success(), "{terrain}: {}", text(&out.stderr));
+    }
+}
