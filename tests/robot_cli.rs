@@ -189,3 +189,30 @@ fn terrains_are_built_and_the_robot_stands_on_a_gentle_slope() {
         assert!(out.status.success(), "{terrain}: {}", text(&out.stderr));
     }
 }
+
+#[test]
+fn a_run_that_stops_early_still_writes_what_it_recorded() {
+    let f = write_temp(
+        "boom_robot.rnn",
+        "circuit boom {\n    var x(0.01) = 1;\n    x := 3 * x;\n    output l_knee(0) = 0.5;\n    l_knee := 0.5 + 0 * x;\n}\n",
+    );
+    let csv = std::env::temp_dir().join(format!("rnnc_boom_{}.csv", std::process::id()));
+    let out = rnnc(&[
+        "run",
+        f.to_str().expect("utf-8"),
+        "--robot",
+        "biped12",
+        "--duration",
+        "5",
+        "--out",
+        csv.to_str().expect("utf-8"),
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    let e = text(&out.stderr);
+    assert!(e.contains("the run stopped early") && e.contains("`x`") && e.contains("has been written"), "{e}");
+    let rows = std::fs::read_to_string(&csv).expect("the partial trajectory").lines().count();
+    assert!(rows > 10 && rows < 1000, "{rows} rows");
+    assert!(text(&out.stdout).contains("fell"), "the metrics up to the stop are printed");
+    let _ = std::fs::remove_file(&csv);
+    remove_temp(&f);
+}

@@ -22,7 +22,7 @@ pub enum Command {
         files: Vec<PathBuf>,
     },
     /// Simulate a circuit and print its neurons as CSV.
-    Run(RunArgs),
+    Run(Box<RunArgs>),
     /// Explore circuits interactively (reads commands from stdin when it is not a terminal).
     Repl {
         /// A `.rnn` file to load first.

@@ -173,10 +173,10 @@ pub fn run_loop(
         if tick == n_ticks {
             break;
         }
-        if let (Some(tf), Some(after)) = (fall_time, opts.stop_after_fall) {
-            if t >= tf + after {
-                break;
-            }
+        if let (Some(tf), Some(after)) = (fall_time, opts.stop_after_fall)
+            && t >= tf + after
+        {
+            break;
         }
         // Act: physics to the next tick ...
         for _ in 0..per_tick {

@@ -458,10 +458,11 @@ impl World {
             }
             let v = math::norm(v3(b.linvel()));
             let w = math::norm(v3(b.angvel()));
-            if !(v <= MAX_LINEAR_SPEED) {
+            // NaN speeds fail both tests below, as they should.
+            if v.is_nan() || v > MAX_LINEAR_SPEED {
                 return Err(bad(&format!("moves at {v:.3e} m/s (over {MAX_LINEAR_SPEED} m/s)")));
             }
-            if !(w <= MAX_ANGULAR_SPEED) {
+            if w.is_nan() || w > MAX_ANGULAR_SPEED {
                 return Err(bad(&format!("spins at {w:.3e} rad/s (over {MAX_ANGULAR_SPEED} rad/s)")));
             }
         }
