@@ -9,6 +9,7 @@ pub mod cli;
 pub mod diag;
 pub mod exec;
 pub mod ir;
+pub mod np;
 pub mod repl;
 pub mod robot;
 pub mod sema;

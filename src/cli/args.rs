@@ -28,6 +28,14 @@ pub enum Command {
         /// A `.rnn` file to load first.
         file: Option<PathBuf>,
     },
+    /// Grow a CPG order by order with the NP search (a TOML spec; see docs/np.md).
+    Np {
+        /// The search spec.
+        spec: PathBuf,
+        /// Continue from the spec's checkpoint (same result as an uninterrupted run).
+        #[arg(long)]
+        resume: bool,
+    },
     /// Describe a simulated robot: its model, and with --ports every motor and sensor port.
     Robot {
         /// A built-in robot (hoap1, bioloid, biped12) or the path of a URDF file.

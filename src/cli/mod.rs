@@ -6,6 +6,7 @@ mod args;
 mod check;
 mod graph;
 mod inputs;
+mod np;
 mod output;
 mod robot;
 mod run;
@@ -107,6 +108,7 @@ pub fn run_command(cmd: &Command, report: &mut Report) -> bool {
     match cmd {
         Command::Check { files } => check::check(files, report),
         Command::Run(args) => run::run(args, report),
+        Command::Np { spec, resume } => np::np(spec, *resume, report),
         Command::Robot { robot, ports } => robot::describe(robot, *ports, report),
         Command::Graph { file, circuit } => graph::graph(file, circuit.as_deref(), report),
         Command::Repl { file } => crate::repl::run(file.as_deref(), report),

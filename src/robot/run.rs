@@ -59,6 +59,9 @@ pub struct Outcome {
     pub physics_steps: u64,
     /// Why the run stopped early, if it did.
     pub error: Option<LoopError>,
+    /// Every neuron's value at the last tick observed (declaration order): what user-written
+    /// advice neurons, such as an integrator of squared torso pitch, have accumulated.
+    pub final_values: Vec<f64>,
 }
 
 /// The torso: the link of the first IMU, else the root.
@@ -219,7 +222,7 @@ pub fn run_loop(
             break;
         }
     }
-    Outcome { recording, metrics: acc.finish(), physics_steps: steps, error }
+    Outcome { recording, metrics: acc.finish(), physics_steps: steps, error, final_values: values }
 }
 
 /// A link's drawn shapes, with its pads added so that the feet show where they touch.

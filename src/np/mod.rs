@@ -1,0 +1,470 @@
+//! The NP search driver (seed 003 §3–§6): grow a CPG order by order on a simulated robot.
+//!
+//! A motion is `y = d0*y0 + d1*y1 + ...`: each order's coefficients are params of the base
+//! circuit (0 until their order comes). Order by order, the driver determines only that order's
+//! params, lower orders fixed, minimising the sum of squared weighted advice over rollouts on the
+//! robot; then it writes the grown circuit with every coefficient so far written in.
+//!
+//! Files (prefix `out` from the spec): `<out>_<order>.rnn` after each order, `<out>.jsonl` with
+//! one line per rollout, `<out>.checkpoint.json` after every iteration (written atomically).
+//! `--resume` reads the checkpoint, cuts the log back to it and goes on; since a rollout is a pure
+//! function of its params and its trial number, the result is the one an uninterrupted run gives.
+
+pub mod advice;
+pub mod search;
+pub mod spec;
+
+use crate::diag::Diag;
+use crate::ir::{Bound, Circuit, Override};
+use crate::robot::rollout::{Evaluator, Rollout};
+use crate::robot::run::LoopOptions;
+use crate::robot::world::PhysicsOptions;
+use crate::solve::Method;
+use advice::Context;
+use rayon::prelude::*;
+use search::{Search, SearchState};
+use serde::{Deserialize, Serialize};
+use spec::Spec;
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// The summary of one finished order, for the final table.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct OrderResult {
+    /// Order name.
+    pub name: String,
+    /// The params searched and their final values.
+    pub params: Vec<(String, f64)>,
+    /// Rollouts used.
+    pub rollouts: usize,
+    /// Wall time (s) spent on it (summed over resumed runs).
+    pub wall_s: f64,
+    /// Final cost.
+    pub cost: f64,
+    /// Metrics of the final point: distance (m), fell, torso roll and pitch RMS (deg).
+    pub distance_m: f64,
+    /// Whether the final point falls.
+    pub fell: bool,
+    /// Torso RMS (roll and pitch combined, deg).
+    pub torso_rms_deg: f64,
+    /// Where the grown circuit was written.
+    pub file: String,
+}
+
+/// The checkpoint: everything needed to go on.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Checkpoint {
+    /// Index of the order in progress.
+    pub order: usize,
+    /// Values of every param decided so far (and the current order's current point).
+    pub values: BTreeMap<String, f64>,
+    /// The current order's search.
+    pub state: Option<SearchState>,
+    /// Rollouts done over all orders (numbers the trials; seeds their noise).
+    pub trials: u64,
+    /// Lines of the log that belong to this checkpoint.
+    pub log_lines: u64,
+    /// Wall time spent on the current order so far (s).
+    pub wall_s: f64,
+    /// Finished orders.
+    pub done: Vec<OrderResult>,
+}
+
+/// One rollout's result.
+struct Trial {
+    cost: f64,
+    advice: Vec<f64>,
+    distance: f64,
+    fell: bool,
+    torso_rms: f64,
+}
+
+/// Everything fixed during a search.
+pub struct Driver<'c> {
+    spec: Spec,
+    circuit: &'c Circuit,
+    rollout: Rollout<'c>,
+    physics: PhysicsOptions,
+    opts: LoopOptions,
+    ctx: Context,
+    /// Source text of the base file and where each top-level param's declaration sits in it.
+    base_text: String,
+    param_decls: BTreeMap<String, (usize, usize)>,
+    out_prefix: PathBuf,
+    pool: rayon::ThreadPool,
+}
+
+fn io_diag(path: &Path, e: impl std::fmt::Display) -> Diag {
+    Diag::error("rnnc::io", format!("cannot write `{}`: {e}", path.display()))
+        .help("check that the directory exists and is writable")
+}
+
+/// The whole `param NAME = VALUE;` statement around the param name at `start..end` of `text`:
+/// back over blanks to the `param` keyword, forward to the `;` (a constant expression holds none).
+fn declaration(text: &str, start: usize, end: usize) -> Option<(usize, usize)> {
+    let before = text.get(..start)?.trim_end();
+    let kw = before.strip_suffix("param")?;
+    let from = kw.len();
+    let to = end + text.get(end..)?.find(';')? + 1;
+    Some((from, to))
+}
+
+/// Writes a file atomically (temporary, sync, rename).
+pub fn write_atomic(path: &Path, text: &[u8]) -> Result<(), Diag> {
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
+    let tmp = path.with_file_name(format!(".{name}.tmp{}", std::process::id()));
+    let result = (|| -> std::io::Result<()> {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(text)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    result.map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        io_diag(path, e)
+    })
+}
+
+impl<'c> Driver<'c> {
+    /// Sets a search up. `base_text` is the base circuit file's text, `circuit` compiled from it; `model` the robot; `out_prefix` where outputs go.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        spec: Spec,
+        circuit: &'c Circuit,
+        model: crate::robot::model::RobotModel,
+        terrain: crate::robot::terrain::Terrain,
+        base_text: String,
+        out_prefix: PathBuf,
+    ) -> Result<Driver<'c>, Vec<Diag>> {
+        let mut diags = Vec::new();
+        for (o, order) in spec.orders.iter().enumerate() {
+            for (p, name) in order.params.iter().enumerate() {
+                if circuit.param(name).is_none() || name.contains('.') {
+                    let mut names: Vec<&str> =
+                        circuit.params.iter().map(|p| p.name.as_str()).filter(|n| !n.contains('.')).collect();
+                    names.sort_unstable();
+                    diags.push(
+                        Diag::error("rnnc::np_spec", format!("the circuit has no param `{name}` to search"))
+                            .label(spec.param_spans[o][p], "not a param of the base circuit")
+                            .help(format!("the circuit's own params are: {}", names.join(", "))),
+                    );
+                }
+            }
+            for (a, adv) in order.advice.iter().enumerate() {
+                if let advice::AdviceKind::Neuron { name } = &adv.kind
+                    && !circuit.neurons.iter().any(|n| &n.name == name)
+                {
+                    let mut d = Diag::error("rnnc::np_spec", format!("the circuit has no neuron `{name}` to read as advice"))
+                        .help("write the advice as a neuron of the circuit, e.g. `var cost(1) = 0; cost := cost + chest_pitch * chest_pitch;`");
+                    if let Some(Some(span)) = spec.neuron_spans[o].get(a) {
+                        d = d.label(*span, "no such neuron");
+                    }
+                    diags.push(d);
+                }
+            }
+        }
+        let rollout = Rollout::new(circuit, model).map_err(|d| {
+            let mut all = diags.clone();
+            all.extend(d);
+            all
+        })?;
+        if !diags.is_empty() {
+            return Err(diags);
+        }
+        let m = rollout.model();
+        let physics = PhysicsOptions {
+            solver_iterations: m.solver_iterations.unwrap_or(crate::robot::world::DEFAULT_SOLVER_ITERATIONS as usize),
+            terrain,
+            ..PhysicsOptions::default()
+        };
+        let sensor = |name: &str| rollout.ports().sensors.iter().position(|p| p.name == name);
+        let feet = m
+            .feet()
+            .iter()
+            .filter_map(|f| Some((m.pads.iter().find(|p| &p.foot == f)?.link, sensor(&format!("{f}_force"))?)))
+            .collect();
+        let ctx = Context { mass: m.mass(), feet };
+        let opts = LoopOptions {
+            duration: spec.duration,
+            control_dt: 1.0 / spec.control_rate,
+            circuit_dt: (1.0 / spec.control_rate).min(1e-3),
+            method: Method::Rk4,
+            noise: spec.noise,
+            seed: spec.seed,
+            // A fallen robot teaches nothing more: stop the rollout half a second after.
+            stop_after_fall: Some(0.5),
+            record: true,
+        };
+        let mut param_decls = BTreeMap::new();
+        for p in &circuit.params {
+            if !p.name.contains('.')
+                && let Some(range) = declaration(&base_text, p.span.start, p.span.end)
+            {
+                param_decls.insert(p.name.clone(), range);
+            }
+        }
+        let workers = if spec.workers == 0 { rayon::current_num_threads() } else { spec.workers };
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(workers).build().map_err(|e| {
+            vec![
+                Diag::error("rnnc::np", format!("cannot start {workers} worker threads: {e}"))
+                    .help("lower `workers` in the spec"),
+            ]
+        })?;
+        Ok(Driver { spec, circuit, rollout, physics, opts, ctx, base_text, param_decls, out_prefix, pool })
+    }
+
+    fn path(&self, suffix: &str) -> PathBuf {
+        let mut s = self.out_prefix.clone().into_os_string();
+        s.push(suffix);
+        PathBuf::from(s)
+    }
+
+    /// The checkpoint file.
+    pub fn checkpoint_path(&self) -> PathBuf {
+        self.path(".checkpoint.json")
+    }
+
+    /// The trial log.
+    pub fn log_path(&self) -> PathBuf {
+        self.path(".jsonl")
+    }
+
+    fn bound(&self, values: &BTreeMap<String, f64>) -> Option<Bound> {
+        let overrides: Vec<Override> =
+            values.iter().filter_map(|(n, v)| self.circuit.param(n).map(|p| Override::Param(p, *v))).collect();
+        self.circuit.bind(&overrides).ok()
+    }
+
+    /// Runs one rollout; a point the circuit cannot run at (e.g. a param making an eps negative)
+    /// costs as much as the worst fall.
+    fn trial(&self, values: &BTreeMap<String, f64>, order: usize, trial: u64) -> Trial {
+        let advice = &self.spec.orders[order].advice;
+        let worst =
+            Trial { cost: 1e12, advice: vec![f64::NAN; advice.len()], distance: 0.0, fell: true, torso_rms: 0.0 };
+        let Some(bound) = self.bound(values) else { return worst };
+        let opts = LoopOptions { seed: self.spec.seed.wrapping_add(trial), ..self.opts };
+        let Ok(out) = self
+            .rollout
+            .run(&bound, self.physics, &opts, Evaluator::Jit)
+            .or_else(|_| self.rollout.run(&bound, self.physics, &opts, Evaluator::Interp))
+        else {
+            return worst;
+        };
+        let vals: Vec<f64> =
+            advice.iter().map(|a| advice::value(a, &out, self.circuit, &self.ctx, self.spec.duration)).collect();
+        let mut cost: f64 = advice.iter().zip(&vals).map(|(a, v)| (a.weight * v).powi(2)).sum();
+        if out.error.is_some() || !cost.is_finite() {
+            cost = cost.max(1e12);
+        }
+        let m = &out.metrics;
+        Trial {
+            cost,
+            advice: vals,
+            distance: m.distance_m,
+            fell: m.fell,
+            torso_rms: (m.torso_roll_rms_deg.powi(2) + m.torso_pitch_rms_deg.powi(2)).sqrt(),
+        }
+    }
+
+    /// The grown circuit: the base file with every decided param's default written in.
+    pub fn grown_source(&self, values: &BTreeMap<String, f64>, header: &str) -> String {
+        let mut edits: Vec<(usize, usize, String)> = values
+            .iter()
+            .filter_map(|(n, v)| {
+                let &(a, b) = self.param_decls.get(n)?;
+                Some((a, b, format!("param {n} = {};", crate::ir::format_number(*v))))
+            })
+            .collect();
+        edits.sort_by_key(|e| std::cmp::Reverse(e.0));
+        let mut text = self.base_text.clone();
+        for (a, b, new) in edits {
+            text.replace_range(a..b, &new);
+        }
+        format!("{header}{text}")
+    }
+
+    /// Runs (or resumes) the whole search; `progress` shows bars on a terminal.
+    pub fn run(&self, resume: bool, progress: bool) -> Result<Vec<OrderResult>, Vec<Diag>> {
+        let ckpt_path = self.checkpoint_path();
+        let log_path = self.log_path();
+        let mut ck = if resume && ckpt_path.exists() {
+            let text = std::fs::read_to_string(&ckpt_path).map_err(|e| vec![io_diag(&ckpt_path, e)])?;
+            let ck: Checkpoint = serde_json::from_str(&text).map_err(|e| {
+                vec![
+                    Diag::error("rnnc::np", format!("the checkpoint `{}` is damaged: {e}", ckpt_path.display()))
+                        .help("delete it (and the log) to start the search afresh"),
+                ]
+            })?;
+            // The log may hold trials after the checkpoint: they will be run again.
+            let log = std::fs::read_to_string(&log_path).unwrap_or_default();
+            let kept: String = log.lines().take(ck.log_lines as usize).map(|l| format!("{l}\n")).collect();
+            write_atomic(&log_path, kept.as_bytes()).map_err(|d| vec![d])?;
+            ck
+        } else {
+            write_atomic(&log_path, b"").map_err(|d| vec![d])?;
+            let values = self.circuit.params.iter().filter(|p| !p.name.contains('.')).filter_map(|p| {
+                let b = self.circuit.bind(&[]).ok()?;
+                Some((p.name.clone(), b.params[self.circuit.param(&p.name)?]))
+            });
+            Checkpoint {
+                order: 0,
+                values: values.collect(),
+                state: None,
+                trials: 0,
+                log_lines: 0,
+                wall_s: 0.0,
+                done: Vec::new(),
+            }
+        };
+        let mut log =
+            std::fs::OpenOptions::new().append(true).open(&log_path).map_err(|e| vec![io_diag(&log_path, e)])?;
+        while ck.order < self.spec.orders.len() {
+            let o = ck.order;
+            let order = &self.spec.orders[o];
+            let started = std::time::Instant::now();
+            let wall_before = ck.wall_s;
+            let search = Search {
+                method: self.spec.method,
+                direction: order.params.iter().map(|p| order.direction.get(p).copied().unwrap_or(0)).collect(),
+                delta0: order.params.iter().map(|p| order.delta[p]).collect(),
+                min_delta_ratio: order.min_delta_ratio,
+                budget: order.budget,
+            };
+            let mut state = match ck.state.take() {
+                Some(s) => s,
+                None => {
+                    let x = order
+                        .params
+                        .iter()
+                        .map(|p| order.initial.get(p).or(ck.values.get(p)).copied().unwrap_or(0.0))
+                        .collect();
+                    search.start(x, order.params.iter().map(|p| order.step[p]).collect())
+                }
+            };
+            let bar = progress.then(|| {
+                let b = indicatif::ProgressBar::new(order.budget as u64);
+                b.set_style(
+                    indicatif::ProgressStyle::with_template(
+                        "{prefix} [{bar:30}] {pos}/{len} rollouts, {msg}, {eta} left",
+                    )
+                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+                );
+                b.set_prefix(format!("order {}", order.name));
+                b.set_position(state.trials as u64);
+                b
+            });
+            while !state.done {
+                let mut eval = |points: &[Vec<f64>]| -> Vec<f64> {
+                    let first = ck.trials;
+                    let trials: Vec<(BTreeMap<String, f64>, Trial)> = self.pool.install(|| {
+                        points
+                            .par_iter()
+                            .enumerate()
+                            .map(|(k, p)| {
+                                let mut values = ck.values.clone();
+                                for (name, v) in order.params.iter().zip(p) {
+                                    values.insert(name.clone(), *v);
+                                }
+                                let t = self.trial(&values, o, first + k as u64);
+                                (values, t)
+                            })
+                            .collect()
+                    });
+                    let mut costs = Vec::with_capacity(trials.len());
+                    for (k, (values, t)) in trials.into_iter().enumerate() {
+                        let line = serde_json::json!({
+                            "trial": first + k as u64,
+                            "order": order.name,
+                            "params": order.params.iter().map(|p| (p.clone(), values[p])).collect::<BTreeMap<_, _>>(),
+                            "advice": order.advice.iter().zip(&t.advice).map(|(a, v)| (a.label(), if v.is_finite() { serde_json::json!(v) } else { serde_json::Value::Null })).collect::<serde_json::Map<_, _>>(),
+                            "cost": t.cost,
+                            "distance_m": t.distance,
+                            "fell": t.fell,
+                            "torso_rms_deg": t.torso_rms,
+                        });
+                        let _ = writeln!(log, "{line}");
+                        costs.push(t.cost);
+                    }
+                    ck.trials += costs.len() as u64;
+                    ck.log_lines += costs.len() as u64;
+                    costs
+                };
+                search.step(&mut state, &mut eval);
+                let _ = log.flush();
+                let _ = log.sync_data();
+                for (name, v) in order.params.iter().zip(&state.x) {
+                    ck.values.insert(name.clone(), *v);
+                }
+                ck.wall_s = wall_before + started.elapsed().as_secs_f64();
+                ck.state = Some(state.clone());
+                self.save(&ck).map_err(|d| vec![d])?;
+                if let Some(b) = &bar {
+                    b.set_position(state.trials as u64);
+                    b.set_message(format!("best cost {:.4}", state.cost.unwrap_or(f64::NAN)));
+                }
+            }
+            if let Some(b) = &bar {
+                b.finish_and_clear();
+            }
+            // The final point, measured once more for the table (a pure function: same numbers).
+            let final_trial = self.trial(&ck.values, o, u64::MAX);
+            let file = self.path(&format!("_{}.rnn", order.name));
+            let header = format!(
+                "// Grown by `rnnc np` from {} — order `{}`: {} searched over {} rollouts, cost {}.\n",
+                self.spec.base,
+                order.name,
+                order.params.join(", "),
+                state.trials,
+                crate::ir::format_number(state.cost.unwrap_or(f64::NAN))
+            );
+            write_atomic(&file, self.grown_source(&ck.values, &header).as_bytes()).map_err(|d| vec![d])?;
+            ck.done.push(OrderResult {
+                name: order.name.clone(),
+                params: order.params.iter().map(|p| (p.clone(), ck.values[p])).collect(),
+                rollouts: state.trials,
+                wall_s: ck.wall_s,
+                cost: state.cost.unwrap_or(f64::NAN),
+                distance_m: final_trial.distance,
+                fell: final_trial.fell,
+                torso_rms_deg: final_trial.torso_rms,
+                file: file.display().to_string(),
+            });
+            ck.order += 1;
+            ck.state = None;
+            ck.wall_s = 0.0;
+            self.save(&ck).map_err(|d| vec![d])?;
+        }
+        Ok(ck.done)
+    }
+
+    fn save(&self, ck: &Checkpoint) -> Result<(), Diag> {
+        let path = self.checkpoint_path();
+        let text = serde_json::to_string_pretty(ck).map_err(|e| io_diag(&path, e))?;
+        write_atomic(&path, text.as_bytes())
+    }
+}
+
+/// The final table, one row per order.
+pub fn table(results: &[OrderResult]) -> String {
+    let mut s = format!(
+        "{:<10} {:>8} {:>9} {:>10} {:>10} {:>6} {:>10}  {}\n",
+        "order", "rollouts", "wall s", "cost", "distance", "fell", "torso RMS", "coefficients"
+    );
+    for r in results {
+        let coeffs: Vec<String> =
+            r.params.iter().map(|(n, v)| format!("{n}={}", crate::ir::format_number(*v))).collect();
+        s.push_str(&format!(
+            "{:<10} {:>8} {:>9.1} {:>10.4} {:>8.3} m {:>6} {:>6.2} deg  {}\n",
+            r.name,
+            r.rollouts,
+            r.wall_s,
+            r.cost,
+            r.distance_m,
+            if r.fell { "yes" } else { "no" },
+            r.torso_rms_deg,
+            coeffs.join(" ")
+        ));
+    }
+    s
+}

@@ -1,0 +1,310 @@
+//! The searches of one order, written as resumable state machines: each [`Search::step`] asks
+//! for a batch of points, gets their costs, and updates a state that serialises completely, so
+//! a checkpoint after any step resumes to exactly the same result.
+
+use serde::{Deserialize, Serialize};
+
+/// Where a search stands (serialised into the checkpoint).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SearchState {
+    /// The current point (the searched params, in the order's order).
+    pub x: Vec<f64>,
+    /// Its cost (`None` before the first evaluation).
+    pub cost: Option<f64>,
+    /// Current perturbation per param.
+    pub delta: Vec<f64>,
+    /// Current step per param.
+    pub step: Vec<f64>,
+    /// Rollouts used so far at this order.
+    pub trials: usize,
+    /// Iterations done.
+    pub iterations: usize,
+    /// Nelder–Mead's simplex (points and costs), once built.
+    pub simplex: Vec<(Vec<f64>, f64)>,
+    /// Whether the order is finished.
+    pub done: bool,
+}
+
+/// The search method of an order, with its fixed settings.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Search {
+    /// NP or Nelder–Mead.
+    pub method: super::spec::SearchMethod,
+    /// Perturbation sign per param (+1, -1 or 0 for both).
+    pub direction: Vec<i8>,
+    /// Initial deltas (for the stopping rule).
+    pub delta0: Vec<f64>,
+    /// Stop when every delta is below this fraction of its initial value.
+    pub min_delta_ratio: f64,
+    /// Rollouts allowed.
+    pub budget: usize,
+}
+
+impl Search {
+    /// The starting state at `x`.
+    pub fn start(&self, x: Vec<f64>, step: Vec<f64>) -> SearchState {
+        SearchState {
+            x,
+            cost: None,
+            delta: self.delta0.clone(),
+            step,
+            trials: 0,
+            iterations: 0,
+            simplex: Vec::new(),
+            done: false,
+        }
+    }
+
+    /// One iteration: `eval` costs a batch of points (in parallel, results in the same order).
+    /// Returns whether the current point improved.
+    pub fn step(&self, s: &mut SearchState, eval: &mut dyn FnMut(&[Vec<f64>]) -> Vec<f64>) -> bool {
+        if s.done {
+            return false;
+        }
+        let left = self.budget.saturating_sub(s.trials);
+        if left == 0 {
+            s.done = true;
+            return false;
+        }
+        let Some(cost) = s.cost else {
+            let c = eval(std::slice::from_ref(&s.x));
+            s.trials += 1;
+            s.cost = c.first().copied();
+            return false;
+        };
+        let improved = match self.method {
+            super::spec::SearchMethod::Np => self.np_step(s, cost, left, eval),
+            super::spec::SearchMethod::NelderMead => self.nm_step(s, left, eval),
+        };
+        s.iterations += 1;
+        if s.trials >= self.budget || s.delta.iter().zip(&self.delta0).all(|(d, d0)| *d < self.min_delta_ratio * d0) {
+            s.done = true;
+        }
+        improved
+    }
+
+    /// Numerical perturbation: probe every coefficient by ±delta, estimate the slope, move down
+    /// it by `step`, keep the best point seen; halve delta and step when nothing improved.
+    fn np_step(
+        &self,
+        s: &mut SearchState,
+        cost: f64,
+        left: usize,
+        eval: &mut dyn FnMut(&[Vec<f64>]) -> Vec<f64>,
+    ) -> bool {
+        let n = s.x.len();
+        let mut points = Vec::new();
+        let mut which = Vec::new(); // (param, sign)
+        for i in 0..n {
+            for sign in [1.0, -1.0] {
+                let d = self.direction.get(i).copied().unwrap_or(0);
+                if d != 0 && (d as f64) != sign {
+                    continue;
+                }
+                let mut p = s.x.clone();
+                p[i] += sign * s.delta[i];
+                points.push(p);
+                which.push((i, sign));
+            }
+        }
+        // The move needs one more rollout; a budget too small for the probes ends the order.
+        if points.len() + 1 > left {
+            s.done = true;
+            return false;
+        }
+        let costs = eval(&points);
+        s.trials += points.len();
+        // Cost change per delta, so that params of different scales compare.
+        let slope: Vec<f64> = (0..n)
+            .map(|i| {
+                let plus = which.iter().position(|&(j, sg)| j == i && sg > 0.0).map(|k| costs[k]);
+                let minus = which.iter().position(|&(j, sg)| j == i && sg < 0.0).map(|k| costs[k]);
+                match (plus, minus) {
+                    (Some(p), Some(m)) => (p - m) / 2.0,
+                    (Some(p), None) => p - cost,
+                    (None, Some(m)) => cost - m,
+                    (None, None) => 0.0,
+                }
+            })
+            .collect();
+        let biggest = slope.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        let mut best = (cost, None::<Vec<f64>>);
+        for (p, c) in points.iter().zip(&costs) {
+            if *c < best.0 {
+                best = (*c, Some(p.clone()));
+            }
+        }
+        if biggest > 0.0 && biggest.is_finite() {
+            let moved: Vec<f64> = (0..n).map(|i| s.x[i] - s.step[i] * slope[i] / biggest).collect();
+            let c = eval(std::slice::from_ref(&moved));
+            s.trials += 1;
+            if let Some(&c) = c.first()
+                && c < best.0
+            {
+                best = (c, Some(moved));
+            }
+        }
+        match best {
+            (c, Some(p)) => {
+                s.x = p;
+                s.cost = Some(c);
+                true
+            }
+            (_, None) => {
+                for d in &mut s.delta {
+                    *d *= 0.5;
+                }
+                for st in &mut s.step {
+                    *st *= 0.5;
+                }
+                false
+            }
+        }
+    }
+
+    /// Nelder–Mead on the same budget: reflection, expansion, contraction, shrink.
+    fn nm_step(&self, s: &mut SearchState, left: usize, eval: &mut dyn FnMut(&[Vec<f64>]) -> Vec<f64>) -> bool {
+        let n = s.x.len();
+        let before = s.cost.unwrap_or(f64::INFINITY);
+        if s.simplex.is_empty() {
+            let points: Vec<Vec<f64>> = (0..n)
+                .map(|i| {
+                    let mut p = s.x.clone();
+                    p[i] += s.step[i];
+                    p
+                })
+                .collect();
+            if points.len() > left {
+                s.done = true;
+                return false;
+            }
+            let costs = eval(&points);
+            s.trials += n;
+            s.simplex.push((s.x.clone(), before));
+            s.simplex.extend(points.into_iter().zip(costs));
+        } else {
+            s.simplex.sort_by(|a, b| a.1.total_cmp(&b.1));
+            let worst = s.simplex[n].clone();
+            let centroid: Vec<f64> =
+                (0..n).map(|i| s.simplex[..n].iter().map(|p| p.0[i]).sum::<f64>() / n as f64).collect();
+            let along = |t: f64| -> Vec<f64> { (0..n).map(|i| centroid[i] + t * (worst.0[i] - centroid[i])).collect() };
+            let r = along(-1.0);
+            let cr = eval(std::slice::from_ref(&r))[0];
+            s.trials += 1;
+            let (best_c, second_c) = (s.simplex[0].1, s.simplex[n - 1].1);
+            if cr < best_c && s.trials < self.budget {
+                let e = along(-2.0);
+                let ce = eval(std::slice::from_ref(&e))[0];
+                s.trials += 1;
+                s.simplex[n] = if ce < cr { (e, ce) } else { (r, cr) };
+            } else if cr < second_c {
+                s.simplex[n] = (r, cr);
+            } else if s.trials < self.budget {
+                let c = if cr < worst.1 { along(-0.5) } else { along(0.5) };
+                let cc = eval(std::slice::from_ref(&c))[0];
+                s.trials += 1;
+                if cc < worst.1.min(cr) {
+                    s.simplex[n] = (c, cc);
+                } else if s.trials + n <= self.budget {
+                    // Shrink towards the best point.
+                    let best = s.simplex[0].0.clone();
+                    let points: Vec<Vec<f64>> = s.simplex[1..]
+                        .iter()
+                        .map(|(p, _)| (0..n).map(|i| best[i] + 0.5 * (p[i] - best[i])).collect())
+                        .collect();
+                    let costs = eval(&points);
+                    s.trials += n;
+                    for (k, (p, c)) in points.into_iter().zip(costs).enumerate() {
+                        s.simplex[k + 1] = (p, c);
+                    }
+                    for d in &mut s.delta {
+                        *d *= 0.5;
+                    }
+                }
+            }
+        }
+        s.simplex.sort_by(|a, b| a.1.total_cmp(&b.1));
+        let (p, c) = s.simplex[0].clone();
+        if c < before {
+            s.x = p;
+            s.cost = Some(c);
+            true
+        } else {
+            false
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::np::spec::SearchMethod;
+
+    fn bowl(p: &[f64]) -> f64 {
+        (p[0] - 1.0).powi(2) + 4.0 * (p[1] + 0.5).powi(2)
+    }
+
+    fn run(method: SearchMethod, budget: usize) -> SearchState {
+        let search = Search { method, direction: vec![0, 0], delta0: vec![0.1, 0.1], min_delta_ratio: 1e-4, budget };
+        let mut s = search.start(vec![0.0, 0.0], vec![0.3, 0.3]);
+        let mut eval = |ps: &[Vec<f64>]| ps.iter().map(|p| bowl(p)).collect::<Vec<_>>();
+        while !s.done {
+            search.step(&mut s, &mut eval);
+        }
+        s
+    }
+
+    #[test]
+    fn np_and_nelder_mead_find_the_bottom_of_a_bowl_within_budget() {
+        for method in [SearchMethod::Np, SearchMethod::NelderMead] {
+            let s = run(method, 400);
+            assert!(s.trials <= 400, "{method:?} used {}", s.trials);
+            let c = s.cost.expect("evaluated");
+            assert!(c < 1e-3, "{method:?}: cost {c} at {:?}", s.x);
+            assert!((c - bowl(&s.x)).abs() < 1e-12, "the cost is the point's");
+        }
+    }
+
+    #[test]
+    fn a_search_resumed_from_any_serialised_state_ends_where_an_uninterrupted_one_does() {
+        for method in [SearchMethod::Np, SearchMethod::NelderMead] {
+            let whole = run(method, 200);
+            let search =
+                Search { method, direction: vec![0, 0], delta0: vec![0.1, 0.1], min_delta_ratio: 1e-4, budget: 200 };
+            let mut eval = |ps: &[Vec<f64>]| ps.iter().map(|p| bowl(p)).collect::<Vec<_>>();
+            let mut s = search.start(vec![0.0, 0.0], vec![0.3, 0.3]);
+            let mut k = 0;
+            while !s.done {
+                search.step(&mut s, &mut eval);
+                k += 1;
+                if k % 3 == 0 {
+                    let text = serde_json::to_string(&s).expect("serialises");
+                    s = serde_json::from_str(&text).expect("reads back");
+                }
+            }
+            assert_eq!(s, whole, "{method:?}");
+        }
+    }
+
+    #[test]
+    fn one_sided_np_probes_only_the_given_direction() {
+        let search = Search {
+            method: SearchMethod::Np,
+            direction: vec![1, -1],
+            delta0: vec![0.1, 0.1],
+            min_delta_ratio: 1e-3,
+            budget: 50,
+        };
+        let mut s = search.start(vec![0.0, 0.0], vec![0.2, 0.2]);
+        let mut seen = Vec::new();
+        let mut eval = |ps: &[Vec<f64>]| {
+            seen.extend(ps.iter().cloned());
+            ps.iter().map(|p| bowl(p)).collect::<Vec<_>>()
+        };
+        search.step(&mut s, &mut eval);
+        search.step(&mut s, &mut eval);
+        assert_eq!(seen[1], vec![0.1, 0.0]);
+        assert_eq!(seen[2], vec![0.0, -0.1]);
+        assert_eq!(s.trials, 4, "base, two probes, one move");
+    }
+}

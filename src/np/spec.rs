@@ -1,0 +1,478 @@
+//! The search spec: a TOML file naming the base circuit, the robot, and per order the
+//! coefficients to determine, the perturbation, the budget and the advice. docs/np.md documents
+//! every key. Errors point into the spec file like the language's diagnostics.
+
+use super::advice::{Advice, AdviceKind};
+use crate::diag::Diag;
+use crate::source::{FileId, SourceMap, Span};
+use serde::Deserialize;
+use std::collections::BTreeMap;
+use std::ops::Range;
+use toml::Spanned;
+
+/// Search methods.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SearchMethod {
+    /// Numerical perturbation (seed 003 and its patent): ±delta per coefficient, a step down the
+    /// estimated slope, delta and step halved when no step helps.
+    Np,
+    /// Nelder–Mead simplex: derivative-free, one rollout per move.
+    NelderMead,
+}
+
+/// One order of the search.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Order {
+    /// Name, used in output file names (`<out>_<name>.rnn`).
+    pub name: String,
+    /// The params (coefficients) searched at this order.
+    pub params: Vec<String>,
+    /// Starting values of those params (default: the circuit's).
+    pub initial: BTreeMap<String, f64>,
+    /// Initial perturbation per param.
+    pub delta: BTreeMap<String, f64>,
+    /// Initial step per param (how far one move goes along the normalised slope).
+    pub step: BTreeMap<String, f64>,
+    /// Perturbation sign per param: +1 or -1 tries that side first and alone (a one-sided
+    /// difference, half the rollouts); 0 perturbs both ways.
+    pub direction: BTreeMap<String, i8>,
+    /// Rollouts allowed at this order.
+    pub budget: usize,
+    /// Stop when every delta has shrunk below this fraction of its initial value.
+    pub min_delta_ratio: f64,
+    /// The advice, weighted.
+    pub advice: Vec<Advice>,
+}
+
+/// A whole spec.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Spec {
+    /// The base circuit file, as given (relative to the spec's directory).
+    pub base: String,
+    /// The circuit to run (default: the file's last).
+    pub circuit: Option<String>,
+    /// Robot name or URDF path.
+    pub robot: String,
+    /// Terrain text (`flat`, `stairs:..`, `slope:..`).
+    pub terrain: String,
+    /// Rollout length (s).
+    pub duration: f64,
+    /// Control rate (Hz).
+    pub control_rate: f64,
+    /// Sensor noise scale.
+    pub noise: f64,
+    /// Seed of the rollouts' noise.
+    pub seed: u64,
+    /// Parallel rollouts (0: one per core).
+    pub workers: usize,
+    /// Output prefix (relative to the spec's directory).
+    pub out: String,
+    /// Search method.
+    pub method: SearchMethod,
+    /// The orders, in search order.
+    pub orders: Vec<Order>,
+    /// Span of each order's `params` array, for later checks against the circuit.
+    pub param_spans: Vec<Vec<Span>>,
+    /// Span of each `neuron` advice's name, parallel to the orders' advice.
+    pub neuron_spans: Vec<Vec<Option<Span>>>,
+    /// Span of `base`, `robot`, `terrain`.
+    pub spans: BTreeMap<&'static str, Span>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawSpec {
+    base: Spanned<String>,
+    circuit: Option<String>,
+    robot: Spanned<String>,
+    #[serde(default = "flat")]
+    terrain: Spanned<String>,
+    duration: Spanned<f64>,
+    #[serde(default = "two_hundred")]
+    control_rate: Spanned<f64>,
+    #[serde(default = "zero_f")]
+    noise: Spanned<f64>,
+    #[serde(default)]
+    seed: u64,
+    #[serde(default = "zero_i")]
+    workers: Spanned<i64>,
+    out: Spanned<String>,
+    #[serde(default = "np")]
+    method: Spanned<String>,
+    order: Vec<RawOrder>,
+}
+
+fn zero_f() -> Spanned<f64> {
+    Spanned::new(0..0, 0.0)
+}
+fn zero_i() -> Spanned<i64> {
+    Spanned::new(0..0, 0)
+}
+fn flat() -> Spanned<String> {
+    Spanned::new(0..0, "flat".to_string())
+}
+fn two_hundred() -> Spanned<f64> {
+    Spanned::new(0..0, 200.0)
+}
+fn np() -> Spanned<String> {
+    Spanned::new(0..0, "np".to_string())
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawOrder {
+    name: Spanned<String>,
+    params: Spanned<Vec<Spanned<String>>>,
+    #[serde(default)]
+    initial: BTreeMap<String, Spanned<f64>>,
+    delta: Spanned<NumberOrTable>,
+    step: Spanned<NumberOrTable>,
+    #[serde(default)]
+    direction: BTreeMap<String, Spanned<i64>>,
+    budget: Spanned<i64>,
+    #[serde(default = "min_delta_ratio")]
+    min_delta_ratio: Spanned<f64>,
+    advice: Spanned<Vec<RawAdvice>>,
+}
+
+fn min_delta_ratio() -> Spanned<f64> {
+    Spanned::new(0..0, 1.0 / 64.0)
+}
+
+#[derive(Deserialize, Clone)]
+#[serde(untagged)]
+enum NumberOrTable {
+    Number(f64),
+    Table(BTreeMap<String, f64>),
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawAdvice {
+    kind: Spanned<String>,
+    #[serde(default = "one")]
+    weight: Spanned<f64>,
+    /// For `neuron`: the neuron whose final value is the advice.
+    name: Option<Spanned<String>>,
+    /// For `progress`: the target speed (m/s).
+    target_speed: Option<Spanned<f64>>,
+    /// For `cop_margin`: the margin wanted (m).
+    margin: Option<Spanned<f64>>,
+    /// For `step_period`: the period wanted (s).
+    period: Option<Spanned<f64>>,
+}
+
+fn one() -> Spanned<f64> {
+    Spanned::new(0..0, 1.0)
+}
+
+struct Checker {
+    file: FileId,
+    diags: Vec<Diag>,
+}
+
+impl Checker {
+    fn span(&self, r: Range<usize>) -> Span {
+        Span::new(self.file, r.start, r.end)
+    }
+
+    fn err(&mut self, r: Range<usize>, msg: impl Into<String>, label: &str, help: impl Into<String>) {
+        let d = Diag::error("rnnc::np_spec", msg).label(self.span(r), label).help(help);
+        self.diags.push(d);
+    }
+
+    fn positive(&mut self, v: &Spanned<f64>, what: &str) -> f64 {
+        let x = *v.get_ref();
+        if !(x.is_finite() && x > 0.0) {
+            self.err(
+                v.span(),
+                format!("{what} must be a positive number, not {x}"),
+                "here",
+                format!("give {what} a value above 0"),
+            );
+        }
+        x
+    }
+}
+
+/// Parses and checks a spec (the circuit-dependent checks come later, see [`super::check_against`]).
+pub fn parse(map: &SourceMap, file: FileId) -> Result<Spec, Vec<Diag>> {
+    let text = &map.get(file).text;
+    let raw: RawSpec = match toml::from_str(text) {
+        Ok(r) => r,
+        Err(e) => {
+            let r = e.span().unwrap_or(0..0);
+            let msg = e.message().to_string();
+            let d = Diag::error("rnnc::np_spec", format!("the search spec is not valid: {msg}"))
+                .label(Span::new(file, r.start, r.end.max(r.start)), "here")
+                .help("see docs/np.md for the keys of a search spec");
+            return Err(vec![d]);
+        }
+    };
+    let mut c = Checker { file, diags: Vec::new() };
+    let duration = c.positive(&raw.duration, "duration");
+    let control_rate = c.positive(&raw.control_rate, "control_rate");
+    let noise = *raw.noise.get_ref();
+    if !(noise.is_finite() && noise >= 0.0) {
+        c.err(raw.noise.span(), format!("noise must be 0 or more, not {noise}"), "here", "0 means exact readings");
+    }
+    let workers = *raw.workers.get_ref();
+    if workers < 0 {
+        c.err(
+            raw.workers.span(),
+            format!("workers must be 0 (one per core) or more, not {workers}"),
+            "here",
+            "use 0 or a positive count",
+        );
+    }
+    let method = match raw.method.get_ref().as_str() {
+        "np" => SearchMethod::Np,
+        "nelder-mead" => SearchMethod::NelderMead,
+        other => {
+            c.err(raw.method.span(), format!("unknown search method `{other}`"), "here", "use `np` or `nelder-mead`");
+            SearchMethod::Np
+        }
+    };
+    if raw.order.is_empty() {
+        c.err(
+            0..0,
+            "the spec has no [[order]]",
+            "here",
+            "add at least one [[order]] table with params, delta, step, budget and advice",
+        );
+    }
+    let mut orders = Vec::new();
+    let mut param_spans = Vec::new();
+    let mut neuron_spans = Vec::new();
+    let mut seen_names: BTreeMap<String, Range<usize>> = BTreeMap::new();
+    for o in &raw.order {
+        let name = o.name.get_ref().clone();
+        if name.is_empty() || !name.chars().all(|ch| ch.is_ascii_alphanumeric() || ch == '_' || ch == '-') {
+            c.err(
+                o.name.span(),
+                format!("order name `{name}` is not usable in a file name"),
+                "here",
+                "use letters, digits, `_` and `-`",
+            );
+        }
+        if let Some(first) = seen_names.insert(name.clone(), o.name.span()) {
+            let d = Diag::error("rnnc::np_spec", format!("two orders are called `{name}`"))
+                .label(c.span(o.name.span()), "again here")
+                .label(c.span(first), "first here")
+                .help("give every order its own name");
+            c.diags.push(d);
+        }
+        let params: Vec<String> = o.params.get_ref().iter().map(|p| p.get_ref().clone()).collect();
+        if params.is_empty() {
+            c.err(
+                o.params.span(),
+                "an order must search at least one param",
+                "empty",
+                "list the coefficients of this order, e.g. params = [\"d2\"]",
+            );
+        }
+        let spans: Vec<Span> = o.params.get_ref().iter().map(|p| c.span(p.span())).collect();
+        let table = |c: &mut Checker, v: &Spanned<NumberOrTable>, what: &str| -> BTreeMap<String, f64> {
+            let mut out = BTreeMap::new();
+            match v.get_ref().clone() {
+                NumberOrTable::Number(x) => {
+                    for p in &params {
+                        out.insert(p.clone(), x);
+                    }
+                }
+                NumberOrTable::Table(t) => {
+                    for (k, x) in t {
+                        if !params.contains(&k) {
+                            c.err(
+                                v.span(),
+                                format!("{what} names `{k}`, which this order does not search"),
+                                "here",
+                                format!("the order searches: {}", params.join(", ")),
+                            );
+                        }
+                        out.insert(k, x);
+                    }
+                    for p in &params {
+                        if !out.contains_key(p) {
+                            c.err(
+                                v.span(),
+                                format!("{what} gives no value for `{p}`"),
+                                "here",
+                                format!("add {p} = ... or give one number for every param"),
+                            );
+                        }
+                    }
+                }
+            }
+            for (k, x) in &out {
+                if !(x.is_finite() && *x > 0.0) {
+                    c.err(
+                        v.span(),
+                        format!("{what} of `{k}` must be positive, not {x}"),
+                        "here",
+                        format!("{what} is a size: give a value above 0"),
+                    );
+                }
+            }
+            out
+        };
+        let delta = table(&mut c, &o.delta, "delta");
+        let step = table(&mut c, &o.step, "step");
+        let mut direction = BTreeMap::new();
+        for (k, v) in &o.direction {
+            let d = *v.get_ref();
+            if !params.contains(k) || !(-1..=1).contains(&d) {
+                c.err(
+                    v.span(),
+                    format!("direction of `{k}` must be -1, 0 or +1 for a searched param"),
+                    "here",
+                    "use +1 or -1 to perturb one way only, 0 for both",
+                );
+            }
+            direction.insert(k.clone(), d.clamp(-1, 1) as i8);
+        }
+        let mut initial = BTreeMap::new();
+        for (k, v) in &o.initial {
+            if !params.contains(k) || !v.get_ref().is_finite() {
+                c.err(
+                    v.span(),
+                    format!("initial value for `{k}` must be a finite number for a searched param"),
+                    "here",
+                    format!("the order searches: {}", params.join(", ")),
+                );
+            }
+            initial.insert(k.clone(), *v.get_ref());
+        }
+        let budget = *o.budget.get_ref();
+        if budget < 1 {
+            c.err(
+                o.budget.span(),
+                format!("budget must be at least 1 rollout, not {budget}"),
+                "here",
+                "give the number of rollouts this order may use",
+            );
+        }
+        let ratio = *o.min_delta_ratio.get_ref();
+        if !(ratio.is_finite() && ratio > 0.0 && ratio < 1.0) {
+            c.err(
+                o.min_delta_ratio.span(),
+                format!("min_delta_ratio must lie in (0, 1), not {ratio}"),
+                "here",
+                "e.g. 0.015625 stops after six halvings",
+            );
+        }
+        let mut advice = Vec::new();
+        let mut nspans = Vec::new();
+        if o.advice.get_ref().is_empty() {
+            c.err(
+                o.advice.span(),
+                "an order needs at least one advice",
+                "empty",
+                "e.g. advice = [{ kind = \"fall\", weight = 10 }, { kind = \"progress\", target_speed = 0.05 }]",
+            );
+        }
+        for a in o.advice.get_ref() {
+            let weight = *a.weight.get_ref();
+            if !(weight.is_finite() && weight >= 0.0) {
+                c.err(
+                    a.weight.span(),
+                    format!("advice weight must be 0 or more, not {weight}"),
+                    "here",
+                    "weights scale each advice before it is squared",
+                );
+            }
+            let kind = match a.kind.get_ref().as_str() {
+                "fall" => Some(AdviceKind::Fall),
+                "progress" => {
+                    Some(AdviceKind::Progress { target_speed: a.target_speed.as_ref().map_or(0.05, |v| *v.get_ref()) })
+                }
+                "stability" => Some(AdviceKind::Stability),
+                "angular_rate" => Some(AdviceKind::AngularRate),
+                "energy" => Some(AdviceKind::Energy),
+                "cop_margin" => {
+                    Some(AdviceKind::CopMargin { margin: a.margin.as_ref().map_or(0.01, |v| *v.get_ref()) })
+                }
+                "slip" => Some(AdviceKind::Slip),
+                "drift" => Some(AdviceKind::Drift),
+                "step_period" => {
+                    Some(AdviceKind::StepPeriod { period: a.period.as_ref().map_or(1.0, |v| *v.get_ref()) })
+                }
+                "neuron" => match &a.name {
+                    Some(n) => Some(AdviceKind::Neuron { name: n.get_ref().clone() }),
+                    None => {
+                        c.err(
+                            a.kind.span(),
+                            "a `neuron` advice needs the neuron's name",
+                            "here",
+                            "add name = \"NEURON\": its final value is the advice",
+                        );
+                        None
+                    }
+                },
+                other => {
+                    c.err(
+                        a.kind.span(),
+                        format!("unknown advice `{other}`"),
+                        "here",
+                        "the advice are fall, progress, stability, angular_rate, energy, cop_margin, slip, drift, step_period and neuron",
+                    );
+                    None
+                }
+            };
+            for (v, what) in [(&a.target_speed, "target_speed"), (&a.margin, "margin"), (&a.period, "period")] {
+                if let Some(v) = v {
+                    let x = *v.get_ref();
+                    if !(x.is_finite() && x > 0.0) {
+                        c.err(
+                            v.span(),
+                            format!("{what} must be positive, not {x}"),
+                            "here",
+                            format!("give {what} a value above 0"),
+                        );
+                    }
+                }
+            }
+            if let Some(kind) = kind {
+                nspans.push(a.name.as_ref().map(|n| c.span(n.span())));
+                advice.push(Advice { kind, weight });
+            }
+        }
+        orders.push(Order {
+            name,
+            params,
+            initial,
+            delta,
+            step,
+            direction,
+            budget: budget.max(0) as usize,
+            min_delta_ratio: ratio,
+            advice,
+        });
+        param_spans.push(spans);
+        neuron_spans.push(nspans);
+    }
+    if !c.diags.is_empty() {
+        return Err(c.diags);
+    }
+    let mut spans = BTreeMap::new();
+    spans.insert("base", c.span(raw.base.span()));
+    spans.insert("robot", c.span(raw.robot.span()));
+    spans.insert("terrain", c.span(raw.terrain.span()));
+    Ok(Spec {
+        base: raw.base.into_inner(),
+        circuit: raw.circuit,
+        robot: raw.robot.into_inner(),
+        terrain: raw.terrain.into_inner(),
+        duration,
+        control_rate,
+        noise,
+        seed: raw.seed,
+        workers: workers.max(0) as usize,
+        out: raw.out.into_inner(),
+        method,
+        orders,
+        param_spans,
+        neuron_spans,
+        spans,
+    })
+}

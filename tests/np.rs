@@ -1,0 +1,195 @@
+//! `rnnc np`: a small search on the biped, its outputs, an interrupted run resumed to the same
+//! result, and bad specs as diagnostics.
+
+mod common;
+
+use common::rnnc;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+const CIRCUIT: &str = "// A crouch with a sway whose amplitude d1 and a knee bob d2 the search decides.
+circuit grow {
+    param a = 0.25;
+    param d1 = 0;
+    param d2 = 0;
+    input torso_pitch;
+    inst osc = sine(omega = 6.283185307179586, amp = 1);
+    var pitch_cost(1) = 0;                  // user advice: a lag of the squared pitch
+    pitch_cost := 100 * torso_pitch * torso_pitch;
+    output l_hip_roll(0) = 0;
+    output r_hip_roll(0) = 0;
+    output l_ankle_roll(0) = 0;
+    output r_ankle_roll(0) = 0;
+    l_hip_roll := d1 * osc.y1;
+    r_hip_roll := d1 * osc.y1;
+    l_ankle_roll := -1 * d1 * osc.y1;
+    r_ankle_roll := -1 * d1 * osc.y1;
+    output l_knee(0) = 2 * a;
+    output r_knee(0) = 2 * a;
+    l_knee := 2 * a + d2 * osc.y2;
+    r_knee := 2 * a + d2 * osc.y2;
+}
+";
+
+const SPEC: &str = r#"base = "grow.rnn"
+robot = "biped12"
+duration = 1.0
+seed = 3
+workers = 2
+out = "grown"
+
+[[order]]
+name = "first"
+params = ["d1"]
+initial = { d1 = 0.02 }
+delta = 0.01
+step = 0.02
+budget = 7
+advice = [
+  { kind = "fall", weight = 10 },
+  { kind = "stability", weight = 1 },
+  { kind = "neuron", name = "pitch_cost", weight = 1 },
+]
+
+[[order]]
+name = "second"
+params = ["d2"]
+delta = 0.02
+step = 0.05
+direction = { d2 = 1 }
+budget = 6
+advice = [
+  { kind = "fall", weight = 10 },
+  { kind = "energy", weight = 0.1 },
+  { kind = "drift", weight = 1 },
+]
+"#;
+
+fn setup(name: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("np").join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("scratch dir");
+    std::fs::write(dir.join("grow.rnn"), CIRCUIT).expect("circuit");
+    std::fs::write(dir.join("spec.toml"), SPEC).expect("spec");
+    dir
+}
+
+fn read(p: &Path) -> String {
+    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+#[test]
+fn a_search_writes_each_order_logs_every_trial_and_prints_a_table() {
+    let dir = setup("whole");
+    let spec = dir.join("spec.toml");
+    let out = rnnc(&["np", spec.to_str().expect("utf-8")]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let table = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        table.contains("first") && table.contains("second") && table.contains("d1=") && table.contains("d2="),
+        "{table}"
+    );
+    // The log: one JSON line per rollout, numbered from 0, with every advice of its order.
+    let log = read(&dir.join("grown.jsonl"));
+    let lines: Vec<serde_json::Value> = log.lines().map(|l| serde_json::from_str(l).expect("a JSON line")).collect();
+    assert!(lines.len() <= 13 && lines.len() >= 8, "{} trials", lines.len());
+    for (k, l) in lines.iter().enumerate() {
+        assert_eq!(l["trial"], serde_json::json!(k));
+        assert!(l["cost"].as_f64().is_some_and(|c| c.is_finite() && c >= 0.0), "{l}");
+        if l["order"] == "first" {
+            assert!(l["advice"]["neuron:pitch_cost"].as_f64().is_some(), "{l}");
+        }
+    }
+    // Each order's circuit is standalone, checks, and carries the values found.
+    for order in ["first", "second"] {
+        let path = dir.join(format!("grown_{order}.rnn"));
+        let text = read(&path);
+        assert!(text.starts_with("// Grown by `rnnc np`"), "{text}");
+        let check = rnnc(&["check", path.to_str().expect("utf-8")]);
+        assert!(check.status.success(), "{}", String::from_utf8_lossy(&check.stderr));
+    }
+    let second = read(&dir.join("grown_second.rnn"));
+    let first = read(&dir.join("grown_first.rnn"));
+    let d1 = |t: &str| t.lines().find(|l| l.trim_start().starts_with("param d1 =")).map(str::to_string);
+    assert_eq!(d1(&first), d1(&second), "lower orders stay fixed");
+    assert!(second.contains("param d2 = "), "{second}");
+    // The grown circuit runs on the robot.
+    let run = rnnc(&[
+        "run",
+        dir.join("grown_second.rnn").to_str().expect("utf-8"),
+        "--robot",
+        "biped12",
+        "--duration",
+        "0.5",
+    ]);
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+}
+
+#[test]
+fn a_killed_search_resumes_to_the_result_of_an_uninterrupted_one() {
+    let whole = setup("uninterrupted");
+    let out = rnnc(&["np", whole.join("spec.toml").to_str().expect("utf-8")]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+
+    let dir = setup("killed");
+    let spec = dir.join("spec.toml");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_rnnc"))
+        .args(["np", spec.to_str().expect("utf-8")])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("start rnnc np");
+    // Kill it once it has checkpointed a few rollouts (or whenever it is, if it is quick).
+    let ckpt = dir.join("grown.checkpoint.json");
+    let start = Instant::now();
+    loop {
+        let trials = std::fs::read_to_string(&ckpt)
+            .ok()
+            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+            .and_then(|v| v["trials"].as_u64())
+            .unwrap_or(0);
+        if trials >= 4 || start.elapsed() > Duration::from_secs(120) || child.try_wait().ok().flatten().is_some() {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let _ = child.kill();
+    let _ = child.wait();
+    let out = rnnc(&["np", spec.to_str().expect("utf-8"), "--resume"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    for file in ["grown_first.rnn", "grown_second.rnn", "grown.jsonl"] {
+        assert_eq!(read(&dir.join(file)), read(&whole.join(file)), "{file} differs after the resume");
+    }
+}
+
+fn spec_error(spec: &str) -> String {
+    let dir = setup("bad");
+    let path = dir.join("bad.toml");
+    std::fs::write(&path, spec).expect("spec");
+    let out = rnnc(&["np", path.to_str().expect("utf-8")]);
+    assert_eq!(out.status.code(), Some(1), "{spec}");
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+#[test]
+fn bad_specs_get_diagnostics_that_point_into_the_spec() {
+    let e = spec_error(&SPEC.replace("params = [\"d1\"]", "params = [\"d9\"]").replace("initial = { d1 = 0.02 }", ""));
+    assert!(e.contains("no param `d9`") && e.contains("bad.toml:10:") && e.contains("d1, d2"), "{e}");
+    let e = spec_error(&SPEC.replace("kind = \"stability\"", "kind = \"happiness\""));
+    assert!(e.contains("unknown advice `happiness`") && e.contains("bad.toml:"), "{e}");
+    let e = spec_error(&SPEC.replace("budget = 7", "budget = -3"));
+    assert!(e.contains("budget must be at least 1") && e.contains("bad.toml:14:"), "{e}");
+    let e = spec_error(&SPEC.replace("robot = \"biped12\"", "robot = \"r2d2\""));
+    assert!(e.contains("no robot `r2d2`"), "{e}");
+    let e = spec_error(&SPEC.replace("base = \"grow.rnn\"", "base = \"nope.rnn\""));
+    assert!(e.contains("does not exist") && e.contains("bad.toml:1:"), "{e}");
+    let e = spec_error(&SPEC.replace("name = \"pitch_cost\"", "name = \"pitch_costs\""));
+    assert!(e.contains("no neuron `pitch_costs`"), "{e}");
+    let e = spec_error(&SPEC.replace("duration = 1.0", "duration = \"long\""));
+    assert!(e.contains("not valid") && e.contains("bad.toml:3:"), "{e}");
+    let e = spec_error(&SPEC.replace("seed = 3", "seed = 3\ncolour = \"blue\""));
+    assert!(e.contains("colour"), "{e}");
+    let e = spec_error(&SPEC.replace("delta = 0.01", "delta = -0.01"));
+    assert!(e.contains("delta of `d1` must be positive"), "{e}");
+}
