@@ -363,3 +363,14 @@ fn a_diverging_circuit_stops_the_run_with_what_was_recorded() {
     let frames = out.recording.frames.len();
     assert!(frames > 10 && frames < 1000, "{frames} frames kept");
 }
+
+#[test]
+fn hoap1_steps_forward_with_the_hand_tuned_cpg() {
+    let out = run(&circuit_file("circuits/hoap1/steps.rnn"), "hoap1", 10.0, 0.0, 0);
+    assert!(out.error.is_none(), "{:?}", out.error);
+    let m = &out.metrics;
+    assert!(!m.fell, "{m:?}");
+    assert!(m.steps >= 4, "{} touch-downs", m.steps);
+    assert!(m.distance_m > 0.04, "{} m forward", m.distance_m);
+    assert!(m.lateral_drift_m.abs() < 0.1, "{} m sideways", m.lateral_drift_m);
+}
