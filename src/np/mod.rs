@@ -239,20 +239,25 @@ impl<'c> Driver<'c> {
     /// Runs one rollout; a point the circuit cannot run at (e.g. a param making an eps negative)
     /// costs as much as the worst fall.
     fn trial(&self, values: &BTreeMap<String, f64>, order: usize, trial: u64) -> Trial {
-        let advice = &self.spec.orders[order].advice;
+        let o = &self.spec.orders[order];
+        let advice = &o.advice;
+        let duration = o.duration.unwrap_or(self.spec.duration);
+        let mut physics = self.physics;
+        if let Some(t) = o.terrain.as_deref().and_then(|t| crate::robot::terrain::Terrain::parse(t).ok()) {
+            physics.terrain = t;
+        }
         let worst =
             Trial { cost: 1e12, advice: vec![f64::NAN; advice.len()], distance: 0.0, fell: true, torso_rms: 0.0 };
         let Some(bound) = self.bound(values) else { return worst };
-        let opts = LoopOptions { seed: self.spec.seed.wrapping_add(trial), ..self.opts };
+        let opts = LoopOptions { seed: self.spec.seed.wrapping_add(trial), duration, ..self.opts };
         let Ok(out) = self
             .rollout
-            .run(&bound, self.physics, &opts, Evaluator::Jit)
-            .or_else(|_| self.rollout.run(&bound, self.physics, &opts, Evaluator::Interp))
+            .run(&bound, physics, &opts, Evaluator::Jit)
+            .or_else(|_| self.rollout.run(&bound, physics, &opts, Evaluator::Interp))
         else {
             return worst;
         };
-        let vals: Vec<f64> =
-            advice.iter().map(|a| advice::value(a, &out, self.circuit, &self.ctx, self.spec.duration)).collect();
+        let vals: Vec<f64> = advice.iter().map(|a| advice::value(a, &out, self.circuit, &self.ctx, duration)).collect();
         let mut cost: f64 = advice.iter().zip(&vals).map(|(a, v)| (a.weight * v).powi(2)).sum();
         if out.error.is_some() || !cost.is_finite() {
             cost = cost.max(1e12);
@@ -443,6 +448,13 @@ impl<'c> Driver<'c> {
         let text = serde_json::to_string_pretty(ck).map_err(|e| io_diag(&path, e))?;
         write_atomic(&path, text.as_bytes())
     }
+}
+
+/// The size of the search space the seed compares (§3): choosing m coefficients from n
+/// candidate values each, all at once, is `n^m` combinations; in j orders of m/j coefficients
+/// each, determined one order after another, it is `j·n^(m/j)`.
+pub fn search_space(n: f64, m: f64, j: f64) -> (f64, f64) {
+    (n.powf(m), j * n.powf(m / j))
 }
 
 /// The final table, one row per order.

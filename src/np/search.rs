@@ -308,3 +308,19 @@ mod tests {
         assert_eq!(s.trials, 4, "base, two probes, one move");
     }
 }
+
+#[cfg(test)]
+mod space {
+    #[test]
+    fn ordering_shrinks_the_search_space_as_the_seed_computes() {
+        // n = 16 candidate values, m = 50 coefficients, j = 5 orders: 16^50 = 2^200 ≈ 1.6e60
+        // at once, against 5·16^10 = 5·2^40 ≈ 5.5e12 order by order. (The seed's printed
+        // figures differ; these are the arithmetic.)
+        let (joint, ordered) = crate::np::search_space(16.0, 50.0, 5.0);
+        assert!((joint / 2f64.powi(200) - 1.0).abs() < 1e-12 && (joint / 1.6e60 - 1.0).abs() < 0.01, "{joint:e}");
+        assert!(
+            (ordered / (5.0 * 2f64.powi(40)) - 1.0).abs() < 1e-12 && (ordered / 5.5e12 - 1.0).abs() < 0.01,
+            "{ordered:e}"
+        );
+    }
+}

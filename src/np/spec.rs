@@ -42,6 +42,10 @@ pub struct Order {
     pub min_delta_ratio: f64,
     /// The advice, weighted.
     pub advice: Vec<Advice>,
+    /// This order's terrain text, if it differs from the spec's (e.g. stairs for the last order).
+    pub terrain: Option<String>,
+    /// This order's rollout length (s), if it differs from the spec's.
+    pub duration: Option<f64>,
 }
 
 /// A whole spec.
@@ -133,6 +137,8 @@ struct RawOrder {
     #[serde(default = "min_delta_ratio")]
     min_delta_ratio: Spanned<f64>,
     advice: Spanned<Vec<RawAdvice>>,
+    terrain: Option<Spanned<String>>,
+    duration: Option<Spanned<f64>>,
 }
 
 fn min_delta_ratio() -> Spanned<f64> {
@@ -437,7 +443,21 @@ pub fn parse(map: &SourceMap, file: FileId) -> Result<Spec, Vec<Diag>> {
                 advice.push(Advice { kind, weight });
             }
         }
+        let terrain = o.terrain.as_ref().map(|t| {
+            if let Err(e) = crate::robot::terrain::Terrain::parse(t.get_ref()) {
+                c.err(
+                    t.span(),
+                    format!("bad terrain: {e}"),
+                    "here",
+                    "the terrains are flat, stairs:RISE:TREAD and slope:DEG",
+                );
+            }
+            t.get_ref().clone()
+        });
+        let duration = o.duration.as_ref().map(|d| c.positive(d, "duration"));
         orders.push(Order {
+            terrain,
+            duration,
             name,
             params,
             initial,
