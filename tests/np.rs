@@ -193,3 +193,30 @@ fn bad_specs_get_diagnostics_that_point_into_the_spec() {
     let e = spec_error(&SPEC.replace("delta = 0.01", "delta = -0.01"));
     assert!(e.contains("delta of `d1` must be positive"), "{e}");
 }
+
+/// The metrics of a committed circuit run on HOAP-1.
+fn hoap1_metrics(file: &str, seconds: &str) -> serde_json::Value {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("np");
+    std::fs::create_dir_all(&dir).expect("scratch");
+    let json = dir.join(format!("{file}.json"));
+    let path = format!("{}/circuits/hoap1/{file}", env!("CARGO_MANIFEST_DIR"));
+    let out =
+        rnnc(&["run", &path, "--robot", "hoap1", "--duration", seconds, "--metrics", json.to_str().expect("utf-8")]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    serde_json::from_str(&read(&json)).expect("metrics JSON")
+}
+
+#[test]
+fn the_grown_hoap1_circuits_do_what_docs_np_md_reports() {
+    // Order 2: the "baby walk": forward, then a fall.
+    let m2 = hoap1_metrics("walk_order2.rnn", "60");
+    assert_eq!(m2["fell"], true, "{m2}");
+    assert!(m2["distance_m"].as_f64().unwrap_or(0.0) > 0.2, "{m2}");
+    // Order 4: a minute without a fall, a steadier torso than order 2, and real steps.
+    let m4 = hoap1_metrics("walk_order4.rnn", "60");
+    assert_eq!(m4["fell"], false, "{m4}");
+    assert!(m4["steps"].as_u64().unwrap_or(0) >= 20 && m4["distance_m"].as_f64().unwrap_or(0.0) > 0.1, "{m4}");
+    for key in ["torso_roll_rms_deg", "torso_pitch_rms_deg"] {
+        assert!(m4[key].as_f64() < m2[key].as_f64(), "{key}: order 4 {} vs order 2 {}", m4[key], m2[key]);
+    }
+}
