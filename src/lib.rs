@@ -4,6 +4,7 @@
 //! the flat [`ir`]) → [`exec`] (evaluating the IR) → [`solve`] (integrators) → consumers such as
 //! [`cli`]. See docs/architecture.md for the map.
 
+pub mod atomic;
 pub mod bench_family;
 pub mod cli;
 pub mod diag;

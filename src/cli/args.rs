@@ -67,6 +67,19 @@ pub enum MethodArg {
     Rodas4,
 }
 
+impl MethodArg {
+    /// The solver method, with the tolerances the adaptive ones use.
+    pub fn method(self, rtol: f64, atol: f64) -> crate::solve::Method {
+        use crate::solve::Method;
+        match self {
+            MethodArg::Euler => Method::Euler,
+            MethodArg::Rk4 => Method::Rk4,
+            MethodArg::Dopri5 => Method::Dopri5 { rtol, atol },
+            MethodArg::Rodas4 => Method::Rodas4 { rtol, atol },
+        }
+    }
+}
+
 /// Back-ends that evaluate a circuit.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum BackendArg {

@@ -2,7 +2,6 @@
 
 use super::Report;
 use super::args::{BackendArg, MethodArg, RunArgs};
-use super::output::Output;
 use crate::diag::Diag;
 use crate::ir::{Bound, Circuit, format_number};
 use crate::robot::model::RobotModel;
@@ -12,7 +11,6 @@ use crate::robot::rollout::{Evaluator, Rollout};
 use crate::robot::run::{LoopOptions, Outcome};
 use crate::robot::world::{DEFAULT_SOLVER_ITERATIONS, PhysicsOptions};
 use crate::robot::{plot, replay, urdf};
-use crate::solve::Method;
 use std::io::Write;
 use std::path::Path;
 
@@ -76,14 +74,7 @@ fn io_diag(path: &Path, e: std::io::Error) -> Diag {
 
 /// Writes `text` to `path` atomically.
 fn write_atomic(path: &Path, text: &[u8]) -> Result<(), Diag> {
-    let mut out = Output::open(Some(path)).map_err(|e| io_diag(path, e))?;
-    match out.write_all(text) {
-        Ok(()) => out.finish().map_err(|e| io_diag(path, e)),
-        Err(e) => {
-            out.abandon();
-            Err(io_diag(path, e))
-        }
-    }
+    crate::atomic::write(path, text).map_err(|e| io_diag(path, e))
 }
 
 /// The trajectory as CSV: time, base pose, every joint's angle and target, every sensor.
@@ -174,9 +165,6 @@ pub fn run(args: &RunArgs, circuit: &Circuit, bound: &Bound, report: &mut Report
         return false;
     }
     let method = match args.method {
-        MethodArg::Euler => Method::Euler,
-        MethodArg::Rk4 => Method::Rk4,
-        MethodArg::Dopri5 => Method::Dopri5 { rtol: args.rtol, atol: args.atol },
         MethodArg::Rodas4 => {
             report.diags.push(
                 Diag::error("rnnc::method", "rodas4 is not offered in closed loop with a robot yet")
@@ -184,6 +172,7 @@ pub fn run(args: &RunArgs, circuit: &Circuit, bound: &Bound, report: &mut Report
             );
             return false;
         }
+        other => other.method(args.rtol, args.atol),
     };
     let physics = PhysicsOptions {
         dt: 1.0 / args.physics_rate,

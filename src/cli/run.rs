@@ -1,6 +1,6 @@
 //! `rnnc run FILE ...`: compile, bind, simulate, write CSV.
 
-use super::args::{BackendArg, MethodArg, RunArgs};
+use super::args::{BackendArg, RunArgs};
 use super::output::Output;
 use super::{Report, inputs, load_file};
 use crate::diag::Diag;
@@ -75,12 +75,7 @@ pub fn run(args: &RunArgs, report: &mut Report) -> bool {
             }
         },
     };
-    let method = match args.method {
-        MethodArg::Euler => Method::Euler,
-        MethodArg::Rk4 => Method::Rk4,
-        MethodArg::Dopri5 => Method::Dopri5 { rtol: args.rtol, atol: args.atol },
-        MethodArg::Rodas4 => Method::Rodas4 { rtol: args.rtol, atol: args.atol },
-    };
+    let method = args.method.method(args.rtol, args.atol);
     report.diags.extend(stiffness_warning(&circuit, &bound, method, args.dt));
     // The implicit method needs a Jacobian: a back-end without its own (the JIT) gets the
     // symbolic one, evaluated from the values it observes.

@@ -110,20 +110,9 @@ fn declaration(text: &str, start: usize, end: usize) -> Option<(usize, usize)> {
     Some((from, to))
 }
 
-/// Writes a file atomically (temporary, sync, rename).
-pub fn write_atomic(path: &Path, text: &[u8]) -> Result<(), Diag> {
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
-    let tmp = path.with_file_name(format!(".{name}.tmp{}", std::process::id()));
-    let result = (|| -> std::io::Result<()> {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(text)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    result.map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        io_diag(path, e)
-    })
+/// Writes a file atomically ([`crate::atomic::write`]), a failure as a diagnostic.
+fn write_atomic(path: &Path, text: &[u8]) -> Result<(), Diag> {
+    crate::atomic::write(path, text).map_err(|e| io_diag(path, e))
 }
 
 impl<'c> Driver<'c> {

@@ -90,7 +90,6 @@ pub fn run_loop(
     let control_dt = per_tick as f64 * physics_dt;
     let n_ticks = (opts.duration / control_dt - 1e-9).ceil().max(0.0) as u64;
     let torso = torso_link(&world);
-    let feet_n = model.feet().len();
     let limits: Vec<f64> = model.motors().map(|(_, j)| j.effort).collect();
 
     let mut reader = SensorReader::new(ports, opts.noise, opts.seed);
@@ -115,17 +114,18 @@ pub fn run_loop(
 
     let mut torque = vec![0.0; goals.len()];
     let mut vel = vec![0.0; goals.len()];
-    let tick_of = |world: &World, torque: &mut Vec<f64>, vel: &mut Vec<f64>| {
+    // Filled after every physics step: the buffers are reused, nothing allocates per step.
+    let mut c = sensors::Contact::default();
+    let tick_of = |world: &World, torque: &mut [f64], vel: &mut [f64], c: &mut sensors::Contact| {
         for k in 0..world.n_motors() {
             torque[k] = world.motor_torque(k);
             vel[k] = world.motor_velocity(k);
         }
-        let c = sensors::contact(world);
-        let root = sensors::root_pose(world);
-        let tr = world.link_pose(torso).r;
-        (root, tr, c)
+        sensors::contact_into(world, c);
+        (sensors::root_pose(world), world.link_pose(torso).r)
     };
-    let (root0, tr0, c0) = tick_of(&world, &mut torque, &mut vel);
+    let (root0, tr0) = tick_of(&world, &mut torque, &mut vel, &mut c);
+    let c0 = c.clone();
     let standing = root0.t[2] - world.options().terrain.height_at(root0.t[0]);
     let first = Tick {
         t: 0.0,
@@ -141,7 +141,6 @@ pub fn run_loop(
         support: &c0.support,
     };
     let mut acc = Accumulator::new(MetricsConfig::new(model.mass(), standing), &first);
-    let _ = feet_n;
 
     let mut error: Option<LoopError> = None;
     let mut steps = 0u64;
@@ -188,7 +187,7 @@ pub fn run_loop(
                 break;
             }
             steps += 1;
-            let (root, tr, c) = tick_of(&world, &mut torque, &mut vel);
+            let (root, tr) = tick_of(&world, &mut torque, &mut vel, &mut c);
             acc.push(&Tick {
                 t: world.time(),
                 dt: physics_dt,

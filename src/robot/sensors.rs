@@ -35,26 +35,30 @@ pub struct Contact {
 
 /// Computes the contact summary from the pads.
 pub fn contact(world: &World) -> Contact {
-    let model = world.model();
-    let feet = model.feet();
-    let mut foot_force = vec![0.0; feet.len()];
+    let mut c = Contact::default();
+    contact_into(world, &mut c);
+    c
+}
+
+/// [`contact`] into buffers that are reused (the robot loop calls it after every physics step).
+pub fn contact_into(world: &World, c: &mut Contact) {
+    c.foot_force.clear();
+    c.foot_force.resize(world.n_feet(), 0.0);
+    c.support.clear();
     let (mut fx, mut fy, mut total) = (0.0, 0.0, 0.0);
-    let mut support = Vec::new();
-    for (p, pad) in model.pads.iter().enumerate() {
-        let force = world.pad_forces()[p];
-        if let Some(k) = feet.iter().position(|f| *f == pad.foot) {
-            foot_force[k] += force;
+    for (p, &force) in world.pad_forces().iter().enumerate() {
+        if let Some(slot) = c.foot_force.get_mut(world.pad_foot(p)) {
+            *slot += force;
         }
         if force > CONTACT_FORCE {
             let at = world.pad_position(p);
             fx += force * at[0];
             fy += force * at[1];
             total += force;
-            support.push([at[0], at[1]]);
+            c.support.push([at[0], at[1]]);
         }
     }
-    let cop = (total > CONTACT_FORCE).then(|| [fx / total, fy / total]);
-    Contact { foot_force, cop, support }
+    c.cop = (total > CONTACT_FORCE).then(|| [fx / total, fy / total]);
 }
 
 /// Reads sensors into a vector in [`Ports::sensors`] order.
@@ -73,7 +77,6 @@ impl SensorReader {
     /// Fills `out` (one value per sensor port).
     pub fn read(&mut self, world: &World, out: &mut [f64]) {
         let model = world.model();
-        let feet = model.feet();
         let root = world.link_pose(model.root);
         let heading = math::rpy_of(root.r)[2];
         let c = contact(world);
@@ -90,7 +93,7 @@ impl SensorReader {
                 Sensor::FootForce(f) => (c.foot_force.get(f).copied().unwrap_or(0.0), NOISE_FORCE),
                 Sensor::FootCopX(f) | Sensor::FootCopY(f) => {
                     let axis = if matches!(kind, Sensor::FootCopX(_)) { 0 } else { 1 };
-                    (foot_cop(world, feet.get(f).map(String::as_str).unwrap_or(""), axis), 0.0)
+                    (foot_cop(world, f, axis), 0.0)
                 }
                 Sensor::CopX | Sensor::CopY => {
                     let v = match c.cop {
@@ -120,12 +123,12 @@ impl SensorReader {
     }
 }
 
-/// A foot's CoP along axis 0 (x) or 1 (y) of its link frame, from its own pads (0 unloaded).
-fn foot_cop(world: &World, foot: &str, axis: usize) -> f64 {
+/// Foot `foot`'s CoP along axis 0 (x) or 1 (y) of its link frame, from its own pads (0 unloaded).
+fn foot_cop(world: &World, foot: usize, axis: usize) -> f64 {
     let model = world.model();
     let (mut m, mut total) = (0.0, 0.0);
     for (p, pad) in model.pads.iter().enumerate() {
-        if pad.foot == foot {
+        if world.pad_foot(p) == foot {
             let force = world.pad_forces()[p];
             m += force * pad.xyz[axis];
             total += force;

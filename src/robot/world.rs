@@ -86,6 +86,9 @@ pub struct World {
     pads: Vec<ColliderHandle>,
     /// Normal force on every pad after the last step (N).
     pad_force: Vec<f64>,
+    /// The foot (index into `model.feet()`) of every pad, and how many feet there are.
+    pad_foot: Vec<usize>,
+    n_feet: usize,
     /// Torque each motor applied in the last step (N·m).
     torque: Vec<f64>,
     /// Velocity of each IMU point before the last step, for the accelerometer.
@@ -310,6 +313,9 @@ impl World {
         let n_motors = motors.len();
         let n_imus = model.imus.len();
         let n_pads = model.pads.len();
+        let feet = model.feet();
+        let pad_foot = model.pads.iter().map(|p| feet.iter().position(|f| *f == p.foot).unwrap_or(0)).collect();
+        let n_feet = feet.len();
         let mut world = World {
             model,
             pw,
@@ -320,6 +326,8 @@ impl World {
             servos,
             pads,
             pad_force: vec![0.0; n_pads],
+            pad_foot,
+            n_feet,
             torque: vec![0.0; n_motors],
             imu_vel_prev: vec![[0.0; 3]; n_imus],
             imu_acc: vec![[0.0; 3]; n_imus],
@@ -516,6 +524,16 @@ impl World {
     /// Normal force on every pad after the last step (N).
     pub fn pad_forces(&self) -> &[f64] {
         &self.pad_force
+    }
+
+    /// The foot of pad p, as an index into [`RobotModel::feet`].
+    pub fn pad_foot(&self, p: usize) -> usize {
+        self.pad_foot.get(p).copied().unwrap_or(0)
+    }
+
+    /// Number of feet (distinct pad groups).
+    pub fn n_feet(&self) -> usize {
+        self.n_feet
     }
 
     /// World position of the centre of pad p's contact face.
