@@ -190,6 +190,8 @@ fn bad_specs_get_diagnostics_that_point_into_the_spec() {
     assert!(e.contains("not valid") && e.contains("bad.toml:3:"), "{e}");
     let e = spec_error(&SPEC.replace("seed = 3", "seed = 3\ncolour = \"blue\""));
     assert!(e.contains("colour"), "{e}");
+    let e = spec_error(&SPEC.replace("workers = 2", "workers = 100000"));
+    assert!(e.contains("workers must be 0"), "{e}");
     let e = spec_error(&SPEC.replace("delta = 0.01", "delta = -0.01"));
     assert!(e.contains("delta of `d1` must be positive"), "{e}");
 }

@@ -223,12 +223,12 @@ pub fn parse(map: &SourceMap, file: FileId) -> Result<Spec, Vec<Diag>> {
         c.err(raw.noise.span(), format!("noise must be 0 or more, not {noise}"), "here", "0 means exact readings");
     }
     let workers = *raw.workers.get_ref();
-    if workers < 0 {
+    if !(0..=1024).contains(&workers) {
         c.err(
             raw.workers.span(),
-            format!("workers must be 0 (one per core) or more, not {workers}"),
+            format!("workers must be 0 (one per core) to 1024, not {workers}"),
             "here",
-            "use 0 or a positive count",
+            "use 0, or the number of parallel rollouts wanted",
         );
     }
     let method = match raw.method.get_ref().as_str() {
