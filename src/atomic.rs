@@ -1,6 +1,7 @@
 //! Files written whole or not at all: a temporary beside the target, synced, then renamed over
-//! it, so an interrupted run never leaves a half-written file under the final name. (The CLI's
-//! streaming CSV writer, `cli::output`, does the same for output written row by row.)
+//! it, so an interrupted run never leaves a half-written file under the final name. The NP
+//! search, the robot runs and the REPL's `:csv`/`:graph`/`:save` use it; the CLI's streaming CSV
+//! writer, `cli::output`, does the same for output written row by row.
 
 use std::io::Write;
 use std::path::Path;

@@ -15,7 +15,6 @@ use crate::solve::Method;
 use crate::source::{FileId, SourceMap, Span};
 use std::cell::RefCell;
 use std::fmt::Write as _;
-use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::rc::Rc;
 use std::sync::Arc;
@@ -1004,7 +1003,7 @@ impl Session {
         let Some(cols) = self.columns(names, usize::MAX, out) else { return };
         let Some(table) = &self.result else { return };
         let text = table.csv(&cols);
-        match write_atomic(Path::new(path), text.as_bytes()) {
+        match crate::atomic::write(Path::new(path), text.as_bytes()) {
             Ok(()) => {
                 out.say(format!("wrote {} rows of t and {} columns to {path}", table.rows(), cols.len()));
                 self.stale_note(out);
@@ -1024,7 +1023,7 @@ impl Session {
             out.text.push_str(&dot);
             return;
         }
-        match write_atomic(Path::new(rest), dot.as_bytes()) {
+        match crate::atomic::write(Path::new(rest), dot.as_bytes()) {
             Ok(()) => out.say(format!("wrote the DOT graph of `{}` to {rest}", c.name)),
             Err(e) => {
                 let d = Diag::error("rnnc::io", format!("cannot write `{rest}`: {e}"))
@@ -1062,7 +1061,7 @@ impl Session {
             return self.usage(out, "`:save` needs a file", command::usage(Cmd::Save));
         }
         let text: Vec<String> = self.state.circuits.iter().map(CircuitDef::source).collect();
-        match write_atomic(Path::new(rest), text.join("\n").as_bytes()) {
+        match crate::atomic::write(Path::new(rest), text.join("\n").as_bytes()) {
             Ok(()) => out.say(format!("saved {} to {rest}", self.circuit_list())),
             Err(e) => {
                 let d = Diag::error("rnnc::io", format!("cannot write `{rest}`: {e}"))
@@ -1312,20 +1311,4 @@ fn read_source(map: &mut SourceMap, path: &Path, out: &mut Output, color: bool) 
             None
         }
     }
-}
-
-/// Writes a file atomically: a temporary file beside it, then a rename.
-fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
-    let tmp = path.with_file_name(format!(".{name}.tmp{}", std::process::id()));
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
 }
