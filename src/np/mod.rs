@@ -93,6 +93,8 @@ pub struct Driver<'c> {
     param_decls: BTreeMap<String, (usize, usize)>,
     out_prefix: PathBuf,
     pool: rayon::ThreadPool,
+    /// Each order's physics (its own terrain, when it names one), parsed once.
+    order_physics: Vec<PhysicsOptions>,
 }
 
 fn io_diag(path: &Path, e: impl std::fmt::Display) -> Diag {
@@ -200,7 +202,27 @@ impl<'c> Driver<'c> {
                     .help("lower `workers` in the spec"),
             ]
         })?;
-        Ok(Driver { spec, circuit, rollout, physics, opts, ctx, base_text, param_decls, out_prefix, pool })
+        let order_physics = spec
+            .orders
+            .iter()
+            .map(|o| match o.terrain.as_deref().and_then(|t| crate::robot::terrain::Terrain::parse(t).ok()) {
+                Some(terrain) => PhysicsOptions { terrain, ..physics },
+                None => physics,
+            })
+            .collect();
+        Ok(Driver {
+            spec,
+            circuit,
+            rollout,
+            physics,
+            opts,
+            ctx,
+            base_text,
+            param_decls,
+            out_prefix,
+            pool,
+            order_physics,
+        })
     }
 
     fn path(&self, suffix: &str) -> PathBuf {
@@ -231,10 +253,7 @@ impl<'c> Driver<'c> {
         let o = &self.spec.orders[order];
         let advice = &o.advice;
         let duration = o.duration.unwrap_or(self.spec.duration);
-        let mut physics = self.physics;
-        if let Some(t) = o.terrain.as_deref().and_then(|t| crate::robot::terrain::Terrain::parse(t).ok()) {
-            physics.terrain = t;
-        }
+        let physics = self.order_physics.get(order).copied().unwrap_or(self.physics);
         let worst =
             Trial { cost: 1e12, advice: vec![f64::NAN; advice.len()], distance: 0.0, fell: true, torso_rms: 0.0 };
         let Some(bound) = self.bound(values) else { return worst };
@@ -297,10 +316,11 @@ impl<'c> Driver<'c> {
             ck
         } else {
             write_atomic(&log_path, b"").map_err(|d| vec![d])?;
-            let values = self.circuit.params.iter().filter(|p| !p.name.contains('.')).filter_map(|p| {
-                let b = self.circuit.bind(&[]).ok()?;
-                Some((p.name.clone(), b.params[self.circuit.param(&p.name)?]))
-            });
+            let defaults = self.circuit.bind(&[]).ok();
+            let values =
+                self.circuit.params.iter().filter(|p| !p.name.contains('.')).filter_map(|p| {
+                    Some((p.name.clone(), *defaults.as_ref()?.params.get(self.circuit.param(&p.name)?)?))
+                });
             Checkpoint {
                 order: 0,
                 values: values.collect(),
