@@ -163,6 +163,26 @@ fn a_killed_search_resumes_to_the_result_of_an_uninterrupted_one() {
     }
 }
 
+#[test]
+fn a_genetic_search_spends_exactly_its_budget_and_repeats() {
+    let spec = SPEC.replace("seed = 3", "seed = 3\nmethod = \"ga\"\npopulation = 4");
+    let mut logs = Vec::new();
+    for name in ["ga", "ga_again"] {
+        let dir = setup(name);
+        std::fs::write(dir.join("spec.toml"), &spec).expect("spec");
+        let out = rnnc(&["np", dir.join("spec.toml").to_str().expect("utf-8")]);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let log = read(&dir.join("grown.jsonl"));
+        // Budgets 7 and 6, not multiples of the population: a generation is cut short.
+        assert_eq!(log.lines().filter(|l| l.contains("\"order\":\"first\"")).count(), 7, "{log}");
+        assert_eq!(log.lines().filter(|l| l.contains("\"order\":\"second\"")).count(), 6, "{log}");
+        let check = rnnc(&["check", dir.join("grown_second.rnn").to_str().expect("utf-8")]);
+        assert!(check.status.success(), "{}", String::from_utf8_lossy(&check.stderr));
+        logs.push(log);
+    }
+    assert_eq!(logs[0], logs[1], "the same seed, the same search");
+}
+
 fn spec_error(spec: &str) -> String {
     let dir = setup("bad");
     let path = dir.join("bad.toml");
@@ -194,6 +214,10 @@ fn bad_specs_get_diagnostics_that_point_into_the_spec() {
     assert!(e.contains("workers must be 0"), "{e}");
     let e = spec_error(&SPEC.replace("delta = 0.01", "delta = -0.01"));
     assert!(e.contains("delta of `d1` must be positive"), "{e}");
+    let e = spec_error(&SPEC.replace("seed = 3", "seed = 3\nmethod = \"genetic\""));
+    assert!(e.contains("unknown search method `genetic`") && e.contains("bad.toml:5:") && e.contains("`ga`"), "{e}");
+    let e = spec_error(&SPEC.replace("seed = 3", "seed = 3\nmethod = \"ga\"\npopulation = 1"));
+    assert!(e.contains("population must be 4 to 1000, not 1") && e.contains("bad.toml:6:"), "{e}");
 }
 
 /// The metrics of a committed circuit run on HOAP-1.

@@ -344,6 +344,8 @@ impl<'c> Driver<'c> {
                 delta0: order.params.iter().map(|p| order.delta[p]).collect(),
                 min_delta_ratio: order.min_delta_ratio,
                 budget: order.budget,
+                population: self.spec.population,
+                seed: self.spec.seed,
             };
             let mut state = match ck.state.take() {
                 Some(s) => s,

@@ -2,6 +2,9 @@
 //! for a batch of points, gets their costs, and updates a state that serialises completely, so
 //! a checkpoint after any step resumes to exactly the same result.
 
+use rand_chacha::ChaCha8Rng;
+use rand_chacha::rand_core::{Rng, SeedableRng};
+use rand_distr::{Distribution, StandardNormal, StandardUniform};
 use serde::{Deserialize, Serialize};
 
 /// Where a search stands (serialised into the checkpoint).
@@ -21,6 +24,9 @@ pub struct SearchState {
     pub iterations: usize,
     /// Nelder–Mead's simplex (points and costs), once built.
     pub simplex: Vec<(Vec<f64>, f64)>,
+    /// The genetic algorithm's current generation (points and costs, best first), once built.
+    #[serde(default)]
+    pub population: Vec<(Vec<f64>, f64)>,
     /// Whether the order is finished.
     pub done: bool,
 }
@@ -28,7 +34,7 @@ pub struct SearchState {
 /// The search method of an order, with its fixed settings.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Search {
-    /// NP or Nelder–Mead.
+    /// NP, Nelder–Mead or the genetic algorithm.
     pub method: super::spec::SearchMethod,
     /// Perturbation sign per param (+1, -1 or 0 for both).
     pub direction: Vec<i8>,
@@ -38,6 +44,22 @@ pub struct Search {
     pub min_delta_ratio: f64,
     /// Rollouts allowed.
     pub budget: usize,
+    /// Individuals per generation (the genetic algorithm; at least 4).
+    pub population: usize,
+    /// Seeds the genetic algorithm's random numbers (the spec's `seed`).
+    pub seed: u64,
+}
+
+/// The genetic algorithm keeps this many of the best individuals unchanged into the next generation.
+const GA_ELITES: usize = 2;
+/// Individuals drawn per tournament.
+const GA_TOURNAMENT: usize = 3;
+/// Blend crossover (BLX-α) reaches this fraction of the parents' distance beyond either parent.
+const GA_BLEND: f64 = 0.25;
+
+/// A cost as the genetic algorithm ranks it: one that is not a number ranks last.
+fn ranked(c: f64) -> f64 {
+    if c.is_nan() { f64::INFINITY } else { c }
 }
 
 impl Search {
@@ -51,6 +73,7 @@ impl Search {
             trials: 0,
             iterations: 0,
             simplex: Vec::new(),
+            population: Vec::new(),
             done: false,
         }
     }
@@ -75,6 +98,7 @@ impl Search {
         let improved = match self.method {
             super::spec::SearchMethod::Np => self.np_step(s, cost, left, eval),
             super::spec::SearchMethod::NelderMead => self.nm_step(s, left, eval),
+            super::spec::SearchMethod::Ga => self.ga_step(s, cost, left, eval),
         };
         s.iterations += 1;
         if s.trials >= self.budget || s.delta.iter().zip(&self.delta0).all(|(d, d0)| *d < self.min_delta_ratio * d0) {
@@ -233,6 +257,88 @@ impl Search {
             false
         }
     }
+
+    /// The genetic algorithm's random numbers for one generation: a pure function of the seed and
+    /// the generation, so a resumed search draws the same numbers without storing the generator.
+    fn ga_rng(&self, generation: usize) -> ChaCha8Rng {
+        let mut key = [0u8; 32];
+        key[..8].copy_from_slice(&self.seed.to_le_bytes());
+        key[8..16].copy_from_slice(&(generation as u64).to_le_bytes());
+        key[16..18].copy_from_slice(b"ga");
+        ChaCha8Rng::from_seed(key)
+    }
+
+    /// One generation of a real-coded genetic algorithm over all the params at once (CPG/GA,
+    /// seed 003 §6.1). Generation 0 is the current point plus `population − 1` individuals drawn
+    /// around it (Gaussian, spread `delta`); each later one keeps the best [`GA_ELITES`] and
+    /// breeds the rest by tournament selection, blend crossover and Gaussian mutation (sigma
+    /// `step`, each param with probability 1/n). Offspring are costed as one batch; the last
+    /// generation is cut to the budget. Hand-written rather than taken from a GA crate: it must
+    /// be a resumable state machine whose whole state (the population) serialises.
+    fn ga_step(
+        &self,
+        s: &mut SearchState,
+        cost: f64,
+        left: usize,
+        eval: &mut dyn FnMut(&[Vec<f64>]) -> Vec<f64>,
+    ) -> bool {
+        let n = s.x.len();
+        let size = self.population.max(4);
+        let mut rng = self.ga_rng(s.iterations);
+        let gauss = |rng: &mut ChaCha8Rng| -> f64 { StandardNormal.sample(rng) };
+        let children: Vec<Vec<f64>> = if s.population.is_empty() {
+            s.population.push((s.x.clone(), ranked(cost)));
+            (1..size.min(left + 1)).map(|_| (0..n).map(|i| s.x[i] + s.delta[i] * gauss(&mut rng)).collect()).collect()
+        } else {
+            let len = s.population.len() as u64;
+            let elites = GA_ELITES.min(s.population.len());
+            let pick = |rng: &mut ChaCha8Rng| -> usize {
+                // The population is sorted best first: the smallest index drawn wins.
+                (0..GA_TOURNAMENT).map(|_| (rng.next_u64() % len) as usize).min().unwrap_or(0)
+            };
+            let children = (0..(size - elites).min(left))
+                .map(|_| {
+                    let (ia, ib) = (pick(&mut rng), pick(&mut rng));
+                    let (a, b) = (&s.population[ia].0, &s.population[ib].0);
+                    let mut mutated = false;
+                    let mut child: Vec<f64> = (0..n)
+                        .map(|i| {
+                            let u: f64 = StandardUniform.sample(&mut rng);
+                            let mut v = a[i] + (u * (1.0 + 2.0 * GA_BLEND) - GA_BLEND) * (b[i] - a[i]);
+                            let m: f64 = StandardUniform.sample(&mut rng);
+                            if m * (n as f64) < 1.0 {
+                                v += s.step[i] * gauss(&mut rng);
+                                mutated = true;
+                            }
+                            v
+                        })
+                        .collect();
+                    // A parent crossed with itself and left unmutated would cost a rollout for
+                    // a point already known: mutate one param.
+                    if ia == ib && !mutated && n > 0 {
+                        let i = (rng.next_u64() % n as u64) as usize;
+                        child[i] += s.step[i] * gauss(&mut rng);
+                    }
+                    child
+                })
+                .collect();
+            s.population.truncate(elites);
+            children
+        };
+        let costs = eval(&children);
+        s.trials += children.len();
+        let before = ranked(s.cost.unwrap_or(f64::INFINITY));
+        s.population.extend(children.into_iter().zip(costs).map(|(p, c)| (p, ranked(c))));
+        s.population.sort_by(|a, b| a.1.total_cmp(&b.1));
+        let (p, c) = &s.population[0];
+        if *c < before {
+            s.x = p.clone();
+            s.cost = Some(*c);
+            true
+        } else {
+            false
+        }
+    }
 }
 
 #[cfg(test)]
@@ -244,8 +350,19 @@ mod tests {
         (p[0] - 1.0).powi(2) + 4.0 * (p[1] + 0.5).powi(2)
     }
 
-    fn run(method: SearchMethod, budget: usize) -> SearchState {
-        let search = Search { method, direction: vec![0, 0], delta0: vec![0.1, 0.1], min_delta_ratio: 1e-4, budget };
+    fn search(method: SearchMethod, budget: usize, seed: u64) -> Search {
+        Search {
+            method,
+            direction: vec![0, 0],
+            delta0: vec![0.1, 0.1],
+            min_delta_ratio: 1e-4,
+            budget,
+            population: 12,
+            seed,
+        }
+    }
+
+    fn run_search(search: &Search) -> SearchState {
         let mut s = search.start(vec![0.0, 0.0], vec![0.3, 0.3]);
         let mut eval = |ps: &[Vec<f64>]| ps.iter().map(|p| bowl(p)).collect::<Vec<_>>();
         while !s.done {
@@ -254,23 +371,29 @@ mod tests {
         s
     }
 
+    fn run(method: SearchMethod, budget: usize) -> SearchState {
+        run_search(&search(method, budget, 1))
+    }
+
     #[test]
-    fn np_and_nelder_mead_find_the_bottom_of_a_bowl_within_budget() {
-        for method in [SearchMethod::Np, SearchMethod::NelderMead] {
+    fn every_method_finds_the_bottom_of_a_bowl_within_budget() {
+        for method in [SearchMethod::Np, SearchMethod::NelderMead, SearchMethod::Ga] {
             let s = run(method, 400);
             assert!(s.trials <= 400, "{method:?} used {}", s.trials);
             let c = s.cost.expect("evaluated");
-            assert!(c < 1e-3, "{method:?}: cost {c} at {:?}", s.x);
+            // The GA's mutations keep their size, so it ends coarser than the others (from a
+            // start costing 2: over 30 seeds its worst was 3e-4).
+            let tolerance = if method == SearchMethod::Ga { 1e-2 } else { 1e-3 };
+            assert!(c < tolerance, "{method:?}: cost {c} at {:?}", s.x);
             assert!((c - bowl(&s.x)).abs() < 1e-12, "the cost is the point's");
         }
     }
 
     #[test]
     fn a_search_resumed_from_any_serialised_state_ends_where_an_uninterrupted_one_does() {
-        for method in [SearchMethod::Np, SearchMethod::NelderMead] {
+        for method in [SearchMethod::Np, SearchMethod::NelderMead, SearchMethod::Ga] {
             let whole = run(method, 200);
-            let search =
-                Search { method, direction: vec![0, 0], delta0: vec![0.1, 0.1], min_delta_ratio: 1e-4, budget: 200 };
+            let search = search(method, 200, 1);
             let mut eval = |ps: &[Vec<f64>]| ps.iter().map(|p| bowl(p)).collect::<Vec<_>>();
             let mut s = search.start(vec![0.0, 0.0], vec![0.3, 0.3]);
             let mut k = 0;
@@ -287,6 +410,47 @@ mod tests {
     }
 
     #[test]
+    fn the_genetic_algorithm_repeats_for_a_seed_and_differs_for_another() {
+        let a = run_search(&search(SearchMethod::Ga, 100, 7));
+        assert_eq!(a, run_search(&search(SearchMethod::Ga, 100, 7)));
+        assert_ne!(a.population, run_search(&search(SearchMethod::Ga, 100, 8)).population);
+        // Every seed gets there on its whole budget, the current point the best individual seen.
+        for seed in 0..8 {
+            let s = run_search(&search(SearchMethod::Ga, 400, seed));
+            let c = s.cost.expect("evaluated");
+            assert_eq!(s.trials, 400, "seed {seed}: the GA spends its budget");
+            assert!(c < 1e-2, "seed {seed}: cost {c} at {:?}", s.x);
+            assert!(s.population.iter().all(|(_, pc)| *pc >= c), "seed {seed}");
+        }
+    }
+
+    #[test]
+    fn the_genetic_algorithm_never_exceeds_its_budget() {
+        for budget in [1, 2, 5, 12, 13, 25, 37, 100] {
+            let search = search(SearchMethod::Ga, budget, 3);
+            let mut s = search.start(vec![0.0, 0.0], vec![0.3, 0.3]);
+            let mut used = 0;
+            let mut eval = |ps: &[Vec<f64>]| {
+                used += ps.len();
+                ps.iter().map(|p| bowl(p)).collect::<Vec<_>>()
+            };
+            while !s.done {
+                search.step(&mut s, &mut eval);
+            }
+            assert_eq!((s.trials, used), (budget, budget), "budget {budget}");
+        }
+    }
+
+    #[test]
+    fn a_checkpoint_without_a_population_still_reads() {
+        let s = search(SearchMethod::Np, 10, 0).start(vec![0.0], vec![0.1]);
+        let mut v = serde_json::to_value(&s).expect("serialises");
+        v.as_object_mut().expect("an object").remove("population");
+        let back: SearchState = serde_json::from_value(v).expect("reads without `population`");
+        assert_eq!(back, s);
+    }
+
+    #[test]
     fn one_sided_np_probes_only_the_given_direction() {
         let search = Search {
             method: SearchMethod::Np,
@@ -294,6 +458,8 @@ mod tests {
             delta0: vec![0.1, 0.1],
             min_delta_ratio: 1e-3,
             budget: 50,
+            population: 12,
+            seed: 0,
         };
         let mut s = search.start(vec![0.0, 0.0], vec![0.2, 0.2]);
         let mut seen = Vec::new();

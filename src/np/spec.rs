@@ -18,6 +18,9 @@ pub enum SearchMethod {
     Np,
     /// Nelder–Mead simplex: derivative-free, one rollout per move.
     NelderMead,
+    /// A real-coded genetic algorithm over all of an order's params at once (CPG/GA, seed 003
+    /// §6.1): elitism, tournament selection, blend crossover, Gaussian mutation.
+    Ga,
 }
 
 /// One order of the search.
@@ -73,6 +76,8 @@ pub struct Spec {
     pub out: String,
     /// Search method.
     pub method: SearchMethod,
+    /// Individuals per generation of the genetic algorithm (`method = "ga"`).
+    pub population: usize,
     /// The orders, in search order.
     pub orders: Vec<Order>,
     /// Span of each order's `params` array, for later checks against the circuit.
@@ -103,6 +108,8 @@ struct RawSpec {
     out: Spanned<String>,
     #[serde(default = "np")]
     method: Spanned<String>,
+    #[serde(default = "twelve")]
+    population: Spanned<i64>,
     order: Vec<RawOrder>,
 }
 
@@ -120,6 +127,9 @@ fn two_hundred() -> Spanned<f64> {
 }
 fn np() -> Spanned<String> {
     Spanned::new(0..0, "np".to_string())
+}
+fn twelve() -> Spanned<i64> {
+    Spanned::new(0..0, 12)
 }
 
 #[derive(Deserialize)]
@@ -234,11 +244,26 @@ pub fn parse(map: &SourceMap, file: FileId) -> Result<Spec, Vec<Diag>> {
     let method = match raw.method.get_ref().as_str() {
         "np" => SearchMethod::Np,
         "nelder-mead" => SearchMethod::NelderMead,
+        "ga" => SearchMethod::Ga,
         other => {
-            c.err(raw.method.span(), format!("unknown search method `{other}`"), "here", "use `np` or `nelder-mead`");
+            c.err(
+                raw.method.span(),
+                format!("unknown search method `{other}`"),
+                "here",
+                "use `np`, `nelder-mead` or `ga`",
+            );
             SearchMethod::Np
         }
     };
+    let population = *raw.population.get_ref();
+    if !(4..=1000).contains(&population) {
+        c.err(
+            raw.population.span(),
+            format!("population must be 4 to 1000, not {population}"),
+            "here",
+            "the individuals per generation of `method = \"ga\"`, e.g. 12",
+        );
+    }
     if raw.order.is_empty() {
         c.err(
             0..0,
@@ -490,6 +515,7 @@ pub fn parse(map: &SourceMap, file: FileId) -> Result<Spec, Vec<Diag>> {
         workers: workers.max(0) as usize,
         out: raw.out.into_inner(),
         method,
+        population: population.clamp(4, 1000) as usize,
         orders,
         param_spans,
         neuron_spans,
