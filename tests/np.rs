@@ -220,29 +220,71 @@ fn bad_specs_get_diagnostics_that_point_into_the_spec() {
     assert!(e.contains("population must be 4 to 1000, not 1") && e.contains("bad.toml:6:"), "{e}");
 }
 
-/// The metrics of a committed circuit run on HOAP-1.
-fn hoap1_metrics(file: &str, seconds: &str) -> serde_json::Value {
+/// A committed circuit run on HOAP-1 (flat unless `terrain`): its metrics and the largest torso
+/// yaw it reached (degrees, either way), from the trajectory CSV.
+fn hoap1_run(file: &str, seconds: &str, terrain: &str) -> (serde_json::Value, f64) {
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("np");
     std::fs::create_dir_all(&dir).expect("scratch");
-    let json = dir.join(format!("{file}.json"));
+    let stem = format!("{file}.{}", terrain.replace(':', "_"));
+    let (json, csv) = (dir.join(format!("{stem}.json")), dir.join(format!("{stem}.csv")));
     let path = format!("{}/circuits/hoap1/{file}", env!("CARGO_MANIFEST_DIR"));
-    let out =
-        rnnc(&["run", &path, "--robot", "hoap1", "--duration", seconds, "--metrics", json.to_str().expect("utf-8")]);
+    let out = rnnc(&[
+        "run",
+        &path,
+        "--robot",
+        "hoap1",
+        "--terrain",
+        terrain,
+        "--duration",
+        seconds,
+        "--metrics",
+        json.to_str().expect("utf-8"),
+        "--out",
+        csv.to_str().expect("utf-8"),
+    ]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    serde_json::from_str(&read(&json)).expect("metrics JSON")
+    let text = read(&csv);
+    let mut lines = text.lines();
+    let col = lines.next().and_then(|h| h.split(',').position(|c| c == "torso_yaw")).expect("a torso_yaw column");
+    let yaw = lines
+        .filter_map(|l| l.split(',').nth(col)?.parse::<f64>().ok())
+        .fold(0.0f64, |m, y| m.max(y.abs()))
+        .to_degrees();
+    (serde_json::from_str(&read(&json)).expect("metrics JSON"), yaw)
 }
 
 #[test]
 fn the_grown_hoap1_circuits_do_what_docs_np_md_reports() {
     // Order 2: the "baby walk": forward, then a fall.
-    let m2 = hoap1_metrics("walk_order2.rnn", "60");
+    let (m2, _) = hoap1_run("walk_order2.rnn", "60", "flat");
     assert_eq!(m2["fell"], true, "{m2}");
     assert!(m2["distance_m"].as_f64().unwrap_or(0.0) > 0.2, "{m2}");
-    // Order 4: a minute without a fall, a steadier torso than order 2, and real steps.
-    let m4 = hoap1_metrics("walk_order4.rnn", "60");
+    // Order 4: a minute without a fall, a steadier torso than order 2, real steps, and it keeps
+    // its heading (the first order 4, searched without heading advice, turned through 180°).
+    let (m4, yaw4) = hoap1_run("walk_order4.rnn", "60", "flat");
     assert_eq!(m4["fell"], false, "{m4}");
     assert!(m4["steps"].as_u64().unwrap_or(0) >= 20 && m4["distance_m"].as_f64().unwrap_or(0.0) > 0.1, "{m4}");
     for key in ["torso_roll_rms_deg", "torso_pitch_rms_deg"] {
         assert!(m4[key].as_f64() < m2[key].as_f64(), "{key}: order 4 {} vs order 2 {}", m4[key], m2[key]);
     }
+    assert!(yaw4 < 20.0, "order 4 turned by {yaw4}°");
+}
+
+#[test]
+fn the_ga_comparison_spent_the_np_budget_and_its_circuit_does_what_docs_np_md_reports() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("circuits/hoap1");
+    let budget = |spec: &str| -> usize {
+        read(&dir.join(spec)).lines().filter_map(|l| l.strip_prefix("budget = ")?.trim().parse::<usize>().ok()).sum()
+    };
+    let (np_budget, ga_budget) = (budget("walk.toml"), budget("walk_ga.toml"));
+    assert_eq!(ga_budget, np_budget, "the GA gets the NP search's whole budget");
+    let trials = |log: &str| read(&dir.join(log)).lines().count();
+    assert_eq!(trials("walk_ga.jsonl"), ga_budget, "the GA spends all of it");
+    assert!(trials("walk.jsonl") <= np_budget);
+    // Its best point stays up for a minute on the flat but is no walk: it shuffles (no foot off
+    // the ground for 50 ms) and turns far off its heading.
+    let (m, yaw) = hoap1_run("walk_ga_ga.rnn", "60", "flat");
+    assert_eq!(m["fell"], false, "{m}");
+    assert!(m["steps"].as_u64().is_some_and(|n| n < 5), "{m}");
+    assert!(yaw > 45.0, "the GA's circuit turned by only {yaw}°");
 }
