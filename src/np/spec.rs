@@ -522,3 +522,88 @@ pub fn parse(map: &SourceMap, file: FileId) -> Result<Spec, Vec<Diag>> {
         spans,
     })
 }
+
+#[cfg(test)]
+mod fuzz {
+    //! Bad specs never panic: arbitrary text and damaged copies of the committed specs either
+    //! parse or give diagnostics whose labels lie inside the spec and which render.
+    use super::parse;
+    use crate::source::SourceMap;
+    use proptest::prelude::*;
+
+    const SPECS: [&str; 2] =
+        [include_str!("../../circuits/hoap1/walk.toml"), include_str!("../../circuits/hoap1/walk_ga.toml")];
+
+    fn check_any(text: &str) {
+        let mut map = SourceMap::new();
+        let file = map.add("fuzz.toml", text);
+        if let Err(diags) = parse(&map, file) {
+            assert!(!diags.is_empty(), "an error without a diagnostic: {text:?}");
+            for d in &diags {
+                assert!(!d.message.is_empty(), "{d:?}");
+                for l in &d.labels {
+                    assert!(
+                        l.span.start <= l.span.end
+                            && l.span.end <= text.len()
+                            && text.is_char_boundary(l.span.start)
+                            && text.is_char_boundary(l.span.end),
+                        "label {:?} outside the spec or inside a character: {d:?}\n{text:?}",
+                        l.span
+                    );
+                }
+                let shown = crate::diag::render(d, &map, false);
+                assert!(shown.contains("rnnc::"), "{shown}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_committed_specs_parse() {
+        for text in SPECS {
+            let mut map = SourceMap::new();
+            let file = map.add("walk.toml", text);
+            assert!(parse(&map, file).is_ok(), "{text}");
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 128, ..ProptestConfig::default() })]
+
+        #[test]
+        fn random_text_never_panics(text in "\\PC{0,300}") {
+            check_any(&text);
+        }
+
+        #[test]
+        fn random_toml_never_panics(text in "[\\[\\]{}=,.\"' a-z0-9_\\-+\n]{0,300}") {
+            check_any(&text);
+        }
+
+        #[test]
+        fn damaged_specs_never_panic(
+            which in 0usize..2,
+            edits in proptest::collection::vec(
+                (any::<prop::sample::Index>(), 0usize..30, 0u8..3, "[\\[\\]{}=,.\"' a-z0-9_\\-é]{0,8}"),
+                1..5,
+            ),
+        ) {
+            let mut t = SPECS[which].to_string();
+            for (at, len, kind, insert) in edits {
+                let mut start = at.index(t.len().max(1)).min(t.len());
+                while !t.is_char_boundary(start) {
+                    start -= 1;
+                }
+                let mut end = (start + len).min(t.len());
+                while !t.is_char_boundary(end) {
+                    end -= 1;
+                }
+                match kind {
+                    0 => t.replace_range(start..end, ""),
+                    1 => t.insert_str(start, &insert),
+                    _ => t.replace_range(start..end, &insert),
+                }
+            }
+            check_any(&t);
+        }
+    }
+}
