@@ -9,6 +9,8 @@ pub mod bench_family;
 pub mod cli;
 pub mod diag;
 pub mod exec;
+#[cfg(test)]
+mod fuzz;
 pub mod ir;
 pub mod np;
 pub mod repl;

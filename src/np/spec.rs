@@ -539,18 +539,9 @@ mod fuzz {
         let file = map.add("fuzz.toml", text);
         if let Err(diags) = parse(&map, file) {
             assert!(!diags.is_empty(), "an error without a diagnostic: {text:?}");
+            crate::fuzz::assert_spans_inside(&map, &diags);
             for d in &diags {
                 assert!(!d.message.is_empty(), "{d:?}");
-                for l in &d.labels {
-                    assert!(
-                        l.span.start <= l.span.end
-                            && l.span.end <= text.len()
-                            && text.is_char_boundary(l.span.start)
-                            && text.is_char_boundary(l.span.end),
-                        "label {:?} outside the spec or inside a character: {d:?}\n{text:?}",
-                        l.span
-                    );
-                }
                 let shown = crate::diag::render(d, &map, false);
                 assert!(shown.contains("rnnc::"), "{shown}");
             }
@@ -589,19 +580,7 @@ mod fuzz {
         ) {
             let mut t = SPECS[which].to_string();
             for (at, len, kind, insert) in edits {
-                let mut start = at.index(t.len().max(1)).min(t.len());
-                while !t.is_char_boundary(start) {
-                    start -= 1;
-                }
-                let mut end = (start + len).min(t.len());
-                while !t.is_char_boundary(end) {
-                    end -= 1;
-                }
-                match kind {
-                    0 => t.replace_range(start..end, ""),
-                    1 => t.insert_str(start, &insert),
-                    _ => t.replace_range(start..end, &insert),
-                }
+                crate::fuzz::damage(&mut t, at, len, kind, &insert);
             }
             check_any(&t);
         }

@@ -2782,21 +2782,11 @@ mod tests {
     }
 
     /// Every diagnostic's spans lie inside the text, on character boundaries.
-    fn spans_ok(map: &SourceMap, diags: &[Diag]) {
-        let text = &map.get(0).text;
-        for d in diags {
-            for l in &d.labels {
-                assert!(l.span.start <= l.span.end && l.span.end <= text.len(), "{d:#?}");
-                assert!(text.is_char_boundary(l.span.start) && text.is_char_boundary(l.span.end), "{d:#?}");
-            }
-        }
-    }
-
     fn check_any(text: &str) {
         let (map, file) = load(text);
         if let Err(d) = parse(&map, file) {
             assert!(!d.is_empty());
-            spans_ok(&map, &d);
+            crate::fuzz::assert_spans_inside(&map, &d);
         }
     }
 
@@ -2821,16 +2811,7 @@ mod tests {
             let (_, text) = builtin(BUILTIN[which]).expect("builtin");
             let mut t = text.to_string();
             for (at, len, kind, insert) in edits {
-                let mut start = at.index(t.len().max(1)).min(t.len());
-                while !t.is_char_boundary(start) { start -= 1; }
-                let mut end = (start + len).min(t.len());
-                while !t.is_char_boundary(end) { end -= 1; }
-                match kind {
-                    0 => t.replace_range(start..end, ""),
-                    1 => t.insert_str(start, &insert),
-                    2 => t.replace_range(start..end, &insert),
-                    _ => { let dup = t.get(start..end).unwrap_or("").to_string(); t.insert_str(start, &dup) }
-                }
+                crate::fuzz::damage(&mut t, at, len, kind, &insert);
             }
             check_any(&t);
         }
