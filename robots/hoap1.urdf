@@ -578,8 +578,12 @@
   <!-- kp 60 N·m/rad and kd 0.6 N·m·s/rad for every joint: the torque limit of 9 N·m is reached at an
        error of 0.15 rad, kd/kp = 10 ms, and a leg swinging about the hip (I ≈ 0.018 kg·m²) is damped
        at ζ ≈ 0.3. rnnc's choice (HOAP's servo gains are not public).
-       HOAP's DC servos are taken to follow continuous goals: quantum and deadband 0 (assumption). -->
-  <rnnc:servo joint="*" kp="60" kd="0.6" quantum="0" deadband="0"/>
+       HOAP's DC servos are taken to follow continuous goals: quantum and deadband 0 (assumption).
+       armature 0.001 kg·m²: a geared DC servo's rotor, felt at the joint as N²·J_rotor (e.g. 1e-7 kg·m²
+       through 100:1). HOAP's gearing is not public; MuJoCo Menagerie's Robotis OP3 uses 0.045 for its
+       MX-28s, so 0.001 is a low estimate. Without it the solver lets a stance hip give way by 0.18 rad
+       and the swing foot never leaves the ground (docs/robots.md §10). -->
+  <rnnc:servo joint="*" kp="60" kd="0.6" quantum="0" deadband="0" armature="0.001"/>
 
   <!-- A slight crouch, a = 0.25 rad: hip_pitch = -a, knee = 2a, ankle_pitch = -a keeps the soles flat.
        The torso frame is then 0.289 m above the ground (0.295 m with straight legs); arms hang. -->

@@ -259,11 +259,12 @@ fn the_grown_hoap1_circuits_do_what_docs_np_md_reports() {
     let (m2, _) = hoap1_run("walk_order2.rnn", "60", "flat");
     assert_eq!(m2["fell"], true, "{m2}");
     assert!(m2["distance_m"].as_f64().unwrap_or(0.0) > 0.2, "{m2}");
-    // Order 4: a minute without a fall, a steadier torso than order 2, real steps, and it keeps
-    // its heading (the first order 4, searched without heading advice, turned through 180°).
+    // Order 4: a minute without a fall, a steadier torso than order 2, real steps that carry it
+    // over a metre (before the servos had armature its feet dragged: 0.21 m), and it keeps its
+    // heading (the first order 4, searched without heading advice, turned through 180°).
     let (m4, yaw4) = hoap1_run("walk_order4.rnn", "60", "flat");
     assert_eq!(m4["fell"], false, "{m4}");
-    assert!(m4["steps"].as_u64().unwrap_or(0) >= 20 && m4["distance_m"].as_f64().unwrap_or(0.0) > 0.1, "{m4}");
+    assert!(m4["steps"].as_u64().unwrap_or(0) >= 40 && m4["distance_m"].as_f64().unwrap_or(0.0) > 1.0, "{m4}");
     for key in ["torso_roll_rms_deg", "torso_pitch_rms_deg"] {
         assert!(m4[key].as_f64() < m2[key].as_f64(), "{key}: order 4 {} vs order 2 {}", m4[key], m2[key]);
     }
@@ -281,10 +282,15 @@ fn the_ga_comparison_spent_the_np_budget_and_its_circuit_does_what_docs_np_md_re
     let trials = |log: &str| read(&dir.join(log)).lines().count();
     assert_eq!(trials("walk_ga.jsonl"), ga_budget, "the GA spends all of it");
     assert!(trials("walk.jsonl") <= np_budget);
-    // Its best point stays up for a minute on the flat but is no walk: it shuffles (no foot off
-    // the ground for 50 ms) and turns far off its heading.
-    let (m, yaw) = hoap1_run("walk_ga_ga.rnn", "60", "flat");
+    // Its best point walks a minute on the flat, but slowly: under a metre, where NP's order 4
+    // covers more (the_grown_hoap1_circuits_do_what_docs_np_md_reports). Neither climbs the
+    // stairs: the GA's circuit stays up but ends the minute before the first riser (x = 0.25 m).
+    let (m, _) = hoap1_run("walk_ga_ga.rnn", "60", "flat");
     assert_eq!(m["fell"], false, "{m}");
-    assert!(m["steps"].as_u64().is_some_and(|n| n < 5), "{m}");
-    assert!(yaw > 45.0, "the GA's circuit turned by only {yaw}°");
+    assert!(m["steps"].as_u64().unwrap_or(0) >= 20, "{m}");
+    let d = m["distance_m"].as_f64().unwrap_or(f64::NAN);
+    assert!((0.3..1.0).contains(&d), "the GA's circuit walked {d} m");
+    let (m, _) = hoap1_run("walk_ga_ga.rnn", "60", "stairs:0.01:0.15");
+    assert_eq!(m["fell"], false, "{m}");
+    assert!(m["distance_m"].as_f64().is_some_and(|d| d < 0.25), "{m}");
 }

@@ -42,9 +42,13 @@ fn circuit_file(path: &str) -> String {
 }
 
 fn run(src: &str, robot: &str, duration: f64, noise: f64, seed: u64) -> Outcome {
+    run_on(src, model(robot), duration, noise, seed)
+}
+
+fn run_on(src: &str, m: RobotModel, duration: f64, noise: f64, seed: u64) -> Outcome {
     let (circuit, bound) = compile(src);
-    let m = model(robot);
     let p = physics(&m);
+    let robot = m.name.clone();
     let rollout = Rollout::new(&circuit, m).unwrap_or_else(|d| panic!("binds to {robot}: {d:?}"));
     let opts = LoopOptions {
         duration,
@@ -323,6 +327,49 @@ fn hoap1_sways_its_weight_from_foot_to_foot() {
     // 17 s at 0.8 Hz: about 27 crossings of the midline region.
     assert!((24..=30).contains(&crossings), "{crossings} crossings");
     assert!(out.metrics.torso_roll_rms_deg < 2.0 && out.metrics.torso_tilt_max_deg < 5.0, "{:?}", out.metrics);
+}
+
+/// HOAP-1 shifts its weight onto the right foot (hips and ankles rolled by 0.2 rad), then bends
+/// the left knee by 0.6 rad more.
+const ONE_FOOT: &str = "circuit one_foot {
+    param a = 0.25;
+    var t(1) = 0;
+    t := t + 1;
+    var side(0.5) = 0;
+    side := 0.2;
+    var up(0.3) = 0;
+    up := 0.3 * max(0, min(1, t - 2));
+    output l_hip_roll(0) = 0; output r_hip_roll(0) = 0;
+    output l_ankle_roll(0) = 0; output r_ankle_roll(0) = 0;
+    l_hip_roll := side; r_hip_roll := side;
+    l_ankle_roll := -1 * side; r_ankle_roll := -1 * side;
+    output l_hip_pitch(0) = -a; output l_knee(0) = 2 * a; output l_ankle_pitch(0) = -a;
+    l_hip_pitch := -a - up; l_knee := 2 * a + 2 * up; l_ankle_pitch := -a - up;
+}";
+
+#[test]
+fn hoap1_stands_on_one_foot_and_the_other_leaves_the_ground() {
+    // The lifted foot carries nothing and the torso stays within 5° of upright.
+    let out = run(ONE_FOOT, "hoap1", 6.0, 0.0, 0);
+    assert!(out.error.is_none() && !out.metrics.fell, "{:?} {:?}", out.error, out.metrics);
+    let rec = &out.recording;
+    let col = |name: &str| rec.sensors.iter().position(|s| s == name).expect(name);
+    let (l, r) = (col("l_force"), col("r_force"));
+    let late: Vec<_> = rec.frames.iter().filter(|f| f.t > 4.5).collect();
+    assert!(!late.is_empty());
+    for f in &late {
+        assert!(f.sensors[l] < 0.5 && f.sensors[r] > 55.0, "t = {}: {} N and {} N", f.t, f.sensors[l], f.sensors[r]);
+        assert!(f.torso_rpy[0].abs() < 5f64.to_radians(), "t = {}: roll {}", f.t, f.torso_rpy[0]);
+    }
+    // Without the servos' armature the solver cannot hold the stance hip (docs/robots.md §9):
+    // the torso rolls onto the lifted side and that foot keeps several newtons.
+    let mut soft = model("hoap1");
+    for j in &mut soft.joints {
+        j.servo.armature = 0.0;
+    }
+    let out = run_on(ONE_FOOT, soft, 6.0, 0.0, 0);
+    let last = out.recording.frames.last().expect("frames");
+    assert!(last.sensors[l] > 3.0, "the lifted foot carries {} N", last.sensors[l]);
 }
 
 #[test]

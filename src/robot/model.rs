@@ -81,6 +81,9 @@ pub struct Servo {
     pub quantum: f64,
     /// Errors smaller than this produce no torque (rad), like the AX-12's compliance margin.
     pub deadband: f64,
+    /// The servo's armature (kg·m²): its geared rotor's inertia as the joint feels it, N²·J_rotor.
+    /// The physics adds it to the moving link's inertia (see `World::new`).
+    pub armature: f64,
 }
 
 /// A joint between two links.

@@ -13,9 +13,10 @@
 //!   pad, a small box whose lowest face is centred at `xyz` in the link frame;
 //! - `<rnnc:imu name="chest" link="torso"><origin xyz=".." rpy=".."/></rnnc:imu>`: a gyro and an
 //!   accelerometer fixed to a link;
-//! - `<rnnc:servo joint="*" kp=".." kd=".." quantum=".." deadband=".."/>`: the position servo of
-//!   every revolute joint (`joint="*"`) or of one (`joint="NAME"`, whose attributes override the
-//!   `*` ones); every attribute is optional;
+//! - `<rnnc:servo joint="*" kp=".." kd=".." quantum=".." deadband=".." armature=".."/>`: the
+//!   position servo of every revolute joint (`joint="*"`) or of one (`joint="NAME"`, whose
+//!   attributes override the `*` ones); every attribute is optional; `armature` (kg·m²) is the
+//!   geared rotor's inertia as the joint feels it;
 //! - `<rnnc:initial joint="NAME" angle=".."/>`: the joint angle of the initial posture;
 //! - `<rnnc:provenance>...</rnnc:provenance>`: where the figures came from.
 //!
@@ -32,7 +33,7 @@
 //! enough not to saturate on every small error) and kd = kp / 50 (a damping time constant of 20 ms,
 //! short against a gait's 50–100 ms samples); see [`DEFAULT_SATURATION`] and [`DEFAULT_KD_RATIO`].
 //! An attribute missing from every `<rnnc:servo>` that covers a joint takes the same default (kd
-//! then being kp / 50 of the kp in force); quantum and deadband default to 0.
+//! then being kp / 50 of the kp in force); quantum, deadband and armature default to 0.
 //!
 //! **Errors.** Every problem is a [`Diag`] with a code under `rnnc::urdf::` (see [`code`]), a label
 //! on the offending element (its start tag) or attribute, a one-line message and a help saying how
@@ -359,6 +360,7 @@ struct RawServo<'a> {
     kd: Option<f64>,
     quantum: Option<f64>,
     deadband: Option<f64>,
+    armature: Option<f64>,
 }
 
 /// A `<rnnc:initial>`.
@@ -386,7 +388,7 @@ fn ext_attributes(element: &str) -> &'static [&'static str] {
     match element {
         "pad" => &["name", "foot", "link", "xyz", "size"],
         "imu" => &["name", "link"],
-        "servo" => &["joint", "kp", "kd", "quantum", "deadband"],
+        "servo" => &["joint", "kp", "kd", "quantum", "deadband", "armature"],
         "initial" => &["joint", "angle"],
         "physics" => &["solver_iterations"],
         _ => &[],
@@ -1250,9 +1252,11 @@ impl<'t> Reader<'t> {
                 let kd = field(self, "kd", "kd is a damping in N·m·s/rad and cannot be negative");
                 let quantum = field(self, "quantum", "quantum is a step in rad (0 for continuous goals)");
                 let deadband = field(self, "deadband", "deadband is an angle in rad (0 for none)");
+                let armature =
+                    field(self, "armature", "armature is the rotor's reflected inertia in kg·m² (0 for none)");
                 if let Some(joint) = joint {
                     let joint_span = self.attr_span(n, "joint");
-                    ext.servos.push(RawServo { joint, joint_span, kp, kd, quantum, deadband });
+                    ext.servos.push(RawServo { joint, joint_span, kp, kd, quantum, deadband, armature });
                 }
             }
             "initial" => {
@@ -1759,6 +1763,7 @@ impl<'t> Reader<'t> {
                     kd: pick(|s| s.kd).unwrap_or(kp / DEFAULT_KD_RATIO),
                     quantum: pick(|s| s.quantum).unwrap_or(base.quantum),
                     deadband: pick(|s| s.deadband).unwrap_or(base.deadband),
+                    armature: pick(|s| s.armature).unwrap_or(base.armature),
                 };
             }
         }
@@ -1822,7 +1827,7 @@ struct Merged {
 /// The servo of a joint that no `<rnnc:servo>` covers (see the module documentation).
 fn default_servo(effort: f64) -> Servo {
     let kp = effort / DEFAULT_SATURATION;
-    Servo { kp, kd: kp / DEFAULT_KD_RATIO, quantum: 0.0, deadband: 0.0 }
+    Servo { kp, kd: kp / DEFAULT_KD_RATIO, quantum: 0.0, deadband: 0.0, armature: 0.0 }
 }
 
 /// For each link, the first joint (in file order) that has it as its child.
@@ -2411,7 +2416,7 @@ mod tests {
             r#"<link name="hand">INERTIAL</link>
   <joint name="wrist" type="continuous"><parent link="arm"/><child link="hand"/><limit effort="4" velocity="1"/></joint>
   <rnnc:servo joint="*" kp="5" quantum="0.01"/>
-  <rnnc:servo joint="elbow" kd="0.3"/>
+  <rnnc:servo joint="elbow" kd="0.3" armature="0.002"/>
   <rnnc:initial joint="elbow" angle="-0.5"/>
   <rnnc:provenance>
     First line,
@@ -2425,8 +2430,8 @@ mod tests {
         let (map, file) = load(&text);
         let m = parse(&map, file).expect("parses");
         let servo = |n: &str| m.joint(n).and_then(|i| m.joints.get(i)).map(|j| j.servo).expect(n);
-        assert_eq!(servo("elbow"), Servo { kp: 5.0, kd: 0.3, quantum: 0.01, deadband: 0.0 });
-        assert_eq!(servo("wrist"), Servo { kp: 5.0, kd: 0.1, quantum: 0.01, deadband: 0.0 });
+        assert_eq!(servo("elbow"), Servo { kp: 5.0, kd: 0.3, quantum: 0.01, deadband: 0.0, armature: 0.002 });
+        assert_eq!(servo("wrist"), Servo { kp: 5.0, kd: 0.1, quantum: 0.01, deadband: 0.0, armature: 0.0 });
         let wrist = m.joint("wrist").and_then(|i| m.joints.get(i)).expect("wrist");
         assert_eq!((wrist.lower, wrist.upper), (f64::NEG_INFINITY, f64::INFINITY));
         assert_eq!(wrist.axis, [1.0, 0.0, 0.0]);
@@ -2587,6 +2592,11 @@ mod tests {
         let (map, d) = errors(&with("<limit lower=\"-1\" upper=\"1\" effort=\"2\" velocity=\"3\"/>", ""));
         let (_, marked) = the(&map, &d, code::STRUCTURE);
         assert_eq!(marked, "<joint name=\"elbow\" type=\"revolute\">");
+
+        let (map, d) = errors(&with("</robot>", "<rnnc:servo joint=\"*\" armature=\"-0.001\"/></robot>"));
+        let (diag, marked) = the(&map, &d, code::VALUE);
+        assert_eq!(marked, "armature=\"-0.001\"");
+        assert!(diag.help.as_deref().is_some_and(|h| h.contains("kg·m²")));
 
         let (map, d) = errors(&with("type=\"revolute\"", "type=\"hinge\""));
         let (_, marked) = the(&map, &d, code::VALUE);

@@ -253,6 +253,19 @@ impl World {
                 Vector::new(f(i[3]), f(i[1]), f(i[5])),
                 Vector::new(f(i[4]), f(i[5]), f(i[2])),
             );
+            // The armature of the servo that turns this link. rapier's impulse joints have no
+            // joint-space inertia, so it is added about all three axes of the link: about the
+            // joint axis it is the rotor's; about the other two it stands for the servo body
+            // the link carries. It also keeps the solver's mass ratios in range: HOAP-1's 33 g
+            // hip-yaw links, with nothing added, let a stance hip give way by 0.18 rad in
+            // single support (docs/robots.md §10).
+            let armature: f64 = model
+                .joints
+                .iter()
+                .filter(|j| j.child == l && j.kind == JointKind::Revolute)
+                .map(|j| j.servo.armature)
+                .sum();
+            let inertia = inertia + Mat3::IDENTITY * f(armature);
             let mprops = MassProperties::with_inertia_matrix(vec(link.com), f(link.mass), inertia);
             let rb =
                 RigidBodyBuilder::dynamic().pose(iso(&poses[l])).additional_mass_properties(mprops).can_sleep(false);
@@ -658,7 +671,7 @@ mod tests {
             effort: 5.0,
             velocity: 5.0,
             damping: 0.0,
-            servo: Servo { kp: 20.0, kd: 0.2, quantum: 0.0, deadband: 0.0 },
+            servo: Servo { kp: 20.0, kd: 0.2, quantum: 0.0, deadband: 0.0, armature: 0.0 },
         };
         RobotModel {
             name: "block".into(),
