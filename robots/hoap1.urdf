@@ -582,7 +582,7 @@
        armature 0.001 kg·m²: a geared DC servo's rotor, felt at the joint as N²·J_rotor (e.g. 1e-7 kg·m²
        through 100:1). HOAP's gearing is not public; MuJoCo Menagerie's Robotis OP3 uses 0.045 for its
        MX-28s, so 0.001 is a low estimate. Without it the solver lets a stance hip give way by 0.18 rad
-       and the swing foot never leaves the ground (docs/robots.md §10). -->
+       and the swing foot never leaves the ground (docs/robots.md §9). -->
   <rnnc:servo joint="*" kp="60" kd="0.6" quantum="0" deadband="0" armature="0.001"/>
 
   <!-- A slight crouch, a = 0.25 rad: hip_pitch = -a, knee = 2a, ankle_pitch = -a keeps the soles flat.

@@ -258,7 +258,7 @@ impl World {
             // joint axis it is the rotor's; about the other two it stands for the servo body
             // the link carries. It also keeps the solver's mass ratios in range: HOAP-1's 33 g
             // hip-yaw links, with nothing added, let a stance hip give way by 0.18 rad in
-            // single support (docs/robots.md §10).
+            // single support (docs/robots.md §9).
             let armature: f64 = model
                 .joints
                 .iter()
