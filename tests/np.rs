@@ -220,9 +220,16 @@ fn bad_specs_get_diagnostics_that_point_into_the_spec() {
     assert!(e.contains("population must be 4 to 1000, not 1") && e.contains("bad.toml:6:"), "{e}");
 }
 
-/// A committed circuit run on HOAP-1 (flat unless `terrain`): its metrics and the largest torso
-/// yaw it reached (degrees, either way), from the trajectory CSV.
-fn hoap1_run(file: &str, seconds: &str, terrain: &str) -> (serde_json::Value, f64) {
+/// What [`hoap1_run`] measured: the metrics, and from the trajectory CSV the largest torso yaw
+/// (degrees, either way) and how far the base rose above its start (m) at its highest.
+struct Run {
+    m: serde_json::Value,
+    yaw_deg: f64,
+    rise_m: f64,
+}
+
+/// A committed circuit run on HOAP-1 (flat unless `terrain`).
+fn hoap1_run(file: &str, seconds: &str, terrain: &str) -> Run {
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("np");
     std::fs::create_dir_all(&dir).expect("scratch");
     let stem = format!("{file}.{}", terrain.replace(':', "_"));
@@ -245,30 +252,51 @@ fn hoap1_run(file: &str, seconds: &str, terrain: &str) -> (serde_json::Value, f6
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let text = read(&csv);
     let mut lines = text.lines();
-    let col = lines.next().and_then(|h| h.split(',').position(|c| c == "torso_yaw")).expect("a torso_yaw column");
-    let yaw = lines
-        .filter_map(|l| l.split(',').nth(col)?.parse::<f64>().ok())
-        .fold(0.0f64, |m, y| m.max(y.abs()))
-        .to_degrees();
-    (serde_json::from_str(&read(&json)).expect("metrics JSON"), yaw)
+    let header: Vec<&str> = lines.next().expect("a header").split(',').collect();
+    let col = |name: &str| header.iter().position(|c| *c == name).unwrap_or_else(|| panic!("no {name} column"));
+    let (yaw, z) = (col("torso_yaw"), col("base_z"));
+    let rows: Vec<Vec<f64>> = lines.map(|l| l.split(',').map(|v| v.parse().unwrap_or(f64::NAN)).collect()).collect();
+    let yaw_deg = rows.iter().fold(0.0f64, |m, r| m.max(r[yaw].abs())).to_degrees();
+    let z0 = rows.first().map_or(f64::NAN, |r| r[z]);
+    let rise_m = rows.iter().fold(f64::NEG_INFINITY, |m, r| m.max(r[z])) - z0;
+    Run { m: serde_json::from_str(&read(&json)).expect("metrics JSON"), yaw_deg, rise_m }
 }
+
+/// Order 6's stairs (walk.toml): 5 mm risers, 15 cm treads, five up from x = 0.25 m, a landing
+/// of three treads, five down; the last riser is at 0.25 + 13 × 0.15 = 2.2 m.
+const STAIRS: &str = "stairs:0.005:0.15";
 
 #[test]
 fn the_grown_hoap1_circuits_do_what_docs_np_md_reports() {
     // Order 2: the "baby walk": forward, then a fall.
-    let (m2, _) = hoap1_run("walk_order2.rnn", "60", "flat");
+    let m2 = hoap1_run("walk_order2.rnn", "60", "flat").m;
     assert_eq!(m2["fell"], true, "{m2}");
     assert!(m2["distance_m"].as_f64().unwrap_or(0.0) > 0.2, "{m2}");
     // Order 4: a minute without a fall, a steadier torso than order 2, real steps that carry it
     // over a metre (before the servos had armature its feet dragged: 0.21 m), and it keeps its
     // heading (the first order 4, searched without heading advice, turned through 180°).
-    let (m4, yaw4) = hoap1_run("walk_order4.rnn", "60", "flat");
+    let r4 = hoap1_run("walk_order4.rnn", "60", "flat");
+    let m4 = &r4.m;
     assert_eq!(m4["fell"], false, "{m4}");
     assert!(m4["steps"].as_u64().unwrap_or(0) >= 40 && m4["distance_m"].as_f64().unwrap_or(0.0) > 1.0, "{m4}");
     for key in ["torso_roll_rms_deg", "torso_pitch_rms_deg"] {
         assert!(m4[key].as_f64() < m2[key].as_f64(), "{key}: order 4 {} vs order 2 {}", m4[key], m2[key]);
     }
-    assert!(yaw4 < 20.0, "order 4 turned by {yaw4}°");
+    assert!(r4.yaw_deg < 20.0, "order 4 turned by {}°", r4.yaw_deg);
+    // Order 6 goes up the five steps (the base rises by about their 2.5 cm) and down again past
+    // the last riser in two minutes without a fall; orders 2 and 4 fall on the same stairs, and
+    // order 6 still walks the flat.
+    let r6 = hoap1_run("walk_order6.rnn", "120", STAIRS);
+    assert_eq!(r6.m["fell"], false, "{}", r6.m);
+    assert!(r6.m["distance_m"].as_f64().unwrap_or(0.0) > 2.3, "{}", r6.m);
+    assert!((0.02..0.04).contains(&r6.rise_m), "order 6 rose by {} m", r6.rise_m);
+    for lower in ["walk_order2.rnn", "walk_order4.rnn"] {
+        let r = hoap1_run(lower, "120", STAIRS);
+        assert_eq!(r.m["fell"], true, "{lower}: {}", r.m);
+        assert!(r.m["distance_m"].as_f64().unwrap_or(f64::NAN) < 1.0, "{lower}: {}", r.m);
+    }
+    let m6 = hoap1_run("walk_order6.rnn", "60", "flat").m;
+    assert!(m6["fell"] == false && m6["distance_m"].as_f64().unwrap_or(0.0) > 1.0, "{m6}");
 }
 
 #[test]
@@ -282,15 +310,17 @@ fn the_ga_comparison_spent_the_np_budget_and_its_circuit_does_what_docs_np_md_re
     let trials = |log: &str| read(&dir.join(log)).lines().count();
     assert_eq!(trials("walk_ga.jsonl"), ga_budget, "the GA spends all of it");
     assert!(trials("walk.jsonl") <= np_budget);
-    // Its best point walks a minute on the flat, but slowly: under a metre, where NP's order 4
-    // covers more (the_grown_hoap1_circuits_do_what_docs_np_md_reports). Neither climbs the
-    // stairs: the GA's circuit stays up but ends the minute before the first riser (x = 0.25 m).
-    let (m, _) = hoap1_run("walk_ga_ga.rnn", "60", "flat");
+    // Its best point walks a minute on the flat, but at under half the pace of NP's order 4
+    // (the_grown_hoap1_circuits_do_what_docs_np_md_reports). On order 6's stairs it gets up the
+    // flight without a fall, but where NP's order 6 is past the last riser in the two minutes, the
+    // GA's is still short of it (x = 2.2 m).
+    let m = hoap1_run("walk_ga_ga.rnn", "60", "flat").m;
     assert_eq!(m["fell"], false, "{m}");
     assert!(m["steps"].as_u64().unwrap_or(0) >= 20, "{m}");
     let d = m["distance_m"].as_f64().unwrap_or(f64::NAN);
-    assert!((0.3..1.0).contains(&d), "the GA's circuit walked {d} m");
-    let (m, _) = hoap1_run("walk_ga_ga.rnn", "60", "stairs:0.01:0.15");
-    assert_eq!(m["fell"], false, "{m}");
-    assert!(m["distance_m"].as_f64().is_some_and(|d| d < 0.25), "{m}");
+    assert!((0.5..1.5).contains(&d), "the GA's circuit walked {d} m");
+    let r = hoap1_run("walk_ga_ga.rnn", "120", STAIRS);
+    assert_eq!(r.m["fell"], false, "{}", r.m);
+    assert!(r.rise_m > 0.02, "the GA's circuit rose by {} m", r.rise_m);
+    assert!(r.m["distance_m"].as_f64().is_some_and(|d| (1.0..2.2).contains(&d)), "{}", r.m);
 }

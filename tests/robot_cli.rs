@@ -119,8 +119,30 @@ fn a_robot_run_prints_the_metrics_and_writes_json_csv_and_pictures() {
     let rows: Vec<&str> = lines.collect();
     assert_eq!(rows.len(), 201, "200 Hz for 1 s, both ends");
     assert!(rows.iter().all(|r| r.split(',').count() == width));
-    assert!(std::fs::read_to_string(&html).expect("html").contains("<canvas"));
+    let page = std::fs::read_to_string(&html).expect("html");
+    assert!(page.contains("<canvas"));
     assert!(std::fs::read_to_string(&svg).expect("svg").starts_with("<svg"));
+    // The page holds 60 frames per second of run time, or as few as --replay-fps asks for.
+    let frames = |page: &str| -> usize {
+        let times = page.split("\"t\":[").nth(1).and_then(|rest| rest.split(']').next()).expect("a t array");
+        times.split(',').count()
+    };
+    assert_eq!(frames(&page), 61, "1 s at 60 frames a second, both ends");
+    let thin = dir.join("thin.html");
+    let out = rnnc(&[
+        "run",
+        "circuits/biped12/stand.rnn",
+        "--robot",
+        "biped12",
+        "--duration",
+        "1",
+        "--replay",
+        &p(&thin),
+        "--replay-fps",
+        "10",
+    ]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert_eq!(frames(&std::fs::read_to_string(&thin).expect("html")), 11, "1 s at 10 frames a second");
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -148,6 +170,9 @@ fn bad_robot_options_are_usage_errors_or_diagnostics() {
         vec!["run", f, "--metrics", "m.json"],
         vec!["run", f, "--robot", "biped12", "--control-rate", "0"],
         vec!["run", f, "--robot", "biped12", "--solver-iterations", "0"],
+        vec!["run", f, "--robot", "biped12", "--replay", "r.html", "--replay-fps", "0"],
+        vec!["run", f, "--robot", "biped12", "--replay", "r.html", "--replay-fps", "61"],
+        vec!["run", f, "--robot", "biped12", "--replay-fps", "10"],
     ] {
         let out = rnnc(&args);
         assert_eq!(out.status.code(), Some(2), "{args:?}: {}", text(&out.stderr));

@@ -162,6 +162,10 @@ pub struct RunArgs {
     /// Write a self-contained HTML page that replays the run in 3D.
     #[arg(long, requires = "robot", value_name = "PATH.html")]
     pub replay: Option<PathBuf>,
+    /// Frames per second of run time kept in the --replay page (1 to 60): fewer make the page of a
+    /// long run smaller.
+    #[arg(long, requires = "replay", value_name = "FPS", default_value_t = 60, value_parser = clap::value_parser!(u32).range(1..=60))]
+    pub replay_fps: u32,
     /// Plot joint angles, CoP and torso tilt as SVG.
     #[arg(long, requires = "robot", value_name = "PATH.svg")]
     pub plot: Option<PathBuf>,

@@ -249,7 +249,7 @@ fn write_outputs(args: &RunArgs, outcome: &Outcome, root: usize, report: &mut Re
     }
     if let Some(p) = &args.replay {
         let title = format!("{} on {}", args.file.display(), outcome.recording.robot);
-        put(p, Ok(replay::to_html(&outcome.recording, &title)), report);
+        put(p, Ok(replay::to_html_at(&outcome.recording, &title, f64::from(args.replay_fps))), report);
     }
     if let Some(p) = &args.plot {
         put(p, plot::to_svg(&outcome.recording), report);

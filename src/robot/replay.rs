@@ -13,8 +13,8 @@ use super::record::{Frame, Recording, TerrainBox};
 /// The page with `@@NAME@@` holes: filled by [`to_html`].
 const TEMPLATE: &str = include_str!("replay.html");
 
-/// At most this many frames per second of run time go into the page: more only makes the file
-/// bigger, since a screen shows no more than about 60 pictures a second anyway.
+/// At most this many frames per second of run time go into the page by default: more only makes
+/// the file bigger, since a screen shows no more than about 60 pictures a second anyway.
 pub const MAX_FRAMES_PER_SECOND: f64 = 60.0;
 
 /// Significant digits kept for every number in the page: 5 digits put a 10 m walk to the
@@ -30,7 +30,7 @@ const TIME_DECIMALS: i32 = 4;
 /// The page shows the robot's links and the terrain in a 3D view (drag to orbit, wheel to zoom) or
 /// orthographic side, front and top views, with a time slider, play/pause, playback speed, the
 /// centre of pressure and the torso's roll and pitch. At most [`MAX_FRAMES_PER_SECOND`] frames per
-/// second of run time are embedded. Any recording is accepted, including one without frames (the
+/// second of run time are embedded ([`to_html_at`] takes fewer). Any recording is accepted, including one without frames (the
 /// page then shows the terrain only); numbers that are not finite become gaps.
 ///
 /// The address can choose the view and moment: `page.html#view=side&t=1.5` (views `persp`,
@@ -40,7 +40,15 @@ const TIME_DECIMALS: i32 = 4;
 /// `data-drawn` (shapes drawn) and `data-frames` (frames embedded), and script errors are written
 /// into `<pre id="errors">`.
 pub fn to_html(rec: &Recording, title: &str) -> String {
-    let data = json_for_script(&data_json(rec, title));
+    to_html_at(rec, title, MAX_FRAMES_PER_SECOND)
+}
+
+/// [`to_html`] with at most `fps` frames per second of run time, so that a long run's page stays
+/// small (a two-minute walk at 15 frames a second is about a quarter of its 60-frame page). A
+/// rate that is not positive, or above [`MAX_FRAMES_PER_SECOND`], means that maximum.
+pub fn to_html_at(rec: &Recording, title: &str, fps: f64) -> String {
+    let fps = if fps > 0.0 { fps.min(MAX_FRAMES_PER_SECOND) } else { MAX_FRAMES_PER_SECOND };
+    let data = json_for_script(&data_json(rec, title, fps));
     let heading = if rec.robot.is_empty() { title.to_string() } else { format!("{title} — {}", rec.robot) };
     let mut out = String::with_capacity(TEMPLATE.len() + data.len() + 256);
     // The template alternates literal text and hole names: "text@@NAME@@text@@NAME@@text".
@@ -64,18 +72,18 @@ pub fn to_html(rec: &Recording, title: &str) -> String {
     out
 }
 
-/// The indices of the frames that go into the page: the first frame of every 1/60 s slot, so
-/// playback stays smooth while a 200 Hz run shrinks to 60 frames a second.
-fn kept_frames(frames: &[Frame]) -> Vec<usize> {
+/// The indices of the frames that go into the page: the first frame of every 1/`fps` s slot, so
+/// playback stays smooth while a 200 Hz run shrinks to `fps` frames a second.
+fn kept_frames(frames: &[Frame], fps: f64) -> Vec<usize> {
     let Some(first) = frames.first() else { return Vec::new() };
     let t0 = first.t;
     let mut kept = Vec::new();
     let mut last_slot: Option<i64> = None;
     for (i, f) in frames.iter().enumerate() {
-        // The small bias keeps a frame that sits exactly on a slot boundary (t = k/60 computed
+        // The small bias keeps a frame that sits exactly on a slot boundary (t = k/fps computed
         // as k*dt) in that slot rather than in the one before. `as` saturates and maps NaN to 0,
         // so a broken time cannot panic; it only merges into a neighbouring slot.
-        let slot = ((f.t - t0) * MAX_FRAMES_PER_SECOND + 1e-6).floor() as i64;
+        let slot = ((f.t - t0) * fps + 1e-6).floor() as i64;
         if last_slot.is_none_or(|s| slot > s) {
             kept.push(i);
             last_slot = Some(slot);
@@ -89,8 +97,8 @@ fn kept_frames(frames: &[Frame]) -> Vec<usize> {
 /// Frames are stored column-wise (`t`, `p`, `rpy`, `cop` arrays of the same length) and link poses
 /// flattened to 7 numbers per link, which keeps the file about half the size of one object per
 /// frame.
-fn data_json(rec: &Recording, title: &str) -> Value {
-    let kept = kept_frames(&rec.frames);
+fn data_json(rec: &Recording, title: &str, fps: f64) -> Value {
+    let kept = kept_frames(&rec.frames, fps);
     let frames: Vec<&Frame> = kept.iter().filter_map(|&i| rec.frames.get(i)).collect();
     let mut m = Map::new();
     m.insert("title".into(), title.into());
@@ -268,12 +276,16 @@ mod tests {
     #[test]
     fn frames_are_thinned_to_sixty_a_second() {
         let frames: Vec<Frame> = (0..1000).map(|i| frame(i as f64 * 0.005)).collect(); // 200 Hz, 5 s
-        let kept = kept_frames(&frames);
+        let kept = kept_frames(&frames, MAX_FRAMES_PER_SECOND);
         assert_eq!(kept.len(), 300);
         assert_eq!(kept[0], 0);
         let slow: Vec<Frame> = (0..50).map(|i| frame(i as f64 * 0.1)).collect(); // 10 Hz: all kept
-        assert_eq!(kept_frames(&slow).len(), 50);
-        assert!(kept_frames(&[]).is_empty());
+        assert_eq!(kept_frames(&slow, MAX_FRAMES_PER_SECOND).len(), 50);
+        assert!(kept_frames(&[], MAX_FRAMES_PER_SECOND).is_empty());
+        // A lower rate keeps one frame per slot of its own: 15 a second, every 0.0667 s.
+        let kept = kept_frames(&frames, 15.0);
+        assert_eq!(kept.len(), 75);
+        assert!(kept.windows(2).all(|w| (frames[w[1]].t - frames[w[0]].t - 1.0 / 15.0).abs() < 0.005 + 1e-9));
     }
 
     #[test]
