@@ -218,6 +218,40 @@ fn bad_specs_get_diagnostics_that_point_into_the_spec() {
     assert!(e.contains("unknown search method `genetic`") && e.contains("bad.toml:5:") && e.contains("`ga`"), "{e}");
     let e = spec_error(&SPEC.replace("seed = 3", "seed = 3\nmethod = \"ga\"\npopulation = 1"));
     assert!(e.contains("population must be 4 to 1000, not 1") && e.contains("bad.toml:6:"), "{e}");
+    let e = spec_error(&SPEC.replace("budget = 7", "budget = 7\nrepeats = 0"));
+    assert!(e.contains("repeats must be 1 to 100, not 0") && e.contains("bad.toml:15:"), "{e}");
+    let e = spec_error(&SPEC.replace("budget = 7", "budget = 7\nnoise = -1"));
+    assert!(e.contains("noise must be 0 or more, not -1") && e.contains("bad.toml:15:"), "{e}");
+}
+
+#[test]
+fn an_order_with_noise_and_repeats_averages_its_rollouts_and_repeats_itself() {
+    // Order "first" with the sensors' documented noise, each trial the mean of 3 rollouts.
+    let spec = SPEC.replace("budget = 7", "budget = 7\nnoise = 1\nrepeats = 3");
+    let mut logs = Vec::new();
+    for (name, spec) in
+        [("noisy", spec.as_str()), ("noisy_again", spec.as_str()), ("noisy_once", &spec.replace("repeats = 3", ""))]
+    {
+        let dir = setup(name);
+        std::fs::write(dir.join("spec.toml"), spec).expect("spec");
+        let out = rnnc(&["np", dir.join("spec.toml").to_str().expect("utf-8")]);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        logs.push(read(&dir.join("grown.jsonl")));
+    }
+    assert_eq!(logs[0], logs[1], "the same seed, the same noisy search");
+    let first =
+        |log: &str| log.lines().filter(|l| l.contains("\"order\":\"first\"")).map(String::from).collect::<Vec<_>>();
+    // Trial 0 is the same point either way; its mean over three noise seeds is not its first rollout.
+    let (mean, once) = (first(&logs[0]), first(&logs[2]));
+    assert!(mean.len() <= 7 && once.len() <= 7);
+    let cost = |line: &str| -> f64 {
+        let v: serde_json::Value = serde_json::from_str(line).expect("a JSON line");
+        v["cost"].as_f64().expect("a cost")
+    };
+    assert!(cost(&mean[0]).is_finite() && cost(&once[0]).is_finite());
+    assert_ne!(cost(&mean[0]), cost(&once[0]), "repeats changed nothing");
+    // The noise-free order "second" is searched from what "first" decided, with one rollout a trial.
+    assert!(logs[0].lines().any(|l| l.contains("\"order\":\"second\"")));
 }
 
 /// What [`hoap1_run`] measured: the metrics, and from the trajectory CSV the largest torso yaw
@@ -300,16 +334,65 @@ fn the_grown_hoap1_circuits_do_what_docs_np_md_reports() {
 }
 
 #[test]
+fn the_robust_order_6_goes_up_and_down_with_sensor_noise() {
+    // walk_order6_robust.rnn was refined on the mean of four noisy rollouts. With the documented
+    // sensor noise and seeds the search never used, it gets up and down in every run (docs/np.md:
+    // 8 of 8 seeds; the noise-free order 6, 3 of 8); three seeds here, run side by side.
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("np");
+    std::fs::create_dir_all(&dir).expect("scratch");
+    let path = format!("{}/circuits/hoap1/walk_order6_robust.rnn", env!("CARGO_MANIFEST_DIR"));
+    let metrics: Vec<serde_json::Value> = std::thread::scope(|s| {
+        let runs: Vec<_> = ["2", "4", "6"]
+            .into_iter()
+            .map(|seed| {
+                let (dir, path) = (&dir, &path);
+                s.spawn(move || {
+                    let json = dir.join(format!("robust.{seed}.json"));
+                    let out = rnnc(&[
+                        "run",
+                        path,
+                        "--robot",
+                        "hoap1",
+                        "--terrain",
+                        STAIRS,
+                        "--duration",
+                        "120",
+                        "--noise",
+                        "1",
+                        "--seed",
+                        seed,
+                        "--metrics",
+                        json.to_str().expect("utf-8"),
+                    ]);
+                    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+                    serde_json::from_str(&read(&json)).expect("metrics JSON")
+                })
+            })
+            .collect();
+        runs.into_iter().map(|r| r.join().expect("a run")).collect()
+    });
+    for m in metrics {
+        assert_eq!(m["fell"], false, "{m}");
+        assert!(m["distance_m"].as_f64().unwrap_or(0.0) > 2.2, "{m}");
+    }
+}
+
+#[test]
 fn the_ga_comparison_spent_the_np_budget_and_its_circuit_does_what_docs_np_md_reports() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("circuits/hoap1");
-    let budget = |spec: &str| -> usize {
-        read(&dir.join(spec)).lines().filter_map(|l| l.strip_prefix("budget = ")?.trim().parse::<usize>().ok()).sum()
+    // The budgets of a spec's orders, up to (not including) the order named `until`.
+    let budget = |spec: &str, until: &str| -> usize {
+        let text = read(&dir.join(spec));
+        let head = text.split(&format!("name = \"{until}\"")).next().unwrap_or_default().to_string();
+        head.lines().filter_map(|l| l.strip_prefix("budget = ")?.trim().parse::<usize>().ok()).sum()
     };
-    let (np_budget, ga_budget) = (budget("walk.toml"), budget("walk_ga.toml"));
-    assert_eq!(ga_budget, np_budget, "the GA gets the NP search's whole budget");
+    // The comparison is on NP's noise-free orders 2, 4 and 6; the noisy refinement comes after.
+    let (np_budget, ga_budget) = (budget("walk.toml", "order6_robust"), budget("walk_ga.toml", "-"));
+    assert_eq!(ga_budget, np_budget, "the GA gets the NP search's budget");
+    assert_eq!(np_budget, 170);
     let trials = |log: &str| read(&dir.join(log)).lines().count();
     assert_eq!(trials("walk_ga.jsonl"), ga_budget, "the GA spends all of it");
-    assert!(trials("walk.jsonl") <= np_budget);
+    assert!(trials("walk.jsonl") <= budget("walk.toml", "-"));
     // Its best point walks a minute on the flat, but at under half the pace of NP's order 4
     // (the_grown_hoap1_circuits_do_what_docs_np_md_reports). On order 6's stairs it gets up the
     // flight without a fall, but where NP's order 6 is past the last riser in the two minutes, the

@@ -247,9 +247,29 @@ impl<'c> Driver<'c> {
         self.circuit.bind(&overrides).ok()
     }
 
-    /// Runs one rollout; a point the circuit cannot run at (e.g. a param making an eps negative)
-    /// costs as much as the worst fall.
+    /// Runs one trial: the order's `repeats` rollouts, averaged (see [`Order::repeats`]).
     fn trial(&self, values: &BTreeMap<String, f64>, order: usize, trial: u64) -> Trial {
+        let repeats = self.spec.orders[order].repeats.max(1);
+        if repeats == 1 {
+            return self.rollout_once(values, order, trial, 0);
+        }
+        let runs: Vec<Trial> = (0..repeats as u64).map(|j| self.rollout_once(values, order, trial, j)).collect();
+        let n = runs.len() as f64;
+        let mean = |f: &dyn Fn(&Trial) -> f64| runs.iter().map(f).sum::<f64>() / n;
+        let advice = (0..runs[0].advice.len()).map(|i| mean(&|t: &Trial| t.advice[i])).collect();
+        Trial {
+            cost: mean(&|t: &Trial| t.cost),
+            advice,
+            distance: mean(&|t: &Trial| t.distance),
+            // Any fall counts: the log should not hide that one of the repeats fell.
+            fell: runs.iter().any(|t| t.fell),
+            torso_rms: mean(&|t: &Trial| t.torso_rms),
+        }
+    }
+
+    /// Runs one rollout, repeat `repeat` of trial `trial`; a point the circuit cannot run at (e.g.
+    /// a param making an eps negative) costs as much as the worst fall.
+    fn rollout_once(&self, values: &BTreeMap<String, f64>, order: usize, trial: u64, repeat: u64) -> Trial {
         let o = &self.spec.orders[order];
         let advice = &o.advice;
         let duration = o.duration.unwrap_or(self.spec.duration);
@@ -257,7 +277,10 @@ impl<'c> Driver<'c> {
         let worst =
             Trial { cost: 1e12, advice: vec![f64::NAN; advice.len()], distance: 0.0, fell: true, torso_rms: 0.0 };
         let Some(bound) = self.bound(values) else { return worst };
-        let opts = LoopOptions { seed: self.spec.seed.wrapping_add(trial), duration, ..self.opts };
+        // Trial k's first rollout keeps the seed `seed + k`; its repeats draw from seeds 2^32 apart.
+        let seed = self.spec.seed.wrapping_add(trial).wrapping_add(repeat << 32);
+        let noise = o.noise.unwrap_or(self.spec.noise);
+        let opts = LoopOptions { seed, duration, noise, ..self.opts };
         let Ok(out) = self
             .rollout
             .run(&bound, physics, &opts, Evaluator::Jit)

@@ -49,6 +49,11 @@ pub struct Order {
     pub terrain: Option<String>,
     /// This order's rollout length (s), if it differs from the spec's.
     pub duration: Option<f64>,
+    /// This order's sensor noise scale, if it differs from the spec's.
+    pub noise: Option<f64>,
+    /// Rollouts per trial, each with its own noise seed; a trial's cost, advice and metrics are
+    /// their means (1: one rollout per trial).
+    pub repeats: usize,
 }
 
 /// A whole spec.
@@ -149,6 +154,8 @@ struct RawOrder {
     advice: Spanned<Vec<RawAdvice>>,
     terrain: Option<Spanned<String>>,
     duration: Option<Spanned<f64>>,
+    noise: Option<Spanned<f64>>,
+    repeats: Option<Spanned<i64>>,
 }
 
 fn min_delta_ratio() -> Spanned<f64> {
@@ -480,9 +487,30 @@ pub fn parse(map: &SourceMap, file: FileId) -> Result<Spec, Vec<Diag>> {
             t.get_ref().clone()
         });
         let duration = o.duration.as_ref().map(|d| c.positive(d, "duration"));
+        let order_noise = o.noise.as_ref().map(|n| {
+            let x = *n.get_ref();
+            if !(x.is_finite() && x >= 0.0) {
+                c.err(n.span(), format!("noise must be 0 or more, not {x}"), "here", "0 means exact readings");
+            }
+            x
+        });
+        let repeats = o.repeats.as_ref().map_or(1, |r| {
+            let k = *r.get_ref();
+            if !(1..=100).contains(&k) {
+                c.err(
+                    r.span(),
+                    format!("repeats must be 1 to 100, not {k}"),
+                    "here",
+                    "the rollouts per trial, each with its own noise: 1 unless the order has noise",
+                );
+            }
+            k.clamp(1, 100) as usize
+        });
         orders.push(Order {
             terrain,
             duration,
+            noise: order_noise,
+            repeats,
             name,
             params,
             initial,
