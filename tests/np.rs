@@ -237,6 +237,9 @@ fn an_order_with_noise_and_repeats_averages_its_rollouts_and_repeats_itself() {
         let out = rnnc(&["np", dir.join("spec.toml").to_str().expect("utf-8")]);
         assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
         logs.push(read(&dir.join("grown.jsonl")));
+        let header = read(&dir.join("grown_first.rnn")).lines().next().unwrap_or_default().to_string();
+        let used = if name == "noisy_once" { " rollouts, cost" } else { " trials of 3 rollouts, cost" };
+        assert!(header.contains(used), "{header}");
     }
     assert_eq!(logs[0], logs[1], "the same seed, the same noisy search");
     let first =

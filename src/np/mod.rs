@@ -385,7 +385,7 @@ impl<'c> Driver<'c> {
                 let b = indicatif::ProgressBar::new(order.budget as u64);
                 b.set_style(
                     indicatif::ProgressStyle::with_template(
-                        "{prefix} [{bar:30}] {pos}/{len} rollouts, {msg}, {eta} left",
+                        "{prefix} [{bar:30}] {pos}/{len} trials, {msg}, {eta} left",
                     )
                     .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
                 );
@@ -449,19 +449,22 @@ impl<'c> Driver<'c> {
             // The final point, measured once more for the table (a pure function: same numbers).
             let final_trial = self.trial(&ck.values, o, u64::MAX);
             let file = self.path(&format!("_{}.rnn", order.name));
+            let used = match order.repeats {
+                0 | 1 => format!("{} rollouts", state.trials),
+                r => format!("{} trials of {r} rollouts", state.trials),
+            };
             let header = format!(
-                "// Grown by `rnnc np` from {} — order `{}`: {} searched over {} rollouts, cost {}.\n",
+                "// Grown by `rnnc np` from {} — order `{}`: {} searched over {used}, cost {}.\n",
                 self.spec.base,
                 order.name,
                 order.params.join(", "),
-                state.trials,
                 crate::ir::format_number(state.cost.unwrap_or(f64::NAN))
             );
             write_atomic(&file, self.grown_source(&ck.values, &header).as_bytes()).map_err(|d| vec![d])?;
             ck.done.push(OrderResult {
                 name: order.name.clone(),
                 params: order.params.iter().map(|p| (p.clone(), ck.values[p])).collect(),
-                rollouts: state.trials,
+                rollouts: state.trials * order.repeats.max(1),
                 wall_s: ck.wall_s,
                 cost: state.cost.unwrap_or(f64::NAN),
                 distance_m: final_trial.distance,
