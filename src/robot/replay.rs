@@ -30,8 +30,9 @@ const TIME_DECIMALS: i32 = 4;
 /// The page shows the robot's links and the terrain in a 3D view (drag to orbit, wheel to zoom) or
 /// orthographic side, front and top views, with a time slider, play/pause, playback speed, the
 /// centre of pressure and the torso's roll and pitch. At most [`MAX_FRAMES_PER_SECOND`] frames per
-/// second of run time are embedded ([`to_html_at`] takes fewer). Any recording is accepted, including one without frames (the
-/// page then shows the terrain only); numbers that are not finite become gaps.
+/// second of run time are embedded ([`to_html_at`] takes fewer). Any recording is accepted,
+/// including one without frames (the page then shows the terrain only); numbers that are not
+/// finite become gaps.
 ///
 /// The address can choose the view and moment: `page.html#view=side&t=1.5` (views `persp`,
 /// `side`, `front`, `top`), e.g. for a screenshot with `chromium --headless --screenshot`.
