@@ -265,14 +265,19 @@ struct Run {
     rise_m: f64,
 }
 
-/// A committed circuit run on HOAP-1 (flat unless `terrain`).
+/// A committed circuit run on HOAP-1 (flat unless `terrain`), with exact sensor readings.
 fn hoap1_run(file: &str, seconds: &str, terrain: &str) -> Run {
+    hoap1_run_noisy(file, seconds, terrain, None)
+}
+
+/// [`hoap1_run`], with the documented sensor noise drawn from `noise_seed` if one is given.
+fn hoap1_run_noisy(file: &str, seconds: &str, terrain: &str, noise_seed: Option<&str>) -> Run {
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("np");
     std::fs::create_dir_all(&dir).expect("scratch");
-    let stem = format!("{file}.{}", terrain.replace(':', "_"));
+    let stem = format!("{file}.{}.{}", terrain.replace(':', "_"), noise_seed.unwrap_or("exact"));
     let (json, csv) = (dir.join(format!("{stem}.json")), dir.join(format!("{stem}.csv")));
     let path = format!("{}/circuits/hoap1/{file}", env!("CARGO_MANIFEST_DIR"));
-    let out = rnnc(&[
+    let mut args = vec![
         "run",
         &path,
         "--robot",
@@ -285,7 +290,11 @@ fn hoap1_run(file: &str, seconds: &str, terrain: &str) -> Run {
         json.to_str().expect("utf-8"),
         "--out",
         csv.to_str().expect("utf-8"),
-    ]);
+    ];
+    if let Some(seed) = noise_seed {
+        args.extend(["--noise", "1", "--seed", seed]);
+    }
+    let out = rnnc(&args);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let text = read(&csv);
     let mut lines = text.lines();
@@ -341,36 +350,10 @@ fn the_robust_order_6_goes_up_and_down_with_sensor_noise() {
     // walk_order6_robust.rnn was refined on the mean of four noisy rollouts. With the documented
     // sensor noise and seeds the search never used, it gets up and down in every run (docs/np.md:
     // 8 of 8 seeds; the noise-free order 6, 3 of 8); three seeds here, run side by side.
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("np");
-    std::fs::create_dir_all(&dir).expect("scratch");
-    let path = format!("{}/circuits/hoap1/walk_order6_robust.rnn", env!("CARGO_MANIFEST_DIR"));
     let metrics: Vec<serde_json::Value> = std::thread::scope(|s| {
         let runs: Vec<_> = ["2", "4", "6"]
             .into_iter()
-            .map(|seed| {
-                let (dir, path) = (&dir, &path);
-                s.spawn(move || {
-                    let json = dir.join(format!("robust.{seed}.json"));
-                    let out = rnnc(&[
-                        "run",
-                        path,
-                        "--robot",
-                        "hoap1",
-                        "--terrain",
-                        STAIRS,
-                        "--duration",
-                        "120",
-                        "--noise",
-                        "1",
-                        "--seed",
-                        seed,
-                        "--metrics",
-                        json.to_str().expect("utf-8"),
-                    ]);
-                    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-                    serde_json::from_str(&read(&json)).expect("metrics JSON")
-                })
-            })
+            .map(|seed| s.spawn(move || hoap1_run_noisy("walk_order6_robust.rnn", "120", STAIRS, Some(seed)).m))
             .collect();
         runs.into_iter().map(|r| r.join().expect("a run")).collect()
     });
