@@ -421,3 +421,46 @@ fn hoap1_steps_forward_with_the_hand_tuned_cpg() {
     assert!(m.distance_m > 0.04, "{} m forward", m.distance_m);
     assert!(m.lateral_drift_m.abs() < 0.1, "{} m sideways", m.lateral_drift_m);
 }
+
+/// A controller beside the circuit sees every tick's readings, can move a joint and can end the run.
+#[test]
+fn a_tick_hook_moves_a_joint_and_can_end_the_run() {
+    use rnnc::robot::run::{TickHook, TickView};
+    struct Bend {
+        knee: usize,
+        ticks: usize,
+        saw_readings: bool,
+    }
+    impl TickHook for Bend {
+        fn tick(&mut self, view: &TickView<'_>, goals: &mut [f64]) -> bool {
+            self.ticks += 1;
+            self.saw_readings |= view.readings.iter().any(|r| *r != 0.0);
+            goals[self.knee] = 0.5;
+            view.t < 0.5
+        }
+    }
+    let m = model("hoap1");
+    let ports = Ports::of(&m);
+    let knee = ports.motors.iter().position(|p| p.name.contains("knee")).expect("hoap1 has a knee");
+    let (circuit, bound) = compile(&circuit_file("circuits/hoap1/stand.rnn"));
+    let p = physics(&m);
+    let rollout = Rollout::new(&circuit, m).expect("binds");
+    let opts = LoopOptions {
+        duration: 2.0,
+        control_dt: 0.005,
+        circuit_dt: 1e-3,
+        method: Method::Rk4,
+        noise: 0.0,
+        seed: 0,
+        stop_after_fall: None,
+        record: true,
+    };
+    let mut hook = Bend { knee, ticks: 0, saw_readings: false };
+    let out = rollout.run_with(&bound, p, &opts, Evaluator::Jit, Some(&mut hook)).expect("runs");
+    let last = out.recording.frames.last().expect("frames");
+    assert!((last.t - 0.5).abs() < 1e-9, "the hook ended the run at t = {}", last.t);
+    assert_eq!(hook.ticks, 101);
+    assert!(hook.saw_readings);
+    assert_eq!(last.targets[knee], 0.5);
+    assert!(last.angles[knee] > 0.2, "the knee bent toward the hook's goal: {}", last.angles[knee]);
+}

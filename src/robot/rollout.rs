@@ -4,7 +4,7 @@
 use super::bind::{Binding, bind};
 use super::model::RobotModel;
 use super::ports::Ports;
-use super::run::{LoopOptions, Outcome, run_loop};
+use super::run::{LoopOptions, Outcome, TickHook, run_loop};
 use super::world::{PhysicsOptions, World};
 use crate::diag::Diag;
 use crate::exec::jit::{Jit, JitError};
@@ -55,12 +55,24 @@ impl<'c> Rollout<'c> {
         opts: &LoopOptions,
         evaluator: Evaluator,
     ) -> Result<Outcome, JitError> {
+        self.run_with(bound, physics, opts, evaluator, None)
+    }
+
+    /// [`Rollout::run`] with a controller beside the circuit ([`TickHook`]).
+    pub fn run_with(
+        &self,
+        bound: &Bound,
+        physics: PhysicsOptions,
+        opts: &LoopOptions,
+        evaluator: Evaluator,
+        hook: Option<&mut dyn TickHook>,
+    ) -> Result<Outcome, JitError> {
         let inputs = SharedInputs::new(self.circuit.inputs().iter().map(|&i| bound.init[i]).collect());
         let mut backend: Box<dyn Backend + '_> = match evaluator {
             Evaluator::Interp => Box::new(Interp::new(self.circuit, bound, Box::new(inputs.clone()))),
             Evaluator::Jit => Box::new(Jit::new(self.circuit, bound, Box::new(inputs.clone()))?),
         };
         let world = World::new(self.model.clone(), physics);
-        Ok(run_loop(self.circuit, backend.as_mut(), &inputs, &self.binding, &self.ports, world, opts))
+        Ok(run_loop(self.circuit, backend.as_mut(), &inputs, &self.binding, &self.ports, world, opts, hook))
     }
 }

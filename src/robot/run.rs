@@ -49,6 +49,24 @@ pub enum LoopError {
     Circuit(#[from] SimError),
 }
 
+/// What a controller that runs beside the circuit sees at a control tick.
+pub struct TickView<'a> {
+    /// The tick's time (s).
+    pub t: f64,
+    /// The sensor readings, in [`Ports::sensors`] order (noise included).
+    pub readings: &'a [f64],
+    /// Whether the robot has fallen (the gait metrics' fall rule) by this tick.
+    pub fallen: bool,
+}
+
+/// A controller beside the circuit (the neuronal network model of seed 002, say): every control
+/// tick, after the circuit's outputs have become the servo goals, it may change them. It sees the
+/// robot only through its ports, as a circuit does.
+pub trait TickHook {
+    /// Adjusts `goals` (in [`Ports::motors`] order) for this tick; `false` ends the run here.
+    fn tick(&mut self, view: &TickView<'_>, goals: &mut [f64]) -> bool;
+}
+
 /// What a run produced; on an early end, everything recorded until then.
 pub struct Outcome {
     /// The trajectory.
@@ -74,7 +92,9 @@ fn tilt_of(r: math::Q) -> f64 {
     up[2].clamp(-1.0, 1.0).acos()
 }
 
-/// Runs `backend` (whose inputs read `inputs`) on `world` as `binding` says.
+/// Runs `backend` (whose inputs read `inputs`) on `world` as `binding` says; `hook`, if any,
+/// adjusts the goals every tick after the circuit.
+#[allow(clippy::too_many_arguments)]
 pub fn run_loop(
     circuit: &Circuit,
     backend: &mut dyn Backend,
@@ -83,6 +103,7 @@ pub fn run_loop(
     ports: &Ports,
     mut world: World,
     opts: &LoopOptions,
+    mut hook: Option<&mut dyn TickHook>,
 ) -> Outcome {
     let model = world.model().clone();
     let physics_dt = world.options().dt;
@@ -168,11 +189,16 @@ pub fn run_loop(
         for &(id, k) in &binding.outputs {
             goals[k] = values[id];
         }
+        let mut hook_stop = false;
+        if let Some(h) = hook.as_deref_mut() {
+            let view = TickView { t, readings: &readings, fallen: fall_time.is_some() };
+            hook_stop = !h.tick(&view, &mut goals);
+        }
         world.set_goals(&goals);
         if opts.record {
             recording.frames.push(frame(&world, t, torso, &readings));
         }
-        if tick == n_ticks {
+        if tick == n_ticks || hook_stop {
             break;
         }
         if let (Some(tf), Some(after)) = (fall_time, opts.stop_after_fall)
