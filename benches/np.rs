@@ -15,7 +15,8 @@ mod common;
 use common::{best, median};
 use criterion::{BenchmarkId, Criterion, SamplingMode};
 use rayon::prelude::*;
-use rnnc::robot::rollout::{Evaluator, Rollout};
+use rnnc::exec::EngineOptions;
+use rnnc::robot::rollout::Rollout;
 use rnnc::robot::run::LoopOptions;
 use rnnc::robot::urdf;
 use rnnc::robot::world::{DEFAULT_SOLVER_ITERATIONS, PhysicsOptions};
@@ -23,6 +24,7 @@ use rnnc::solve::Method;
 use rnnc::source::SourceMap;
 use std::collections::BTreeMap;
 use std::hint::black_box;
+use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 /// Rollouts per criterion sample (a multiple of every worker count measured).
@@ -41,7 +43,9 @@ fn main() {
     let file = map.add(path, src);
     let circuit = rnnc::sema::compile(&mut map, file, None).expect("compiles");
     let bound = circuit.bind(&[]).expect("binds");
-    let rollout = Rollout::new(&circuit, model).expect("binds to HOAP-1");
+    // One compiled rollout per worker, rebound for every run (as `rnnc np` does).
+    let rollouts: Mutex<Vec<Rollout>> = Mutex::new(Vec::new());
+    let make = || Rollout::new(&circuit, &bound, model.clone(), &EngineOptions::default()).expect("binds to HOAP-1");
     let physics = PhysicsOptions { solver_iterations: DEFAULT_SOLVER_ITERATIONS as usize, ..PhysicsOptions::default() };
     let opts = LoopOptions {
         duration: SECONDS,
@@ -71,8 +75,10 @@ fn main() {
                                 .into_par_iter()
                                 .map(|k| {
                                     let o = LoopOptions { seed: opts.seed + k, ..opts };
-                                    let out =
-                                        black_box(rollout.run(&bound, physics, &o, Evaluator::Jit)).expect("runs");
+                                    let spare = rollouts.lock().expect("pool").pop();
+                                    let mut r = spare.unwrap_or_else(make);
+                                    let out = black_box(r.run(&bound, physics, &o));
+                                    rollouts.lock().expect("pool").push(r);
                                     usize::from(out.metrics.fell)
                                 })
                                 .sum()

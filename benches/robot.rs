@@ -14,8 +14,9 @@ mod common;
 
 use common::{best, median};
 use criterion::{BenchmarkId, Criterion, SamplingMode};
+use rnnc::exec::EngineOptions;
 use rnnc::robot::model::RobotModel;
-use rnnc::robot::rollout::{Evaluator, Rollout};
+use rnnc::robot::rollout::Rollout;
 use rnnc::robot::run::LoopOptions;
 use rnnc::robot::urdf;
 use rnnc::robot::world::{DEFAULT_SOLVER_ITERATIONS, PhysicsOptions, World};
@@ -77,7 +78,8 @@ fn main() {
             let file = map.add("stand.rnn", src);
             let circuit = rnnc::sema::compile(&mut map, file, None).expect("compiles");
             let bound = circuit.bind(&[]).expect("binds");
-            let rollout = Rollout::new(&circuit, m.clone()).expect("binds to the robot");
+            let mut rollout =
+                Rollout::new(&circuit, &bound, m.clone(), &EngineOptions::default()).expect("binds to the robot");
             let opts = LoopOptions {
                 duration: STEPS as f64 * 1e-3,
                 control_dt: 0.005,
@@ -95,7 +97,7 @@ fn main() {
                     let mut total = Duration::ZERO;
                     for _ in 0..iters {
                         let start = Instant::now();
-                        let out = black_box(rollout.run(&bound, physics, &opts, Evaluator::Jit)).expect("runs");
+                        let out = black_box(rollout.run(&bound, physics, &opts));
                         total += start.elapsed();
                         assert!(out.error.is_none());
                     }

@@ -11,12 +11,13 @@ pub mod diag;
 pub mod exec;
 #[cfg(test)]
 mod fuzz;
+pub mod interrupt;
 pub mod ir;
 pub mod np;
 pub mod repl;
 pub mod robot;
 pub mod sema;
-pub mod sim;
+
 pub mod solve;
 pub mod source;
 pub mod stdlib;

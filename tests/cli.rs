@@ -1,5 +1,6 @@
-//! The command line contract (DESIGN.md §2): exit codes, `--circuit`, `--out`, `--sample`,
-//! `check` over several files, `graph`, `--help`, and the example circuits under `circuits/`.
+//! The command line contract (the README's usage; exit codes in `src/cli/mod.rs`): exit codes,
+//! `--circuit`, `--out`, `--sample`, `check` over several files, `graph`, `--help`, and the
+//! example circuits under `circuits/`.
 
 mod common;
 

@@ -8,9 +8,9 @@ mod common;
 
 use common::{Csv, assert_success, remove_temp, rnnc, write_temp};
 use rnnc::exec::jit::Jit;
-use rnnc::exec::{Backend, ConstInputs, Inputs, Interp, WithJacobian};
+use rnnc::exec::{Backend, BackendKind, ConstInputs, Engine, EngineOptions, InputSource, Inputs, Interp, SeriesInputs};
+use rnnc::exec::{SimError, SimOptions, simulate};
 use rnnc::ir::Circuit;
-use rnnc::sim::{SimError, SimOptions, simulate};
 use rnnc::solve::{Method, Rhs, Stats, Stepper};
 use rnnc::source::SourceMap;
 
@@ -224,11 +224,22 @@ fn jit_with_symbolic_jacobian_matches_interp() {
     let c = compile(NONLINEAR);
     let b = c.bind(&[]).unwrap();
     let opts = SimOptions { duration: 1.0, dt: 0.01, sample: 0.1, method: rodas4(1e-8, 1e-10) };
-    let mut jit = Jit::new(&c, &b, Box::new(Wave)).expect("jit");
+    let jit = Jit::new(&c, &b, Box::new(Wave)).expect("jit");
     assert!(jit.jacobian_pattern().is_none(), "the JIT grew its own Jacobian: test it directly");
-    let mut with = WithJacobian::new(&mut jit, &c, &b.params);
+    // The engine gives the JIT the symbolic Jacobian; `u = sin(3 t)` as a fine series for both.
+    let times: Vec<f64> = (0..=2000).map(|k| k as f64 * 1e-3).collect();
+    let wave = SeriesInputs::new(
+        times.clone(),
+        times.iter().map(|t| vec![(3.0 * t).sin()]).collect(),
+        vec![Some(0)],
+        vec![0.0],
+    );
+    let engine =
+        |backend| Engine::new(&c, &b, InputSource::Series(wave.clone()), &EngineOptions::new(backend, opts.method));
+    let mut with = engine(BackendKind::Jit);
+    assert_eq!(with.backend_kind(), BackendKind::Jit);
     let (a, _) = run(&c, &mut with, &opts).unwrap();
-    let (e, _) = run(&c, &mut Interp::new(&c, &b, Box::new(Wave)), &opts).unwrap();
+    let (e, _) = run(&c, &mut engine(BackendKind::Interp), &opts).unwrap();
     for ((t, v), (_, w)) in a.iter().zip(&e) {
         for (x, y) in v.iter().zip(w) {
             assert!((x - y).abs() <= 1e-10 * (1.0 + y.abs()), "t = {t}: jit {x} vs interp {y}");

@@ -6,12 +6,10 @@
 use proptest::prelude::*;
 use rnnc::exec::jit::{Jit, JitError, JitOptions, Shape};
 use rnnc::exec::{Backend, ConstInputs, Inputs, Interp, SeriesInputs};
+use rnnc::exec::{SimOptions, simulate};
 use rnnc::ir::{Arena, Bound, Circuit, Expr, Func, Neuron, Override, Role};
-use rnnc::sim::{SimOptions, simulate};
 use rnnc::solve::{Method, Rhs, Stepper};
 use rnnc::source::{SourceMap, Span};
-use std::cell::RefCell;
-use std::rc::Rc;
 
 fn compile(src: &str) -> Circuit {
     let mut map = SourceMap::new();
@@ -63,7 +61,7 @@ fn methods() -> [(Method, f64); 3] {
 /// Both code shapes, forced.
 const SHAPES: [Shape; 2] = [Shape::Straight, Shape::Csr];
 
-fn jit_shaped<'c>(c: &Circuit, b: &Bound, inputs: Box<dyn Inputs + 'c>, shape: Shape) -> Jit<'c> {
+fn jit_shaped<'c>(c: &Circuit, b: &Bound, inputs: Box<dyn Inputs + Send + 'c>, shape: Shape) -> Jit<'c> {
     let jit = Jit::with_options(c, b, inputs, JitOptions { shape: Some(shape), ..JitOptions::default() }).expect("jit");
     assert_eq!(jit.shape(), shape);
     jit
@@ -71,7 +69,7 @@ fn jit_shaped<'c>(c: &Circuit, b: &Bound, inputs: Box<dyn Inputs + 'c>, shape: S
 
 /// Simulates `c` bound as `b` with both back-ends (the JIT in both shapes) under every method,
 /// inputs from `inputs()`.
-fn check_with(c: &Circuit, b: &Bound, duration: f64, inputs: &dyn Fn() -> Box<dyn Inputs>) {
+fn check_with(c: &Circuit, b: &Bound, duration: f64, inputs: &dyn Fn() -> Box<dyn Inputs + Send>) {
     for (method, dt) in methods() {
         let opts = SimOptions { duration, dt, sample: 0.05, method };
         let mut interp = Interp::new(c, b, inputs());
@@ -85,19 +83,19 @@ fn check_with(c: &Circuit, b: &Bound, duration: f64, inputs: &dyn Fn() -> Box<dy
 }
 
 /// Every input held at a distinct constant.
-fn const_inputs(c: &Circuit) -> impl Fn() -> Box<dyn Inputs> + use<> {
+fn const_inputs(c: &Circuit) -> impl Fn() -> Box<dyn Inputs + Send> + use<> {
     let n = c.inputs().len();
-    move || Box::new(ConstInputs((0..n).map(|j| 0.7 - 0.4 * j as f64).collect())) as Box<dyn Inputs>
+    move || Box::new(ConstInputs((0..n).map(|j| 0.7 - 0.4 * j as f64).collect())) as Box<dyn Inputs + Send>
 }
 
 /// Every input a different piecewise-linear wave.
-fn series_inputs(c: &Circuit) -> impl Fn() -> Box<dyn Inputs> + use<> {
+fn series_inputs(c: &Circuit) -> impl Fn() -> Box<dyn Inputs + Send> + use<> {
     let n = c.inputs().len();
     move || {
         let times: Vec<f64> = (0..40).map(|k| k as f64 * 0.13).collect();
         let values = times.iter().map(|t| (0..n).map(|j| (t * (1.0 + j as f64)).sin() * 2.0).collect()).collect();
         let column = (0..n).map(|j| if j == 2 { None } else { Some(j) }).collect();
-        Box::new(SeriesInputs::new(times, values, column, vec![0.25; n])) as Box<dyn Inputs>
+        Box::new(SeriesInputs::new(times, values, column, vec![0.25; n])) as Box<dyn Inputs + Send>
     }
 }
 
@@ -245,7 +243,7 @@ fn rebind_changes_params_eps_and_init_without_recompiling() {
         Override::Init(c.neuron("u").unwrap(), -0.75),
     ];
     let b2 = c.bind(&overrides).unwrap();
-    let inputs = || Box::new(ConstInputs(vec![0.4])) as Box<dyn Inputs>;
+    let inputs = || Box::new(ConstInputs(vec![0.4])) as Box<dyn Inputs + Send>;
     for (shape, method) in SHAPES.into_iter().flat_map(|s| [(s, Method::Rk4), (s, Method::Euler)]) {
         let opts = SimOptions { duration: 2.0, dt: 0.01, sample: 0.05, method };
         let mut jit = jit_shaped(&c, &b1, inputs(), shape);
@@ -432,14 +430,15 @@ fn nan_infinity_and_signed_zero_follow_rust_semantics_bit_for_bit() {
     let specials = [0.0, -0.0, 1.0, -1.0, 0.5, f64::NAN, -f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 1e-310, 800.0];
     let n = exprs.len();
     let y = vec![0.0; n];
-    let shared = Rc::new(RefCell::new(vec![0.0; 3]));
-    let mut interp = Interp::new(&c, &b, Box::new(Shared(shared.clone())));
-    let mut jit = Jit::new(&c, &b, Box::new(Shared(shared.clone()))).unwrap();
+    let mut interp = Interp::new(&c, &b, Box::new(ConstInputs(vec![0.0; 3])));
+    let mut jit = Jit::new(&c, &b, Box::new(ConstInputs(vec![0.0; 3]))).unwrap();
     let (mut oi, mut oj) = (vec![0.0; n], vec![0.0; n]);
     for &x in &specials {
         for &yv in &specials {
             for &z in &specials {
-                *shared.borrow_mut() = vec![x, yv, z];
+                // The inputs' held values, set between calls as a robot's readings are.
+                interp.inputs_mut().held_mut().copy_from_slice(&[x, yv, z]);
+                jit.inputs_mut().held_mut().copy_from_slice(&[x, yv, z]);
                 interp.rhs(0.0, &y, &mut oi);
                 jit.rhs(0.0, &y, &mut oj);
                 for k in 0..n {
@@ -448,15 +447,6 @@ fn nan_infinity_and_signed_zero_follow_rust_semantics_bit_for_bit() {
                 }
             }
         }
-    }
-}
-
-/// Inputs that the test sets between calls.
-struct Shared(Rc<RefCell<Vec<f64>>>);
-
-impl Inputs for Shared {
-    fn at(&mut self, _t: f64, out: &mut [f64]) {
-        out.copy_from_slice(&self.0.borrow());
     }
 }
 
@@ -542,7 +532,7 @@ proptest! {
         let b = c.bind(&[]).unwrap();
         for (method, dt) in [(Method::Euler, 0.01), (Method::Rk4, 0.01)] {
             let opts = SimOptions { duration: 1.0, dt, sample: 0.05, method };
-            let inputs = || Box::new(ConstInputs(vec![u])) as Box<dyn Inputs>;
+            let inputs = || Box::new(ConstInputs(vec![u])) as Box<dyn Inputs + Send>;
             let ti = trace(&c, &mut Interp::new(&c, &b, inputs()), &opts);
             for shape in SHAPES {
                 let tj = trace(&c, &mut jit_shaped(&c, &b, inputs(), shape), &opts);
@@ -584,6 +574,12 @@ impl<B: Backend> Backend for Staged<B> {
     }
     fn state_neurons(&self) -> &[rnnc::ir::NeuronId] {
         self.0.state_neurons()
+    }
+    fn rebind(&mut self, bound: &Bound) {
+        self.0.rebind(bound)
+    }
+    fn inputs_mut(&mut self) -> &mut dyn Inputs {
+        self.0.inputs_mut()
     }
 }
 
@@ -627,7 +623,7 @@ fn oscillators(n: usize) -> String {
 /// Simulates `c` under `method` with the interpreter, the JIT stage by stage and the JIT's fused
 /// steps, in both shapes: the JIT's two paths must agree bit for bit, and with the interpreter
 /// bit for bit when `exact`, else to 1e-12.
-fn check_fused(c: &Circuit, b: &Bound, opts: &SimOptions, inputs: &dyn Fn() -> Box<dyn Inputs>, exact: bool) {
+fn check_fused(c: &Circuit, b: &Bound, opts: &SimOptions, inputs: &dyn Fn() -> Box<dyn Inputs + Send>, exact: bool) {
     let ti = trace(c, &mut Interp::new(c, b, inputs()), opts);
     assert!(ti.is_ok(), "{}: {ti:?}", c.name);
     for shape in SHAPES {
@@ -751,7 +747,7 @@ fn fused_steps_follow_rebinding_without_recompiling() {
     let b1 = c.bind(&[]).unwrap();
     let b2 =
         c.bind(&[Override::Param(c.param("w").unwrap(), -3.5), Override::Param(c.param("c").unwrap(), 0.2)]).unwrap();
-    let none = || Box::new(ConstInputs(vec![])) as Box<dyn Inputs>;
+    let none = || Box::new(ConstInputs(vec![])) as Box<dyn Inputs + Send>;
     for shape in SHAPES {
         for method in [Method::Euler, Method::Rk4] {
             let opts = SimOptions { duration: 0.5, dt: 1e-3, sample: 0.1, method };
@@ -787,6 +783,6 @@ fn the_shape_is_chosen_by_size_and_csr_code_does_not_grow() {
     let mut j = jit;
     assert!(!j.fused_step(Method::Dopri5 { rtol: 1e-6, atol: 1e-6 }, 0.0, &mut y, 0.01));
     let opts = SimOptions { duration: 0.05, dt: 1e-3, sample: 0.01, method: Method::Rk4 };
-    let none = || Box::new(ConstInputs(vec![])) as Box<dyn Inputs>;
+    let none = || Box::new(ConstInputs(vec![])) as Box<dyn Inputs + Send>;
     assert_eq!(bits(&trace(&large, &mut j, &opts)), bits(&trace(&large, &mut Interp::new(&large, &b, none()), &opts)));
 }

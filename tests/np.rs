@@ -8,63 +8,9 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-const CIRCUIT: &str = "// A crouch with a sway whose amplitude d1 and a knee bob d2 the search decides.
-circuit grow {
-    param a = 0.25;
-    param d1 = 0;
-    param d2 = 0;
-    input torso_pitch;
-    inst osc = sine(omega = 6.283185307179586, amp = 1);
-    var pitch_cost(1) = 0;                  // user advice: a lag of the squared pitch
-    pitch_cost := 100 * torso_pitch * torso_pitch;
-    output l_hip_roll(0) = 0;
-    output r_hip_roll(0) = 0;
-    output l_ankle_roll(0) = 0;
-    output r_ankle_roll(0) = 0;
-    l_hip_roll := d1 * osc.y1;
-    r_hip_roll := d1 * osc.y1;
-    l_ankle_roll := -1 * d1 * osc.y1;
-    r_ankle_roll := -1 * d1 * osc.y1;
-    output l_knee(0) = 2 * a;
-    output r_knee(0) = 2 * a;
-    l_knee := 2 * a + d2 * osc.y2;
-    r_knee := 2 * a + d2 * osc.y2;
-}
-";
-
-const SPEC: &str = r#"base = "grow.rnn"
-robot = "biped12"
-duration = 1.0
-seed = 3
-workers = 2
-out = "grown"
-
-[[order]]
-name = "first"
-params = ["d1"]
-initial = { d1 = 0.02 }
-delta = 0.01
-step = 0.02
-budget = 7
-advice = [
-  { kind = "fall", weight = 10 },
-  { kind = "stability", weight = 1 },
-  { kind = "neuron", name = "pitch_cost", weight = 1 },
-]
-
-[[order]]
-name = "second"
-params = ["d2"]
-delta = 0.02
-step = 0.05
-direction = { d2 = 1 }
-budget = 6
-advice = [
-  { kind = "fall", weight = 10 },
-  { kind = "energy", weight = 0.1 },
-  { kind = "drift", weight = 1 },
-]
-"#;
+/// The quick example of docs/np.md, as shipped.
+const CIRCUIT: &str = include_str!("../circuits/biped12/grow.rnn");
+const SPEC: &str = include_str!("../circuits/biped12/search.toml");
 
 fn setup(name: &str) -> PathBuf {
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("np").join(name);

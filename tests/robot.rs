@@ -4,11 +4,12 @@
 //! the CoP inside the support polygon, the gyro against the measured rate of the torso's pitch,
 //! a drop that settles, limits that hold on a limp robot, bit-identical reruns.
 
+use rnnc::exec::EngineOptions;
 use rnnc::ir::{Bound, Circuit};
 use rnnc::robot::metrics::{convex_hull, support_margin};
 use rnnc::robot::model::RobotModel;
 use rnnc::robot::ports::Ports;
-use rnnc::robot::rollout::{Evaluator, Rollout};
+use rnnc::robot::rollout::Rollout;
 use rnnc::robot::run::{LoopOptions, Outcome};
 use rnnc::robot::sensors::contact;
 use rnnc::robot::world::{PhysicsOptions, World};
@@ -49,7 +50,9 @@ fn run_on(src: &str, m: RobotModel, duration: f64, noise: f64, seed: u64) -> Out
     let (circuit, bound) = compile(src);
     let p = physics(&m);
     let robot = m.name.clone();
-    let rollout = Rollout::new(&circuit, m).unwrap_or_else(|d| panic!("binds to {robot}: {d:?}"));
+    let mut rollout = Rollout::new(&circuit, &bound, m, &EngineOptions::default())
+        .unwrap_or_else(|d| panic!("binds to {robot}: {d:?}"));
+    assert!(rollout.note().is_none(), "the JIT compiles it");
     let opts = LoopOptions {
         duration,
         control_dt: 0.005,
@@ -60,7 +63,7 @@ fn run_on(src: &str, m: RobotModel, duration: f64, noise: f64, seed: u64) -> Out
         stop_after_fall: None,
         record: true,
     };
-    rollout.run(&bound, p, &opts, Evaluator::Jit).expect("the JIT compiles it")
+    rollout.run(&bound, p, &opts)
 }
 
 /// Steps a robot holding its initial posture; returns the mean total pad force over the last 0.2 s.
@@ -374,8 +377,10 @@ fn hoap1_stands_on_one_foot_and_the_other_leaves_the_ground() {
 
 #[test]
 fn a_circuit_naming_ports_the_robot_lacks_is_rejected_with_the_valid_names() {
-    let (circuit, _) = compile("circuit c { input chest_pich; output l_knees(0) = 0; output l_knee(0) = 0; }");
-    let Err(diags) = Rollout::new(&circuit, model("hoap1")) else { panic!("bound a bad circuit") };
+    let (circuit, bound) = compile("circuit c { input chest_pich; output l_knees(0) = 0; output l_knee(0) = 0; }");
+    let Err(diags) = Rollout::new(&circuit, &bound, model("hoap1"), &EngineOptions::default()) else {
+        panic!("bound a bad circuit")
+    };
     assert_eq!(diags.len(), 2, "{diags:?}");
     assert!(diags[0].message.contains("no sensor `chest_pich`"), "{}", diags[0].message);
     let help = diags[0].help.as_deref().unwrap_or("");
@@ -444,7 +449,7 @@ fn a_tick_hook_moves_a_joint_and_can_end_the_run() {
     let knee = ports.motors.iter().position(|p| p.name.contains("knee")).expect("hoap1 has a knee");
     let (circuit, bound) = compile(&circuit_file("circuits/hoap1/stand.rnn"));
     let p = physics(&m);
-    let rollout = Rollout::new(&circuit, m).expect("binds");
+    let mut rollout = Rollout::new(&circuit, &bound, m, &EngineOptions::default()).expect("binds");
     let opts = LoopOptions {
         duration: 2.0,
         control_dt: 0.005,
@@ -456,7 +461,7 @@ fn a_tick_hook_moves_a_joint_and_can_end_the_run() {
         record: true,
     };
     let mut hook = Bend { knee, ticks: 0, saw_readings: false };
-    let out = rollout.run_with(&bound, p, &opts, Evaluator::Jit, Some(&mut hook)).expect("runs");
+    let out = rollout.run_with(&bound, p, &opts, Some(&mut hook));
     let last = out.recording.frames.last().expect("frames");
     assert!((last.t - 0.5).abs() < 1e-9, "the hook ended the run at t = {}", last.t);
     assert_eq!(hook.ticks, 101);

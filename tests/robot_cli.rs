@@ -177,19 +177,24 @@ fn bad_robot_options_are_usage_errors_or_diagnostics() {
         let out = rnnc(&args);
         assert_eq!(out.status.code(), Some(2), "{args:?}: {}", text(&out.stderr));
     }
-    // Checked by rnnc → exit 1 with a help line.
-    for (args, needle) in [
+    // Options that do not fit together, checked by rnnc (`robot::settings`) → exit 2 with a help
+    // line, as clap's own usage errors; a file that cannot be written → exit 1.
+    for (args, needle, code) in [
         (
             vec!["run", f, "--robot", "biped12", "--physics-rate", "1000", "--control-rate", "300"],
             "not a whole multiple",
+            2,
         ),
-        (vec!["run", f, "--robot", "biped12", "--dt", "0.01"], "longer than a control tick"),
-        (vec!["run", f, "--robot", "biped12", "--method", "rodas4"], "rodas4"),
-        (vec!["run", f, "--robot", "biped12", "--duration", "1e9"], "physics steps"),
-        (vec!["run", f, "--robot", "biped12", "--duration", "0.1", "--out", "/nonexistent/dir/t.csv"], "cannot write"),
+        (vec!["run", f, "--robot", "biped12", "--dt", "0.01"], "longer than a control tick", 2),
+        (vec!["run", f, "--robot", "biped12", "--duration", "1e9"], "physics steps", 2),
+        (
+            vec!["run", f, "--robot", "biped12", "--duration", "0.1", "--out", "/nonexistent/dir/t.csv"],
+            "cannot write",
+            1,
+        ),
     ] {
         let out = rnnc(&args);
-        assert_eq!(out.status.code(), Some(1), "{args:?}");
+        assert_eq!(out.status.code(), Some(code), "{args:?}");
         let e = text(&out.stderr);
         assert!(e.contains(needle) && e.contains("help"), "{args:?}: {e}");
     }
@@ -234,7 +239,10 @@ fn a_run_that_stops_early_still_writes_what_it_recorded() {
     ]);
     assert_eq!(out.status.code(), Some(1));
     let e = text(&out.stderr);
-    assert!(e.contains("the run stopped early") && e.contains("`x`") && e.contains("has been written"), "{e}");
+    assert!(
+        e.contains("the run stopped early") && e.contains("`x`") && e.contains("what was recorded up to then is in"),
+        "{e}"
+    );
     let rows = std::fs::read_to_string(&csv).expect("the partial trajectory").lines().count();
     assert!(rows > 10 && rows < 1000, "{rows} rows");
     assert!(text(&out.stdout).contains("fell"), "the metrics up to the stop are printed");

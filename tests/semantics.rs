@@ -1,4 +1,4 @@
-//! The semantics of the language (DESIGN.md §1), observed through `rnnc run`: dead neurons,
+//! The semantics of the language (docs/language.md), observed through `rnnc run`: dead neurons,
 //! holding neurons, params and `--set`, instances, input ports, lags, cables, builtins, the
 //! one-way rule, exact unit delays, divergence and the number format of the CSV.
 //!

@@ -1,6 +1,7 @@
 //! The command-line grammar (clap derive).
 
-use clap::{Parser, Subcommand, ValueEnum};
+use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
+use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 
 /// rnnc: compile and run RNN circuits (Nagashima's CPG language).
@@ -22,6 +23,7 @@ pub enum Command {
         files: Vec<PathBuf>,
     },
     /// Simulate a circuit and print its neurons as CSV.
+    #[command(allow_negative_numbers = true)]
     Run(Box<RunArgs>),
     /// Explore circuits interactively (reads commands from stdin when it is not a terminal).
     Repl {
@@ -54,39 +56,21 @@ pub enum Command {
     },
 }
 
-/// Integration methods.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum MethodArg {
-    /// Explicit Euler (with dt = eps a neuron is an exact unit delay).
-    Euler,
-    /// Classic fourth-order Runge–Kutta.
-    Rk4,
-    /// Adaptive Dormand–Prince 5(4), controlled by --rtol and --atol.
-    Dopri5,
-    /// Adaptive Rodas4, implicit (Rosenbrock, L-stable) for stiff circuits; --rtol and --atol.
-    Rodas4,
+/// `--method`: the names and lines of [`crate::solve::METHODS`], the one table of methods.
+fn method_parser() -> impl TypedValueParser<Value = String> {
+    PossibleValuesParser::new(crate::solve::METHODS.map(|(name, what)| PossibleValue::new(name).help(what)))
 }
 
-impl MethodArg {
-    /// The solver method, with the tolerances the adaptive ones use.
-    pub fn method(self, rtol: f64, atol: f64) -> crate::solve::Method {
-        use crate::solve::Method;
-        match self {
-            MethodArg::Euler => Method::Euler,
-            MethodArg::Rk4 => Method::Rk4,
-            MethodArg::Dopri5 => Method::Dopri5 { rtol, atol },
-            MethodArg::Rodas4 => Method::Rodas4 { rtol, atol },
+/// `--backend`: the names of [`crate::exec::BackendKind::ALL`].
+fn backend_parser() -> impl TypedValueParser<Value = crate::exec::BackendKind> {
+    let help = |b| match b {
+        crate::exec::BackendKind::Jit => {
+            "native code compiled with cranelift (falls back to the interpreter if it cannot)"
         }
-    }
-}
-
-/// Back-ends that evaluate a circuit.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum BackendArg {
-    /// Native code compiled with cranelift (falls back to the interpreter if it cannot).
-    Jit,
-    /// The reference interpreter.
-    Interp,
+        crate::exec::BackendKind::Interp => "the reference interpreter",
+    };
+    PossibleValuesParser::new(crate::exec::BackendKind::ALL.map(|(name, b)| PossibleValue::new(name).help(help(b))))
+        .try_map(|name| crate::exec::BackendKind::from_name(&name).ok_or("unknown back-end"))
 }
 
 /// Options of `rnnc run`.
@@ -100,15 +84,15 @@ pub struct RunArgs {
     /// End time T in seconds.
     #[arg(long, default_value_t = 10.0, value_parser = non_negative)]
     pub duration: f64,
-    /// Step size H in seconds (the first trial step for dopri5 and rodas4).
-    #[arg(long, default_value_t = 1e-3, value_parser = positive)]
-    pub dt: f64,
+    /// Step size H in seconds (the first trial step for dopri5 and rodas4) [default: 0.001].
+    #[arg(long = "dt", value_name = "DT", value_parser = positive)]
+    pub dt_arg: Option<f64>,
     /// Integration method.
-    #[arg(long, value_enum, default_value_t = MethodArg::Rk4)]
-    pub method: MethodArg,
+    #[arg(long, default_value = "rk4", value_parser = method_parser())]
+    pub method: String,
     /// How the circuit is evaluated.
-    #[arg(long, value_enum, default_value_t = BackendArg::Jit)]
-    pub backend: BackendArg,
+    #[arg(long, default_value = "jit", value_parser = backend_parser())]
+    pub backend: crate::exec::BackendKind,
     /// Relative tolerance of dopri5 and rodas4.
     #[arg(long, default_value_t = 1e-6, value_parser = positive)]
     pub rtol: f64,
@@ -160,15 +144,44 @@ pub struct RunArgs {
     #[arg(long, requires = "robot", value_name = "PATH")]
     pub metrics: Option<PathBuf>,
     /// Write a self-contained HTML page that replays the run in 3D.
-    #[arg(long, requires = "robot", value_name = "PATH.html")]
+    #[arg(long, requires = "robot", value_name = "PATH.html", value_parser = extension(&["html", "htm"]))]
     pub replay: Option<PathBuf>,
     /// Frames per second of run time kept in the --replay page (1 to 60): fewer make the page of a
     /// long run smaller.
     #[arg(long, requires = "replay", value_name = "FPS", default_value_t = 60, value_parser = clap::value_parser!(u32).range(1..=60))]
     pub replay_fps: u32,
     /// Plot joint angles, CoP and torso tilt as SVG.
-    #[arg(long, requires = "robot", value_name = "PATH.svg")]
+    #[arg(long, requires = "robot", value_name = "PATH.svg", value_parser = extension(&["svg"]))]
     pub plot: Option<PathBuf>,
+}
+
+impl RunArgs {
+    /// The step `--dt`, or its default.
+    pub fn dt(&self) -> f64 {
+        self.dt_arg.unwrap_or(1e-3)
+    }
+
+    /// The integration method asked for (`--method`, `--rtol`, `--atol`).
+    pub fn method(&self) -> crate::solve::Method {
+        // clap accepted only names of the table; rk4 stands in should the two ever disagree.
+        crate::solve::Method::from_name(&self.method, self.rtol, self.atol).unwrap_or(crate::solve::Method::Rk4)
+    }
+}
+
+/// A path whose extension, if it has one, is one of `exts`: `--replay x.svg` would otherwise
+/// write HTML under an SVG's name.
+fn extension(exts: &'static [&'static str]) -> impl Fn(&str) -> Result<PathBuf, String> + Clone {
+    move |s: &str| {
+        let path = PathBuf::from(s);
+        match path.extension().and_then(|e| e.to_str()) {
+            Some(e) if !exts.iter().any(|x| x.eq_ignore_ascii_case(e)) => Err(format!(
+                "this writes {} but the name ends in `.{e}`; give the file a `.{}` name",
+                exts[0].to_uppercase(),
+                exts[0]
+            )),
+            _ => Ok(path),
+        }
+    }
 }
 
 fn terrain(s: &str) -> Result<crate::robot::terrain::Terrain, String> {

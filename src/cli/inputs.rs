@@ -3,8 +3,8 @@
 
 use super::Report;
 use crate::diag::Diag;
-use crate::exec::{ConstInputs, Inputs, SeriesInputs};
-use crate::ir::{Bound, Circuit};
+use crate::exec::{ConstInputs, InputSource, SeriesInputs};
+use crate::ir::{Bound, Circuit, NeuronId};
 use crate::sema::suggest;
 use crate::source::Span;
 use std::path::Path;
@@ -22,6 +22,14 @@ fn unknown_input(circuit: &Circuit, name: &str, what: &str) -> Diag {
         .help(help)
 }
 
+/// The input source `--input` and `--inputs` describe.
+pub struct Given {
+    /// The source: constants, or a series over them.
+    pub source: InputSource,
+    /// The inputs given a value (by `--input` or a column), in [`Circuit::inputs`] order.
+    pub named: Vec<NeuronId>,
+}
+
 /// Builds the input source; `None` (with diagnostics in `report`) when a name or the file is bad.
 pub fn build(
     circuit: &Circuit,
@@ -29,7 +37,7 @@ pub fn build(
     consts: &[(String, f64)],
     csv: Option<&Path>,
     report: &mut Report,
-) -> Option<Box<dyn Inputs>> {
+) -> Option<Given> {
     let ids = circuit.inputs();
     let mut fallback: Vec<f64> = ids.iter().map(|&n| bound.init[n]).collect();
     let mut ok = true;
@@ -53,10 +61,20 @@ pub fn build(
     if !ok {
         return None;
     }
-    Some(match series {
-        None => Box::new(ConstInputs(fallback)),
-        Some((times, values, column)) => Box::new(SeriesInputs::new(times, values, column, fallback)),
-    })
+    let named = ids
+        .iter()
+        .enumerate()
+        .filter(|&(j, &n)| {
+            consts.iter().any(|(name, _)| *name == circuit.neurons[n].name)
+                || series.as_ref().is_some_and(|(_, _, column)| column[j].is_some())
+        })
+        .map(|(_, &n)| n)
+        .collect();
+    let source = match series {
+        None => InputSource::Held(ConstInputs(fallback)),
+        Some((times, values, column)) => InputSource::Series(SeriesInputs::new(times, values, column, fallback)),
+    };
+    Some(Given { source, named })
 }
 
 type Series = (Vec<f64>, Vec<Vec<f64>>, Vec<Option<usize>>);

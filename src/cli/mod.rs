@@ -1,6 +1,8 @@
-//! The command line: `rnnc check`, `rnnc run`, `rnnc graph`, `rnnc repl` (DESIGN.md §2 is the contract).
+//! The command line: `rnnc check`, `run`, `graph`, `repl`, `robot`, `np`.
 //!
-//! Exit codes: 0 success, 1 an error in the user's program or files, 2 a usage error (clap's).
+//! Exit codes: 0 success, 1 an error in the user's program or files, 2 a usage error (clap's, and
+//! options that clap cannot check alone, such as rates that do not divide), 130 after Ctrl-C
+//! (having written what was made).
 
 mod args;
 mod check;
@@ -10,6 +12,7 @@ mod np;
 mod output;
 mod robot;
 mod run;
+mod words;
 
 use crate::diag::{Diag, render};
 use crate::source::SourceMap;
@@ -40,28 +43,41 @@ impl Default for Report {
     }
 }
 
+/// How a command ended, and so the process's exit code.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Exit {
+    /// Done (0).
+    Ok,
+    /// An error in the user's program, files or data (1).
+    Failed,
+    /// Options that do not fit together (2, as clap's own usage errors).
+    Usage,
+    /// Stopped by Ctrl-C after writing what was made (130).
+    Interrupted,
+}
+
+impl Exit {
+    /// `Ok` or `Failed`.
+    pub fn from_ok(ok: bool) -> Exit {
+        if ok { Exit::Ok } else { Exit::Failed }
+    }
+
+    fn code(self) -> u8 {
+        match self {
+            Exit::Ok => 0,
+            Exit::Failed => 1,
+            Exit::Usage => 2,
+            Exit::Interrupted => 130,
+        }
+    }
+}
+
 /// Reads a source file into the map; a missing or unreadable file becomes a diagnostic.
 pub(crate) fn load_file(report: &mut Report, path: &std::path::Path) -> Option<crate::source::FileId> {
-    let name = path.display().to_string();
-    let bytes = match std::fs::read(path) {
-        Ok(b) => b,
-        Err(e) => {
-            report.diags.push(
-                Diag::error("rnnc::io", format!("cannot read `{name}`: {e}"))
-                    .help("check the path and the file's permissions"),
-            );
-            return None;
-        }
-    };
-    match std::str::from_utf8(&bytes) {
-        Ok(text) => Some(report.map.add(name, text)),
-        Err(_) => {
-            // Keep a readable copy so the marker can still point at the bad byte.
-            let text = String::from_utf8_lossy(&bytes).into_owned();
-            let id = report.map.add(name, text);
-            if let Err(e) = crate::syntax::decode(id, &bytes) {
-                report.diags.push(e.to_diag());
-            }
+    match crate::syntax::read_file(&mut report.map, path) {
+        Ok(id) => Some(id),
+        Err(d) => {
+            report.diags.push(d);
             None
         }
     }
@@ -83,12 +99,16 @@ pub fn main() -> ExitCode {
     };
     // Deep but legal programs (long sums, 1,000-level nesting) recurse in the checker; give the
     // work a generous stack instead of the main thread's few megabytes.
+    // Ctrl-C asks long runs to stop and keep what they made (the REPL installs its own).
+    if !matches!(cli.command, Command::Repl { .. }) {
+        crate::interrupt::install();
+    }
     let worker = std::thread::Builder::new().stack_size(512 << 20).spawn(move || {
         let mut report = Report::new();
-        let ok = run_command(&cli.command, &mut report);
-        (ok, report)
+        let exit = run_command(&cli.command, &mut report);
+        (exit, report)
     });
-    let (ok, report) = match worker.map(|h| h.join()) {
+    let (exit, report) = match worker.map(|h| h.join()) {
         Ok(Ok(r)) => r,
         _ => {
             eprintln!("error: rnnc stopped unexpectedly; please report this with the input that caused it");
@@ -100,17 +120,17 @@ pub fn main() -> ExitCode {
     for d in &report.diags {
         let _ = write!(err, "{}", render(d, &report.map, color));
     }
-    if ok { ExitCode::SUCCESS } else { ExitCode::from(1) }
+    ExitCode::from(exit.code())
 }
 
-/// Runs one command; `false` when it failed (its diagnostics are in `report`).
-pub fn run_command(cmd: &Command, report: &mut Report) -> bool {
+/// Runs one command; its diagnostics are left in `report`.
+pub fn run_command(cmd: &Command, report: &mut Report) -> Exit {
     match cmd {
-        Command::Check { files } => check::check(files, report),
+        Command::Check { files } => Exit::from_ok(check::check(files, report)),
         Command::Run(args) => run::run(args, report),
         Command::Np { spec, resume } => np::np(spec, *resume, report),
-        Command::Robot { robot, ports } => robot::describe(robot, *ports, report),
-        Command::Graph { file, circuit } => graph::graph(file, circuit.as_deref(), report),
-        Command::Repl { file } => crate::repl::run(file.as_deref(), report),
+        Command::Robot { robot, ports } => Exit::from_ok(robot::describe(robot, *ports, report)),
+        Command::Graph { file, circuit } => Exit::from_ok(graph::graph(file, circuit.as_deref(), report)),
+        Command::Repl { file } => Exit::from_ok(crate::repl::run(file.as_deref())),
     }
 }

@@ -1,14 +1,16 @@
 //! `rnnc robot NAME --ports` and `rnnc run FILE --robot NAME`: the robot front door.
 
-use super::Report;
-use super::args::{BackendArg, MethodArg, RunArgs};
+use super::args::RunArgs;
+use super::{Exit, Report, words};
 use crate::diag::Diag;
+use crate::exec::{EngineOptions, SimError, sample_times};
 use crate::ir::{Bound, Circuit, format_number};
 use crate::robot::model::RobotModel;
 use crate::robot::ports::Ports;
 use crate::robot::record::Recording;
-use crate::robot::rollout::{Evaluator, Rollout};
-use crate::robot::run::{LoopOptions, Outcome};
+use crate::robot::rollout::Rollout;
+use crate::robot::run::{LoopError, Outcome};
+use crate::robot::settings::LoopSettings;
 use crate::robot::world::{DEFAULT_SOLVER_ITERATIONS, PhysicsOptions};
 use crate::robot::{plot, replay, urdf};
 use std::io::Write;
@@ -88,13 +90,15 @@ pub fn trajectory_csv(rec: &Recording, root: usize, sample: Option<f64>) -> Stri
         s.push_str(name);
     }
     s.push_str(",cop_world_x,cop_world_y\n");
-    let mut next = 0.0;
+    // A frame is written at each sample time it reaches (the frames are the control ticks).
+    let end = rec.frames.last().map_or(0.0, |f| f.t);
+    let mut times = sample.map(|step| sample_times(end, step).peekable());
     for f in &rec.frames {
-        if let Some(step) = sample {
-            if f.t + 1e-9 < next {
+        if let Some(times) = &mut times {
+            if times.peek().is_none_or(|&at| f.t + 1e-9 < at) {
                 continue;
             }
-            next += step;
+            while times.next_if(|&at| at <= f.t + 1e-9).is_some() {}
         }
         s.push_str(&format_number(f.t));
         let base = f.links.get(root).copied().unwrap_or([0.0; 7]);
@@ -121,61 +125,64 @@ pub fn trajectory_csv(rec: &Recording, root: usize, sample: Option<f64>) -> Stri
 }
 
 /// `rnnc run FILE --robot ...`: the circuit is compiled and bound; this runs it on the robot.
-pub fn run(args: &RunArgs, circuit: &Circuit, bound: &Bound, report: &mut Report) -> bool {
-    let Some(spec) = args.robot.as_deref() else { return false };
-    let Some(model) = load_model(report, spec) else { return false };
-    let rollout = match Rollout::new(circuit, model) {
+pub fn run(args: &RunArgs, circuit: &Circuit, bound: &Bound, report: &mut Report) -> Exit {
+    let Some(spec) = args.robot.as_deref() else { return Exit::Failed };
+    let Some(model) = load_model(report, spec) else { return Exit::Failed };
+    let settings = LoopSettings {
+        duration: args.duration,
+        control_rate: args.control_rate,
+        physics_rate: args.physics_rate,
+        circuit_dt: args.dt_arg,
+        method: args.method(),
+        noise: args.noise,
+        seed: args.seed,
+    };
+    let (opts, physics_dt) = match settings.check() {
+        Ok(o) => o,
+        Err(e) => {
+            report.diags.push(words::settings_error(&e));
+            return Exit::Usage;
+        }
+    };
+    let Some(given) = super::inputs::build(circuit, bound, &args.inputs, args.inputs_csv.as_deref(), report) else {
+        return Exit::Failed;
+    };
+    // An input the robot drives cannot also take a value from the command line.
+    let ports = Ports::of(&model);
+    let driven: Vec<&str> = given
+        .named
+        .iter()
+        .map(|&n| circuit.neurons[n].name.as_str())
+        .filter(|name| ports.sensors.iter().any(|p| p.name == *name))
+        .collect();
+    if !driven.is_empty() {
+        let list = driven.iter().map(|n| format!("`{n}`")).collect::<Vec<_>>().join(", ");
+        report.diags.push(
+            Diag::error("rnnc::driven_input", format!("{list}: {} drives these inputs with its sensors", model.name))
+                .help("--input and --inputs set only the inputs that are not sensors of the robot; drop these"),
+        );
+        return Exit::Usage;
+    }
+    let engine = EngineOptions::new(args.backend, opts.method);
+    let mut rollout = match Rollout::with_inputs(circuit, bound, model, &engine, given.source, &given.named) {
         Ok(r) => r,
         Err(d) => {
             report.diags.extend(d);
-            return false;
+            return Exit::Failed;
         }
     };
-    let per_tick = args.physics_rate / args.control_rate;
-    if (per_tick - per_tick.round()).abs() > 1e-9 || per_tick.round() < 1.0 {
+    report.diags.extend(rollout.note().map(words::note));
+    if rollout.binding().outputs.is_empty() {
         report.diags.push(
-            Diag::error(
-                "rnnc::rates",
-                format!(
-                    "--physics-rate {} is not a whole multiple of --control-rate {}",
-                    args.physics_rate, args.control_rate
-                ),
-            )
-            .help("choose rates such as 1000 and 200 (five physics steps per control tick)"),
+            Diag::warning("rnnc::no_motors", format!("circuit `{}` drives none of {}'s motors", circuit.name, rollout.model().name))
+                .help(format!(
+                    "the robot holds its initial pose; name an output after a joint to drive it, e.g. `output {}(0.01);` (`rnnc robot {spec} --ports` lists them)",
+                    rollout.ports().motors.first().map_or("JOINT", |p| p.name.as_str())
+                )),
         );
-        return false;
     }
-    let steps = args.duration * args.physics_rate;
-    if steps > 1e9 {
-        report.diags.push(
-            Diag::error("rnnc::too_long", format!("--duration {} asks for {steps:.1e} physics steps", args.duration))
-                .help("shorten --duration or lower --physics-rate"),
-        );
-        return false;
-    }
-    let control_dt = 1.0 / args.control_rate;
-    if args.dt > control_dt * (1.0 + 1e-9) {
-        report.diags.push(
-            Diag::error(
-                "rnnc::rates",
-                format!("--dt {} is longer than a control tick ({} s)", args.dt, format_number(control_dt)),
-            )
-            .help("the circuit advances tick by tick: use --dt no larger than 1/--control-rate"),
-        );
-        return false;
-    }
-    let method = match args.method {
-        MethodArg::Rodas4 => {
-            report.diags.push(
-                Diag::error("rnnc::method", "rodas4 is not offered in closed loop with a robot yet")
-                    .help("use --method rk4 (the default), euler or dopri5"),
-            );
-            return false;
-        }
-        other => other.method(args.rtol, args.atol),
-    };
     let physics = PhysicsOptions {
-        dt: 1.0 / args.physics_rate,
+        dt: physics_dt,
         solver_iterations: args
             .solver_iterations
             .map(|n| n as usize)
@@ -186,45 +193,44 @@ pub fn run(args: &RunArgs, circuit: &Circuit, bound: &Bound, report: &mut Report
         drop_height: 0.0,
     };
     let root = rollout.model().root;
-    let opts = LoopOptions {
-        duration: args.duration,
-        control_dt,
-        circuit_dt: args.dt,
-        method,
-        noise: args.noise,
-        seed: args.seed,
-        stop_after_fall: None,
-        record: true,
-    };
-    let outcome = match args.backend {
-        BackendArg::Interp => rollout.run(bound, physics, &opts, Evaluator::Interp),
-        BackendArg::Jit => rollout.run(bound, physics, &opts, Evaluator::Jit).or_else(|e| {
-            report.diags.push(
-                Diag::warning("rnnc::jit_fallback", format!("the JIT could not compile this circuit: {e}"))
-                    .help("running it with the interpreter instead (same results, slower)"),
-            );
-            rollout.run(bound, physics, &opts, Evaluator::Interp)
-        }),
-    };
-    let outcome = match outcome {
-        Ok(o) => o,
-        Err(e) => {
-            report.diags.push(Diag::error("rnnc::jit", format!("the circuit could not be evaluated: {e}")));
-            return false;
-        }
-    };
-    let mut ok = write_outputs(args, &outcome, root, report);
+    let outcome = rollout.run(bound, physics, &opts);
+    let mut exit = if write_outputs(args, &outcome, root, report) { Exit::Ok } else { Exit::Failed };
     let table = outcome.metrics.table();
     let _ = std::io::stdout().lock().write_all(table.as_bytes());
-    if let Some(e) = &outcome.error {
-        let last = outcome.recording.frames.last().map_or(0.0, |f| f.t);
-        report.diags.push(
-            Diag::error("rnnc::robot", format!("the run stopped early: {e}"))
-                .help(format!("what was recorded up to t = {} s has been written; for a blow-up try a smaller step (--physics-rate 2000) or more --solver-iterations, and check the circuit's targets", format_number(last))),
-        );
-        ok = false;
+    let last = outcome.recording.frames.last().map_or(0.0, |f| f.t);
+    let written = written_list(args);
+    match &outcome.error {
+        None => {}
+        Some(LoopError::Circuit(SimError::Interrupted { .. })) => {
+            report.diags.push(Diag::warning(
+                "rnnc::interrupted",
+                format!("interrupted at t = {} s; {written}", format_number(last)),
+            ));
+            exit = Exit::Interrupted;
+        }
+        Some(e) => {
+            report.diags.push(
+                Diag::error("rnnc::robot", format!("the run stopped early: {e}"))
+                    .help(format!("{written}; for a blow-up try a smaller step (--physics-rate 2000) or more --solver-iterations, and check the circuit's targets")),
+            );
+            exit = Exit::Failed;
+        }
     }
-    ok
+    exit
+}
+
+/// What a run that stopped early has written, for the message.
+fn written_list(args: &RunArgs) -> String {
+    let names: Vec<String> = [&args.out, &args.metrics, &args.replay, &args.plot]
+        .into_iter()
+        .flatten()
+        .map(|p| format!("`{}`", p.display()))
+        .collect();
+    if names.is_empty() {
+        "the metrics above cover the run up to then".to_string()
+    } else {
+        format!("what was recorded up to then is in {}", names.join(", "))
+    }
 }
 
 fn write_outputs(args: &RunArgs, outcome: &Outcome, root: usize, report: &mut Report) -> bool {

@@ -1,92 +1,59 @@
-//! `rnnc run FILE ...`: compile, bind, simulate, write CSV.
+//! `rnnc run FILE ...`: compile, bind, simulate through the engine, write CSV.
 
-use super::args::{BackendArg, RunArgs};
+use super::args::RunArgs;
 use super::output::Output;
-use super::{Report, inputs, load_file};
+use super::{Exit, Report, inputs, load_file, words};
 use crate::diag::Diag;
-use crate::exec::jit::Jit;
-use crate::exec::{Backend, Interp, WithJacobian};
+use crate::exec::{Engine, EngineOptions, SimError, SimOptions, check_steps};
 use crate::ir::{Bound, Circuit, format_number};
-use crate::sim::{SimError, SimOptions, simulate};
-use crate::solve::Method;
-use crate::solve::stability::{self, Stiffness};
 use std::io::Write;
 
-/// More integration steps than this is surely a typo in --duration or --dt, not a wish.
-const MAX_STEPS: f64 = 1e11;
-
-/// Runs a circuit; true on success.
-pub fn run(args: &RunArgs, report: &mut Report) -> bool {
-    let Some(file) = load_file(report, &args.file) else { return false };
+/// The circuit of `args.file`, compiled and bound with `--set`; `None` with diagnostics.
+fn prepare(args: &RunArgs, report: &mut Report) -> Option<(Circuit, Bound)> {
+    let file = load_file(report, &args.file)?;
     let circuit = match crate::sema::compile(&mut report.map, file, args.circuit.as_deref()) {
         Ok(c) => c,
         Err(diags) => {
             report.diags.extend(diags);
-            return false;
+            return None;
         }
     };
     let overrides = match crate::sema::overrides(&circuit, &args.sets) {
         Ok(o) => o,
         Err(diags) => {
             report.diags.extend(diags);
-            return false;
+            return None;
         }
     };
-    let bound = match circuit.bind(&overrides) {
-        Ok(b) => b,
+    match circuit.bind(&overrides) {
+        Ok(b) => Some((circuit, b)),
         Err(e) => {
             report.diags.push(e.to_diag(&circuit));
-            return false;
+            None
         }
-    };
+    }
+}
+
+/// Runs a circuit, alone or on a robot.
+pub fn run(args: &RunArgs, report: &mut Report) -> Exit {
+    let Some((circuit, bound)) = prepare(args, report) else { return Exit::Failed };
     if args.robot.is_some() {
         return super::robot::run(args, &circuit, &bound, report);
     }
-    let sample = args.sample.unwrap_or(args.dt);
-    if args.duration / args.dt.min(sample) > MAX_STEPS {
-        report.diags.push(
-            Diag::error(
-                "rnnc::too_long",
-                format!("--duration {} with --dt {} asks for more than 1e11 steps", args.duration, args.dt),
-            )
-            .help("shorten --duration or enlarge --dt"),
-        );
-        return false;
+    let method = args.method();
+    let dt = args.dt();
+    let sample = args.sample.unwrap_or(dt);
+    if let Err(e) = check_steps(method, args.duration, dt, sample) {
+        report.diags.push(words::run_error(&e));
+        return Exit::Usage;
     }
-    let Some(source) = inputs::build(&circuit, &bound, &args.inputs, args.inputs_csv.as_deref(), report) else {
-        return false;
+    let Some(given) = inputs::build(&circuit, &bound, &args.inputs, args.inputs_csv.as_deref(), report) else {
+        return Exit::Failed;
     };
-    let mut backend: Box<dyn Backend + '_> = match args.backend {
-        BackendArg::Interp => Box::new(Interp::new(&circuit, &bound, source)),
-        BackendArg::Jit => match Jit::new(&circuit, &bound, source) {
-            Ok(jit) => Box::new(jit),
-            Err(e) => {
-                report.diags.push(
-                    Diag::warning("rnnc::jit_fallback", format!("the JIT could not compile this circuit: {e}")).help(
-                        "running it with the interpreter instead (same results, slower); please report this circuit",
-                    ),
-                );
-                // The failed attempt consumed the input source: build it again (it was valid once).
-                let Some(source) = inputs::build(&circuit, &bound, &args.inputs, args.inputs_csv.as_deref(), report)
-                else {
-                    return false;
-                };
-                Box::new(Interp::new(&circuit, &bound, source))
-            }
-        },
-    };
-    let method = args.method.method(args.rtol, args.atol);
-    report.diags.extend(stiffness_warning(&circuit, &bound, method, args.dt));
-    // The implicit method needs a Jacobian: a back-end without its own (the JIT) gets the
-    // symbolic one, evaluated from the values it observes.
-    let mut with_jacobian;
-    let backend: &mut dyn Backend = if matches!(method, Method::Rodas4 { .. }) && backend.jacobian_pattern().is_none() {
-        with_jacobian = WithJacobian::new(backend.as_mut(), &circuit, &bound.params);
-        &mut with_jacobian
-    } else {
-        backend.as_mut()
-    };
-    let opts = SimOptions { duration: args.duration, dt: args.dt, sample, method };
+    let mut engine = Engine::new(&circuit, &bound, given.source, &EngineOptions::new(args.backend, method));
+    report.diags.extend(engine.note().map(words::note));
+    report.diags.extend(words::stiffness(&circuit, method, dt, engine.stiffness(dt)));
+    let opts = SimOptions { duration: args.duration, dt, sample, method };
     let mut out = match Output::open(args.out.as_deref()) {
         Ok(o) => o,
         Err(e) => {
@@ -97,11 +64,12 @@ pub fn run(args: &RunArgs, report: &mut Report) -> bool {
                 )
                 .help("check that the directory exists and is writable"),
             );
-            return false;
+            return Exit::Failed;
         }
     };
+    let mut rows = 0u64;
     let result = write_header(&mut out, &circuit).map_err(SimError::Sink).and_then(|_| {
-        simulate(&circuit, backend, &opts, |t, values| {
+        engine.simulate(&opts, |t, values| {
             let mut line = String::with_capacity(16 * (values.len() + 1));
             line.push_str(&format_number(t));
             for v in values {
@@ -109,76 +77,44 @@ pub fn run(args: &RunArgs, report: &mut Report) -> bool {
                 line.push_str(&format_number(*v));
             }
             line.push('\n');
+            rows += 1;
             out.write_all(line.as_bytes())
         })
     });
-    let result = match result {
-        Ok(_) => out.finish().map_err(SimError::Sink),
+    match result {
+        Ok(_) => match out.finish() {
+            Ok(()) => Exit::Ok,
+            Err(e) => {
+                report.diags.push(words::sim_error(&SimError::Sink(e)));
+                Exit::Failed
+            }
+        },
+        // A closed pipe (`rnnc run ... | head`) is the reader's choice, not a failure.
+        Err(SimError::Sink(e)) if e.kind() == std::io::ErrorKind::BrokenPipe => {
+            out.abandon();
+            Exit::Ok
+        }
+        Err(SimError::Interrupted { t }) => {
+            let wrote = out.finish();
+            let to = args.out.as_ref().map_or("stdout".to_string(), |p| format!("`{}`", p.display()));
+            report.diags.push(match wrote {
+                Ok(()) => Diag::warning(
+                    "rnnc::interrupted",
+                    format!("interrupted at t = {}: the {rows} rows up to then are in {to}", format_number(t)),
+                ),
+                Err(e) => words::sim_error(&SimError::Sink(e)),
+            });
+            Exit::Interrupted
+        }
         Err(e) => {
             out.abandon();
-            Err(e)
-        }
-    };
-    match result {
-        Ok(()) => true,
-        // A closed pipe (`rnnc run ... | head`) is the reader's choice, not a failure.
-        Err(SimError::Sink(e)) if e.kind() == std::io::ErrorKind::BrokenPipe => true,
-        Err(e) => {
-            report.diags.push(e.to_diag());
-            false
+            report.diags.push(words::sim_error(&e));
+            Exit::Failed
         }
     }
 }
 
-/// A warning when an explicit method's step is past its stability bound on the circuit's fastest
-/// neuron (or, for dopri5, when the delays are spread so far that the circuit is stiff).
-fn stiffness_warning(circuit: &Circuit, bound: &Bound, method: Method, dt: f64) -> Option<Diag> {
-    let states = circuit.states();
-    let eps: Vec<f64> = states.iter().map(|&n| bound.eps[n]).collect();
-    let (name, limit) = match method {
-        Method::Euler => ("euler", stability::EULER_LIMIT),
-        Method::Rk4 => ("rk4", stability::RK4_LIMIT),
-        Method::Dopri5 { .. } => ("dopri5", stability::DOPRI5_LIMIT),
-        Method::Rodas4 { .. } => return None,
-    };
-    let diag = match stability::check(method, dt, &eps)? {
-        Stiffness::Unstable { index, eps, max_dt } => {
-            let n = &circuit.neurons[states[index]];
-            Diag::warning(
-                "rnnc::stiff",
-                format!(
-                    "{name} with --dt {} is unstable on neuron `{}` (eps = {}): an explicit step must not exceed {limit}*eps",
-                    format_number(dt),
-                    n.name,
-                    format_number(eps)
-                ),
-            )
-            .label(n.span, "the fastest neuron")
-            .help(format!(
-                "use --method rodas4 or --dt <= {}; the run goes on, but expect it to diverge",
-                format_number(stability::round_down(max_dt))
-            ))
-        }
-        Stiffness::Stiff { index, eps_min, eps_max } => {
-            let n = &circuit.neurons[states[index]];
-            Diag::warning(
-                "rnnc::stiff",
-                format!(
-                    "the circuit is stiff: delays range from {} (`{}`) to {}, so {name}'s step stays near {limit}*{} for the whole run",
-                    format_number(eps_min),
-                    n.name,
-                    format_number(eps_max),
-                    format_number(eps_min)
-                ),
-            )
-            .label(n.span, "the fastest neuron")
-            .help("use --method rodas4 (implicit: its step follows the accuracy asked for, not the smallest eps)")
-        }
-    };
-    Some(diag)
-}
-
-fn write_header(out: &mut Output, circuit: &crate::ir::Circuit) -> std::io::Result<()> {
+fn write_header(out: &mut Output, circuit: &Circuit) -> std::io::Result<()> {
     let mut header = String::from("t");
     for n in &circuit.neurons {
         header.push(',');

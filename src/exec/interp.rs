@@ -14,7 +14,7 @@ pub struct Interp<'c> {
     state_eps: Vec<f64>,
     inputs: Vec<NeuronId>,
     input_values: Vec<f64>,
-    source: Box<dyn Inputs + 'c>,
+    source: Box<dyn Inputs + Send + 'c>,
     /// Every neuron's current value; dead neurons without equations hold their initial value.
     values: Vec<f64>,
     init: Vec<f64>,
@@ -24,7 +24,7 @@ pub struct Interp<'c> {
 
 impl<'c> Interp<'c> {
     /// An interpreter for `circuit` with the numbers of `bound` and inputs from `source`.
-    pub fn new(circuit: &'c Circuit, bound: &Bound, source: Box<dyn Inputs + 'c>) -> Self {
+    pub fn new(circuit: &'c Circuit, bound: &Bound, source: Box<dyn Inputs + Send + 'c>) -> Self {
         let states = circuit.states();
         let inputs = circuit.inputs();
         Interp {
@@ -110,5 +110,21 @@ impl Backend for Interp<'_> {
 
     fn state_neurons(&self) -> &[NeuronId] {
         &self.states
+    }
+
+    fn rebind(&mut self, bound: &Bound) {
+        self.params.copy_from_slice(&bound.params);
+        for (e, &n) in self.state_eps.iter_mut().zip(&self.states) {
+            *e = bound.eps[n];
+        }
+        for (v, &n) in self.input_values.iter_mut().zip(&self.inputs) {
+            *v = bound.init[n];
+        }
+        self.values.copy_from_slice(&bound.init);
+        self.init.copy_from_slice(&bound.init);
+    }
+
+    fn inputs_mut(&mut self) -> &mut dyn Inputs {
+        self.source.as_mut()
     }
 }

@@ -14,12 +14,11 @@
 //! The chain rule is compiled into a flat list of multiply-adds between positions of the
 //! derivative buffers, so [`SparseJacobian::eval`] costs one pass over the tape plus one
 //! multiply-add per (partial, nonzero of the neuron it reads) pair; there is no dense matrix
-//! and no allocation. It reads every neuron's value as [`Backend::observe`] reports it, so
-//! [`WithJacobian`] gives any back-end a Jacobian.
+//! and no allocation. It reads every neuron's value as [`super::Backend::observe`] reports it,
+//! so the [`super::Engine`] gives any back-end a Jacobian.
 
-use super::Backend;
 use crate::ir::{Circuit, Expr, ExprId, Func, NeuronId, Role};
-use crate::solve::{Csr, Method, Rhs};
+use crate::solve::Csr;
 
 /// One node of the derivative tape; operands are tape slots.
 #[derive(Clone, Copy, Debug)]
@@ -285,72 +284,11 @@ fn push_fmas(
     }
 }
 
-/// Any back-end with the symbolic sparse Jacobian added, computed from [`Backend::observe`]'s
-/// values (one full evaluation per Jacobian). Everything else is passed through.
-pub struct WithJacobian<'a, B: Backend + ?Sized> {
-    inner: &'a mut B,
-    jac: SparseJacobian,
-    params: Vec<f64>,
-    values: Vec<f64>,
-}
-
-impl<'a, B: Backend + ?Sized> WithJacobian<'a, B> {
-    /// Wraps `inner`, a back-end for `circuit` bound with param values `params`.
-    pub fn new(inner: &'a mut B, circuit: &Circuit, params: &[f64]) -> Self {
-        let values = vec![0.0; inner.n_neurons()];
-        WithJacobian { inner, jac: SparseJacobian::new(circuit), params: params.to_vec(), values }
-    }
-}
-
-impl<B: Backend + ?Sized> Rhs for WithJacobian<'_, B> {
-    fn len(&self) -> usize {
-        self.inner.len()
-    }
-
-    fn eps(&self) -> &[f64] {
-        self.inner.eps()
-    }
-
-    fn rhs(&mut self, t: f64, y: &[f64], out: &mut [f64]) {
-        self.inner.rhs(t, y, out);
-    }
-
-    fn fused_step(&mut self, method: Method, t: f64, y: &mut [f64], h: f64) -> bool {
-        self.inner.fused_step(method, t, y, h)
-    }
-
-    fn jacobian_pattern(&self) -> Option<Csr> {
-        Some(self.jac.pattern())
-    }
-
-    fn jacobian(&mut self, t: f64, y: &[f64], jac: &mut Csr) {
-        self.inner.observe(t, y, &mut self.values);
-        self.jac.eval(&self.values, &self.params, jac);
-    }
-}
-
-impl<B: Backend + ?Sized> Backend for WithJacobian<'_, B> {
-    fn initial_state(&self) -> Vec<f64> {
-        self.inner.initial_state()
-    }
-
-    fn observe(&mut self, t: f64, y: &[f64], out: &mut [f64]) {
-        self.inner.observe(t, y, out);
-    }
-
-    fn n_neurons(&self) -> usize {
-        self.inner.n_neurons()
-    }
-
-    fn state_neurons(&self) -> &[NeuronId] {
-        self.inner.state_neurons()
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::exec::{ConstInputs, Interp};
+    use crate::exec::{BackendKind, ConstInputs, Engine, EngineOptions, InputSource, Interp};
+    use crate::solve::{Method, Rhs};
     use crate::source::SourceMap;
 
     fn compile(src: &str) -> Circuit {
@@ -443,7 +381,7 @@ mod tests {
     }
 
     #[test]
-    fn with_jacobian_matches_interp() {
+    fn the_engine_gives_the_jit_the_interpreters_jacobian() {
         let src = "@two_way circuit c {
             var a(0.1) = 0.2;
             var b(0.01) = -0.4;
@@ -455,8 +393,9 @@ mod tests {
         let c = compile(src);
         let bound = c.bind(&[]).unwrap();
         let mut i1 = Interp::new(&c, &bound, Box::new(ConstInputs(vec![])));
-        let mut i2 = Interp::new(&c, &bound, Box::new(ConstInputs(vec![])));
-        let mut w = WithJacobian::new(&mut i2, &c, &bound.params);
+        let opts = EngineOptions::new(BackendKind::Jit, Method::Rodas4 { rtol: 1e-6, atol: 1e-9 });
+        let mut w = Engine::new(&c, &bound, InputSource::defaults(&c, &bound), &opts);
+        assert_eq!(w.backend_kind(), BackendKind::Jit);
         let mut j1 = i1.jacobian_pattern().unwrap();
         let mut j2 = w.jacobian_pattern().unwrap();
         assert_eq!(j1, j2);

@@ -1,16 +1,21 @@
-//! Evaluating the IR: the reference interpreter (and, later, the JIT) behind one interface.
+//! Evaluating the IR: the reference interpreter and the JIT behind one interface, and the
+//! [`Engine`] through which every front door runs a circuit.
 //!
-//! A back-end turns a bound [`ir::Circuit`] into something the integrators can call
+//! A back-end turns a bound [`crate::ir::Circuit`] into something the integrators can call
 //! ([`solve::Rhs`]) and that can report every neuron's value ([`Backend::observe`]).
 
+mod engine;
 mod inputs;
 mod interp;
 mod jacobian;
 pub mod jit;
+pub mod sim;
 
-pub use inputs::{ConstInputs, Inputs, SeriesInputs, SharedInputs};
+pub use engine::{BackendKind, Engine, EngineOptions, InputSource, MAX_STEPS, Note, RunError, check_steps};
+pub use inputs::{ConstInputs, Inputs, SeriesInputs};
 pub use interp::Interp;
-pub use jacobian::{SparseJacobian, WithJacobian};
+pub use jacobian::SparseJacobian;
+pub use sim::{SimError, SimOptions, sample_times, simulate};
 
 use crate::solve;
 
@@ -24,4 +29,9 @@ pub trait Backend: solve::Rhs {
     fn n_neurons(&self) -> usize;
     /// The neuron id behind each state index.
     fn state_neurons(&self) -> &[crate::ir::NeuronId];
+    /// Takes the numbers of another bind of the same circuit without recompiling: params, delays,
+    /// initial values, as if made anew. The input source is kept.
+    fn rebind(&mut self, bound: &crate::ir::Bound);
+    /// The input source, whose held values the environment may overwrite between steps.
+    fn inputs_mut(&mut self) -> &mut dyn Inputs;
 }

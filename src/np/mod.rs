@@ -15,11 +15,13 @@ pub mod search;
 pub mod spec;
 
 use crate::diag::Diag;
+use crate::exec::{EngineOptions, Note};
 use crate::ir::{Bound, Circuit, Override};
-use crate::robot::rollout::{Evaluator, Rollout};
+use crate::robot::model::RobotModel;
+use crate::robot::rollout::Rollout;
 use crate::robot::run::LoopOptions;
+use crate::robot::settings::LoopSettings;
 use crate::robot::world::PhysicsOptions;
-use crate::solve::Method;
 use advice::Context;
 use rayon::prelude::*;
 use search::{Search, SearchState};
@@ -28,6 +30,7 @@ use spec::Spec;
 use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::sync::Mutex;
 
 /// The summary of one finished order, for the final table.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -71,6 +74,47 @@ pub struct Checkpoint {
     pub done: Vec<OrderResult>,
 }
 
+/// The physics rate of every rollout (Hz): the control rate must divide it.
+pub const PHYSICS_RATE: f64 = 1000.0;
+
+/// How a search run ended.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Ended {
+    /// Every order is done.
+    Finished(Vec<OrderResult>),
+    /// Ctrl-C stopped it; the checkpoint holds every finished iteration, so `--resume` goes on.
+    Interrupted {
+        /// The checkpoint file.
+        checkpoint: PathBuf,
+        /// Trials done and saved.
+        trials: u64,
+    },
+}
+
+/// Compiled rollouts, one per worker that has asked for one: a circuit is compiled once per
+/// worker and rebound for every trial, never recompiled.
+struct Pool<'c> {
+    circuit: &'c Circuit,
+    defaults: Bound,
+    model: RobotModel,
+    opts: EngineOptions,
+    free: Mutex<Vec<Rollout<'c>>>,
+}
+
+impl<'c> Pool<'c> {
+    /// Runs `f` on a rollout of the pool (made when all are busy); `None` if one cannot be made.
+    fn with<R>(&self, f: impl FnOnce(&mut Rollout<'c>) -> R) -> Option<R> {
+        let spare = self.free.lock().unwrap_or_else(|e| e.into_inner()).pop();
+        let mut r = match spare {
+            Some(r) => r,
+            None => Rollout::new(self.circuit, &self.defaults, self.model.clone(), &self.opts).ok()?,
+        };
+        let out = f(&mut r);
+        self.free.lock().unwrap_or_else(|e| e.into_inner()).push(r);
+        Some(out)
+    }
+}
+
 /// One rollout's result.
 struct Trial {
     cost: f64,
@@ -84,7 +128,8 @@ struct Trial {
 pub struct Driver<'c> {
     spec: Spec,
     circuit: &'c Circuit,
-    rollout: Rollout<'c>,
+    pool: Pool<'c>,
+    note: Option<Note>,
     physics: PhysicsOptions,
     opts: LoopOptions,
     ctx: Context,
@@ -92,8 +137,8 @@ pub struct Driver<'c> {
     base_text: String,
     param_decls: BTreeMap<String, (usize, usize)>,
     out_prefix: PathBuf,
-    pool: rayon::ThreadPool,
-    /// Each order's physics (its own terrain, when it names one), parsed once.
+    threads: rayon::ThreadPool,
+    /// Each order's physics (its own terrain, when it names one).
     order_physics: Vec<PhysicsOptions>,
 }
 
@@ -118,13 +163,12 @@ fn write_atomic(path: &Path, text: &[u8]) -> Result<(), Diag> {
 }
 
 impl<'c> Driver<'c> {
-    /// Sets a search up. `base_text` is the base circuit file's text, `circuit` compiled from it; `model` the robot; `out_prefix` where outputs go.
-    #[allow(clippy::too_many_arguments)]
+    /// Sets a search up. `base_text` is the base circuit file's text, `circuit` compiled from it;
+    /// `model` the robot; `out_prefix` where outputs go.
     pub fn new(
         spec: Spec,
         circuit: &'c Circuit,
-        model: crate::robot::model::RobotModel,
-        terrain: crate::robot::terrain::Terrain,
+        model: RobotModel,
         base_text: String,
         out_prefix: PathBuf,
     ) -> Result<Driver<'c>, Vec<Diag>> {
@@ -155,7 +199,30 @@ impl<'c> Driver<'c> {
                 }
             }
         }
-        let rollout = Rollout::new(circuit, model).map_err(|d| {
+        let defaults = match circuit.bind(&[]) {
+            Ok(b) => b,
+            Err(e) => {
+                diags.push(e.to_diag(circuit));
+                return Err(diags);
+            }
+        };
+        // The loop's settings were checked with the spec; its numbers come from the same place.
+        let settings = LoopSettings {
+            duration: spec.duration,
+            control_rate: spec.control_rate,
+            physics_rate: PHYSICS_RATE,
+            noise: spec.noise,
+            seed: spec.seed,
+            method: spec.integrator,
+            ..LoopSettings::default()
+        };
+        let (base_opts, physics_dt) = settings.check().map_err(|e| {
+            let mut all = diags.clone();
+            all.push(Diag::error("rnnc::np_spec", e.to_string()).label(spec.spans["control_rate"], "here"));
+            all
+        })?;
+        let engine = EngineOptions::new(spec.backend, spec.integrator);
+        let mut first = Rollout::new(circuit, &defaults, model.clone(), &engine).map_err(|d| {
             let mut all = diags.clone();
             all.extend(d);
             all
@@ -163,30 +230,24 @@ impl<'c> Driver<'c> {
         if !diags.is_empty() {
             return Err(diags);
         }
-        let m = rollout.model();
+        let note = first.take_note();
+        let ports = first.ports().clone();
+        let m = first.model();
         let physics = PhysicsOptions {
+            dt: physics_dt,
             solver_iterations: m.solver_iterations.unwrap_or(crate::robot::world::DEFAULT_SOLVER_ITERATIONS as usize),
-            terrain,
+            terrain: spec.terrain,
             ..PhysicsOptions::default()
         };
-        let sensor = |name: &str| rollout.ports().sensors.iter().position(|p| p.name == name);
+        let sensor = |name: &str| ports.sensors.iter().position(|p| p.name == name);
         let feet = m
             .feet()
             .iter()
             .filter_map(|f| Some((m.pads.iter().find(|p| &p.foot == f)?.link, sensor(&format!("{f}_force"))?)))
             .collect();
         let ctx = Context { mass: m.mass(), feet };
-        let opts = LoopOptions {
-            duration: spec.duration,
-            control_dt: 1.0 / spec.control_rate,
-            circuit_dt: (1.0 / spec.control_rate).min(1e-3),
-            method: Method::Rk4,
-            noise: spec.noise,
-            seed: spec.seed,
-            // A fallen robot teaches nothing more: stop the rollout half a second after.
-            stop_after_fall: Some(0.5),
-            record: true,
-        };
+        // A fallen robot teaches nothing more: stop the rollout half a second after.
+        let opts = LoopOptions { stop_after_fall: Some(0.5), ..base_opts };
         let mut param_decls = BTreeMap::new();
         for p in &circuit.params {
             if !p.name.contains('.')
@@ -196,7 +257,7 @@ impl<'c> Driver<'c> {
             }
         }
         let workers = if spec.workers == 0 { rayon::current_num_threads() } else { spec.workers };
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(workers).build().map_err(|e| {
+        let threads = rayon::ThreadPoolBuilder::new().num_threads(workers).build().map_err(|e| {
             vec![
                 Diag::error("rnnc::np", format!("cannot start {workers} worker threads: {e}"))
                     .help("lower `workers` in the spec"),
@@ -205,24 +266,28 @@ impl<'c> Driver<'c> {
         let order_physics = spec
             .orders
             .iter()
-            .map(|o| match o.terrain.as_deref().and_then(|t| crate::robot::terrain::Terrain::parse(t).ok()) {
-                Some(terrain) => PhysicsOptions { terrain, ..physics },
-                None => physics,
-            })
+            .map(|o| PhysicsOptions { terrain: o.terrain.unwrap_or(spec.terrain), ..physics })
             .collect();
+        let pool = Pool { circuit, defaults, model, opts: engine, free: Mutex::new(vec![first]) };
         Ok(Driver {
             spec,
             circuit,
-            rollout,
+            pool,
+            note,
             physics,
             opts,
             ctx,
             base_text,
             param_decls,
             out_prefix,
-            pool,
+            threads,
             order_physics,
         })
+    }
+
+    /// What the user should know about how the circuit runs (a JIT fallback), if anything.
+    pub fn note(&self) -> Option<&Note> {
+        self.note.as_ref()
     }
 
     fn path(&self, suffix: &str) -> PathBuf {
@@ -241,10 +306,12 @@ impl<'c> Driver<'c> {
         self.path(".jsonl")
     }
 
+    /// The values bound; `None` when they cannot be (a param making an eps negative, say). Every
+    /// name is a param: the spec's were checked, and a checkpoint's are checked on resume.
     fn bound(&self, values: &BTreeMap<String, f64>) -> Option<Bound> {
-        let overrides: Vec<Override> =
-            values.iter().filter_map(|(n, v)| self.circuit.param(n).map(|p| Override::Param(p, *v))).collect();
-        self.circuit.bind(&overrides).ok()
+        let overrides: Option<Vec<Override>> =
+            values.iter().map(|(n, v)| self.circuit.param(n).map(|p| Override::Param(p, *v))).collect();
+        self.circuit.bind(&overrides?).ok()
     }
 
     /// Runs one trial: the order's `repeats` rollouts, averaged (see [`Order::repeats`]).
@@ -281,13 +348,7 @@ impl<'c> Driver<'c> {
         let seed = self.spec.seed.wrapping_add(trial).wrapping_add(repeat << 32);
         let noise = o.noise.unwrap_or(self.spec.noise);
         let opts = LoopOptions { seed, duration, noise, ..self.opts };
-        let Ok(out) = self
-            .rollout
-            .run(&bound, physics, &opts, Evaluator::Jit)
-            .or_else(|_| self.rollout.run(&bound, physics, &opts, Evaluator::Interp))
-        else {
-            return worst;
-        };
+        let Some(out) = self.pool.with(|r| r.run(&bound, physics, &opts)) else { return worst };
         let vals: Vec<f64> = advice.iter().map(|a| advice::value(a, &out, self.circuit, &self.ctx, duration)).collect();
         let mut cost: f64 = advice.iter().zip(&vals).map(|(a, v)| (a.weight * v).powi(2)).sum();
         if out.error.is_some() || !cost.is_finite() {
@@ -320,8 +381,9 @@ impl<'c> Driver<'c> {
         format!("{header}{text}")
     }
 
-    /// Runs (or resumes) the whole search; `progress` shows bars on a terminal.
-    pub fn run(&self, resume: bool, progress: bool) -> Result<Vec<OrderResult>, Vec<Diag>> {
+    /// Runs (or resumes) the whole search; `progress` shows bars on a terminal. Ctrl-C stops it
+    /// after the iteration in progress is abandoned (it is not saved, so `--resume` runs it again).
+    pub fn run(&self, resume: bool, progress: bool) -> Result<Ended, Vec<Diag>> {
         let ckpt_path = self.checkpoint_path();
         let log_path = self.log_path();
         let mut ck = if resume && ckpt_path.exists() {
@@ -332,6 +394,18 @@ impl<'c> Driver<'c> {
                         .help("delete it (and the log) to start the search afresh"),
                 ]
             })?;
+            if let Some(name) = ck.values.keys().find(|n| self.circuit.param(n).is_none()) {
+                return Err(vec![
+                    Diag::error(
+                        "rnnc::np",
+                        format!(
+                            "the checkpoint `{}` sets `{name}`, which the circuit has no param for",
+                            ckpt_path.display()
+                        ),
+                    )
+                    .help("the base circuit changed since the search started: delete the checkpoint to start afresh"),
+                ]);
+            }
             // The log may hold trials after the checkpoint: they will be run again.
             let log = std::fs::read_to_string(&log_path).unwrap_or_default();
             let kept: String = log.lines().take(ck.log_lines as usize).map(|l| format!("{l}\n")).collect();
@@ -395,8 +469,11 @@ impl<'c> Driver<'c> {
             });
             while !state.done {
                 let mut eval = |points: &[Vec<f64>]| -> Vec<f64> {
+                    if crate::interrupt::requested() {
+                        return vec![f64::NAN; points.len()];
+                    }
                     let first = ck.trials;
-                    let trials: Vec<(BTreeMap<String, f64>, Trial)> = self.pool.install(|| {
+                    let trials: Vec<(BTreeMap<String, f64>, Trial)> = self.threads.install(|| {
                         points
                             .par_iter()
                             .enumerate()
@@ -410,6 +487,10 @@ impl<'c> Driver<'c> {
                             })
                             .collect()
                     });
+                    // Rollouts cut short by Ctrl-C are not results: nothing of this batch is kept.
+                    if crate::interrupt::requested() {
+                        return vec![f64::NAN; points.len()];
+                    }
                     let mut costs = Vec::with_capacity(trials.len());
                     for (k, (values, t)) in trials.into_iter().enumerate() {
                         let line = serde_json::json!({
@@ -430,6 +511,13 @@ impl<'c> Driver<'c> {
                     costs
                 };
                 search.step(&mut state, &mut eval);
+                if crate::interrupt::requested() {
+                    let _ = log.flush();
+                    if let Some(b) = &bar {
+                        b.abandon();
+                    }
+                    return Ok(Ended::Interrupted { checkpoint: ckpt_path, trials: ck.trials });
+                }
                 let _ = log.flush();
                 let _ = log.sync_data();
                 for (name, v) in order.params.iter().zip(&state.x) {
@@ -448,6 +536,9 @@ impl<'c> Driver<'c> {
             }
             // The final point, measured once more for the table (a pure function: same numbers).
             let final_trial = self.trial(&ck.values, o, u64::MAX);
+            if crate::interrupt::requested() {
+                return Ok(Ended::Interrupted { checkpoint: ckpt_path, trials: ck.trials });
+            }
             let file = self.path(&format!("_{}.rnn", order.name));
             let used = match order.repeats {
                 0 | 1 => format!("{} rollouts", state.trials),
@@ -477,7 +568,7 @@ impl<'c> Driver<'c> {
             ck.wall_s = 0.0;
             self.save(&ck).map_err(|d| vec![d])?;
         }
-        Ok(ck.done)
+        Ok(Ended::Finished(ck.done))
     }
 
     fn save(&self, ck: &Checkpoint) -> Result<(), Diag> {

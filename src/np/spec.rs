@@ -4,6 +4,8 @@
 
 use super::advice::{Advice, AdviceKind};
 use crate::diag::Diag;
+use crate::robot::settings::{LoopSettings, SettingsError};
+use crate::robot::terrain::Terrain;
 use crate::source::{FileId, SourceMap, Span};
 use serde::Deserialize;
 use std::collections::BTreeMap;
@@ -45,8 +47,8 @@ pub struct Order {
     pub min_delta_ratio: f64,
     /// The advice, weighted.
     pub advice: Vec<Advice>,
-    /// This order's terrain text, if it differs from the spec's (e.g. stairs for the last order).
-    pub terrain: Option<String>,
+    /// This order's terrain, if it differs from the spec's (e.g. stairs for the last order).
+    pub terrain: Option<Terrain>,
     /// This order's rollout length (s), if it differs from the spec's.
     pub duration: Option<f64>,
     /// This order's sensor noise scale, if it differs from the spec's.
@@ -65,8 +67,8 @@ pub struct Spec {
     pub circuit: Option<String>,
     /// Robot name or URDF path.
     pub robot: String,
-    /// Terrain text (`flat`, `stairs:..`, `slope:..`).
-    pub terrain: String,
+    /// The ground (`flat`, `stairs:..`, `slope:..` in the spec).
+    pub terrain: Terrain,
     /// Rollout length (s).
     pub duration: f64,
     /// Control rate (Hz).
@@ -83,13 +85,17 @@ pub struct Spec {
     pub method: SearchMethod,
     /// Individuals per generation of the genetic algorithm (`method = "ga"`).
     pub population: usize,
+    /// How the circuit is integrated in every rollout (`integrator`, default rk4).
+    pub integrator: crate::solve::Method,
+    /// Which back-end evaluates it (`backend`, default jit).
+    pub backend: crate::exec::BackendKind,
     /// The orders, in search order.
     pub orders: Vec<Order>,
     /// Span of each order's `params` array, for later checks against the circuit.
     pub param_spans: Vec<Vec<Span>>,
     /// Span of each `neuron` advice's name, parallel to the orders' advice.
     pub neuron_spans: Vec<Vec<Option<Span>>>,
-    /// Span of `base`, `robot`, `terrain`.
+    /// Span of `base`, `robot`, `terrain`, `control_rate`, `out`.
     pub spans: BTreeMap<&'static str, Span>,
 }
 
@@ -115,6 +121,8 @@ struct RawSpec {
     method: Spanned<String>,
     #[serde(default = "twelve")]
     population: Spanned<i64>,
+    integrator: Option<Spanned<String>>,
+    backend: Option<Spanned<String>>,
     order: Vec<RawOrder>,
 }
 
@@ -204,6 +212,45 @@ impl Checker {
         self.diags.push(d);
     }
 
+    /// Parses a terrain, or says what is wrong with it at its place in the spec.
+    fn terrain(&mut self, t: &Spanned<String>) -> Terrain {
+        Terrain::parse(t.get_ref()).unwrap_or_else(|e| {
+            self.err(
+                t.span(),
+                format!("bad terrain: {e}"),
+                "here",
+                "the terrains are flat, stairs:RISE:TREAD and slope:DEG",
+            );
+            Terrain::Flat
+        })
+    }
+
+    /// The robot loop's own checks ([`LoopSettings::check`]) of a rollout `duration` long, the
+    /// error put on the key it is about.
+    fn settings(&mut self, duration: &Spanned<f64>, control_rate: &Spanned<f64>) {
+        let s = LoopSettings {
+            duration: *duration.get_ref(),
+            control_rate: *control_rate.get_ref(),
+            physics_rate: super::PHYSICS_RATE,
+            ..LoopSettings::default()
+        };
+        let Err(e) = s.check() else { return };
+        let (span, help) = match e {
+            SettingsError::NotAMultiple { .. } => (
+                control_rate.span(),
+                format!(
+                    "the physics runs at {} Hz: use a control rate that divides it, such as 200, 250 or 500",
+                    super::PHYSICS_RATE
+                ),
+            ),
+            SettingsError::NotPositive { what: "control rate", .. } => {
+                (control_rate.span(), "give control_rate a value above 0".to_string())
+            }
+            _ => (duration.span(), "give each rollout a positive duration of at most a few days".to_string()),
+        };
+        self.err(span, e.to_string(), "here", help);
+    }
+
     fn positive(&mut self, v: &Spanned<f64>, what: &str) -> f64 {
         let x = *v.get_ref();
         if !(x.is_finite() && x > 0.0) {
@@ -235,6 +282,10 @@ pub fn parse(map: &SourceMap, file: FileId) -> Result<Spec, Vec<Diag>> {
     let mut c = Checker { file, diags: Vec::new() };
     let duration = c.positive(&raw.duration, "duration");
     let control_rate = c.positive(&raw.control_rate, "control_rate");
+    if duration > 0.0 && control_rate > 0.0 {
+        c.settings(&raw.duration, &raw.control_rate);
+    }
+    let terrain = c.terrain(&raw.terrain);
     let noise = *raw.noise.get_ref();
     if !(noise.is_finite() && noise >= 0.0) {
         c.err(raw.noise.span(), format!("noise must be 0 or more, not {noise}"), "here", "0 means exact readings");
@@ -261,6 +312,21 @@ pub fn parse(map: &SourceMap, file: FileId) -> Result<Spec, Vec<Diag>> {
             );
             SearchMethod::Np
         }
+    };
+    let integrator = match &raw.integrator {
+        None => crate::solve::Method::Rk4,
+        Some(m) => crate::solve::Method::from_name(m.get_ref(), 1e-6, 1e-9).unwrap_or_else(|| {
+            let names = crate::solve::METHODS.map(|(n, _)| n).join(", ");
+            c.err(m.span(), format!("unknown integrator `{}`", m.get_ref()), "here", format!("use one of {names}"));
+            crate::solve::Method::Rk4
+        }),
+    };
+    let backend = match &raw.backend {
+        None => crate::exec::BackendKind::Jit,
+        Some(b) => crate::exec::BackendKind::from_name(b.get_ref()).unwrap_or_else(|| {
+            c.err(b.span(), format!("unknown back-end `{}`", b.get_ref()), "here", "use `jit` or `interp`");
+            crate::exec::BackendKind::Jit
+        }),
     };
     let population = *raw.population.get_ref();
     if !(4..=1000).contains(&population) {
@@ -475,18 +541,14 @@ pub fn parse(map: &SourceMap, file: FileId) -> Result<Spec, Vec<Diag>> {
                 advice.push(Advice { kind, weight });
             }
         }
-        let terrain = o.terrain.as_ref().map(|t| {
-            if let Err(e) = crate::robot::terrain::Terrain::parse(t.get_ref()) {
-                c.err(
-                    t.span(),
-                    format!("bad terrain: {e}"),
-                    "here",
-                    "the terrains are flat, stairs:RISE:TREAD and slope:DEG",
-                );
+        let terrain = o.terrain.as_ref().map(|t| c.terrain(t));
+        let duration = o.duration.as_ref().map(|d| {
+            let x = c.positive(d, "duration");
+            if x > 0.0 && control_rate > 0.0 {
+                c.settings(d, &raw.control_rate);
             }
-            t.get_ref().clone()
+            x
         });
-        let duration = o.duration.as_ref().map(|d| c.positive(d, "duration"));
         let order_noise = o.noise.as_ref().map(|n| {
             let x = *n.get_ref();
             if !(x.is_finite() && x >= 0.0) {
@@ -531,11 +593,13 @@ pub fn parse(map: &SourceMap, file: FileId) -> Result<Spec, Vec<Diag>> {
     spans.insert("base", c.span(raw.base.span()));
     spans.insert("robot", c.span(raw.robot.span()));
     spans.insert("terrain", c.span(raw.terrain.span()));
+    spans.insert("control_rate", c.span(raw.control_rate.span()));
+    spans.insert("out", c.span(raw.out.span()));
     Ok(Spec {
         base: raw.base.into_inner(),
         circuit: raw.circuit,
         robot: raw.robot.into_inner(),
-        terrain: raw.terrain.into_inner(),
+        terrain,
         duration,
         control_rate,
         noise,
@@ -544,6 +608,8 @@ pub fn parse(map: &SourceMap, file: FileId) -> Result<Spec, Vec<Diag>> {
         out: raw.out.into_inner(),
         method,
         population: population.clamp(4, 1000) as usize,
+        integrator,
+        backend,
         orders,
         param_spans,
         neuron_spans,

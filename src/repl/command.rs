@@ -1,7 +1,56 @@
 //! The `:commands`: names, help, and the parsing of their arguments.
 
-use super::session::RunSpec;
+use crate::exec::BackendKind;
+use crate::ir::format_number;
 use crate::solve::Method;
+use std::fmt::Write as _;
+
+/// The arguments of `:run`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RunSpec {
+    /// End time.
+    pub duration: f64,
+    /// Step.
+    pub dt: f64,
+    /// Sample interval (default: the step).
+    pub sample: Option<f64>,
+    /// Integration method.
+    pub method: Method,
+    /// The back-end (the JIT unless `backend=interp`).
+    pub backend: BackendKind,
+}
+
+impl RunSpec {
+    /// The command that asks for this run.
+    pub fn command(&self) -> String {
+        let num = |v: f64| {
+            let s = format_number(v);
+            s.strip_suffix(".0").map(str::to_string).unwrap_or(s)
+        };
+        let mut s = format!(":run {}", num(self.duration));
+        if self.dt != 1e-3 || self.sample.is_some() {
+            let _ = write!(s, " {}", num(self.dt));
+        }
+        if let Some(sample) = self.sample {
+            let _ = write!(s, " {}", num(sample));
+        }
+        if self.method != Method::Rk4 {
+            let _ = write!(s, " {}", self.method.name());
+        }
+        if self.backend != BackendKind::Jit {
+            let _ = write!(s, " backend={}", self.backend.name());
+        }
+        if let Method::Dopri5 { rtol, atol } | Method::Rodas4 { rtol, atol } = self.method {
+            if rtol != 1e-6 {
+                let _ = write!(s, " rtol={}", num(rtol));
+            }
+            if atol != 1e-9 {
+                let _ = write!(s, " atol={}", num(atol));
+            }
+        }
+        s
+    }
+}
 
 /// A REPL command.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -36,6 +85,8 @@ pub enum Cmd {
     Save,
     /// `:del NAME...`
     Del,
+    /// `:two_way [on|off]`
+    TwoWay,
     /// `:undo`
     Undo,
     /// `:help`
@@ -54,7 +105,7 @@ pub const COMMANDS: &[(&str, Cmd, &str, &str)] = &[
         "run",
         Cmd::Run,
         ":run T [DT] [SAMPLE] [METHOD]",
-        "simulate to time T (dt 0.001, sample = dt, rk4; or euler, dopri5)",
+        "simulate to time T (dt 0.001, sample = dt, rk4; or euler, dopri5, rodas4)",
     ),
     ("set", Cmd::Set, ":set NAME=VALUE...", "set params or initial values; re-run without recompiling"),
     ("unset", Cmd::Unset, ":unset [NAME...]", "drop `:set` values (all, without a name)"),
@@ -66,6 +117,12 @@ pub const COMMANDS: &[(&str, Cmd, &str, &str)] = &[
     ("show", Cmd::Show, ":show [NAME]", "the source of the current (or the named) circuit"),
     ("save", Cmd::Save, ":save PATH", "write the session's circuits to a file"),
     ("del", Cmd::Del, ":del NAME...", "remove a declaration and its equation"),
+    (
+        "two_way",
+        Cmd::TwoWay,
+        ":two_way [on|off]",
+        "allow products within a loop in the current circuit (`@two_way`, e.g. a Van der Pol oscillator)",
+    ),
     ("undo", Cmd::Undo, ":undo", "take back the last change to the circuits"),
     ("help", Cmd::Help, ":help", "this list"),
     ("quit", Cmd::Quit, ":quit", "leave the REPL (Ctrl-D does too)"),
@@ -131,10 +188,17 @@ fn number(s: &str, what: &str) -> Result<f64, String> {
     }
 }
 
-/// `T [DT] [SAMPLE] [METHOD]`; also `dt=DT`, `sample=S`, `method=M`, and `rtol=R`, `atol=A`
-/// for dopri5.
+/// The method names of [`crate::solve::METHODS`], for messages.
+fn method_list() -> String {
+    let names = crate::solve::METHODS.map(|(n, _)| n);
+    format!("{} or {}", names[..names.len() - 1].join(", "), names[names.len() - 1])
+}
+
+/// `T [DT] [SAMPLE] [METHOD]`; also `dt=DT`, `sample=S`, `method=M`, `rtol=R`, `atol=A` for the
+/// adaptive methods, and `backend=interp` for the reference interpreter.
 pub fn parse_run(rest: &str) -> Result<RunSpec, String> {
-    let mut spec = RunSpec { duration: f64::NAN, dt: 1e-3, sample: None, method: Method::Rk4 };
+    let mut spec =
+        RunSpec { duration: f64::NAN, dt: 1e-3, sample: None, method: Method::Rk4, backend: BackendKind::Jit };
     let mut numbers = 0;
     let (mut rtol, mut atol) = (1e-6, 1e-9);
     for word in rest.split_whitespace() {
@@ -142,21 +206,22 @@ pub fn parse_run(rest: &str) -> Result<RunSpec, String> {
             Some((k, v)) => (Some(k), v),
             None => (None, word),
         };
-        let method = match value {
-            "euler" => Some(Method::Euler),
-            "rk4" => Some(Method::Rk4),
-            "dopri5" => Some(Method::Dopri5 { rtol: 1e-6, atol: 1e-9 }),
-            _ => None,
-        };
+        let method = Method::from_name(value, 1e-6, 1e-9);
         match (key, method) {
             (None | Some("method"), Some(m)) => spec.method = m,
-            (Some("method"), None) => return Err(format!("unknown method `{value}` (euler, rk4 or dopri5)")),
+            (Some("method"), None) => return Err(format!("unknown method `{value}` ({})", method_list())),
             (Some("t" | "duration"), _) => spec.duration = number(value, "T")?,
             (Some("dt"), _) => spec.dt = number(value, "dt")?,
             (Some("sample"), _) => spec.sample = Some(number(value, "the sample interval")?),
             (Some("rtol"), _) => rtol = number(value, "rtol")?,
             (Some("atol"), _) => atol = number(value, "atol")?,
-            (Some(k), _) => return Err(format!("unknown option `{k}=` (dt=, sample=, method=, rtol=, atol=)")),
+            (Some("backend"), _) => {
+                spec.backend = BackendKind::from_name(value)
+                    .ok_or_else(|| format!("unknown back-end `{value}` (jit or interp)"))?
+            }
+            (Some(k), _) => {
+                return Err(format!("unknown option `{k}=` (dt=, sample=, method=, rtol=, atol=, backend=)"));
+            }
             (None, None) => {
                 match numbers {
                     0 => spec.duration = number(value, "T")?,
@@ -185,9 +250,7 @@ pub fn parse_run(rest: &str) -> Result<RunSpec, String> {
     if rtol <= 0.0 || atol <= 0.0 {
         return Err("rtol and atol must be greater than 0".into());
     }
-    if let Method::Dopri5 { .. } = spec.method {
-        spec.method = Method::Dopri5 { rtol, atol };
-    }
+    spec.method = Method::from_name(spec.method.name(), rtol, atol).unwrap_or(spec.method);
     Ok(spec)
 }
 
@@ -244,6 +307,12 @@ mod tests {
         assert!(parse_run("1 x").is_err());
         assert!(parse_run("-1").is_err());
         assert!(parse_run("1 method=rk5").is_err());
+        // Every method of the solver's table is offered here too.
+        for (name, _) in crate::solve::METHODS {
+            assert_eq!(parse_run(&format!("1 method={name}")).expect("valid").method.name(), name);
+        }
+        let s = parse_run("20 method=rodas4 rtol=1e-8").expect("valid");
+        assert_eq!(s.method, Method::Rodas4 { rtol: 1e-8, atol: 1e-9 });
     }
 
     #[test]

@@ -3,7 +3,8 @@
 //! results on stdout, diagnostics on stderr.
 
 use super::command;
-use super::session::{Interrupt, Output, Session, Status};
+use super::output::{Interrupt, Output, Status};
+use super::session::Session;
 use super::store;
 use rustyline::completion::{Completer, FilenameCompleter, Pair};
 use rustyline::error::ReadlineError;

@@ -10,19 +10,20 @@
 
 mod command;
 mod editor;
+mod output;
 pub mod plot;
 mod session;
 pub mod store;
 
+pub use command::RunSpec;
 pub use editor::history_path;
-pub use session::{Interrupt, Output, RunSpec, Session, Status, Table};
+pub use output::{Interrupt, Output, Status, Table};
+pub use session::Session;
 
-use crate::cli::Report;
 use std::path::Path;
 
 /// Runs the REPL on stdin and stdout, after loading `file`. Diagnostics are printed as they
-/// come, not left in `report`. True on a clean exit: always on a terminal; from a pipe, when
-/// no line failed.
-pub fn run(file: Option<&Path>, _report: &mut Report) -> bool {
+/// come. True on a clean exit: always on a terminal; from a pipe, when no line failed.
+pub fn run(file: Option<&Path>) -> bool {
     editor::main(file)
 }

@@ -9,8 +9,9 @@ use crate::ir::{Circuit, NeuronId};
 /// How a circuit's ports map onto a robot's.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Binding {
-    /// For each circuit input (in [`Circuit::inputs`] order), the sensor port index feeding it.
-    pub inputs: Vec<usize>,
+    /// For each input the robot drives: its index in [`Circuit::inputs`] and the sensor port
+    /// index feeding it. The other inputs keep the values the front door gave them.
+    pub inputs: Vec<(usize, usize)>,
     /// For each driven motor: the output neuron and the motor index.
     pub outputs: Vec<(NeuronId, usize)>,
 }
@@ -29,14 +30,18 @@ fn listing(ports: &[Port]) -> String {
     names.join(", ")
 }
 
-/// Binds `circuit` to a robot with `ports`; `robot` names the robot in messages.
-pub fn bind(circuit: &Circuit, ports: &Ports, robot: &str) -> Result<Binding, Vec<Diag>> {
+/// Binds `circuit` to a robot with `ports`; `robot` names the robot in messages. The inputs in
+/// `given` have values from elsewhere (the user's `--input`), so they need not be sensors.
+pub fn bind(circuit: &Circuit, ports: &Ports, robot: &str, given: &[NeuronId]) -> Result<Binding, Vec<Diag>> {
     let mut diags = Vec::new();
     let mut inputs = Vec::new();
-    for id in circuit.inputs() {
+    for (j, id) in circuit.inputs().into_iter().enumerate() {
         let n = &circuit.neurons[id];
+        if given.contains(&id) {
+            continue;
+        }
         match ports.sensors.iter().position(|p| p.name == n.name) {
-            Some(k) => inputs.push(k),
+            Some(k) => inputs.push((j, k)),
             None => {
                 let mut help = match closest(&n.name, &ports.sensors) {
                     Some(c) => format!("did you mean `{c}`? "),

@@ -18,6 +18,7 @@ pub mod replay;
 pub mod rollout;
 pub mod run;
 pub mod sensors;
+pub mod settings;
 pub mod terrain;
 pub mod urdf;
 pub mod world;

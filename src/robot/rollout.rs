@@ -1,5 +1,5 @@
-//! A circuit bound to a robot, ready to be run as often as wanted: the one entry point the CLI,
-//! the benchmarks and the NP search share.
+//! A circuit bound to a robot, compiled once and run as often as wanted with new values: the one
+//! entry point the CLI, the benchmarks, the NP search and the NNM trials share.
 
 use super::bind::{Binding, bind};
 use super::model::RobotModel;
@@ -7,33 +7,43 @@ use super::ports::Ports;
 use super::run::{LoopOptions, Outcome, TickHook, run_loop};
 use super::world::{PhysicsOptions, World};
 use crate::diag::Diag;
-use crate::exec::jit::{Jit, JitError};
-use crate::exec::{Backend, Interp, SharedInputs};
-use crate::ir::{Bound, Circuit};
+use crate::exec::{Engine, EngineOptions, InputSource, Note};
+use crate::ir::{Bound, Circuit, NeuronId};
 
-/// Which evaluator runs the circuit.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Evaluator {
-    /// Native code (cranelift).
-    Jit,
-    /// The reference interpreter.
-    Interp,
-}
-
-/// A checked circuit and a robot whose ports it matches.
+/// A checked circuit, compiled, and a robot whose ports it matches.
 pub struct Rollout<'c> {
-    circuit: &'c Circuit,
     model: RobotModel,
     ports: Ports,
     binding: Binding,
+    engine: Engine<'c>,
 }
 
 impl<'c> Rollout<'c> {
-    /// Binds `circuit` to `model`; the errors name the ports the robot lacks.
-    pub fn new(circuit: &'c Circuit, model: RobotModel) -> Result<Rollout<'c>, Vec<Diag>> {
+    /// Binds `circuit` to `model` and compiles it with the values of `bound`; every input must be a
+    /// sensor of the robot. The errors name the ports the robot lacks.
+    pub fn new(
+        circuit: &'c Circuit,
+        bound: &Bound,
+        model: RobotModel,
+        opts: &EngineOptions,
+    ) -> Result<Rollout<'c>, Vec<Diag>> {
+        Self::with_inputs(circuit, bound, model, opts, InputSource::defaults(circuit, bound), &[])
+    }
+
+    /// [`Rollout::new`] where the inputs in `given` take their values from `inputs` (constants or
+    /// a series) instead of from sensors.
+    pub fn with_inputs(
+        circuit: &'c Circuit,
+        bound: &Bound,
+        model: RobotModel,
+        opts: &EngineOptions,
+        inputs: InputSource,
+        given: &[NeuronId],
+    ) -> Result<Rollout<'c>, Vec<Diag>> {
         let ports = Ports::of(&model);
-        let binding = bind(circuit, &ports, &model.name)?;
-        Ok(Rollout { circuit, model, ports, binding })
+        let binding = bind(circuit, &ports, &model.name, given)?;
+        let engine = Engine::new(circuit, bound, inputs, opts);
+        Ok(Rollout { model, ports, binding, engine })
     }
 
     /// The robot.
@@ -46,33 +56,36 @@ impl<'c> Rollout<'c> {
         &self.ports
     }
 
-    /// Runs once with these param values. The JIT compiles afresh here; `Err` only when it cannot
-    /// (the caller may retry with [`Evaluator::Interp`]).
-    pub fn run(
-        &self,
-        bound: &Bound,
-        physics: PhysicsOptions,
-        opts: &LoopOptions,
-        evaluator: Evaluator,
-    ) -> Result<Outcome, JitError> {
-        self.run_with(bound, physics, opts, evaluator, None)
+    /// Which circuit ports drive and read which robot ports.
+    pub fn binding(&self) -> &Binding {
+        &self.binding
+    }
+
+    /// What the user should know about how the circuit runs (a JIT fallback).
+    pub fn note(&self) -> Option<&Note> {
+        self.engine.note()
+    }
+
+    /// The note, taken away (to be shown once).
+    pub fn take_note(&mut self) -> Option<Note> {
+        self.engine.take_note()
+    }
+
+    /// Runs once with these values (rebound, never recompiled), from the robot's initial pose.
+    pub fn run(&mut self, bound: &Bound, physics: PhysicsOptions, opts: &LoopOptions) -> Outcome {
+        self.run_with(bound, physics, opts, None)
     }
 
     /// [`Rollout::run`] with a controller beside the circuit ([`TickHook`]).
     pub fn run_with(
-        &self,
+        &mut self,
         bound: &Bound,
         physics: PhysicsOptions,
         opts: &LoopOptions,
-        evaluator: Evaluator,
         hook: Option<&mut dyn TickHook>,
-    ) -> Result<Outcome, JitError> {
-        let inputs = SharedInputs::new(self.circuit.inputs().iter().map(|&i| bound.init[i]).collect());
-        let mut backend: Box<dyn Backend + '_> = match evaluator {
-            Evaluator::Interp => Box::new(Interp::new(self.circuit, bound, Box::new(inputs.clone()))),
-            Evaluator::Jit => Box::new(Jit::new(self.circuit, bound, Box::new(inputs.clone()))?),
-        };
+    ) -> Outcome {
+        self.engine.rebind(bound);
         let world = World::new(self.model.clone(), physics);
-        Ok(run_loop(self.circuit, backend.as_mut(), &inputs, &self.binding, &self.ports, world, opts, hook))
+        run_loop(&mut self.engine, &self.binding, &self.ports, world, opts, hook)
     }
 }

@@ -12,10 +12,8 @@ use super::ports::Ports;
 use super::record::{Frame, LinkGeom, Recording};
 use super::sensors::{self, SensorReader};
 use super::world::{BlowUp, World};
-use crate::exec::{Backend, SharedInputs};
-use crate::ir::{Circuit, format_number};
-use crate::sim::SimError;
-use crate::solve::{Method, SolveError, Stepper};
+use crate::exec::{Backend, Engine, SimError};
+use crate::solve::Method;
 
 /// How to run the loop.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -92,13 +90,10 @@ fn tilt_of(r: math::Q) -> f64 {
     up[2].clamp(-1.0, 1.0).acos()
 }
 
-/// Runs `backend` (whose inputs read `inputs`) on `world` as `binding` says; `hook`, if any,
-/// adjusts the goals every tick after the circuit.
-#[allow(clippy::too_many_arguments)]
+/// Runs the circuit of `engine` on `world` as `binding` says; `hook`, if any, adjusts the goals
+/// every tick after the circuit. Ctrl-C ends the run at the next tick, with what was recorded.
 pub fn run_loop(
-    circuit: &Circuit,
-    backend: &mut dyn Backend,
-    inputs: &SharedInputs,
+    engine: &mut Engine<'_>,
     binding: &Binding,
     ports: &Ports,
     mut world: World,
@@ -115,9 +110,10 @@ pub fn run_loop(
 
     let mut reader = SensorReader::new(ports, opts.noise, opts.seed);
     let mut readings = vec![0.0; ports.sensors.len()];
-    let mut values = vec![0.0; backend.n_neurons()];
-    let mut y = backend.initial_state();
-    let mut stepper = Stepper::new(opts.method, y.len());
+    engine.set_method(opts.method);
+    let mut values = vec![0.0; engine.n_neurons()];
+    let mut y = engine.initial_state();
+    let mut stepper = engine.stepper();
     let mut goals = world.goals();
 
     let mut recording = Recording {
@@ -171,19 +167,12 @@ pub fn run_loop(
         // Sense, then think: the circuit sees the readings of this instant.
         reader.read(&world, &mut readings);
         world.mark_sensors();
-        {
-            let mut buf = inputs.0.borrow_mut();
-            for (slot, &k) in buf.iter_mut().zip(&binding.inputs) {
-                *slot = readings[k];
-            }
+        let held = engine.held_inputs();
+        for &(j, k) in &binding.inputs {
+            held[j] = readings[k];
         }
-        backend.observe(t, &y, &mut values);
-        if let Some(i) = values.iter().position(|v| !v.is_finite()) {
-            error = Some(LoopError::Circuit(SimError::Diverged {
-                neuron: circuit.neurons[i].name.clone(),
-                t,
-                what: format_number(values[i]),
-            }));
+        if let Err(e) = engine.observe_checked(t, &y, &mut values) {
+            error = Some(LoopError::Circuit(e));
             break;
         }
         for &(id, k) in &binding.outputs {
@@ -199,6 +188,10 @@ pub fn run_loop(
             recording.frames.push(frame(&world, t, torso, &readings));
         }
         if tick == n_ticks || hook_stop {
+            break;
+        }
+        if crate::interrupt::requested() {
+            error = Some(LoopError::Circuit(SimError::Interrupted { t }));
             break;
         }
         if let (Some(tf), Some(after)) = (fall_time, opts.stop_after_fall)
@@ -235,14 +228,7 @@ pub fn run_loop(
             fall_time = acc.finish().time_to_fall_s;
         }
         // ... and the circuit with it.
-        if let Err(e) = stepper.advance(backend, &mut y, t, t + control_dt, opts.circuit_dt) {
-            let e = match e {
-                SolveError::NonFinite { index, t, value } => {
-                    let n = backend.state_neurons()[index];
-                    SimError::Diverged { neuron: circuit.neurons[n].name.clone(), t, what: format_number(value) }
-                }
-                SolveError::StepTooSmall { t, h } => SimError::StepTooSmall { t, h },
-            };
+        if let Err(e) = engine.advance(&mut stepper, &mut y, t, t + control_dt, opts.circuit_dt) {
             error = Some(LoopError::Circuit(e));
             break;
         }

@@ -144,6 +144,43 @@ pub enum Method {
     },
 }
 
+/// Every method by the name the front doors use (`--method`, the REPL's `:run`, specs), with a
+/// line on what it is.
+pub const METHODS: [(&str, &str); 4] = [
+    ("euler", "explicit Euler (with dt = eps a neuron is an exact unit delay)"),
+    ("rk4", "classic fourth-order Runge–Kutta"),
+    ("dopri5", "adaptive Dormand–Prince 5(4), explicit; rtol and atol"),
+    ("rodas4", "adaptive Rodas4, implicit (Rosenbrock, L-stable) for stiff circuits; rtol and atol"),
+];
+
+impl Method {
+    /// The method called `name` in [`METHODS`], with these tolerances for the adaptive ones.
+    pub fn from_name(name: &str, rtol: f64, atol: f64) -> Option<Method> {
+        Some(match name {
+            "euler" => Method::Euler,
+            "rk4" => Method::Rk4,
+            "dopri5" => Method::Dopri5 { rtol, atol },
+            "rodas4" => Method::Rodas4 { rtol, atol },
+            _ => return None,
+        })
+    }
+
+    /// The method's name in [`METHODS`].
+    pub fn name(&self) -> &'static str {
+        match self {
+            Method::Euler => "euler",
+            Method::Rk4 => "rk4",
+            Method::Dopri5 { .. } => "dopri5",
+            Method::Rodas4 { .. } => "rodas4",
+        }
+    }
+
+    /// Whether the method chooses its own steps (dt is then only the first trial step).
+    pub fn is_adaptive(&self) -> bool {
+        matches!(self, Method::Dopri5 { .. } | Method::Rodas4 { .. })
+    }
+}
+
 /// Why an integration stopped.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum SolveError {

@@ -210,6 +210,29 @@ pub fn decode(file: FileId, bytes: &[u8]) -> Result<&str, SyntaxError> {
     })
 }
 
+/// Reads a file into `map`: the one loader of every front door (`rnnc` commands and the REPL).
+/// A missing or unreadable file, or one that is not UTF-8, is a diagnostic (the latter pointing
+/// at the first bad byte).
+pub fn read_file(map: &mut crate::source::SourceMap, path: &std::path::Path) -> Result<FileId, crate::diag::Diag> {
+    let name = path.display().to_string();
+    let bytes = std::fs::read(path).map_err(|e| {
+        crate::diag::Diag::error("rnnc::io", format!("cannot read `{name}`: {e}"))
+            .help("check the path and the file's permissions")
+    })?;
+    match String::from_utf8(bytes) {
+        Ok(text) => Ok(map.add(name, text)),
+        Err(e) => {
+            let bytes = e.into_bytes();
+            // Keep a readable copy so the marker can still point at the bad byte.
+            let id = map.add(name, String::from_utf8_lossy(&bytes).into_owned());
+            Err(match decode(id, &bytes) {
+                Err(e) => e.to_diag(),
+                Ok(_) => crate::diag::Diag::error("rnnc::io", "the file is not valid UTF-8"),
+            })
+        }
+    }
+}
+
 /// Whether the parser stopped where a new `circuit` could start, i.e. outside every circuit.
 fn expects_circuit(e: &ParseError<usize, Tok, SpannedLexError>) -> bool {
     match e {

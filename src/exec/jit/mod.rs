@@ -164,7 +164,7 @@ pub struct Jit<'c> {
     state_eps: Vec<f64>,
     inputs: Vec<NeuronId>,
     input_values: Vec<f64>,
-    source: Box<dyn Inputs + 'c>,
+    source: Box<dyn Inputs + Send + 'c>,
     init: Vec<f64>,
     /// The fused steps' numbers (see [`Aux`]).
     aux: Vec<f64>,
@@ -189,7 +189,7 @@ pub struct JitStats {
 
 impl<'c> Jit<'c> {
     /// Compiles `circuit` and binds it with the numbers of `bound`, with inputs from `inputs`.
-    pub fn new(circuit: &Circuit, bound: &Bound, inputs: Box<dyn Inputs + 'c>) -> Result<Jit<'c>, JitError> {
+    pub fn new(circuit: &Circuit, bound: &Bound, inputs: Box<dyn Inputs + Send + 'c>) -> Result<Jit<'c>, JitError> {
         Self::with_options(circuit, bound, inputs, JitOptions::default())
     }
 
@@ -198,7 +198,7 @@ impl<'c> Jit<'c> {
     pub fn with_chunk_limit(
         circuit: &Circuit,
         bound: &Bound,
-        inputs: Box<dyn Inputs + 'c>,
+        inputs: Box<dyn Inputs + Send + 'c>,
         limit: usize,
     ) -> Result<Jit<'c>, JitError> {
         Self::with_options(circuit, bound, inputs, JitOptions { chunk_limit: limit, ..JitOptions::default() })
@@ -208,7 +208,7 @@ impl<'c> Jit<'c> {
     pub fn with_options(
         circuit: &Circuit,
         bound: &Bound,
-        inputs: Box<dyn Inputs + 'c>,
+        inputs: Box<dyn Inputs + Send + 'c>,
         options: JitOptions,
     ) -> Result<Jit<'c>, JitError> {
         check_bound(circuit, bound)?;
@@ -711,6 +711,14 @@ impl Backend for Jit<'_> {
 
     fn state_neurons(&self) -> &[NeuronId] {
         &self.states
+    }
+
+    fn rebind(&mut self, bound: &Bound) {
+        Jit::rebind(self, bound);
+    }
+
+    fn inputs_mut(&mut self) -> &mut dyn Inputs {
+        self.source.as_mut()
     }
 }
 
