@@ -20,4 +20,5 @@ pub mod sim;
 pub mod solve;
 pub mod source;
 pub mod stdlib;
+pub mod suggest;
 pub mod syntax;

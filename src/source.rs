@@ -85,13 +85,15 @@ impl SourceMap {
         self.files.get(span.file).and_then(|f| f.text.get(span.start..span.end)).unwrap_or("")
     }
 
-    /// 1-based line and column (in characters) of a byte offset.
+    /// 1-based line and column (in characters) of a byte offset. A byte-order mark at the start
+    /// of the file is not a column: editors do not show it.
     pub fn line_col(&self, file: FileId, offset: usize) -> (usize, usize) {
         let text = &self.files[file].text;
         let offset = offset.min(text.len());
         let before = text.get(..offset).unwrap_or("");
         let line = before.matches('\n').count() + 1;
-        let col = before.rsplit('\n').next().map(|l| l.chars().count()).unwrap_or(0) + 1;
-        (line, col)
+        let last = before.rsplit('\n').next().unwrap_or("");
+        let last = if line == 1 { last.strip_prefix('\u{feff}').unwrap_or(last) } else { last };
+        (line, last.chars().count() + 1)
     }
 }

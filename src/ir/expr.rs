@@ -194,24 +194,113 @@ impl Arena {
 
     /// Evaluates an expression given neuron and param values.
     ///
-    /// Recursion depth is bounded by the front end's nesting limit.
+    /// Recursive (the fastest way for the short expressions of real circuits) down to
+    /// [`EVAL_RECURSION`] levels; below that the subtree is evaluated with an explicit stack, so
+    /// a left-leaning sum of 100,000 terms, which is as deep as it is long, cannot overflow the
+    /// machine stack. Both evaluate operands left to right with the same operations, so the
+    /// result does not depend on where the switch happens.
     pub fn eval(&self, id: ExprId, neurons: &[f64], params: &[f64]) -> f64 {
+        self.eval_at(id, neurons, params, 0)
+    }
+
+    fn eval_at(&self, id: ExprId, neurons: &[f64], params: &[f64], depth: u32) -> f64 {
+        if depth >= EVAL_RECURSION {
+            return self.eval_iterative(id, neurons, params);
+        }
+        let d = depth + 1;
         match self.get(id) {
             Expr::Const(c) => c,
             Expr::Param(p) => params[p],
             Expr::Neuron(n) => neurons[n],
-            Expr::Neg(a) => -self.eval(a, neurons, params),
-            Expr::Add(a, b) => self.eval(a, neurons, params) + self.eval(b, neurons, params),
-            Expr::Sub(a, b) => self.eval(a, neurons, params) - self.eval(b, neurons, params),
-            Expr::Mul(a, b) => self.eval(a, neurons, params) * self.eval(b, neurons, params),
-            Expr::Div(a, b) => self.eval(a, neurons, params) / self.eval(b, neurons, params),
+            Expr::Neg(a) => -self.eval_at(a, neurons, params, d),
+            Expr::Add(a, b) => self.eval_at(a, neurons, params, d) + self.eval_at(b, neurons, params, d),
+            Expr::Sub(a, b) => self.eval_at(a, neurons, params, d) - self.eval_at(b, neurons, params, d),
+            Expr::Mul(a, b) => self.eval_at(a, neurons, params, d) * self.eval_at(b, neurons, params, d),
+            Expr::Div(a, b) => self.eval_at(a, neurons, params, d) / self.eval_at(b, neurons, params, d),
             Expr::Call(f, args) => {
                 let mut v = [0.0; 3];
                 for (slot, a) in v.iter_mut().zip(args).take(f.arity()) {
-                    *slot = self.eval(a, neurons, params);
+                    *slot = self.eval_at(a, neurons, params, d);
                 }
                 f.apply(v)
             }
         }
+    }
+
+    /// [`Arena::eval`] with an explicit stack, kept per thread so that the interpreter's
+    /// evaluations of a huge equation allocate only the first time.
+    fn eval_iterative(&self, id: ExprId, neurons: &[f64], params: &[f64]) -> f64 {
+        thread_local! {
+            static SCRATCH: std::cell::RefCell<EvalStack> = const { std::cell::RefCell::new(EvalStack::new()) };
+        }
+        SCRATCH.with(|cell| match cell.try_borrow_mut() {
+            Ok(mut stack) => stack.eval(self, id, neurons, params),
+            // Not reachable (the walk calls nothing that evaluates), but never a panic.
+            Err(_) => EvalStack::new().eval(self, id, neurons, params),
+        })
+    }
+}
+
+/// How many levels [`Arena::eval`] recurses before it goes on with an explicit stack.
+pub const EVAL_RECURSION: u32 = 64;
+
+/// The buffers of an iterative evaluation: nodes still to visit (and whether their operands are
+/// already on the value stack), and the values computed.
+struct EvalStack {
+    todo: Vec<(ExprId, bool)>,
+    values: Vec<f64>,
+}
+
+impl EvalStack {
+    const fn new() -> Self {
+        EvalStack { todo: Vec::new(), values: Vec::new() }
+    }
+
+    fn eval(&mut self, arena: &Arena, root: ExprId, neurons: &[f64], params: &[f64]) -> f64 {
+        self.todo.clear();
+        self.values.clear();
+        self.todo.push((root, false));
+        let values = &mut self.values;
+        let pop = |values: &mut Vec<f64>| values.pop().unwrap_or(f64::NAN);
+        while let Some((id, ready)) = self.todo.pop() {
+            let e = arena.get(id);
+            let v = match e {
+                Expr::Const(c) => c,
+                Expr::Param(p) => params[p],
+                Expr::Neuron(n) => neurons[n],
+                _ if !ready => {
+                    // Come back to this node once its operands are computed, the first on top.
+                    self.todo.push((id, true));
+                    let mut ops = [0; 3];
+                    let mut n = 0;
+                    for op in arena.operands(id) {
+                        ops[n] = op;
+                        n += 1;
+                    }
+                    self.todo.extend(ops[..n].iter().rev().map(|&op| (op, false)));
+                    continue;
+                }
+                Expr::Neg(_) => -pop(values),
+                Expr::Add(..) | Expr::Sub(..) | Expr::Mul(..) | Expr::Div(..) => {
+                    let b = pop(values);
+                    let a = pop(values);
+                    match e {
+                        Expr::Add(..) => a + b,
+                        Expr::Sub(..) => a - b,
+                        Expr::Mul(..) => a * b,
+                        _ => a / b,
+                    }
+                }
+                Expr::Call(f, _) => {
+                    let mut v = [0.0; 3];
+                    for slot in v[..f.arity()].iter_mut().rev() {
+                        *slot = pop(values);
+                    }
+                    f.apply(v)
+                }
+            };
+            values.push(v);
+        }
+        pop(values)
     }
 }

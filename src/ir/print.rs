@@ -11,55 +11,62 @@ fn prec(e: Expr) -> u8 {
     }
 }
 
+/// One piece of work of [`Circuit::expr_to_string`]'s walk.
+enum Task {
+    /// Write this expression.
+    Expr(ExprId),
+    /// Write this operand, in brackets when it binds less tightly than the given precedence.
+    Operand(ExprId, u8),
+    /// Write this text.
+    Text(&'static str),
+}
+
 impl Circuit {
     /// The expression as source text, names dotted.
+    ///
+    /// Iterative (an explicit stack of what is still to write), so that a sum of 100,000 terms
+    /// cannot overflow the machine stack.
     pub fn expr_to_string(&self, id: ExprId) -> String {
-        let mut s = String::new();
-        self.write_expr(id, &mut s);
-        s
-    }
-
-    fn write_operand(&self, id: ExprId, min_prec: u8, out: &mut String) {
-        if prec(self.exprs.get(id)) < min_prec {
-            out.push('(');
-            self.write_expr(id, out);
-            out.push(')');
-        } else {
-            self.write_expr(id, out);
-        }
-    }
-
-    fn write_expr(&self, id: ExprId, out: &mut String) {
-        let bin = |a, b, op: &str, p: u8, out: &mut String| {
-            self.write_operand(a, p, out);
-            out.push_str(op);
-            // Right operands of - and / need brackets at equal precedence: a - (b - c).
-            self.write_operand(b, p + 1, out);
-        };
-        match self.exprs.get(id) {
-            Expr::Const(c) => out.push_str(&format_number(c)),
-            Expr::Param(p) => out.push_str(&self.params[p].name),
-            Expr::Neuron(n) => out.push_str(&self.neurons[n].name),
-            Expr::Neg(a) => {
-                out.push('-');
-                self.write_operand(a, 3, out);
-            }
-            Expr::Add(a, b) => bin(a, b, " + ", 1, out),
-            Expr::Sub(a, b) => bin(a, b, " - ", 1, out),
-            Expr::Mul(a, b) => bin(a, b, " * ", 2, out),
-            Expr::Div(a, b) => bin(a, b, " / ", 2, out),
-            Expr::Call(f, args) => {
-                out.push_str(f.name());
-                out.push('(');
-                for (i, a) in args.iter().take(f.arity()).enumerate() {
-                    if i > 0 {
-                        out.push_str(", ");
+        let mut out = String::new();
+        let mut tasks = vec![Task::Expr(id)];
+        // Tasks are pushed in reverse: the last pushed is written first.
+        while let Some(task) = tasks.pop() {
+            match task {
+                Task::Text(t) => out.push_str(t),
+                Task::Operand(id, min_prec) => {
+                    if prec(self.exprs.get(id)) < min_prec {
+                        tasks.extend([Task::Text(")"), Task::Expr(id), Task::Text("(")]);
+                    } else {
+                        tasks.push(Task::Expr(id));
                     }
-                    self.write_expr(*a, out);
                 }
-                out.push(')');
+                Task::Expr(id) => {
+                    // Right operands of - and / need brackets at equal precedence: a - (b - c).
+                    let bin = |a, b, op, p: u8| [Task::Operand(b, p + 1), Task::Text(op), Task::Operand(a, p)];
+                    match self.exprs.get(id) {
+                        Expr::Const(c) => out.push_str(&format_number(c)),
+                        Expr::Param(p) => out.push_str(&self.params[p].name),
+                        Expr::Neuron(n) => out.push_str(&self.neurons[n].name),
+                        Expr::Neg(a) => tasks.extend([Task::Operand(a, 3), Task::Text("-")]),
+                        Expr::Add(a, b) => tasks.extend(bin(a, b, " + ", 1)),
+                        Expr::Sub(a, b) => tasks.extend(bin(a, b, " - ", 1)),
+                        Expr::Mul(a, b) => tasks.extend(bin(a, b, " * ", 2)),
+                        Expr::Div(a, b) => tasks.extend(bin(a, b, " / ", 2)),
+                        Expr::Call(f, args) => {
+                            tasks.push(Task::Text(")"));
+                            for (i, a) in args.iter().take(f.arity()).enumerate().rev() {
+                                tasks.push(Task::Expr(*a));
+                                if i > 0 {
+                                    tasks.push(Task::Text(", "));
+                                }
+                            }
+                            tasks.extend([Task::Text("("), Task::Text(f.name())]);
+                        }
+                    }
+                }
             }
         }
+        out
     }
 }
 

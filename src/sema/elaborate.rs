@@ -1,22 +1,31 @@
 //! Elaboration: instantiating a circuit and everything it contains into one flat [`ir::Circuit`],
 //! resolving names and reporting what is wrong on the way.
 
+use super::CheckError;
 use super::library::Library;
-use super::{CheckError, error::suggest};
+use crate::diag::Diags;
 use crate::ir::{self, Expr, Func, NeuronId, ParamId, Role};
 use crate::source::Span;
+use crate::suggest::suggest;
 use crate::syntax::ast::{self, Ast, BinOp, ExprKind, Item, NeuronDecl};
 use std::collections::HashMap;
 
 /// Whether an error pushed now may be among those shown (see [`super::limits::MAX_ERRORS`]).
 /// Suggestions cost a comparison with every name in scope, so with thousands of errors in a
 /// circuit of thousands of names they are only worked out for the errors that can be shown.
-fn shown(errors: &[CheckError]) -> bool {
-    errors.len() < super::limits::MAX_ERRORS
+fn shown(errors: &Diags) -> bool {
+    !errors.is_full()
 }
 
-fn suggest_if_shown(errors: &[CheckError], name: &str, candidates: &[String]) -> Option<String> {
+fn suggest_if_shown(errors: &Diags, name: &str, candidates: &[String]) -> Option<String> {
     if shown(errors) { suggest(name, candidates.iter().map(String::as_str)) } else { None }
+}
+
+/// A parsed file and its text, which the names in its expressions point into.
+#[derive(Clone, Copy)]
+pub(super) struct Src<'a> {
+    ast: &'a Ast,
+    text: &'a str,
 }
 
 /// What a name in a circuit's scope stands for.
@@ -50,10 +59,11 @@ enum Ctx {
 }
 
 /// The state of one elaboration.
-pub(super) struct Elab<'l> {
+pub(super) struct Elab<'l, 'd> {
     lib: &'l Library,
     pub(super) out: ir::Circuit,
-    pub(super) errors: Vec<CheckError>,
+    /// Where errors go (shared by every circuit of the file, so each is shown once).
+    pub(super) errors: &'d mut Diags,
     scopes: Vec<Scope>,
     /// Source span of every IR expression node (only kept during checking).
     pub(super) spans: Vec<Span>,
@@ -70,12 +80,12 @@ pub(super) struct Elab<'l> {
     on_stack: std::collections::HashSet<String>,
 }
 
-impl<'l> Elab<'l> {
-    pub(super) fn new(lib: &'l Library, name: &str) -> Self {
+impl<'l, 'd> Elab<'l, 'd> {
+    pub(super) fn new(lib: &'l Library, name: &str, errors: &'d mut Diags) -> Self {
         Elab {
             lib,
             out: ir::Circuit { name: name.to_string(), ..Default::default() },
-            errors: Vec::new(),
+            errors,
             scopes: Vec::new(),
             spans: Vec::new(),
             param_values: Vec::new(),
@@ -102,6 +112,7 @@ impl<'l> Elab<'l> {
     ) -> usize {
         let lib = self.lib;
         let ast = &lib.asts[file];
+        let src = Src { ast, text: &lib.texts[file] };
         let c = &ast.circuits[circ];
         self.stack.push(c.name.name.clone());
         self.on_stack.insert(c.name.name.clone());
@@ -112,7 +123,7 @@ impl<'l> Elab<'l> {
             if a.name == "two_way" {
                 two_way = true;
             } else {
-                self.errors.push(CheckError::UnknownAttr { name: a.name.clone(), span: a.span });
+                self.errors.push(CheckError::UnknownAttr { name: a.name.clone(), span: a.span }.to_diag());
             }
         }
         // Params first, in order: each may read only the params above it.
@@ -132,18 +143,21 @@ impl<'l> Elab<'l> {
                 let (v, value_span) = match args.get(&name.name) {
                     Some(v) => (*v, self.spans[*v as usize]),
                     None => (
-                        self.lower(ast, scope_id, *value, Ctx::Constant("param value"), &later_params),
-                        ast.expr(*value).span,
+                        self.lower(src, scope_id, *value, Ctx::Constant("param value"), &later_params),
+                        ast.span(*value),
                     ),
                 };
                 let value_now = self.out.exprs.eval(v, &[], &self.param_values);
                 if !value_now.is_finite() {
-                    self.errors.push(CheckError::NotFinite {
-                        what: "param value",
-                        value: value_now,
-                        span: value_span,
-                        site: self.site(value_span),
-                    });
+                    self.errors.push(
+                        CheckError::NotFinite {
+                            what: "param value",
+                            value: value_now,
+                            span: value_span,
+                            site: self.site(value_span),
+                        }
+                        .to_diag(),
+                    );
                 }
                 let id = self.out.params.len();
                 self.out.params.push(ir::Param { name: format!("{prefix}{}", name.name), value: v, span: name.span });
@@ -159,19 +173,16 @@ impl<'l> Elab<'l> {
                     if !self.declare_check(scope_id, name) {
                         continue;
                     }
-                    let eps_id = self.lower(ast, scope_id, *eps, Ctx::Constant("delay eps"), &no_later);
+                    let eps_id = self.lower(src, scope_id, *eps, Ctx::Constant("delay eps"), &no_later);
                     let e = self.out.exprs.eval(eps_id, &[], &self.param_values);
                     let full = format!("{prefix}{}", name.name);
                     if !e.is_finite() || e < 0.0 {
-                        let span = ast.expr(*eps).span;
-                        self.errors.push(CheckError::BadEps {
-                            name: full.clone(),
-                            value: e,
-                            span,
-                            site: self.site(span),
-                        });
+                        let span = ast.span(*eps);
+                        self.errors.push(
+                            CheckError::BadEps { name: full.clone(), value: e, span, site: self.site(span) }.to_diag(),
+                        );
                     }
-                    let init_id = self.constant_or_zero(ast, scope_id, *init, "initial value", name.span);
+                    let init_id = self.constant_or_zero(src, scope_id, *init, "initial value", name.span);
                     let id = self.new_neuron(ir::Neuron {
                         name: full,
                         role: if e > 0.0 { Role::State } else { Role::Dead },
@@ -189,7 +200,7 @@ impl<'l> Elab<'l> {
                         continue;
                     }
                     let zero = self.push(Expr::Const(0.0), name.span);
-                    let init_id = self.constant_or_zero(ast, scope_id, *default, "input default", name.span);
+                    let init_id = self.constant_or_zero(src, scope_id, *default, "input default", name.span);
                     let id = self.new_neuron(ir::Neuron {
                         name: format!("{prefix}{}", name.name),
                         role: Role::Input,
@@ -208,7 +219,7 @@ impl<'l> Elab<'l> {
                         continue;
                     }
                     let child = match self.instance(
-                        ast,
+                        src,
                         scope_id,
                         circuit,
                         inst_args,
@@ -234,14 +245,12 @@ impl<'l> Elab<'l> {
             if let Item::Equation { target, rhs, .. } = item
                 && let Some(id) = self.equation_target(scope_id, target)
             {
-                let r = self.lower(ast, scope_id, *rhs, Ctx::Equation, &no_later);
+                let r = self.lower(src, scope_id, *rhs, Ctx::Equation, &no_later);
                 let n = &mut self.out.neurons[id];
                 if let Some(first) = n.eq_span {
-                    self.errors.push(CheckError::DuplicateEquation {
-                        name: n.name.clone(),
-                        first,
-                        second: target.span,
-                    });
+                    self.errors.push(
+                        CheckError::DuplicateEquation { name: n.name.clone(), first, second: target.span }.to_diag(),
+                    );
                 } else {
                     n.rhs = Some(r);
                     n.eq_span = Some(target.span);
@@ -262,11 +271,10 @@ impl<'l> Elab<'l> {
                     if self.out.neurons[input].eq_span.is_none() {
                         let full = &self.out.neurons[input].name;
                         let input_name = full.rsplit('.').next().unwrap_or(full).to_string();
-                        self.errors.push(CheckError::UnconnectedInput {
-                            inst: name.name.clone(),
-                            input: input_name,
-                            span: *span,
-                        });
+                        self.errors.push(
+                            CheckError::UnconnectedInput { inst: name.name.clone(), input: input_name, span: *span }
+                                .to_diag(),
+                        );
                     }
                 }
             }
@@ -290,19 +298,20 @@ impl<'l> Elab<'l> {
 
     fn constant_or_zero(
         &mut self,
-        ast: &Ast,
+        src: Src,
         scope: usize,
         e: Option<ast::ExprId>,
         what: &'static str,
         at: Span,
     ) -> ir::ExprId {
+        let ast = src.ast;
         match e {
             Some(e) => {
-                let id = self.lower(ast, scope, e, Ctx::Constant(what), &HashMap::new());
+                let id = self.lower(src, scope, e, Ctx::Constant(what), &HashMap::new());
                 let v = self.out.exprs.eval(id, &[], &self.param_values);
                 if !v.is_finite() {
-                    let span = ast.expr(e).span;
-                    self.errors.push(CheckError::NotFinite { what, value: v, span, site: self.site(span) });
+                    let span = ast.span(e);
+                    self.errors.push(CheckError::NotFinite { what, value: v, span, site: self.site(span) }.to_diag());
                 }
                 id
             }
@@ -317,7 +326,7 @@ impl<'l> Elab<'l> {
             // one written first: report them in source order.
             let (first, second) =
                 if other.start <= name.span.start { (*other, name.span) } else { (name.span, *other) };
-            self.errors.push(CheckError::DuplicateName { name: name.name.clone(), first, second });
+            self.errors.push(CheckError::DuplicateName { name: name.name.clone(), first, second }.to_diag());
             return false;
         }
         true
@@ -332,7 +341,7 @@ impl<'l> Elab<'l> {
     /// Elaborates `inst NAME = circuit(args)`; `None` when it cannot be.
     fn instance(
         &mut self,
-        ast: &Ast,
+        src: Src,
         scope: usize,
         circuit: &ast::Ident,
         inst_args: &[ast::Arg],
@@ -340,19 +349,22 @@ impl<'l> Elab<'l> {
         prefix: &str,
     ) -> Option<usize> {
         let Some((file, circ)) = self.lib.lookup(&circuit.name) else {
-            self.errors.push(CheckError::UnknownCircuit {
-                name: circuit.name.clone(),
-                span: circuit.span,
-                // Past the errors that are shown, skip the work of listing (and sorting) them.
-                known: if shown(&self.errors) { self.lib.names() } else { Vec::new() },
-            });
+            self.errors.push(
+                CheckError::UnknownCircuit {
+                    name: circuit.name.clone(),
+                    span: circuit.span,
+                    // Past the errors that are shown, skip the work of listing (and sorting) them.
+                    known: if shown(self.errors) { self.lib.names() } else { Vec::new() },
+                }
+                .to_diag(),
+            );
             return None;
         };
         if self.on_stack.contains(&circuit.name) {
             let start = self.stack.iter().position(|c| *c == circuit.name).unwrap_or(0);
             let mut chain: Vec<String> = self.stack[start..].to_vec();
             chain.push(circuit.name.clone());
-            self.errors.push(CheckError::RecursiveInstance { chain, span });
+            self.errors.push(CheckError::RecursiveInstance { chain, span }.to_diag());
             return None;
         }
         let child = &self.lib.asts[file].circuits[circ];
@@ -368,28 +380,30 @@ impl<'l> Elab<'l> {
         let mut seen: HashMap<&str, Span> = HashMap::new();
         for a in inst_args {
             if let Some(first) = seen.get(a.name.name.as_str()) {
-                self.errors.push(CheckError::DuplicateArg {
-                    name: a.name.name.clone(),
-                    first: *first,
-                    second: a.name.span,
-                });
+                self.errors.push(
+                    CheckError::DuplicateArg { name: a.name.name.clone(), first: *first, second: a.name.span }
+                        .to_diag(),
+                );
                 continue;
             }
             seen.insert(&a.name.name, a.name.span);
             if !child_params.contains(&a.name.name) {
-                self.errors.push(CheckError::UnknownArg {
-                    circuit: circuit.name.clone(),
-                    name: a.name.name.clone(),
-                    span: a.name.span,
-                    params: child_params.clone(),
-                });
+                self.errors.push(
+                    CheckError::UnknownArg {
+                        circuit: circuit.name.clone(),
+                        name: a.name.name.clone(),
+                        span: a.name.span,
+                        params: child_params.clone(),
+                    }
+                    .to_diag(),
+                );
                 continue;
             }
-            let before = self.errors.len();
-            let v = self.lower(ast, scope, a.value, Ctx::Constant("instance argument"), &HashMap::new());
+            let before = self.errors.pushed();
+            let v = self.lower(src, scope, a.value, Ctx::Constant("instance argument"), &HashMap::new());
             // A broken argument stands in as 0; leave the param at its default instead, so that
             // the error does not cascade into the instantiated circuit (say, a delay of 1 / 0).
-            if self.errors.len() == before {
+            if self.errors.pushed() == before {
                 args.insert(a.name.name.clone(), v);
             }
         }
@@ -404,38 +418,40 @@ impl<'l> Elab<'l> {
         let first = &target.parts[0];
         let Some((entity, decl)) = self.scopes[scope].names.get(&first.name).copied() else {
             let s = &self.scopes[scope];
-            self.errors.push(CheckError::EquationForUndeclared {
-                name: target.dotted(),
-                span: target.span,
-                suggestion: suggest_if_shown(&self.errors, &first.name, &s.order),
-            });
+            self.errors.push(
+                CheckError::EquationForUndeclared {
+                    name: target.dotted(),
+                    span: target.span,
+                    suggestion: suggest_if_shown(self.errors, &first.name, &s.order),
+                }
+                .to_diag(),
+            );
             return None;
         };
         if target.parts.len() == 1 {
             return match entity {
                 Entity::Neuron(id) if self.scopes[scope].inputs.contains(&id) => {
-                    self.errors.push(CheckError::EquationForInput {
-                        name: first.name.clone(),
-                        span: target.span,
-                        decl,
-                    });
+                    self.errors.push(
+                        CheckError::EquationForInput { name: first.name.clone(), span: target.span, decl }.to_diag(),
+                    );
                     None
                 }
                 Entity::Neuron(id) => Some(id),
                 Entity::Param(_) => {
-                    self.errors.push(CheckError::EquationForParam {
-                        name: first.name.clone(),
-                        span: target.span,
-                        decl,
-                    });
+                    self.errors.push(
+                        CheckError::EquationForParam { name: first.name.clone(), span: target.span, decl }.to_diag(),
+                    );
                     None
                 }
                 Entity::Inst(child) => {
-                    self.errors.push(CheckError::InstanceNotValue {
-                        name: first.name.clone(),
-                        span: target.span,
-                        members: if shown(&self.errors) { self.neuron_members(child) } else { Vec::new() },
-                    });
+                    self.errors.push(
+                        CheckError::InstanceNotValue {
+                            name: first.name.clone(),
+                            span: target.span,
+                            members: if shown(self.errors) { self.neuron_members(child) } else { Vec::new() },
+                        }
+                        .to_diag(),
+                    );
                     None
                 }
             };
@@ -444,12 +460,15 @@ impl<'l> Elab<'l> {
         let Entity::Neuron(id) = id else {
             let inst =
                 target.parts[..target.parts.len() - 1].iter().map(|p| p.name.as_str()).collect::<Vec<_>>().join(".");
-            self.errors.push(CheckError::EquationForInstanceNeuron {
-                path: target.dotted(),
-                inst,
-                span: target.span,
-                inputs: Vec::new(),
-            });
+            self.errors.push(
+                CheckError::EquationForInstanceNeuron {
+                    path: target.dotted(),
+                    inst,
+                    span: target.span,
+                    inputs: Vec::new(),
+                }
+                .to_diag(),
+            );
             return None;
         };
         // The owner scope is the one reached by all but the last part.
@@ -467,12 +486,10 @@ impl<'l> Elab<'l> {
                     n.rsplit('.').next().unwrap_or(n).to_string()
                 })
                 .collect();
-            self.errors.push(CheckError::EquationForInstanceNeuron {
-                path: target.dotted(),
-                inst,
-                span: target.span,
-                inputs,
-            });
+            self.errors.push(
+                CheckError::EquationForInstanceNeuron { path: target.dotted(), inst, span: target.span, inputs }
+                    .to_diag(),
+            );
             None
         }
     }
@@ -513,6 +530,24 @@ impl<'l> Elab<'l> {
         Some(cur)
     }
 
+    /// Resolves a plain name to what it stands for.
+    fn resolve_name(&mut self, scope: usize, name: &str, span: Span) -> Option<Entity> {
+        match self.scopes[scope].names.get(name) {
+            Some((entity, _)) => Some(*entity),
+            None => {
+                if !self.scopes[scope].broken {
+                    self.unknown_name(scope, name, span);
+                }
+                None
+            }
+        }
+    }
+
+    fn unknown_name(&mut self, scope: usize, name: &str, span: Span) {
+        let suggestion = suggest_if_shown(self.errors, name, &self.scopes[scope].order);
+        self.errors.push(CheckError::UnknownName { name: name.to_string(), span, suggestion }.to_diag());
+    }
+
     /// Resolves a (dotted) name to what it stands for.
     fn resolve(&mut self, scope: usize, path: &ast::Path) -> Option<Entity> {
         let mut cur = scope;
@@ -523,19 +558,18 @@ impl<'l> Elab<'l> {
                     return None;
                 }
                 if i == 0 {
-                    self.errors.push(CheckError::UnknownName {
-                        name: part.name.clone(),
-                        span: part.span,
-                        suggestion: suggest_if_shown(&self.errors, &part.name, &s.order),
-                    });
+                    self.unknown_name(cur, &part.name, part.span);
                 } else {
-                    self.errors.push(CheckError::UnknownMember {
-                        inst: path.parts[..i].iter().map(|p| p.name.as_str()).collect::<Vec<_>>().join("."),
-                        circuit: s.circuit.clone(),
-                        member: part.name.clone(),
-                        span: part.span,
-                        members: if shown(&self.errors) { self.members_for_help(cur) } else { Vec::new() },
-                    });
+                    self.errors.push(
+                        CheckError::UnknownMember {
+                            inst: path.parts[..i].iter().map(|p| p.name.as_str()).collect::<Vec<_>>().join("."),
+                            circuit: s.circuit.clone(),
+                            member: part.name.clone(),
+                            span: part.span,
+                            members: if shown(self.errors) { self.members_for_help(cur) } else { Vec::new() },
+                        }
+                        .to_diag(),
+                    );
                 }
                 return None;
             };
@@ -545,11 +579,14 @@ impl<'l> Elab<'l> {
             match entity {
                 Entity::Inst(child) => cur = child,
                 _ => {
-                    self.errors.push(CheckError::NotAnInstance {
-                        name: part.name.clone(),
-                        member: path.parts[i + 1].name.clone(),
-                        span: path.span,
-                    });
+                    self.errors.push(
+                        CheckError::NotAnInstance {
+                            name: part.name.clone(),
+                            member: path.parts[i + 1].name.clone(),
+                            span: path.span,
+                        }
+                        .to_diag(),
+                    );
                     return None;
                 }
             }
@@ -558,23 +595,68 @@ impl<'l> Elab<'l> {
     }
 
     /// Lowers an AST expression into the IR arena. On an error, reports it and stands in a 0.
+    ///
+    /// Iterative (an explicit stack in place of recursion), so that a sum of 100,000 terms, a
+    /// left-leaning chain as deep as it is long, cannot overflow the machine stack. Nodes are
+    /// lowered, and errors reported, in the order a recursive walk would take: operands left to
+    /// right, then the node.
     fn lower(
         &mut self,
-        ast: &Ast,
+        src: Src,
         scope: usize,
         id: ast::ExprId,
         ctx: Ctx,
         later_params: &HashMap<&str, Span>,
     ) -> ir::ExprId {
-        let e = ast.expr(id);
-        let span = e.span;
-        let node = match &e.kind {
-            ExprKind::Num(v) => Expr::Const(*v),
-            ExprKind::Paren(a) => return self.lower(ast, scope, *a, ctx, later_params),
-            ExprKind::Neg(a) => Expr::Neg(self.lower(ast, scope, *a, ctx, later_params)),
-            ExprKind::Bin(op, a, b) => {
-                let a = self.lower(ast, scope, *a, ctx, later_params);
-                let b = self.lower(ast, scope, *b, ctx, later_params);
+        let ast = src.ast;
+        /// `Visit` lowers a subtree; `Build` makes a node from its lowered operands.
+        enum Step {
+            Visit(ast::ExprId),
+            Build(ast::ExprId),
+        }
+        let mut steps = vec![Step::Visit(id)];
+        let mut done: Vec<ir::ExprId> = Vec::new();
+        while let Some(step) = steps.pop() {
+            match step {
+                Step::Visit(id) => match &ast.expr(id).kind {
+                    // A parenthesised expression is its content.
+                    ExprKind::Paren(a) => steps.push(Step::Visit(*a)),
+                    ExprKind::Neg(a) => steps.extend([Step::Build(id), Step::Visit(*a)]),
+                    ExprKind::Bin(_, a, b) => steps.extend([Step::Build(id), Step::Visit(*b), Step::Visit(*a)]),
+                    ExprKind::Call(call) => {
+                        steps.push(Step::Build(id));
+                        steps.extend(call.args.iter().rev().map(|a| Step::Visit(*a)));
+                    }
+                    ExprKind::Num(_) | ExprKind::Name | ExprKind::Path(_) => {
+                        let node = self.leaf(src, scope, id, ctx, later_params);
+                        done.push(self.push(node, ast.span(id)));
+                    }
+                },
+                Step::Build(id) => {
+                    let span = ast.span(id);
+                    let node = self.node(&ast.expr(id).kind, span, &mut done);
+                    done.push(self.push(node, span));
+                }
+            }
+        }
+        // The walk leaves exactly the root's value (a malformed arena would leave none: a 0).
+        match done.pop() {
+            Some(root) => root,
+            None => self.push(Expr::Const(0.0), ast.span(id)),
+        }
+    }
+
+    /// The IR node of an interior AST node whose operands are the last ones in `done` (taken).
+    fn node(&mut self, kind: &ExprKind, span: Span, done: &mut Vec<ir::ExprId>) -> Expr {
+        let mut take = |n: usize| done.split_off(done.len().saturating_sub(n));
+        match kind {
+            ExprKind::Neg(_) => Expr::Neg(take(1).first().copied().unwrap_or(0)),
+            ExprKind::Bin(op, _, _) => {
+                let ops = take(2);
+                let (a, b) = match ops[..] {
+                    [a, b] => (a, b),
+                    _ => (0, 0),
+                };
                 match op {
                     BinOp::Add => Expr::Add(a, b),
                     BinOp::Sub => Expr::Sub(a, b),
@@ -584,20 +666,22 @@ impl<'l> Elab<'l> {
             }
             ExprKind::Call(call) => {
                 let f = &call.func;
-                let lowered: Vec<ir::ExprId> =
-                    call.args.iter().map(|a| self.lower(ast, scope, *a, ctx, later_params)).collect();
+                let lowered = take(call.args.len());
                 match Func::from_name(&f.name) {
                     None => {
-                        self.errors.push(CheckError::UnknownFunction { name: f.name.clone(), span: f.span });
+                        self.errors.push(CheckError::UnknownFunction { name: f.name.clone(), span: f.span }.to_diag());
                         Expr::Const(0.0)
                     }
                     Some(func) if func.arity() != lowered.len() => {
-                        self.errors.push(CheckError::WrongArity {
-                            func: func.name(),
-                            expected: func.arity(),
-                            found: lowered.len(),
-                            span,
-                        });
+                        self.errors.push(
+                            CheckError::WrongArity {
+                                func: func.name(),
+                                expected: func.arity(),
+                                found: lowered.len(),
+                                span,
+                            }
+                            .to_diag(),
+                        );
                         Expr::Const(0.0)
                     }
                     Some(func) => {
@@ -607,36 +691,56 @@ impl<'l> Elab<'l> {
                     }
                 }
             }
-            ExprKind::Path(p) => {
-                if p.parts.len() == 1
-                    && !self.scopes[scope].names.contains_key(&p.parts[0].name)
-                    && let Some(decl) = later_params.get(p.parts[0].name.as_str())
+            // Leaves and parentheses are not built (see `lower`).
+            ExprKind::Num(_) | ExprKind::Name | ExprKind::Path(_) | ExprKind::Paren(_) => Expr::Const(0.0),
+        }
+    }
+
+    /// The IR node of a number or a name.
+    fn leaf(&mut self, src: Src, scope: usize, id: ast::ExprId, ctx: Ctx, later_params: &HashMap<&str, Span>) -> Expr {
+        let ast = src.ast;
+        let span = ast.span(id);
+        let entity = match &ast.expr(id).kind {
+            ExprKind::Num(v) => return Expr::Const(*v),
+            ExprKind::Name => {
+                let name = ast.text_of(src.text, id);
+                if !self.scopes[scope].names.contains_key(name)
+                    && let Some(decl) = later_params.get(name)
                 {
-                    self.errors.push(CheckError::UsedBeforeDecl { name: p.dotted(), span, decl: *decl });
-                    Expr::Const(0.0)
-                } else {
-                    match self.resolve(scope, p) {
-                        Some(Entity::Param(id)) => Expr::Param(id),
-                        Some(Entity::Neuron(id)) => match ctx {
-                            Ctx::Equation => Expr::Neuron(id),
-                            Ctx::Constant(what) => {
-                                self.errors.push(CheckError::NeuronInConstant { name: p.dotted(), what, span });
-                                Expr::Const(0.0)
-                            }
-                        },
-                        Some(Entity::Inst(child)) => {
-                            self.errors.push(CheckError::InstanceNotValue {
-                                name: p.dotted(),
-                                span,
-                                members: if shown(&self.errors) { self.neuron_members(child) } else { Vec::new() },
-                            });
-                            Expr::Const(0.0)
-                        }
-                        None => Expr::Const(0.0),
-                    }
+                    let name = name.to_string();
+                    self.errors.push(CheckError::UsedBeforeDecl { name, span, decl: *decl }.to_diag());
+                    return Expr::Const(0.0);
                 }
+                self.resolve_name(scope, name, span)
             }
+            ExprKind::Path(p) => self.resolve(scope, p),
+            _ => return Expr::Const(0.0),
         };
-        self.push(node, span)
+        let dotted = || match &ast.expr(id).kind {
+            ExprKind::Path(p) => p.dotted(),
+            _ => ast.text_of(src.text, id).to_string(),
+        };
+        match entity {
+            Some(Entity::Param(id)) => Expr::Param(id),
+            Some(Entity::Neuron(id)) => match ctx {
+                Ctx::Equation => Expr::Neuron(id),
+                Ctx::Constant(what) => {
+                    self.errors.push(CheckError::NeuronInConstant { name: dotted(), what, span }.to_diag());
+                    Expr::Const(0.0)
+                }
+            },
+            Some(Entity::Inst(child)) => {
+                self.errors.push(
+                    CheckError::InstanceNotValue {
+                        name: dotted(),
+                        span,
+                        members: if shown(self.errors) { self.neuron_members(child) } else { Vec::new() },
+                    }
+                    .to_diag(),
+                );
+                Expr::Const(0.0)
+            }
+            None => Expr::Const(0.0),
+        }
     }
 }

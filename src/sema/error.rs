@@ -2,6 +2,7 @@
 
 use crate::diag::Diag;
 use crate::source::Span;
+use crate::suggest::suggest;
 
 /// A semantic error in a program (or in a name given on the command line).
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -292,14 +293,6 @@ pub enum CheckError {
         /// Its name in its definition.
         span: Span,
     },
-    /// More diagnostics than are shown for one file.
-    #[error("{more} more error{} not shown", if *more == 1 { " is" } else { "s are" })]
-    TooManyErrors {
-        /// How many are left out.
-        more: usize,
-        /// Where the first one left out is, if it has a place.
-        next: Option<Span>,
-    },
     /// `--set NAME=VALUE` with a name that is neither a param nor a neuron.
     #[error("--set {name}: the circuit has no param or neuron `{name}`")]
     UnknownSetName {
@@ -340,16 +333,6 @@ fn with_site(d: Diag, site: Option<Span>) -> Diag {
         Some(s) => d.label(s, "instantiated here; its arguments give this value"),
         None => d,
     }
-}
-
-/// The closest of `candidates` to `name`, if it is close enough to be a likely typo.
-pub fn suggest<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<String> {
-    candidates
-        .into_iter()
-        .map(|c| (strsim::jaro_winkler(name, c), c))
-        .filter(|(score, _)| *score > 0.8)
-        .max_by(|a, b| a.0.total_cmp(&b.0))
-        .map(|(_, c)| c.to_string())
 }
 
 fn did_you_mean(s: &Option<String>, otherwise: &str) -> String {
@@ -493,14 +476,6 @@ impl CheckError {
             TooLarge { span, .. } => Diag::error("rnnc::too_large", msg)
                 .label(*span, "this circuit")
                 .help("every `inst` is a full copy of its circuit, and circuits that each instantiate the one below several times grow exponentially; use fewer levels of instances or fewer copies"),
-            TooManyErrors { next, .. } => {
-                let d = Diag::error("rnnc::too_many_errors", msg)
-                    .help("fix the errors above first; the later ones are often of the same kind");
-                match next {
-                    Some(span) => d.label(*span, "the next one is here"),
-                    None => d,
-                }
-            }
             UnknownSetName { params, suggestion, .. } => Diag::error("rnnc::unknown_set", msg).help(match suggestion {
                 Some(s) => format!("did you mean `{s}`?"),
                 None => format!("its params are {}; a neuron's name sets its initial value", one_of(params)),

@@ -6,6 +6,7 @@
 //! the size of the circuit.
 
 use super::CheckError;
+use crate::diag::Diags;
 use crate::ir::{Circuit, Expr, ExprId, NeuronId, Role};
 use crate::source::Span;
 use std::collections::VecDeque;
@@ -128,7 +129,7 @@ fn reference_span(c: &Circuit, spans: &[Span], root: ExprId, n: NeuronId) -> Opt
 }
 
 /// Reports algebraic loops and returns the dead neurons with equations in dependency order.
-pub(super) fn dead_order(c: &Circuit, errors: &mut Vec<CheckError>) -> Vec<NeuronId> {
+pub(super) fn dead_order(c: &Circuit, errors: &mut Diags) -> Vec<NeuronId> {
     let deps = dependencies(c);
     let n = c.neurons.len();
     let is_dead = |v: NeuronId| c.neurons[v].role == Role::Dead && c.neurons[v].rhs.is_some();
@@ -171,7 +172,7 @@ pub(super) fn dead_order(c: &Circuit, errors: &mut Vec<CheckError>) -> Vec<Neuro
             let spans = cycle.iter().map(|&x| c.neurons[x].eq_span.unwrap_or(c.neurons[x].span)).collect();
             let mut names: Vec<String> = cycle.iter().map(|&x| c.neurons[x].name.clone()).collect();
             names.push(c.neurons[v].name.clone());
-            errors.push(CheckError::AlgebraicLoop { cycle: names, spans });
+            errors.push(CheckError::AlgebraicLoop { cycle: names, spans }.to_diag());
         }
     }
     // Kahn's algorithm over dead neurons: each after the dead neurons it reads.
@@ -218,7 +219,7 @@ fn factors(c: &Circuit, id: ExprId, out: &mut Vec<ExprId>, chain: &mut Vec<ExprI
 }
 
 /// Reports cables whose coefficient neuron depends on the neuron they modulate.
-pub(super) fn two_way_cables(c: &Circuit, spans: &[Span], two_way: &[bool], errors: &mut Vec<CheckError>) {
+pub(super) fn two_way_cables(c: &Circuit, spans: &[Span], two_way: &[bool], errors: &mut Diags) {
     let deps = dependencies(c);
     let n = c.neurons.len();
     let has_eq = |v: NeuronId| c.neurons[v].rhs.is_some();
@@ -254,21 +255,23 @@ pub(super) fn two_way_cables(c: &Circuit, spans: &[Span], two_way: &[bool], erro
                 let (cable_factor, u) = dependent[if wire == 0 { 1 } else { 0 }];
                 // The path costs a walk of the whole graph: work it out only for the errors shown
                 // (see `limits::MAX_ERRORS`); the others say just `target -> cable`.
-                let path =
-                    if errors.len() < super::limits::MAX_ERRORS { path_within(&deps, &comp, v, u) } else { vec![v, u] };
+                let path = if errors.is_full() { vec![v, u] } else { path_within(&deps, &comp, v, u) };
                 let back_span = if path.len() >= 2 {
                     let prev = path[path.len() - 2];
                     c.neurons[u].rhs.and_then(|r| reference_span(c, spans, r, prev)).unwrap_or(c.neurons[u].span)
                 } else {
                     spans[wire_factor as usize]
                 };
-                errors.push(CheckError::TwoWayCable {
-                    target: c.neurons[v].name.clone(),
-                    cable: c.neurons[u].name.clone(),
-                    cable_span: spans[cable_factor as usize],
-                    back_span,
-                    path: path.iter().map(|&x| c.neurons[x].name.clone()).collect(),
-                });
+                errors.push(
+                    CheckError::TwoWayCable {
+                        target: c.neurons[v].name.clone(),
+                        cable: c.neurons[u].name.clone(),
+                        cable_span: spans[cable_factor as usize],
+                        back_span,
+                        path: path.iter().map(|&x| c.neurons[x].name.clone()).collect(),
+                    }
+                    .to_diag(),
+                );
             }
         }
     }

@@ -5,9 +5,10 @@ use crate::diag::Diag;
 use crate::source::{FileId, SourceMap, Span};
 use crate::syntax::{
     self,
-    ast::{Ast, ExprKind, Item},
+    ast::{Ast, ExprId, ExprKind, Item},
 };
 use std::collections::{HashMap, HashSet};
+use std::sync::Arc;
 
 /// How big a circuit is once every instance in it is expanded, counted on the AST before
 /// elaborating, so that a circuit too large to elaborate can be refused up front (a chain of
@@ -29,6 +30,8 @@ pub struct Expansion {
 pub struct Library {
     /// Parsed files; index 0 is the main file.
     pub asts: Vec<Ast>,
+    /// The text of each, which the names in its expressions point into.
+    pub texts: Vec<Arc<String>>,
     index: HashMap<String, (usize, usize)>,
     /// Names of the main file's circuits, in source order.
     pub main_circuits: Vec<String>,
@@ -60,10 +63,12 @@ impl Library {
             diags.push(CheckError::NoCircuit { span: Span::new(main, 0, 0) }.to_diag());
         }
         lib.asts.push(ast);
+        lib.texts.push(text);
         for f in crate::stdlib::FILES {
             let name = format!("<stdlib>/{}.rnn", f.name);
             let id = map.find(&name).unwrap_or_else(|| map.add(name, f.source));
-            let (ast, errors) = syntax::parse(id, f.source);
+            let text = map.get(id).text.clone();
+            let (ast, errors) = syntax::parse(id, &text);
             diags.extend(errors.iter().map(|e| e.to_diag()));
             let k = lib.asts.len();
             for (i, c) in ast.circuits.iter().enumerate() {
@@ -71,6 +76,7 @@ impl Library {
                 lib.index.entry(c.name.name.clone()).or_insert((k, i));
             }
             lib.asts.push(ast);
+            lib.texts.push(text);
         }
         (lib, diags)
     }
@@ -160,10 +166,10 @@ fn subtree_sizes_of(ast: &Ast) -> Vec<u64> {
     let mut size = vec![0u64; ast.exprs.len()];
     for (i, e) in ast.exprs.iter().enumerate() {
         let below: u64 = match &e.kind {
-            ExprKind::Num(_) | ExprKind::Path(_) => 0,
-            ExprKind::Neg(a) | ExprKind::Paren(a) => size[*a],
-            ExprKind::Bin(_, a, b) => size[*a].saturating_add(size[*b]),
-            ExprKind::Call(call) => call.args.iter().fold(0u64, |acc, a| acc.saturating_add(size[*a])),
+            ExprKind::Num(_) | ExprKind::Name | ExprKind::Path(_) => 0,
+            ExprKind::Neg(a) | ExprKind::Paren(a) => size[*a as usize],
+            ExprKind::Bin(_, a, b) => size[*a as usize].saturating_add(size[*b as usize]),
+            ExprKind::Call(call) => call.args.iter().fold(0u64, |acc, a| acc.saturating_add(size[*a as usize])),
         };
         size[i] = below.saturating_add(1);
     }
@@ -173,7 +179,7 @@ fn subtree_sizes_of(ast: &Ast) -> Vec<u64> {
 /// A circuit's own statements, expressions and declarations, instances not counted.
 fn own_size(items: &[Item], sizes: &[u64]) -> Expansion {
     let mut e = Expansion::default();
-    let expr = |id: usize, e: &mut Expansion| e.nodes = e.nodes.saturating_add(sizes[id]);
+    let expr = |id: ExprId, e: &mut Expansion| e.nodes = e.nodes.saturating_add(sizes[id as usize]);
     for item in items {
         e.nodes = e.nodes.saturating_add(1);
         match item {

@@ -7,7 +7,9 @@ mod error;
 mod graph;
 mod library;
 
-pub use error::{CheckError, suggest};
+/// The one suggestion function ([`crate::suggest`]), under the name its callers know.
+pub use crate::suggest::suggest;
+pub use error::CheckError;
 pub use library::{Expansion, Library};
 
 /// Limits on what one file may expand to, with every instance copied out, so that a small file
@@ -22,41 +24,33 @@ pub mod limits {
     /// Bytes of the dotted names of all the params and neurons of a file, instances expanded.
     pub const MAX_NAME_BYTES: u64 = 64 << 20;
     /// The most diagnostics shown for one file (each shows its source lines, so thousands of
-    /// them would bury the first, and take long to render).
+    /// them would bury the first, and take long to render): the cap of its [`crate::diag::Diags`].
     pub const MAX_ERRORS: usize = 100;
 }
 
-use crate::diag::{Diag, has_errors};
+use crate::diag::{Diag, Diags};
 use crate::ir::{self, Override};
 use crate::source::{FileId, SourceMap};
-use std::collections::{HashMap, HashSet};
+use std::collections::HashMap;
 
 /// Elaborates circuit `name` (which must exist in `lib`) into a flat circuit, with every error found.
 pub fn elaborate(lib: &Library, name: &str) -> (ir::Circuit, Vec<Diag>) {
-    let mut e = elaborate::Elab::new(lib, name);
+    let mut diags = Diags::new(limits::MAX_ERRORS);
+    let circuit = elaborate_into(lib, name, &mut diags);
+    (circuit, diags.finish())
+}
+
+/// [`elaborate`], its errors added to `diags`.
+fn elaborate_into(lib: &Library, name: &str, diags: &mut Diags) -> ir::Circuit {
+    let mut e = elaborate::Elab::new(lib, name, diags);
     if let Some((file, circ)) = lib.lookup(name) {
         e.circuit(file, circ, "", &HashMap::new());
     }
-    let mut errors = std::mem::take(&mut e.errors);
+    let (mut out, spans, two_way) = (e.out, e.spans, e.two_way);
     // The graph checks run even after other errors: names that failed to resolve stand in as
     // constants, so every loop and cable reported is real.
-    e.out.dead_order = graph::dead_order(&e.out, &mut errors);
-    graph::two_way_cables(&e.out, &e.spans, &e.two_way, &mut errors);
-    (e.out, errors.iter().map(CheckError::to_diag).collect())
-}
-
-/// Drops repeated diagnostics: an error inside a circuit shows once, however often it is used.
-/// Keeps at most [`limits::MAX_ERRORS`], and then says how many more there are.
-fn dedup(diags: Vec<Diag>) -> Vec<Diag> {
-    let mut seen = HashSet::new();
-    let mut out: Vec<Diag> =
-        diags.into_iter().filter(|d| seen.insert((d.code, d.message.clone(), d.primary()))).collect();
-    if out.len() > limits::MAX_ERRORS {
-        let more = out.len() - limits::MAX_ERRORS;
-        let next = out[limits::MAX_ERRORS].primary();
-        out.truncate(limits::MAX_ERRORS);
-        out.push(CheckError::TooManyErrors { more, next }.to_diag());
-    }
+    out.dead_order = graph::dead_order(&out, diags);
+    graph::two_way_cables(&out, &spans, &two_way, diags);
     out
 }
 
@@ -71,9 +65,12 @@ pub fn check_file(map: &mut SourceMap, file: FileId) -> Vec<Diag> {
 /// Checks every circuit of a file and returns circuit `name` (by default the file's last) as a
 /// flat circuit; or every diagnostic found.
 pub fn compile(map: &mut SourceMap, file: FileId, name: Option<&str>) -> Result<ir::Circuit, Vec<Diag>> {
-    let (lib, mut diags) = Library::load(map, file);
-    if has_errors(&diags) {
-        return Err(dedup(diags));
+    // One collector for the file: an error inside a circuit shows once, however often it is used.
+    let mut diags = Diags::new(limits::MAX_ERRORS);
+    let (lib, loaded) = Library::load(map, file);
+    diags.extend(loaded);
+    if diags.has_errors() {
+        return Err(diags.finish());
     }
     let chosen = match name {
         Some(n) if !lib.main_circuits.iter().any(|c| c == n) => {
@@ -101,15 +98,14 @@ pub fn compile(map: &mut SourceMap, file: FileId, name: Option<&str>) -> Result<
             diags.push(CheckError::TooLarge { circuit: c.clone(), reason, span }.to_diag());
             break;
         }
-        let (circuit, errors) = elaborate(&lib, c);
-        diags.extend(errors);
+        let circuit = elaborate_into(&lib, c, &mut diags);
         if *c == chosen {
             result = Some(circuit);
         }
     }
     match result {
-        Some(circuit) if !has_errors(&diags) => Ok(circuit),
-        _ => Err(dedup(diags)),
+        Some(circuit) if !diags.has_errors() => Ok(circuit),
+        _ => Err(diags.finish()),
     }
 }
 

@@ -4,11 +4,15 @@
 //! of 200,000 nested parentheses is a long vector, not a deep chain of boxes, so building, walking
 //! and dropping it never recurses on the machine stack. Children are always pushed before their
 //! parent, which lets [`Ast::depths`] compute nesting depths in one forward pass.
+//!
+//! Expression nodes are small (24 bytes), since a 100,000-neuron circuit has nearly two million
+//! of them: ids and offsets are `u32` (files are limited to 4 GiB), the file is the [`Ast`]'s,
+//! and a plain name is no more than its span: its text is the source's (see [`Ast::text_of`]).
 
-use crate::source::Span;
+use crate::source::{FileId, Span};
 
 /// Index of an expression in [`Ast::exprs`].
-pub type ExprId = usize;
+pub type ExprId = u32;
 
 /// A name with the place it was written.
 #[derive(Clone, Debug, PartialEq)]
@@ -49,13 +53,25 @@ pub enum BinOp {
     Div,
 }
 
+impl BinOp {
+    /// How tightly it binds: 1 for `+` and `-`, 2 for `*` and `/`.
+    pub fn precedence(self) -> u8 {
+        match self {
+            BinOp::Add | BinOp::Sub => 1,
+            BinOp::Mul | BinOp::Div => 2,
+        }
+    }
+}
+
 /// One expression node.
 #[derive(Clone, Debug, PartialEq)]
 pub enum ExprKind {
     /// A numeric literal, already known to be finite.
     Num(f64),
-    /// A name: a neuron, a param, or a member of an instance. Boxed, like `Call`, to keep every
-    /// node small: a 100,000-neuron circuit has over a million of them.
+    /// A plain name (a neuron or a param): the source text of the node's span.
+    Name,
+    /// A dotted name, a member of an instance (`osc.y1`). Boxed, like `Call`, to keep every node
+    /// small.
     Path(Box<Path>),
     /// Unary minus.
     Neg(ExprId),
@@ -76,13 +92,15 @@ pub struct Call {
     pub args: Vec<ExprId>,
 }
 
-/// An expression node and its span.
+/// An expression node and where it is in the [`Ast`]'s file (see [`Ast::span`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Expr {
     /// What it is.
     pub kind: ExprKind,
-    /// Where it is.
-    pub span: Span,
+    /// Its first byte.
+    pub start: u32,
+    /// One past its last byte.
+    pub end: u32,
 }
 
 /// `name = value` in an instance's argument list.
@@ -188,35 +206,75 @@ pub struct Circuit {
 /// A parsed file: its circuits and the expression arena they share.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Ast {
+    /// The file parsed.
+    pub file: FileId,
     /// Circuits in source order.
     pub circuits: Vec<Circuit>,
     /// Every expression of the file.
     pub exprs: Vec<Expr>,
 }
 
+/// `at` as an offset of an expression node (`syntax::parse` refuses files of 4 GiB or more).
+fn offset(at: usize) -> u32 {
+    u32::try_from(at).unwrap_or(u32::MAX)
+}
+
 impl Ast {
+    /// An empty tree of file `file`.
+    pub fn new(file: FileId) -> Self {
+        Ast { file, ..Ast::default() }
+    }
+
     /// Pushes an expression and returns its id.
     pub fn push(&mut self, kind: ExprKind, span: Span) -> ExprId {
-        self.exprs.push(Expr { kind, span });
-        self.exprs.len() - 1
+        self.exprs.push(Expr { kind, start: offset(span.start), end: offset(span.end) });
+        // The parser makes at most one node per byte of a text under 4 GiB.
+        (self.exprs.len() - 1) as ExprId
     }
 
     /// The expression with this id.
     pub fn expr(&self, id: ExprId) -> &Expr {
-        &self.exprs[id]
+        &self.exprs[id as usize]
+    }
+
+    /// Where expression `id` is.
+    pub fn span(&self, id: ExprId) -> Span {
+        let e = self.expr(id);
+        Span::new(self.file, e.start as usize, e.end as usize)
+    }
+
+    /// The source text of expression `id` in `text`, the file's text: the name of a
+    /// [`ExprKind::Name`].
+    pub fn text_of<'t>(&self, text: &'t str, id: ExprId) -> &'t str {
+        let e = self.expr(id);
+        text.get(e.start as usize..e.end as usize).unwrap_or("")
     }
 
     /// Nesting depth of every expression (a leaf has depth 1), in one pass without recursion.
+    ///
+    /// A chain of operators of one precedence, `a + b - c + ...` or `a * b / c * ...`, is one
+    /// level however long it is: the parser builds it leaning left (`((a + b) - c) + ...`), and
+    /// the left operand of such a node adds no level when it is a node of the same chain.
+    /// Parentheses, unary minus, calls and operators of the other precedence do nest. Every walk
+    /// after the parser follows chains iteratively, so only this depth bounds its recursion.
     pub fn depths(&self) -> Vec<u32> {
         let mut depth = vec![0u32; self.exprs.len()];
         for (i, e) in self.exprs.iter().enumerate() {
             let d = match &e.kind {
-                ExprKind::Num(_) | ExprKind::Path(_) => 0,
-                ExprKind::Neg(a) | ExprKind::Paren(a) => depth[*a],
-                ExprKind::Bin(_, a, b) => depth[*a].max(depth[*b]),
-                ExprKind::Call(call) => call.args.iter().map(|a| depth[*a]).max().unwrap_or(0),
+                ExprKind::Num(_) | ExprKind::Name | ExprKind::Path(_) => 1,
+                ExprKind::Neg(a) | ExprKind::Paren(a) => depth[*a as usize].saturating_add(1),
+                ExprKind::Bin(op, a, b) => {
+                    let (a, b) = (*a as usize, *b as usize);
+                    let same_chain =
+                        matches!(&self.exprs[a].kind, ExprKind::Bin(left, ..) if left.precedence() == op.precedence());
+                    let left = if same_chain { depth[a] } else { depth[a].saturating_add(1) };
+                    left.max(depth[b].saturating_add(1))
+                }
+                ExprKind::Call(call) => {
+                    call.args.iter().map(|a| depth[*a as usize]).max().unwrap_or(0).saturating_add(1)
+                }
             };
-            depth[i] = d.saturating_add(1);
+            depth[i] = d;
         }
         depth
     }

@@ -145,10 +145,18 @@ pub struct Lexer<'a> {
     text: &'a str,
 }
 
+/// The UTF-8 byte-order mark some editors put at the start of a file.
+pub const BOM: char = '\u{feff}';
+
 impl<'a> Lexer<'a> {
-    /// A lexer over `text`.
+    /// A lexer over `text`. A byte-order mark at the very start is skipped (offsets still count
+    /// its bytes, so spans index `text` itself); anywhere else it is an unexpected character.
     pub fn new(text: &'a str) -> Self {
-        Lexer { inner: Tok::lexer(text).spanned(), text }
+        let mut inner = Tok::lexer(text);
+        if text.starts_with(BOM) {
+            inner.bump(BOM.len_utf8());
+        }
+        Lexer { inner: inner.spanned(), text }
     }
 }
 

@@ -4,7 +4,7 @@
 pub mod ast;
 pub mod lexer;
 
-use crate::diag::Diag;
+use crate::diag::{Collectable, Collector, Diag};
 use crate::source::{FileId, Span};
 use ast::Ast;
 use lalrpop_util::{ParseError, lalrpop_mod};
@@ -25,7 +25,7 @@ pub const MAX_DEPTH: u32 = 1000;
 pub const MAX_ERRORS: usize = 20;
 
 /// What can be wrong with the text of a program.
-#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[derive(Clone, Debug, PartialEq, Eq, Hash, thiserror::Error)]
 pub enum SyntaxError {
     /// A character that starts no token.
     #[error("unexpected character {ch:?}")]
@@ -81,6 +81,14 @@ pub enum SyntaxError {
         /// The first bad byte.
         span: Span,
     },
+    /// The file is 4 GiB or more: offsets in the syntax tree are 32-bit.
+    #[error("file is too large ({bytes} bytes; the limit is 4 GiB)")]
+    FileTooLarge {
+        /// Its size.
+        bytes: usize,
+        /// Its start.
+        span: Span,
+    },
 }
 
 fn expected_list(expected: &[String]) -> String {
@@ -108,7 +116,8 @@ impl SyntaxError {
             | SyntaxError::UnexpectedEof { span, .. }
             | SyntaxError::TooDeep { span }
             | SyntaxError::TooManyErrors { span, .. }
-            | SyntaxError::NotUtf8 { span } => *span,
+            | SyntaxError::NotUtf8 { span }
+            | SyntaxError::FileTooLarge { span, .. } => *span,
         }
     }
 
@@ -166,7 +175,20 @@ impl SyntaxError {
             SyntaxError::NotUtf8 { span } => Diag::error("rnnc::syntax::utf8", msg)
                 .label(*span, "this byte is not UTF-8")
                 .help("save the file as UTF-8 text"),
+            SyntaxError::FileTooLarge { span, .. } => Diag::error("rnnc::syntax::too_large", msg)
+                .label(*span, "this file")
+                .help("rnnc reads circuit files of less than 4 GiB"),
         }
+    }
+}
+
+impl Collectable for SyntaxError {
+    type Key = SyntaxError;
+    fn key(&self) -> SyntaxError {
+        self.clone()
+    }
+    fn place(&self) -> Option<Span> {
+        Some(self.span())
     }
 }
 
@@ -220,10 +242,13 @@ fn expects_circuit(e: &ParseError<usize, Tok, SpannedLexError>) -> bool {
 
 /// Parses one file. Returns the AST (possibly partial) and every syntax error found.
 pub fn parse(file: FileId, text: &str) -> (Ast, Vec<SyntaxError>) {
-    let mut ast = Ast::default();
+    let mut ast = Ast::new(file);
+    if u32::try_from(text.len()).is_err() {
+        return (ast, vec![SyntaxError::FileTooLarge { bytes: text.len(), span: Span::new(file, 0, 0) }]);
+    }
     let mut recovered = Vec::new();
     let result = grammar::FileParser::new().parse(file, &mut ast, &mut recovered, Lexer::new(text));
-    let mut errors: Vec<SyntaxError> = Vec::new();
+    let mut errors = Collector::new(MAX_ERRORS);
     // An error between circuits (a statement outside any `circuit { }`) can only be recovered
     // from by popping back into the previous circuit's body, so everything reported after it
     // would be an artifact ("unexpected `circuit`", "expected `}`"): stop at the first such one.
@@ -237,19 +262,19 @@ pub fn parse(file: FileId, text: &str) -> (Ast, Vec<SyntaxError>) {
     }
     match result {
         Ok(circuits) => ast.circuits = circuits,
-        Err(e) if !at_top_level => errors.push(parse_error(e, file, text)),
+        Err(e) if !at_top_level => {
+            errors.push(parse_error(e, file, text));
+        }
         Err(_) => {}
     }
-    if errors.len() > MAX_ERRORS {
-        let more = errors.len() - MAX_ERRORS;
-        let span = errors[MAX_ERRORS].span();
-        errors.truncate(MAX_ERRORS);
-        errors.push(SyntaxError::TooManyErrors { more, span });
-    }
+    let mut errors = errors.finish_with(|more, next| SyntaxError::TooManyErrors {
+        more,
+        span: next.unwrap_or(Span::new(file, text.len(), text.len())),
+    });
     if errors.is_empty() {
         // Parents follow their children in the arena, so the last too-deep node is outermost.
         if let Some(i) = ast.depths().iter().rposition(|d| *d > MAX_DEPTH) {
-            errors.push(SyntaxError::TooDeep { span: ast.exprs[i].span });
+            errors.push(SyntaxError::TooDeep { span: ast.span(i as ast::ExprId) });
         }
     }
     (ast, errors)
