@@ -184,6 +184,43 @@ pub fn sparse_family(n: usize, seed: u64) -> String {
     s
 }
 
+/// [`sparse_family`] with one more neuron, a dense layer: `dense`, read by nothing, whose one
+/// equation sums every neuron of the family with its own weight,
+///
+/// ```text
+/// var dense(0.5) = 0;
+/// dense := 0.0003 * a_0 - 0.0007 * b_0 + ... ;   // n terms on one line
+/// ```
+///
+/// with |w| in [0.0001, 0.001] and a random sign. The family's neurons are unchanged, so its
+/// trajectories are those of [`sparse_family`]; the step's work grows by `n` terms (the family
+/// has about `4 n`), all in one flat sum: the case of a fully connected layer.
+///
+/// # Panics
+///
+/// If `n < 2`.
+pub fn dense_layer(n: usize, seed: u64) -> String {
+    let f = family(n, seed);
+    let mut src = sparse_family(n, seed);
+    // Its own generator, so that the family's choices stay those of `sparse_family`.
+    let mut rng = SplitMix64(seed ^ 0xde45e);
+    src.truncate(src.len() - "}\n".len());
+    src.push_str("var dense(0.5) = 0;\ndense :=");
+    for (k, name) in f.names.iter().enumerate() {
+        let negative = rng.sign();
+        let magnitude = format!("{:.4}", 0.0001 + 0.0009 * rng.unit());
+        let op = match (k, negative) {
+            (0, false) => " ",
+            (0, true) => " -",
+            (_, false) => " + ",
+            (_, true) => " - ",
+        };
+        let _ = write!(src, "{op}{magnitude} * {name}");
+    }
+    src.push_str(";\n}\n");
+    src
+}
+
 /// The circuit of [`sparse_family`] as arrays `(eps, row_start, cols, weights)`: state neuron `i`
 /// obeys `eps[i] * y_i' + y_i = rhs_i` with `rhs_i = sum of weights[e] * y[cols[e]]` over
 /// `e in row_start[i]..row_start[i + 1]` (the self-weights 1 included).

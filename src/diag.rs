@@ -317,7 +317,7 @@ fn clip_text(s: &str) -> String {
 }
 
 /// A label's `(offset, length)` for miette: cut where it has run [`MARK`] bytes along one line
-/// (or [`MAX_LABEL`] bytes in all), on a character boundary.
+/// (or [`MAX_LABEL`] bytes in all), then widened to the end of the character it ends in.
 fn clip_span(text: &str, span: Span) -> (usize, usize) {
     let bytes = text.as_bytes();
     let lo = span.start.min(bytes.len());
@@ -331,8 +331,8 @@ fn clip_span(text: &str, span: Span) -> (usize, usize) {
             break;
         }
     }
-    while end > lo && !text.is_char_boundary(end) {
-        end -= 1;
+    while end < bytes.len() && !text.is_char_boundary(end) {
+        end += 1;
     }
     (lo, end - lo)
 }

@@ -3,14 +3,15 @@
 //! Names are compared after [`normalize`] (case folded, the separators `_`, `-` and `.` dropped),
 //! by the optimal-string-alignment distance, in which swapping two neighbouring characters is
 //! one edit (`tahn` → `tanh`). So `y_2`, `Y2` and `yy2` all find `y2`. How many edits a name
-//! may be away grows with its length ([`max_edits`]): one-letter names must match exactly up to
-//! case, so `x` never suggests `y`, and unrelated names suggest nothing.
+//! may be away grows with its length ([`max_edits`]): names of one or two characters must match
+//! up to case and separators, so `x` never suggests `y` nor `y3` `y1` (a help listing the names
+//! serves better there), and unrelated names suggest nothing.
 
 /// How many edits a name of `len` characters (after [`normalize`]) may be from a suggestion.
 fn max_edits(len: usize) -> usize {
     match len {
-        0..=1 => 0,
-        2..=4 => 1,
+        0..=2 => 0,
+        3..=4 => 1,
         5..=8 => 2,
         _ => 3,
     }
@@ -106,8 +107,9 @@ mod tests {
         for other in ["x", "foo", "speed", "z9", "bar", "log", "omega"] {
             assert_eq!(s(other, &names), None, "{other}");
         }
-        // A one-letter name is never "corrected" to another letter.
+        // A one-letter name is never "corrected" to another letter, nor `y3` to `y1`.
         assert_eq!(s("a", &["b", "c"]), None);
+        assert_eq!(s("y3", &["y1", "y2"]), None);
         assert_eq!(s("A", &["a", "b"]).as_deref(), Some("a"));
         assert_eq!(s("y2", &[]), None);
     }
@@ -124,9 +126,9 @@ mod tests {
         assert_eq!(s("Y2", &["y3", "y2"]).as_deref(), Some("y2"));
         // Equal distance: Jaro–Winkler prefers the shared prefix.
         assert_eq!(close_names("kneee", ["knee", "kneel"], 3), vec!["knee", "kneel"]);
-        assert_eq!(close_names("ab", ["ac", "ad"], 3), vec!["ac", "ad"]);
-        assert_eq!(close_names("y1", ["y2", "y2", "y3"], 3), vec!["y2", "y3"]);
-        assert_eq!(close_names("y1", ["y2", "y3", "y4"], 2), vec!["y2", "y3"]);
+        assert_eq!(close_names("abc", ["abd", "abe"], 3), vec!["abd", "abe"]);
+        assert_eq!(close_names("yx1", ["yx2", "yx2", "yx3"], 3), vec!["yx2", "yx3"]);
+        assert_eq!(close_names("yx1", ["yx2", "yx3", "yx4"], 2), vec!["yx2", "yx3"]);
     }
 
     #[test]

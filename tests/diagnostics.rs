@@ -740,15 +740,79 @@ diag!(
 
 #[test]
 fn too_deep_nesting() {
-    // 1,001 terms of a left-associated sum nest 1,001 levels deep; 20 terms per line.
-    let terms: Vec<String> = (0..1001).map(|i| format!("{}", i % 10)).collect();
-    let body = terms.chunks(20).map(|c| c.join(" + ")).collect::<Vec<_>>().join(" +\n        ");
-    let src = format!("circuit deep {{\n    var x(0.1) = 0;\n    x := {body};\n}}\n");
+    // 1,001 nested calls, `tanh(tanh(...(x)...))`, 10 per line.
+    let calls = vec!["tanh("; 1001];
+    let open = calls.chunks(10).map(|c| c.concat()).collect::<Vec<_>>().join("\n        ");
+    let src = format!("circuit deep {{\n    var x(0.1) = 0;\n    x := {open}x{};\n}}\n", ")".repeat(1001));
     let stderr = check("too_deep_nesting", &src);
     assert!(stderr.contains("rnnc::syntax::too_deep"), "{stderr}");
     assert!(stderr.contains("too_deep_nesting.rnn:3:10"), "{stderr}");
     insta::assert_snapshot!(stderr);
 }
+
+#[test]
+fn long_flat_sums_are_not_too_deep() {
+    // 5,000 terms, `+` and `-` mixed, each a product: a chain, not a nesting.
+    let terms: Vec<String> = (0..5000).map(|i| format!("{}.5 * x", i % 10)).collect();
+    let src = format!("circuit wide {{\n    var x(0.1) = 0;\n    x := {} - x;\n}}\n", terms.join(" + "));
+    let dir = dir_for("long_flat_sums_are_not_too_deep");
+    std::fs::write(dir.join("wide.rnn"), src).unwrap();
+    let out = rnnc_in(&dir, &["check", "wide.rnn"]);
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+}
+
+#[test]
+fn error_on_a_long_line_shows_a_window_with_ellipses() {
+    // One mistake in the middle of a 2,000-term sum on one 28 kB line.
+    let mut terms = vec!["0.0005 * y1".to_string(); 2000];
+    terms[1000] = "0.0005 * y9".to_string();
+    let src = format!(
+        "circuit wide {{\n    var y1(0.1) = 1.0;\n    var s(0) = 0;\n    y1 := 0.0;\n    s := {};\n}}\n",
+        terms.join(" + ")
+    );
+    assert!(src.len() > 28_000);
+    let stderr = check("error_on_a_long_line_shows_a_window_with_ellipses", &src);
+    assert!(stderr.contains("rnnc::unknown_name"), "{stderr}");
+    let line = stderr.lines().find(|l| l.contains("y9 +")).expect("the source line");
+    assert!(line.starts_with(" 5 │ …"), "no ellipsis before the window:\n{stderr}");
+    assert!(line.ends_with('…'), "no ellipsis after the window:\n{stderr}");
+    assert!(stderr.lines().all(|l| l.chars().count() < 400), "a line of the diagnostic is too long:\n{stderr}");
+    insta::assert_snapshot!(stderr);
+}
+
+#[test]
+fn two_labels_far_apart_on_one_long_line_get_a_window_each() {
+    // `x` declared twice, at both ends of a 20 kB line.
+    let filler: String = (0..1000).map(|i| format!("var f{i}(0.1) = 0; ")).collect();
+    let src = format!("circuit a {{ var x(0.1) = 0; {filler}var x(0.2) = 0; }}\n");
+    let stderr = check("two_labels_far_apart_on_one_long_line_get_a_window_each", &src);
+    assert!(stderr.contains("rnnc::duplicate_name"), "{stderr}");
+    assert!(stderr.len() < 3000, "{} bytes:\n{stderr}", stderr.len());
+    assert!(stderr.contains("declared again here") && stderr.contains("first declared here"), "{stderr}");
+    insta::assert_snapshot!(stderr);
+}
+
+#[test]
+fn error_after_a_byte_order_mark() {
+    // The mark is not shown and takes no column: `y` is at 1:34 as an editor shows it.
+    let src = "\u{feff}circuit a { var x(0.1) = 0; x := y; }\n";
+    let stderr = check("error_after_a_byte_order_mark", src);
+    assert!(stderr.contains("error_after_a_byte_order_mark.rnn:1:34"), "{stderr}");
+    assert!(!stderr.contains('\u{feff}'), "the mark is shown:\n{stderr}");
+    insta::assert_snapshot!(stderr);
+}
+
+diag!(
+    unknown_name_suggestion_ignores_case_and_separators,
+    ["rnnc::unknown_name", "did you mean `y2`?"],
+    "circuit a {
+    var y1(0.1) = 0;
+    var y2(0.1) = 1;
+    y1 := Y_2;
+    y2 := -1.0 * y1;
+}
+"
+);
 
 #[test]
 fn too_deep_parentheses() {
@@ -779,9 +843,9 @@ fn too_deep_unary_minus() {
     let stderr = check("too_deep_unary_minus", &src);
     assert!(stderr.contains("rnnc::syntax::too_deep"), "{stderr}");
     assert!(stderr.contains("too_deep_unary_minus.rnn:3:10"), "{stderr}");
-    // The source line and its marker are 1,000 characters wide; snapshot the other lines.
-    let head: Vec<&str> = stderr.lines().filter(|l| l.chars().count() < 200).map(|l| l.trim_end()).collect();
-    insta::assert_snapshot!(head.join("\n"));
+    // The source line is 1,000 characters wide: a window of it is shown, the label cut short.
+    assert!(stderr.lines().all(|l| l.chars().count() < 300), "{stderr}");
+    insta::assert_snapshot!(stderr);
 }
 
 #[test]

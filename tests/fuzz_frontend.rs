@@ -3,6 +3,7 @@
 //! (a) arbitrary bytes and strings,
 //! (b) soups of the language's own tokens,
 //! (c) random valid circuits, and the same with random damage,
+//! (d) the same after a byte-order mark, and sums, differences and products thousands of terms long,
 //!
 //! must never panic in `syntax::parse`, `sema::check_file` or `diag::render`, and every
 //! diagnostic must point inside the file it names. Random valid circuits may only be refused for
@@ -404,6 +405,54 @@ proptest! {
     }
 }
 
+// ---- (d) a byte-order mark, and long flat sums ----
+
+/// The diagnostics without their places (which the mark moves by its three bytes).
+fn without_places(diags: &[Diag]) -> Vec<(&'static str, String, Option<String>)> {
+    diags.iter().map(|d| (d.code, d.message.clone(), d.help.clone())).collect()
+}
+
+proptest! {
+    #![proptest_config(cases(64))]
+
+    /// A byte-order mark in front changes nothing but the offsets, whatever follows it.
+    #[test]
+    fn a_byte_order_mark_changes_nothing(p in program(), soup in statement_soup()) {
+        for src in [&p.src, &soup] {
+            let plain = check_text(src);
+            let marked = check_text(&format!("\u{feff}{src}"));
+            prop_assert_eq!(without_places(&plain), without_places(&marked));
+            for (a, b) in plain.iter().zip(&marked) {
+                let starts = |d: &Diag| d.labels.iter().map(|l| l.span.start).collect::<Vec<_>>();
+                let moved: Vec<usize> = starts(a).iter().map(|s| s + 3).collect();
+                // Stdlib labels stay where they are; the user's file moves by three bytes.
+                if a.labels.iter().all(|l| l.span.file == 0) {
+                    prop_assert_eq!(moved, starts(b));
+                }
+            }
+        }
+    }
+
+    /// Long sums, differences and products of random terms are checked (not "too deep"),
+    /// and damage anywhere in them never panics.
+    #[test]
+    fn long_chains_check(
+        n in 1000usize..4000,
+        ops in proptest::collection::vec(0u8..3, 16),
+        at in any::<prop::sample::Index>(),
+    ) {
+        let mut rhs = String::from("0.5 * n0");
+        for i in 1..n {
+            rhs.push_str(["  + 0.25 * n1", " - n0", " * 1.0001"][ops[i % ops.len()] as usize]);
+        }
+        let src = format!("circuit main {{\n    var n0(0.1) = 0;\n    var n1(0.2) = 1;\n    n0 := {rhs};\n    n1 := n0;\n}}\n");
+        let diags = check_text(&src);
+        prop_assert!(diags.is_empty(), "{:?}", diags.first());
+        let i = at.index(src.len());
+        check_text(&src[..i]);
+    }
+}
+
 /// A few fixed cases the generators might miss.
 #[test]
 fn fixed_edge_cases() {
@@ -429,6 +478,10 @@ fn fixed_edge_cases() {
         "circuit a { var x(0.1) = 0; x := clamp(x, x); x := min(); }",
         "circuit a {\r\n var x(0.1) = 0;\r x := y;\r\n}",
         "circuit a { var x(0.1) = 0; x := y; } // \u{0}",
+        "\u{feff}",
+        "\u{feff}\u{feff}circuit a { }",
+        "\u{feff}circuit a { var x(0.1) = 0; x := y; }",
+        "circuit a { var x(0.1) = 0; x := \u{feff}y; }",
     ] {
         check_text(src);
     }

@@ -21,6 +21,25 @@ fn suggest_if_shown(errors: &Diags, name: &str, candidates: &[String]) -> Option
     if shown(errors) { suggest(name, candidates.iter().map(String::as_str)) } else { None }
 }
 
+/// The source span of every IR expression node, 12 bytes each: a 100,000-neuron circuit has two
+/// million nodes, and the table lives beside the syntax tree while checking.
+#[derive(Debug, Default)]
+pub(super) struct SpanTable(Vec<[u32; 3]>);
+
+impl SpanTable {
+    fn push(&mut self, s: Span) {
+        // Files are under 4 GiB (`syntax::parse` refuses larger ones), and so are file ids.
+        let small = |x: usize| u32::try_from(x).unwrap_or(u32::MAX);
+        self.0.push([small(s.file), small(s.start), small(s.end)]);
+    }
+
+    /// The span of node `id`.
+    pub(super) fn get(&self, id: ir::ExprId) -> Span {
+        let [file, start, end] = self.0.get(id as usize).copied().unwrap_or_default();
+        Span::new(file as usize, start as usize, end as usize)
+    }
+}
+
 /// A parsed file and its text, which the names in its expressions point into.
 #[derive(Clone, Copy)]
 pub(super) struct Src<'a> {
@@ -66,7 +85,7 @@ pub(super) struct Elab<'l, 'd> {
     pub(super) errors: &'d mut Diags,
     scopes: Vec<Scope>,
     /// Source span of every IR expression node (only kept during checking).
-    pub(super) spans: Vec<Span>,
+    pub(super) spans: SpanTable,
     /// Default value of every param so far, to evaluate delays while checking.
     param_values: Vec<f64>,
     /// Per neuron: whether its equation's circuit is `@two_way`.
@@ -87,7 +106,7 @@ impl<'l, 'd> Elab<'l, 'd> {
             out: ir::Circuit { name: name.to_string(), ..Default::default() },
             errors,
             scopes: Vec::new(),
-            spans: Vec::new(),
+            spans: SpanTable::default(),
             param_values: Vec::new(),
             two_way: Vec::new(),
             stack: Vec::new(),
@@ -141,7 +160,7 @@ impl<'l, 'd> Elab<'l, 'd> {
                     continue;
                 }
                 let (v, value_span) = match args.get(&name.name) {
-                    Some(v) => (*v, self.spans[*v as usize]),
+                    Some(v) => (*v, self.spans.get(*v)),
                     None => (
                         self.lower(src, scope_id, *value, Ctx::Constant("param value"), &later_params),
                         ast.span(*value),

@@ -437,7 +437,7 @@ impl CheckError {
             TwoWayCable { cable_span, back_span, path, target, cable } => Diag::error("rnnc::two_way_cable", msg)
                 .label(*cable_span, format!("`{cable}` is used as a coefficient in `{target}`'s equation"))
                 .label(*back_span, format!("here `{target}` flows back: {}", show_path(path)))
-                .help("cables carry information one way, from an upper layer down (seed 003 §2.1); break the path, or mark the circuit `@two_way` if the feedback is intended (e.g. a gated cell)"),
+                .help("cables carry information one way, from an upper layer down (seed 003 §2.1): break the path; or, if the feedback is intended (a gated cell, a Van der Pol oscillator), allow it for the whole circuit with the attribute `@two_way` written before it: `@two_way circuit NAME { ... }`"),
             WrongArity { span, func, expected, .. } => Diag::error("rnnc::arity", msg)
                 .label(*span, "this call")
                 .help(format!("call it as {}", match *expected {

@@ -6,6 +6,7 @@
 //! the size of the circuit.
 
 use super::CheckError;
+use super::elaborate::SpanTable;
 use crate::diag::Diags;
 use crate::ir::{Circuit, Expr, ExprId, NeuronId, Role};
 use crate::source::Span;
@@ -124,8 +125,8 @@ fn path_within(deps: &[Vec<NeuronId>], comp: &[usize], from: NeuronId, to: Neuro
 }
 
 /// The span of the first reference to neuron `n` inside expression `root`.
-fn reference_span(c: &Circuit, spans: &[Span], root: ExprId, n: NeuronId) -> Option<Span> {
-    c.exprs.subtree(root).into_iter().find(|&id| c.exprs.get(id) == Expr::Neuron(n)).map(|id| spans[id as usize])
+fn reference_span(c: &Circuit, spans: &SpanTable, root: ExprId, n: NeuronId) -> Option<Span> {
+    c.exprs.subtree(root).into_iter().find(|&id| c.exprs.get(id) == Expr::Neuron(n)).map(|id| spans.get(id))
 }
 
 /// Reports algebraic loops and returns the dead neurons with equations in dependency order.
@@ -219,7 +220,7 @@ fn factors(c: &Circuit, id: ExprId, out: &mut Vec<ExprId>, chain: &mut Vec<ExprI
 }
 
 /// Reports cables whose coefficient neuron depends on the neuron they modulate.
-pub(super) fn two_way_cables(c: &Circuit, spans: &[Span], two_way: &[bool], errors: &mut Diags) {
+pub(super) fn two_way_cables(c: &Circuit, spans: &SpanTable, two_way: &[bool], errors: &mut Diags) {
     let deps = dependencies(c);
     let n = c.neurons.len();
     let has_eq = |v: NeuronId| c.neurons[v].rhs.is_some();
@@ -260,13 +261,13 @@ pub(super) fn two_way_cables(c: &Circuit, spans: &[Span], two_way: &[bool], erro
                     let prev = path[path.len() - 2];
                     c.neurons[u].rhs.and_then(|r| reference_span(c, spans, r, prev)).unwrap_or(c.neurons[u].span)
                 } else {
-                    spans[wire_factor as usize]
+                    spans.get(wire_factor)
                 };
                 errors.push(
                     CheckError::TwoWayCable {
                         target: c.neurons[v].name.clone(),
                         cable: c.neurons[u].name.clone(),
-                        cable_span: spans[cable_factor as usize],
+                        cable_span: spans.get(cable_factor),
                         back_span,
                         path: path.iter().map(|&x| c.neurons[x].name.clone()).collect(),
                     }

@@ -60,7 +60,9 @@ impl Library {
             lib.main_circuits.push(c.name.name.clone());
         }
         if ast.circuits.is_empty() && diags.is_empty() {
-            diags.push(CheckError::NoCircuit { span: Span::new(main, 0, 0) }.to_diag());
+            // After a byte-order mark, where an editor shows the start of the file.
+            let start = if text.starts_with(crate::syntax::lexer::BOM) { crate::syntax::lexer::BOM.len_utf8() } else { 0 };
+            diags.push(CheckError::NoCircuit { span: Span::new(main, start, start) }.to_diag());
         }
         lib.asts.push(ast);
         lib.texts.push(text);
