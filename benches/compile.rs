@@ -1,5 +1,7 @@
 //! Compile time of the generated sparse family (`rnnc::bench_family`): parse + check alone
 //! (`sema::compile`), and the whole way to native code (`sema::compile` + `bind` + `Jit::new`).
+//! The `dense` rows are the 10,000-neuron family plus one neuron whose equation sums all of it
+//! (`bench_family::dense_layer`): a flat sum of 10,000 terms (`cargo bench --bench compile -- dense`).
 //!
 //! ```console
 //! $ cargo bench --bench compile
@@ -13,7 +15,7 @@ mod common;
 
 use common::{SAMPLES, best, median};
 use criterion::{BenchmarkId, Criterion, SamplingMode};
-use rnnc::bench_family::sparse_family;
+use rnnc::bench_family::{dense_layer, sparse_family};
 use rnnc::exec::ConstInputs;
 use rnnc::exec::jit::Jit;
 use rnnc::source::{FileId, SourceMap};
@@ -22,6 +24,8 @@ use std::hint::black_box;
 use std::time::{Duration, Instant};
 
 const SIZES: [usize; 4] = [100, 1_000, 10_000, 100_000];
+/// The family size of the dense-layer case.
+const DENSE: usize = 10_000;
 const SEED: u64 = 1;
 
 fn parse_check(map: &mut SourceMap, file: FileId) -> rnnc::ir::Circuit {
@@ -80,6 +84,12 @@ fn main() {
         bench(&mut group, &mut records, "parse_check_bind_jit", n, &src, full);
         group.finish();
     }
+    let src = dense_layer(DENSE, SEED);
+    let mut group = c.benchmark_group("compile_dense");
+    group.sampling_mode(SamplingMode::Flat);
+    bench(&mut group, &mut records, "dense_parse_check", DENSE, &src, parse_check);
+    bench(&mut group, &mut records, "dense_parse_check_bind_jit", DENSE, &src, full);
+    group.finish();
     c.final_summary();
 
     print_table(&records, "median", median);
@@ -94,4 +104,9 @@ fn print_table(records: &Records, what: &str, stat: fn(&[f64]) -> Option<f64>) {
     for n in SIZES {
         println!("| {n} | {} | {} |", cell("parse_check", n), cell("parse_check_bind_jit", n));
     }
+    println!(
+        "| {DENSE} + dense | {} | {} |",
+        cell("dense_parse_check", DENSE),
+        cell("dense_parse_check_bind_jit", DENSE)
+    );
 }
