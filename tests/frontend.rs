@@ -66,7 +66,7 @@ fn a_file_with_a_byte_order_mark_checks_and_runs_as_without() {
 #[test]
 fn a_byte_order_mark_in_the_middle_is_still_an_error() {
     let dir = dir_for("bom_middle");
-    std::fs::write(dir.join("mid.rnn"), format!("circuit a {{\n    var x(0.1) = 0;\u{feff}\n}}\n")).unwrap();
+    std::fs::write(dir.join("mid.rnn"), "circuit a {\n    var x(0.1) = 0;\u{feff}\n}\n").unwrap();
     let out = rnnc_in(&dir, &["check", "mid.rnn"]);
     assert_eq!(out.status.code(), Some(1));
     let stderr = String::from_utf8_lossy(&out.stderr);

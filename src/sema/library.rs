@@ -61,7 +61,8 @@ impl Library {
         }
         if ast.circuits.is_empty() && diags.is_empty() {
             // After a byte-order mark, where an editor shows the start of the file.
-            let start = if text.starts_with(crate::syntax::lexer::BOM) { crate::syntax::lexer::BOM.len_utf8() } else { 0 };
+            let start =
+                if text.starts_with(crate::syntax::lexer::BOM) { crate::syntax::lexer::BOM.len_utf8() } else { 0 };
             diags.push(CheckError::NoCircuit { span: Span::new(main, start, start) }.to_diag());
         }
         lib.asts.push(ast);
