@@ -272,6 +272,7 @@ impl SourceCode for Clipped {
         // A window of context that starts or ends inside a line says so.
         let cut_before = before > 0 && column > 0;
         let cut_after = before > 0
+            && data_end > 0
             && data_end < bytes.len()
             && !matches!(bytes[data_end - 1], b'\n')
             && !matches!(bytes[data_end], b'\n' | b'\r');
