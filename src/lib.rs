@@ -21,4 +21,5 @@ pub mod sema;
 pub mod solve;
 pub mod source;
 pub mod stdlib;
+pub mod suggest;
 pub mod syntax;
