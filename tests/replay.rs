@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use rnnc::robot::model::{Geometry, Pose, Shape};
 use rnnc::robot::plot::to_svg;
 use rnnc::robot::record::{Frame, LinkGeom, Recording, TerrainBox};
@@ -98,8 +99,16 @@ fn synthetic(extra: usize, seconds: f64, hz: f64) -> Recording {
         robot: "stick".into(),
         links,
         terrain: vec![
-            TerrainBox { center: [0.0, 0.0, -0.05], half: [10.0, 10.0, 0.05], rotation: [1.0, 0.0, 0.0, 0.0] },
-            TerrainBox { center: [0.9, 0.0, 0.02], half: [0.15, 0.4, 0.02], rotation: [1.0, 0.0, 0.0, 0.0] },
+            TerrainBox {
+                center: Vector3::new(0.0, 0.0, -0.05),
+                half: Vector3::new(10.0, 10.0, 0.05),
+                rotation: UnitQuaternion::identity(),
+            },
+            TerrainBox {
+                center: Vector3::new(0.9, 0.0, 0.02),
+                half: Vector3::new(0.15, 0.4, 0.02),
+                rotation: UnitQuaternion::identity(),
+            },
         ],
         joints: vec!["hip".into(), "knee".into()],
         sensors: vec![],
@@ -350,7 +359,12 @@ fn odd_recordings_do_not_break_the_page() {
     rec.links.push(LinkGeom { name: "huge".into(), shapes: vec![boxed([1e300, 1.0, 1.0], [0.0; 3])] });
     rec.links.push(LinkGeom { name: "nan".into(), shapes: vec![boxed([f64::NAN, 1.0, 1.0], [0.0; 3])] });
     rec.links.push(LinkGeom { name: "empty".into(), shapes: vec![] });
-    rec.terrain.push(TerrainBox { center: [f64::INFINITY, 0.0, 0.0], half: [1.0; 3], rotation: [0.0; 4] });
+    rec.terrain.push(TerrainBox {
+        center: Vector3::new(f64::INFINITY, 0.0, 0.0),
+        half: Vector3::repeat(1.0),
+        // Not a rotation at all: the page must cope.
+        rotation: UnitQuaternion::new_unchecked(Quaternion::new(0.0, 0.0, 0.0, 0.0)),
+    });
     for (i, f) in rec.frames.iter_mut().enumerate() {
         match i % 5 {
             0 => f.links[1][3] = f64::NAN,

@@ -4,6 +4,7 @@
 //! the CoP inside the support polygon, the gyro against the measured rate of the torso's pitch,
 //! a drop that settles, limits that hold on a limp robot, bit-identical reruns.
 
+use nalgebra::{Point3, Vector3};
 use rnnc::ir::{Bound, Circuit};
 use rnnc::robot::metrics::{convex_hull, support_margin};
 use rnnc::robot::model::RobotModel;
@@ -11,8 +12,8 @@ use rnnc::robot::ports::Ports;
 use rnnc::robot::rollout::{Evaluator, Rollout};
 use rnnc::robot::run::{LoopOptions, Outcome};
 use rnnc::robot::sensors::contact;
+use rnnc::robot::urdf;
 use rnnc::robot::world::{PhysicsOptions, World};
-use rnnc::robot::{math, urdf};
 use rnnc::solve::Method;
 use rnnc::source::SourceMap;
 
@@ -104,9 +105,9 @@ fn a_standing_robots_cop_lies_inside_its_support_polygon() {
         let poses = (0..m.links.len()).map(|l| w.link_pose(l)).collect::<Vec<_>>();
         let (mut cx, mut cy) = (0.0, 0.0);
         for (l, link) in m.links.iter().enumerate() {
-            let p = poses[l].apply(link.com);
-            cx += link.mass * p[0];
-            cy += link.mass * p[1];
+            let p = poses[l] * Point3::from(link.com);
+            cx += link.mass * p.x;
+            cy += link.mass * p.y;
         }
         let (cx, cy) = (cx / m.mass(), cy / m.mass());
         assert!(
@@ -159,13 +160,13 @@ fn a_robot_dropped_from_5_cm_settles_upright() {
         let m = model(name);
         let opts = PhysicsOptions { drop_height: 0.05, ..physics(&m) };
         let mut w = World::new(m.clone(), opts);
-        let z0 = w.link_pose(m.root).t[2];
+        let z0 = w.link_pose(m.root).translation.z;
         let total = settle(&mut w, 2.0);
         let root = w.link_pose(m.root);
         let (v, _) = w.link_velocity(m.root);
-        let tilt = math::qrot(root.r, [0.0, 0.0, 1.0])[2].acos().to_degrees();
-        assert!(root.t[2] < z0 - 0.045, "{name} fell {} m", z0 - root.t[2]);
-        assert!(math::norm(v) < 0.01, "{name} still moves at {v:?}");
+        let tilt = (root.rotation * Vector3::z()).z.acos().to_degrees();
+        assert!(root.translation.z < z0 - 0.045, "{name} fell {} m", z0 - root.translation.z);
+        assert!(v.norm() < 0.01, "{name} still moves at {v:?}");
         assert!(tilt < 5.0, "{name} tilted {tilt}°");
         let mg = m.mass() * 9.81;
         assert!((total - mg).abs() < 0.03 * mg, "{name}: {total} N after the drop");
@@ -396,7 +397,7 @@ fn a_physics_blow_up_ends_the_run_and_keeps_the_record() {
     for _ in 0..10 {
         w.step().expect("fine so far");
     }
-    w.set_link_angvel(m.root, [1e4, 0.0, 0.0]);
+    w.set_link_angvel(m.root, Vector3::new(1e4, 0.0, 0.0));
     let e = w.step().expect_err("a runaway spin is a blow-up");
     assert!(e.to_string().contains("spins at"), "{e}");
 }

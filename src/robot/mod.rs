@@ -8,7 +8,6 @@
 //! [`rollout`] packages all of that for the CLI, the benchmarks and the NP search.
 
 pub mod bind;
-pub mod math;
 pub mod metrics;
 pub mod model;
 pub mod plot;

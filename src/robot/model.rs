@@ -3,6 +3,11 @@
 //! Frames follow URDF: every link has its own frame; a joint's `origin` places the child link's
 //! frame in the parent link's frame at joint angle 0, and `axis` is expressed in the child frame.
 //! The world is z-up, x forward, y to the robot's left, in metres, kilograms and seconds.
+//!
+//! The figures are kept as the file gives them (arrays, roll-pitch-yaw); the kinematics works on
+//! nalgebra types, which [`Pose::isometry`] converts to.
+
+use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 
 /// A rigid transform given as a translation and roll-pitch-yaw angles (URDF `origin`).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -11,6 +16,15 @@ pub struct Pose {
     pub xyz: [f64; 3],
     /// Fixed-axis roll, pitch, yaw (rad): R = Rz(yaw) * Ry(pitch) * Rx(roll).
     pub rpy: [f64; 3],
+}
+
+impl Pose {
+    /// The transform: rotate, then translate. URDF's roll-pitch-yaw is nalgebra's Euler angle
+    /// convention (roll about x first, then pitch about y, then yaw about z, all fixed axes).
+    pub fn isometry(&self) -> Isometry3<f64> {
+        let [roll, pitch, yaw] = self.rpy;
+        Isometry3::from_parts(Translation3::from(self.xyz), UnitQuaternion::from_euler_angles(roll, pitch, yaw))
+    }
 }
 
 /// The shape of a collision or visual element.

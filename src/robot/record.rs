@@ -2,16 +2,17 @@
 //! write as CSV without the physics.
 
 use super::model::Shape;
+use nalgebra::{UnitQuaternion, Vector3};
 
 /// A static box of the terrain, in world coordinates.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TerrainBox {
     /// Centre (m).
-    pub center: [f64; 3],
+    pub center: Vector3<f64>,
     /// Half side lengths (m).
-    pub half: [f64; 3],
-    /// Orientation as a unit quaternion `[w, x, y, z]`.
-    pub rotation: [f64; 4],
+    pub half: Vector3<f64>,
+    /// Orientation.
+    pub rotation: UnitQuaternion<f64>,
 }
 
 /// The drawable shapes of one link.
@@ -28,7 +29,8 @@ pub struct LinkGeom {
 pub struct Frame {
     /// Time (s).
     pub t: f64,
-    /// World pose of every link frame: `[x, y, z, qw, qx, qy, qz]`.
+    /// World pose of every link frame: `[x, y, z, qw, qx, qy, qz]`, the layout of the CSV and the
+    /// replay page.
     pub links: Vec<[f64; 7]>,
     /// Joint angles (rad), in [`Recording::joints`] order.
     pub angles: Vec<f64>,

@@ -148,28 +148,18 @@ fn shape_json(s: &Shape) -> Value {
 
 fn terrain_json(b: &TerrainBox) -> Value {
     let mut m = Map::new();
-    m.insert("c".into(), nums(&b.center));
-    m.insert("h".into(), nums(&b.half));
-    m.insert("q".into(), nums(&b.rotation));
+    m.insert("c".into(), nums(b.center.iter()));
+    m.insert("h".into(), nums(b.half.iter()));
+    let q = b.rotation;
+    m.insert("q".into(), nums(&[q.w, q.i, q.j, q.k]));
     Value::Object(m)
 }
 
 /// A URDF pose as translation and unit quaternion `[x, y, z, qw, qx, qy, qz]`, the layout of
-/// [`Frame::links`]: q = qz(yaw) qy(pitch) qx(roll), matching R = Rz(yaw) Ry(pitch) Rx(roll).
+/// [`Frame::links`].
 fn pose7(p: &Pose) -> [f64; 7] {
-    let [roll, pitch, yaw] = p.rpy;
-    let (sr, cr) = (roll / 2.0).sin_cos();
-    let (sp, cp) = (pitch / 2.0).sin_cos();
-    let (sy, cy) = (yaw / 2.0).sin_cos();
-    [
-        p.xyz[0],
-        p.xyz[1],
-        p.xyz[2],
-        cr * cp * cy + sr * sp * sy,
-        sr * cp * cy - cr * sp * sy,
-        cr * sp * cy + sr * cp * sy,
-        cr * cp * sy - sr * sp * cy,
-    ]
+    let q = p.isometry().rotation;
+    [p.xyz[0], p.xyz[1], p.xyz[2], q.w, q.i, q.j, q.k]
 }
 
 /// `v` to [`DIGITS`] significant digits as a JSON number; not-finite values become `null`, which

@@ -6,7 +6,6 @@
 //! Dead neurons therefore answer a reading in the same tick; delayed ones integrate over it.
 
 use super::bind::Binding;
-use super::math::{self, Iso};
 use super::metrics::{Accumulator, Metrics, MetricsConfig, Tick};
 use super::ports::Ports;
 use super::record::{Frame, LinkGeom, Recording};
@@ -16,6 +15,7 @@ use crate::exec::{Backend, SharedInputs};
 use crate::ir::{Circuit, format_number};
 use crate::sim::SimError;
 use crate::solve::{Method, SolveError, Stepper};
+use nalgebra::{UnitQuaternion, Vector3};
 
 /// How to run the loop.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -87,9 +87,15 @@ fn torso_link(world: &World) -> usize {
     world.model().imus.first().map_or(world.model().root, |i| i.link)
 }
 
-fn tilt_of(r: math::Q) -> f64 {
-    let up = math::qrot(r, [0.0, 0.0, 1.0]);
-    up[2].clamp(-1.0, 1.0).acos()
+fn tilt_of(r: &UnitQuaternion<f64>) -> f64 {
+    let up = r * Vector3::z();
+    up.z.clamp(-1.0, 1.0).acos()
+}
+
+/// Roll, pitch and yaw (URDF's fixed-axis convention, nalgebra's Euler angles).
+fn rpy_of(r: &UnitQuaternion<f64>) -> [f64; 3] {
+    let (roll, pitch, yaw) = r.euler_angles();
+    [roll, pitch, yaw]
 }
 
 /// Runs `backend` (whose inputs read `inputs`) on `world` as `binding` says; `hook`, if any,
@@ -143,17 +149,17 @@ pub fn run_loop(
             vel[k] = world.motor_velocity(k);
         }
         sensors::contact_into(world, c);
-        (sensors::root_pose(world), world.link_pose(torso).r)
+        (sensors::root_pose(world), world.link_pose(torso).rotation)
     };
     let (root0, tr0) = tick_of(&world, &mut torque, &mut vel, &mut c);
     let c0 = c.clone();
-    let standing = root0.t[2] - world.options().terrain.height_at(root0.t[0]);
+    let standing = root0.translation.z - world.options().terrain.height_at(root0.translation.x);
     let first = Tick {
         t: 0.0,
         dt: physics_dt,
-        base: root0.t,
-        torso_rpy: math::rpy_of(tr0),
-        torso_tilt: tilt_of(tr0),
+        base: root0.translation.vector.into(),
+        torso_rpy: rpy_of(&tr0),
+        torso_tilt: tilt_of(&tr0),
         joint_torque: &torque,
         joint_vel: &vel,
         torque_limit: &limits,
@@ -217,9 +223,9 @@ pub fn run_loop(
             acc.push(&Tick {
                 t: world.time(),
                 dt: physics_dt,
-                base: root.t,
-                torso_rpy: math::rpy_of(tr),
-                torso_tilt: tilt_of(tr),
+                base: root.translation.vector.into(),
+                torso_rpy: rpy_of(&tr),
+                torso_tilt: tilt_of(&tr),
                 joint_torque: &torque,
                 joint_vel: &vel,
                 torque_limit: &limits,
@@ -271,8 +277,9 @@ fn frame(world: &World, t: f64, torso: usize, readings: &[f64]) -> Frame {
     let model = world.model();
     let links = (0..model.links.len())
         .map(|l| {
-            let Iso { t: p, r } = world.link_pose(l);
-            [p[0], p[1], p[2], r[0], r[1], r[2], r[3]]
+            let pose = world.link_pose(l);
+            let (p, r) = (pose.translation, pose.rotation);
+            [p.x, p.y, p.z, r.w, r.i, r.j, r.k]
         })
         .collect();
     let c = sensors::contact(world);
@@ -283,6 +290,6 @@ fn frame(world: &World, t: f64, torso: usize, readings: &[f64]) -> Frame {
         targets: world.goals(),
         sensors: readings.to_vec(),
         cop: c.cop,
-        torso_rpy: math::rpy_of(world.link_pose(torso).r),
+        torso_rpy: rpy_of(&world.link_pose(torso).rotation),
     }
 }

@@ -1,9 +1,9 @@
 //! Sensor readings: the physics state turned into the values a circuit's input neurons receive,
 //! with optional Gaussian noise from a seeded generator (so noisy runs repeat exactly).
 
-use super::math::{self, Iso};
 use super::ports::{Ports, Sensor};
 use super::world::World;
+use nalgebra::Isometry3;
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::SeedableRng;
 use rand_distr::{Distribution, Normal};
@@ -52,10 +52,10 @@ pub fn contact_into(world: &World, c: &mut Contact) {
         }
         if force > CONTACT_FORCE {
             let at = world.pad_position(p);
-            fx += force * at[0];
-            fy += force * at[1];
+            fx += force * at.x;
+            fy += force * at.y;
             total += force;
-            c.support.push([at[0], at[1]]);
+            c.support.push([at.x, at.y]);
         }
     }
     c.cop = (total > CONTACT_FORCE).then(|| [fx / total, fy / total]);
@@ -78,7 +78,7 @@ impl SensorReader {
     pub fn read(&mut self, world: &World, out: &mut [f64]) {
         let model = world.model();
         let root = world.link_pose(model.root);
-        let heading = math::rpy_of(root.r)[2];
+        let (_, _, heading) = root.rotation.euler_angles();
         let c = contact(world);
         for (k, slot) in out.iter_mut().enumerate().take(self.kinds.len()) {
             let kind = self.kinds[k];
@@ -87,8 +87,8 @@ impl SensorReader {
                 Sensor::JointVel(k) => (world.motor_velocity(k), NOISE_VELOCITY),
                 Sensor::Gyro(i, a) => (world.imu_gyro(i)[a], NOISE_GYRO),
                 Sensor::Acc(i, a) => (world.imu_acc(i)[a], NOISE_ACC),
-                Sensor::Roll(i) => (world.imu_rotation(i).map_or(0.0, |r| math::rpy_of(r)[0]), NOISE_ANGLE),
-                Sensor::Pitch(i) => (world.imu_rotation(i).map_or(0.0, |r| math::rpy_of(r)[1]), NOISE_ANGLE),
+                Sensor::Roll(i) => (world.imu_rotation(i).map_or(0.0, |r| r.euler_angles().0), NOISE_ANGLE),
+                Sensor::Pitch(i) => (world.imu_rotation(i).map_or(0.0, |r| r.euler_angles().1), NOISE_ANGLE),
                 Sensor::Pad(p) => (world.pad_forces()[p], NOISE_FORCE),
                 Sensor::FootForce(f) => (c.foot_force.get(f).copied().unwrap_or(0.0), NOISE_FORCE),
                 Sensor::FootCopX(f) | Sensor::FootCopY(f) => {
@@ -99,7 +99,7 @@ impl SensorReader {
                     let v = match c.cop {
                         Some(p) => {
                             // Ahead of / left of the root, in its heading frame.
-                            let d = [p[0] - root.t[0], p[1] - root.t[1]];
+                            let d = [p[0] - root.translation.x, p[1] - root.translation.y];
                             let (s, co) = heading.sin_cos();
                             if matches!(kind, Sensor::CopX) { co * d[0] + s * d[1] } else { -s * d[0] + co * d[1] }
                         }
@@ -138,6 +138,6 @@ fn foot_cop(world: &World, foot: usize, axis: usize) -> f64 {
 }
 
 /// The pose of the root link, for records and metrics.
-pub fn root_pose(world: &World) -> Iso {
+pub fn root_pose(world: &World) -> Isometry3<f64> {
     world.link_pose(world.model().root)
 }

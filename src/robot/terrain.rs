@@ -1,7 +1,7 @@
 //! The ground the robot walks on: flat, a flight of stairs up and down, or a slope.
 
-use super::math::qaxis;
 use super::record::TerrainBox;
+use nalgebra::{Unit, UnitQuaternion, Vector3};
 
 /// Where the stairs or the slope begin, ahead of the robot's start (m).
 pub const START_X: f64 = 0.25;
@@ -66,7 +66,11 @@ impl Terrain {
     /// The static boxes that make up this terrain.
     pub fn boxes(&self) -> Vec<TerrainBox> {
         // A floor 40 m square and 0.1 m thick, its top at z = 0.
-        let floor = TerrainBox { center: [0.0, 0.0, -0.05], half: [20.0, 20.0, 0.05], rotation: [1.0, 0.0, 0.0, 0.0] };
+        let floor = TerrainBox {
+            center: [0.0, 0.0, -0.05].into(),
+            half: [20.0, 20.0, 0.05].into(),
+            rotation: UnitQuaternion::identity(),
+        };
         let mut boxes = vec![floor];
         match *self {
             Terrain::Flat => {}
@@ -81,9 +85,9 @@ impl Terrain {
                 for h in heights {
                     if h > 0.0 {
                         boxes.push(TerrainBox {
-                            center: [x + tread / 2.0, 0.0, h / 2.0],
-                            half: [tread / 2.0, 0.5, h / 2.0],
-                            rotation: [1.0, 0.0, 0.0, 0.0],
+                            center: Vector3::new(x + tread / 2.0, 0.0, h / 2.0),
+                            half: Vector3::new(tread / 2.0, 0.5, h / 2.0),
+                            rotation: UnitQuaternion::identity(),
                         });
                     }
                     x += tread;
@@ -94,14 +98,13 @@ impl Terrain {
                 // about -y by θ lifts +x by θ.
                 let th = deg.to_radians();
                 let (half_len, half_thick) = (5.0, 0.05);
-                let dir = [th.cos(), 0.0, th.sin()];
-                let up = [-th.sin(), 0.0, th.cos()];
-                let center =
-                    [START_X + dir[0] * half_len - up[0] * half_thick, 0.0, dir[2] * half_len - up[2] * half_thick];
+                let dir = Vector3::new(th.cos(), 0.0, th.sin());
+                let up = Vector3::new(-th.sin(), 0.0, th.cos());
+                let center = Vector3::new(START_X, 0.0, 0.0) + dir * half_len - up * half_thick;
                 boxes.push(TerrainBox {
                     center,
-                    half: [half_len, 1.0, half_thick],
-                    rotation: qaxis([0.0, -1.0, 0.0], th),
+                    half: Vector3::new(half_len, 1.0, half_thick),
+                    rotation: UnitQuaternion::from_axis_angle(&Unit::new_unchecked(Vector3::new(0.0, -1.0, 0.0)), th),
                 });
             }
         }
@@ -177,7 +180,7 @@ mod tests {
         let t = Terrain::Slope { deg: 10.0 };
         let b = t.boxes()[1];
         // The top face's centre, in world: centre + R * (0, 0, half_thick).
-        let up = super::super::math::qrot(b.rotation, [0.0, 0.0, b.half[2]]);
+        let up = b.rotation * Vector3::new(0.0, 0.0, b.half.z);
         let top = [b.center[0] + up[0], b.center[2] + up[2]];
         let expect = t.height_at(top[0]);
         assert!((top[1] - expect).abs() < 1e-9, "{top:?} {expect}");

@@ -5,9 +5,9 @@
 //! 5–8× faster and hold a motor-driven humanoid at 1 kHz; ForceBased motors so that stiffness and
 //! damping are N·m/rad and N·m·s/rad, not mass-scaled; the robot collides only with the terrain.
 
-use super::math::{self, Iso, Q, V3};
 use super::model::{Geometry, JointKind, RobotModel, Shape};
 use super::terrain::Terrain;
+use nalgebra::{Isometry3, Point3, Quaternion, Translation3, Unit, UnitQuaternion, Vector3};
 use rapier3d::prelude::*;
 
 /// Body speeds beyond these mean the simulation has blown up, not that the robot moves.
@@ -80,7 +80,7 @@ pub struct World {
     /// For each motor: model joint index and rapier joint.
     motors: Vec<(usize, ImpulseJointHandle)>,
     /// Joint frames in the parent and child bodies (as rapier sees them), per motor.
-    frames: Vec<(Q, Q)>,
+    frames: Vec<(UnitQuaternion<f64>, UnitQuaternion<f64>)>,
     servos: Vec<ServoState>,
     /// Pad colliders, parallel to `model.pads`.
     pads: Vec<ColliderHandle>,
@@ -92,12 +92,12 @@ pub struct World {
     /// Torque each motor applied in the last step (N·m).
     torque: Vec<f64>,
     /// Velocity of each IMU point before the last step, for the accelerometer.
-    imu_vel_prev: Vec<V3>,
-    imu_acc: Vec<V3>,
+    imu_vel_prev: Vec<Vector3<f64>>,
+    imu_acc: Vec<Vector3<f64>>,
     /// IMU velocities and the time when the sensors were last read: the accelerometer reports
     /// the mean acceleration since then, as a real one's decimation filter does. (One physics
     /// step's velocity difference is dominated by contact chatter.)
-    imu_vel_mark: Vec<V3>,
+    imu_vel_mark: Vec<Vector3<f64>>,
     t_mark: f64,
     t: f64,
 }
@@ -106,29 +106,36 @@ fn f(v: f64) -> f32 {
     v as f32
 }
 
-fn vec(v: V3) -> Vector {
-    Vector::new(f(v[0]), f(v[1]), f(v[2]))
+// rapier is in f32 (glam types); models, kinematics and sensors are in f64 (nalgebra).
+
+fn vec(v: &Vector3<f64>) -> Vector {
+    Vector::new(f(v.x), f(v.y), f(v.z))
 }
 
-fn quat(q: Q) -> Rotation {
-    Rotation::from_xyzw(f(q[1]), f(q[2]), f(q[3]), f(q[0])).normalize()
+fn quat(q: &UnitQuaternion<f64>) -> Rotation {
+    Rotation::from_xyzw(f(q.i), f(q.j), f(q.k), f(q.w)).normalize()
 }
 
-fn iso(p: &Iso) -> Pose {
-    Pose::from_parts(vec(p.t), quat(p.r))
+fn iso(p: &Isometry3<f64>) -> Pose {
+    Pose::from_parts(vec(&p.translation.vector), quat(&p.rotation))
 }
 
-fn v3(v: Vector) -> V3 {
-    [v.x as f64, v.y as f64, v.z as f64]
+fn v3(v: Vector) -> Vector3<f64> {
+    Vector3::new(v.x as f64, v.y as f64, v.z as f64)
 }
 
-fn q4(r: &Rotation) -> Q {
-    [r.w as f64, r.x as f64, r.y as f64, r.z as f64]
+fn q4(r: &Rotation) -> UnitQuaternion<f64> {
+    UnitQuaternion::new_unchecked(Quaternion::new(r.w as f64, r.x as f64, r.y as f64, r.z as f64))
+}
+
+/// Gravity's specific force at rest (m/s²), world frame: what an accelerometer at rest reads.
+fn at_rest() -> Vector3<f64> {
+    Vector3::new(0.0, 0.0, 9.81)
 }
 
 /// World poses of every link for the given motor angles (by joint index), root at `root`.
-pub fn forward_kinematics(model: &RobotModel, angles: &[f64], root: Iso) -> Vec<Iso> {
-    let mut poses = vec![Iso::ID; model.links.len()];
+pub fn forward_kinematics(model: &RobotModel, angles: &[f64], root: Isometry3<f64>) -> Vec<Isometry3<f64>> {
+    let mut poses = vec![Isometry3::identity(); model.links.len()];
     let mut done = vec![false; model.links.len()];
     if let Some(p) = poses.get_mut(model.root) {
         *p = root;
@@ -143,8 +150,9 @@ pub fn forward_kinematics(model: &RobotModel, angles: &[f64], root: Iso) -> Vec<
         for (j, joint) in model.joints.iter().enumerate() {
             if done[joint.parent] && !done[joint.child] {
                 let q = if joint.kind == JointKind::Revolute { angles.get(j).copied().unwrap_or(0.0) } else { 0.0 };
-                let rot = Iso { t: [0.0; 3], r: math::qaxis(joint.axis, q) };
-                poses[joint.child] = poses[joint.parent].mul(&Iso::from_pose(&joint.origin)).mul(&rot);
+                // The axis is a unit vector (the URDF reader normalises it).
+                let turn = UnitQuaternion::from_axis_angle(&Unit::new_unchecked(Vector3::from(joint.axis)), q);
+                poses[joint.child] = poses[joint.parent] * joint.origin.isometry() * turn;
                 done[joint.child] = true;
                 progress = true;
             }
@@ -157,38 +165,38 @@ pub fn forward_kinematics(model: &RobotModel, angles: &[f64], root: Iso) -> Vec<
 }
 
 /// The corners (or extreme points) of a shape in its link frame.
-fn shape_points(s: &Shape) -> Vec<V3> {
-    let o = Iso::from_pose(&s.origin);
-    let local: Vec<V3> = match s.geometry {
+fn shape_points(s: &Shape) -> Vec<Point3<f64>> {
+    let o = s.origin.isometry();
+    let local: Vec<Point3<f64>> = match s.geometry {
         Geometry::Box { size } => {
-            let h = math::scale(size, 0.5);
+            let h = Vector3::from(size) * 0.5;
             let mut v = Vec::with_capacity(8);
             for sx in [-1.0, 1.0] {
                 for sy in [-1.0, 1.0] {
                     for sz in [-1.0, 1.0] {
-                        v.push([sx * h[0], sy * h[1], sz * h[2]]);
+                        v.push(Point3::new(sx * h.x, sy * h.y, sz * h.z));
                     }
                 }
             }
             v
         }
-        Geometry::Sphere { radius } => vec![[0.0, 0.0, -radius], [0.0, 0.0, radius]],
+        Geometry::Sphere { radius } => vec![Point3::new(0.0, 0.0, -radius), Point3::new(0.0, 0.0, radius)],
         Geometry::Cylinder { radius, length } => {
             let mut v = Vec::new();
             for z in [-length / 2.0, length / 2.0] {
                 for k in 0..8 {
                     let a = k as f64 * std::f64::consts::FRAC_PI_4;
-                    v.push([radius * a.cos(), radius * a.sin(), z]);
+                    v.push(Point3::new(radius * a.cos(), radius * a.sin(), z));
                 }
             }
             v
         }
     };
-    local.into_iter().map(|p| o.apply(p)).collect()
+    local.into_iter().map(|p| o * p).collect()
 }
 
 fn collider_for(shape: &Shape) -> ColliderBuilder {
-    let o = Iso::from_pose(&shape.origin);
+    let o = shape.origin.isometry();
     match shape.geometry {
         Geometry::Box { size } => {
             ColliderBuilder::cuboid(f(size[0] / 2.0), f(size[1] / 2.0), f(size[2] / 2.0)).position(iso(&o))
@@ -196,8 +204,8 @@ fn collider_for(shape: &Shape) -> ColliderBuilder {
         Geometry::Sphere { radius } => ColliderBuilder::ball(f(radius)).position(iso(&o)),
         Geometry::Cylinder { radius, length } => {
             // rapier's cylinders run along y, URDF's along z.
-            let turn = Iso { t: [0.0; 3], r: math::qaxis([1.0, 0.0, 0.0], std::f64::consts::FRAC_PI_2) };
-            ColliderBuilder::cylinder(f(length / 2.0), f(radius)).position(iso(&o.mul(&turn)))
+            let turn = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2);
+            ColliderBuilder::cylinder(f(length / 2.0), f(radius)).position(iso(&(o * turn)))
         }
     }
 }
@@ -218,31 +226,31 @@ impl World {
         let ground = pw.bodies.insert(RigidBodyBuilder::fixed());
         for b in opts.terrain.boxes() {
             let c = ColliderBuilder::cuboid(f(b.half[0]), f(b.half[1]), f(b.half[2]))
-                .position(iso(&Iso { t: b.center, r: b.rotation }))
+                .position(iso(&Isometry3::from_parts(Translation3::from(b.center), b.rotation)))
                 .friction(f(opts.friction))
                 .collision_groups(InteractionGroups::new(TERRAIN_GROUP, ROBOT_GROUP, InteractionTestMode::And));
             pw.colliders.insert_with_parent(c, ground, &mut pw.bodies);
         }
 
         // Place the robot: initial posture, then lift so that its lowest point clears the ground.
-        let poses0 = forward_kinematics(&model, &model.initial, Iso::ID);
+        let poses0 = forward_kinematics(&model, &model.initial, Isometry3::identity());
         let mut lowest = f64::INFINITY;
         for (l, link) in model.links.iter().enumerate() {
             for s in &link.collisions {
                 for p in shape_points(s) {
-                    lowest = lowest.min(poses0[l].apply(p)[2]);
+                    lowest = lowest.min((poses0[l] * p).z);
                 }
             }
         }
         for pad in &model.pads {
-            lowest = lowest.min(poses0[pad.link].apply(pad.xyz)[2]);
+            lowest = lowest.min((poses0[pad.link] * Point3::from(pad.xyz)).z);
         }
         if !lowest.is_finite() {
             lowest = 0.0;
         }
         let ground_z = opts.terrain.height_at(0.0);
-        let lift = Iso { t: [0.0, 0.0, ground_z - lowest + DROP_CLEARANCE + opts.drop_height], r: math::QI };
-        let poses: Vec<Iso> = poses0.iter().map(|p| lift.mul(p)).collect();
+        let lift = Isometry3::translation(0.0, 0.0, ground_z - lowest + DROP_CLEARANCE + opts.drop_height);
+        let poses: Vec<Isometry3<f64>> = poses0.iter().map(|p| lift * p).collect();
 
         let groups = InteractionGroups::new(ROBOT_GROUP, TERRAIN_GROUP, InteractionTestMode::And);
         let mut bodies = Vec::with_capacity(model.links.len());
@@ -266,7 +274,7 @@ impl World {
                 .map(|j| j.servo.armature)
                 .sum();
             let inertia = inertia + Mat3::IDENTITY * f(armature);
-            let mprops = MassProperties::with_inertia_matrix(vec(link.com), f(link.mass), inertia);
+            let mprops = MassProperties::with_inertia_matrix(vec(&Vector3::from(link.com)), f(link.mass), inertia);
             let rb =
                 RigidBodyBuilder::dynamic().pose(iso(&poses[l])).additional_mass_properties(mprops).can_sleep(false);
             let h = pw.bodies.insert(rb);
@@ -278,10 +286,10 @@ impl World {
         }
         let mut pads = Vec::with_capacity(model.pads.len());
         for pad in &model.pads {
-            let half = math::scale(pad.size, 0.5);
-            let centre = [pad.xyz[0], pad.xyz[1], pad.xyz[2] + half[2]];
-            let c = ColliderBuilder::cuboid(f(half[0]), f(half[1]), f(half[2]))
-                .translation(vec(centre))
+            let half = Vector3::from(pad.size) * 0.5;
+            let centre = Vector3::new(pad.xyz[0], pad.xyz[1], pad.xyz[2] + half.z);
+            let c = ColliderBuilder::cuboid(f(half.x), f(half.y), f(half.z))
+                .translation(vec(&centre))
                 .density(0.0)
                 .friction(f(opts.friction))
                 .collision_groups(groups);
@@ -294,10 +302,12 @@ impl World {
         for (j, joint) in model.joints.iter().enumerate() {
             let (b1, b2) = (bodies[joint.parent], bodies[joint.child]);
             // rapier turns a revolute joint about its frames' x axis: align x with the URDF axis.
-            let align = math::qbetween([1.0, 0.0, 0.0], joint.axis);
-            let origin = Iso::from_pose(&joint.origin);
-            let frame1 = Iso { t: origin.t, r: math::qmul(origin.r, align) };
-            let frame2 = Iso { t: [0.0; 3], r: align };
+            let align = UnitQuaternion::rotation_between(&Vector3::x(), &Vector3::from(joint.axis))
+                // An axis along -x: half a turn about any perpendicular axis.
+                .unwrap_or_else(|| UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI));
+            let origin = joint.origin.isometry();
+            let frame1 = Isometry3::from_parts(origin.translation, origin.rotation * align);
+            let frame2 = Isometry3::from_parts(Translation3::identity(), align);
             let mut g = GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
                 .local_frame1(iso(&frame1))
                 .local_frame2(iso(&frame2))
@@ -320,7 +330,7 @@ impl World {
                 .motor_max_force(JointAxis::AngX, f(joint.effort));
             let h = pw.impulse_joints.insert(b1, b2, g, true);
             motors.push((j, h));
-            frames.push((frame1.r, frame2.r));
+            frames.push((frame1.rotation, frame2.rotation));
             servos.push(ServoState { goal: q0, setpoint: q0, applied: (f(q0), 0.0, f(joint.servo.kp)) });
         }
         let n_motors = motors.len();
@@ -342,19 +352,15 @@ impl World {
             pad_foot,
             n_feet,
             torque: vec![0.0; n_motors],
-            imu_vel_prev: vec![[0.0; 3]; n_imus],
-            imu_acc: vec![[0.0; 3]; n_imus],
-            imu_vel_mark: vec![[0.0; 3]; n_imus],
+            imu_vel_prev: vec![Vector3::zeros(); n_imus],
+            imu_acc: vec![at_rest(); n_imus],
+            imu_vel_mark: vec![Vector3::zeros(); n_imus],
             t_mark: 0.0,
             t: 0.0,
         };
         // At rest before the first step: the accelerometer reads +g.
-        for a in &mut world.imu_acc {
-            *a = [0.0, 0.0, 9.81];
-        }
         for i in 0..n_imus {
-            world.imu_acc[i] =
-                world.imu_rotation(i).map_or([0.0, 0.0, 9.81], |r| math::qrot(math::qconj(r), [0.0, 0.0, 9.81]));
+            world.imu_acc[i] = world.imu_rotation(i).map_or(at_rest(), |r| r.inverse_transform_vector(&at_rest()));
         }
         world
     }
@@ -459,10 +465,10 @@ impl World {
         }
         for i in 0..self.model.imus.len() {
             let v = self.imu_velocity(i);
-            let a = math::scale(math::sub(v, self.imu_vel_prev[i]), 1.0 / dt);
-            let specific = math::sub(a, [0.0, 0.0, -9.81]);
+            let a = (v - self.imu_vel_prev[i]) * (1.0 / dt);
+            let specific = a + at_rest();
             self.imu_acc[i] = match self.imu_rotation(i) {
-                Some(r) => math::qrot(math::qconj(r), specific),
+                Some(r) => r.inverse_transform_vector(&specific),
                 None => specific,
             };
         }
@@ -474,11 +480,11 @@ impl World {
             let Some(b) = self.pw.bodies.get(h) else { continue };
             let p = v3(b.translation());
             let bad = |what: &str| BlowUp { t: self.t, link: self.model.links[l].name.clone(), what: what.to_string() };
-            if p.iter().any(|x| !x.is_finite()) || q4(b.rotation()).iter().any(|x| !x.is_finite()) {
+            if p.iter().any(|x| !x.is_finite()) || q4(b.rotation()).coords.iter().any(|x| !x.is_finite()) {
                 return Err(bad("has a non-finite pose"));
             }
-            let v = math::norm(v3(b.linvel()));
-            let w = math::norm(v3(b.angvel()));
+            let v = v3(b.linvel()).norm();
+            let w = v3(b.angvel()).norm();
             // NaN speeds fail both tests below, as they should.
             if v.is_nan() || v > MAX_LINEAR_SPEED {
                 return Err(bad(&format!("moves at {v:.3e} m/s (over {MAX_LINEAR_SPEED} m/s)")));
@@ -491,18 +497,18 @@ impl World {
     }
 
     /// World pose of a link frame.
-    pub fn link_pose(&self, link: usize) -> Iso {
+    pub fn link_pose(&self, link: usize) -> Isometry3<f64> {
         match self.bodies.get(link).and_then(|&h| self.pw.bodies.get(h)) {
-            Some(b) => Iso { t: v3(b.translation()), r: q4(b.rotation()) },
-            None => Iso::ID,
+            Some(b) => Isometry3::from_parts(Translation3::from(v3(b.translation())), q4(b.rotation())),
+            None => Isometry3::identity(),
         }
     }
 
     /// World linear and angular velocity of a link (at its frame origin).
-    pub fn link_velocity(&self, link: usize) -> (V3, V3) {
+    pub fn link_velocity(&self, link: usize) -> (Vector3<f64>, Vector3<f64>) {
         match self.bodies.get(link).and_then(|&h| self.pw.bodies.get(h)) {
             Some(b) => (v3(b.velocity_at_point(b.translation())), v3(b.angvel())),
-            None => ([0.0; 3], [0.0; 3]),
+            None => (Vector3::zeros(), Vector3::zeros()),
         }
     }
 
@@ -511,11 +517,12 @@ impl World {
         let (j, _) = self.motors[k];
         let joint = &self.model.joints[j];
         let (f1, f2) = self.frames[k];
-        let r1 = math::qmul(self.link_pose(joint.parent).r, f1);
-        let r2 = math::qmul(self.link_pose(joint.child).r, f2);
-        let rel = math::qmul(math::qconj(r1), r2);
-        let dotq = r1[0] * r2[0] + r1[1] * r2[1] + r1[2] * r2[2] + r1[3] * r2[3];
-        let a = rel[1].clamp(-1.0, 1.0).asin() * 2.0;
+        let r1 = self.link_pose(joint.parent).rotation * f1;
+        let r2 = self.link_pose(joint.child).rotation * f2;
+        let rel = r1.inverse() * r2;
+        // The sign of the 4-D dot product tells which of the double cover's two halves rel is in.
+        let dotq = r1.coords.dot(&r2.coords);
+        let a = rel.i.clamp(-1.0, 1.0).asin() * 2.0;
         if dotq < 0.0 { -a } else { a }
     }
 
@@ -525,8 +532,8 @@ impl World {
         let joint = &self.model.joints[j];
         let (_, w1) = self.link_velocity(joint.parent);
         let (_, w2) = self.link_velocity(joint.child);
-        let axis = math::qrot(self.link_pose(joint.child).r, joint.axis);
-        math::dot(math::sub(w2, w1), axis)
+        let axis = self.link_pose(joint.child).rotation * Vector3::from(joint.axis);
+        (w2 - w1).dot(&axis)
     }
 
     /// Torque motor k applied in the last step (N·m).
@@ -550,51 +557,51 @@ impl World {
     }
 
     /// World position of the centre of pad p's contact face.
-    pub fn pad_position(&self, p: usize) -> V3 {
+    pub fn pad_position(&self, p: usize) -> Point3<f64> {
         let pad = &self.model.pads[p];
-        self.link_pose(pad.link).apply(pad.xyz)
+        self.link_pose(pad.link) * Point3::from(pad.xyz)
     }
 
-    fn imu_pose(&self, i: usize) -> Option<Iso> {
+    fn imu_pose(&self, i: usize) -> Option<Isometry3<f64>> {
         let imu = self.model.imus.get(i)?;
-        Some(self.link_pose(imu.link).mul(&Iso::from_pose(&imu.origin)))
+        Some(self.link_pose(imu.link) * imu.origin.isometry())
     }
 
     /// World orientation of IMU i.
-    pub fn imu_rotation(&self, i: usize) -> Option<Q> {
-        self.imu_pose(i).map(|p| p.r)
+    pub fn imu_rotation(&self, i: usize) -> Option<UnitQuaternion<f64>> {
+        self.imu_pose(i).map(|p| p.rotation)
     }
 
-    fn imu_velocity(&self, i: usize) -> V3 {
-        let Some(p) = self.imu_pose(i) else { return [0.0; 3] };
+    fn imu_velocity(&self, i: usize) -> Vector3<f64> {
+        let Some(p) = self.imu_pose(i) else { return Vector3::zeros() };
         let link = self.model.imus[i].link;
         match self.bodies.get(link).and_then(|&h| self.pw.bodies.get(h)) {
-            Some(b) => v3(b.velocity_at_point(vec(p.t))),
-            None => [0.0; 3],
+            Some(b) => v3(b.velocity_at_point(vec(&p.translation.vector))),
+            None => Vector3::zeros(),
         }
     }
 
     /// Angular rate of IMU i in its own frame (rad/s).
-    pub fn imu_gyro(&self, i: usize) -> V3 {
+    pub fn imu_gyro(&self, i: usize) -> Vector3<f64> {
         let link = self.model.imus[i].link;
         let (_, w) = self.link_velocity(link);
         match self.imu_rotation(i) {
-            Some(r) => math::qrot(math::qconj(r), w),
+            Some(r) => r.inverse_transform_vector(&w),
             None => w,
         }
     }
 
     /// Specific force of IMU i in its own frame (m/s²): the mean since [`World::mark_sensors`]
     /// (or over the last step, right after a mark).
-    pub fn imu_acc(&self, i: usize) -> V3 {
+    pub fn imu_acc(&self, i: usize) -> Vector3<f64> {
         let span = self.t - self.t_mark;
         if span <= 0.0 {
             return self.imu_acc[i];
         }
-        let a = math::scale(math::sub(self.imu_velocity(i), self.imu_vel_mark[i]), 1.0 / span);
-        let specific = math::sub(a, [0.0, 0.0, -9.81]);
+        let a = (self.imu_velocity(i) - self.imu_vel_mark[i]) * (1.0 / span);
+        let specific = a + at_rest();
         match self.imu_rotation(i) {
-            Some(r) => math::qrot(math::qconj(r), specific),
+            Some(r) => r.inverse_transform_vector(&specific),
             None => specific,
         }
     }
@@ -613,9 +620,9 @@ impl World {
     }
 
     /// Gives a link a velocity kick (for tests of the sensors).
-    pub fn set_link_angvel(&mut self, link: usize, w: V3) {
+    pub fn set_link_angvel(&mut self, link: usize, w: Vector3<f64>) {
         if let Some(b) = self.bodies.get(link).and_then(|&h| self.pw.bodies.get_mut(h)) {
-            b.set_angvel(vec(w), true);
+            b.set_angvel(vec(&w), true);
         }
     }
 }
@@ -711,9 +718,9 @@ mod tests {
         let a = w.motor_angle(0);
         assert!((a - 0.5).abs() < 0.02, "angle {a}");
         // +0.5 about +y swings the arm's top towards +x.
-        let tip = w.link_pose(1).apply([0.0, 0.0, 0.1]);
-        let base = w.link_pose(0).apply([0.0, 0.0, 0.05]);
-        assert!(tip[0] - base[0] > 0.04, "{tip:?} {base:?}");
+        let tip = w.link_pose(1) * Point3::new(0.0, 0.0, 0.1);
+        let base = w.link_pose(0) * Point3::new(0.0, 0.0, 0.05);
+        assert!(tip.x - base.x > 0.04, "{tip:?} {base:?}");
         // Goals beyond the limit are clamped to it.
         w.set_goals(&[9.0]);
         assert_eq!(w.goals(), vec![1.5]);
