@@ -4,7 +4,7 @@
 //! the CoP inside the support polygon, the gyro against the measured rate of the torso's pitch,
 //! a drop that settles, limits that hold on a limp robot, bit-identical reruns.
 
-use nalgebra::{Point3, Vector3};
+use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use rnnc::ir::{Bound, Circuit};
 use rnnc::robot::metrics::{convex_hull, support_margin};
 use rnnc::robot::model::RobotModel;
@@ -97,10 +97,24 @@ fn a_standing_robots_cop_lies_inside_its_support_polygon() {
         settle(&mut w, 1.0);
         let c = contact(&w);
         let cop = c.cop.expect("the robot stands on its pads");
-        assert_eq!(c.support.len(), 8, "{name}: every pad is loaded");
+        assert_eq!(c.touching, [true, true], "{name}: both feet are in contact");
+        assert_eq!(c.support.len(), 4 * m.pads.len(), "{name}: every pad's four corners");
         let hull = convex_hull(&c.support);
         let margin = support_margin(cop, &hull);
         assert!(margin > 0.01, "{name}: CoP {cop:?} only {margin:.4} m inside the soles");
+        // Both soles lie flat side by side: the support polygon is the rectangle around the pads'
+        // outer edges, and the margin the CoP's distance to its nearest side (the pads' centres
+        // would give 5 mm less).
+        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+        for (p, pad) in m.pads.iter().enumerate() {
+            let at = w.pad_position(p);
+            for k in 0..2 {
+                lo[k] = lo[k].min(at[k] - pad.size[k] / 2.0);
+                hi[k] = hi[k].max(at[k] + pad.size[k] / 2.0);
+            }
+        }
+        let nearest_side = (0..2).map(|k| (cop[k] - lo[k]).min(hi[k] - cop[k])).fold(f64::INFINITY, f64::min);
+        assert!((margin - nearest_side).abs() < 5e-4, "{name}: margin {margin:.5} m, nearest side {nearest_side:.5} m");
         // The CoP of a still robot is under its centre of mass.
         let poses = (0..m.links.len()).map(|l| w.link_pose(l)).collect::<Vec<_>>();
         let (mut cx, mut cy) = (0.0, 0.0);
@@ -362,6 +376,30 @@ fn hoap1_stands_on_one_foot_and_the_other_leaves_the_ground() {
         assert!(f.sensors[l] < 0.5 && f.sensors[r] > 55.0, "t = {}: {} N and {} N", f.t, f.sensors[l], f.sensors[r]);
         assert!(f.torso_rpy[0].abs() < 5f64.to_radians(), "t = {}: roll {}", f.t, f.torso_rpy[0]);
     }
+    // In single support the support polygon is the stance sole alone: every late CoP lies inside
+    // the right sole (its pads' outline, placed by the recorded foot pose), and the run's
+    // smallest margin is no larger than the closest of them comes to that sole's edge.
+    let m = model("hoap1");
+    let foot = m.link("r_foot").expect("r_foot");
+    let pads: Vec<_> = m.pads.iter().filter(|p| p.link == foot).collect();
+    let lo = |k: usize| pads.iter().map(|p| p.xyz[k] - p.size[k] / 2.0).fold(f64::INFINITY, f64::min);
+    let hi = |k: usize| pads.iter().map(|p| p.xyz[k] + p.size[k] / 2.0).fold(f64::NEG_INFINITY, f64::max);
+    let mut closest = f64::INFINITY;
+    for f in &late {
+        let [x, y, z, qw, qx, qy, qz] = f.links[foot];
+        let pose = Isometry3::from_parts(
+            Translation3::new(x, y, z),
+            UnitQuaternion::new_normalize(Quaternion::new(qw, qx, qy, qz)),
+        );
+        let cop = f.cop.expect("the stance foot is loaded");
+        let sole_z = (pose * Point3::from(pads[0].xyz)).z;
+        let at = pose.inverse_transform_point(&Point3::new(cop[0], cop[1], sole_z));
+        let inside = (0..2).map(|k| (at[k] - lo(k)).min(hi(k) - at[k])).fold(f64::INFINITY, f64::min);
+        assert!(inside > 0.004, "t = {}: the CoP is {inside} m inside the right sole", f.t);
+        closest = closest.min(inside);
+    }
+    let margin = out.metrics.cop_margin_min_m.expect("a margin");
+    assert!(margin > 0.004 && margin <= closest + 1e-3, "margin {margin} m, late CoP at least {closest} m inside");
     // Without the servos' armature the solver cannot hold the stance hip (docs/robots.md §9):
     // the torso rolls onto the lifted side and that foot keeps several newtons.
     let mut soft = model("hoap1");
@@ -421,6 +459,12 @@ fn hoap1_steps_forward_with_the_hand_tuned_cpg() {
     assert!(m.steps >= 4, "{} touch-downs", m.steps);
     assert!(m.distance_m > 0.04, "{} m forward", m.distance_m);
     assert!(m.lateral_drift_m.abs() < 0.1, "{} m sideways", m.lateral_drift_m);
+    // The CoP stays inside the stance sole: measured by four corner pads it cannot come closer to
+    // the edge than half a pad (5 mm), and the 5th percentile sits further in. (Measured against
+    // the loaded pads' own hull, as once, the margin was 0 in every single support.)
+    let (min, p5) = (m.cop_margin_min_m.expect("a margin"), m.cop_margin_p5_m.expect("a percentile"));
+    assert!(min > 0.004 && min < 0.031, "CoP margin min {min} m");
+    assert!(p5 >= min && p5 < 0.031, "CoP margin 5th percentile {p5} m, min {min} m");
 }
 
 /// A controller beside the circuit sees every tick's readings, can move a joint and can end the run.

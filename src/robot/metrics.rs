@@ -34,9 +34,13 @@
 //! `√(Σ φ²·dt / Σ dt)` over the pushed ticks, in degrees; `torso_tilt_max_deg` is the largest
 //! `torso_tilt`.
 //!
-//! **Balance margin** (§5.2 row 4): `cop_margin_min_m` is the minimum over ticks that have a CoP
-//! and at least one loaded pad of [`support_margin`]`(cop, `[`convex_hull`]`(support))`: positive
-//! inside the support polygon, negative outside (tipping); `None` if no tick qualified.
+//! **Balance margin** (§5.2 row 4): a tick's margin is [`support_margin`]`(cop, `
+//! [`convex_hull`]`(support))`, the CoP's signed distance inside the support polygon: the soles
+//! of the feet on the ground (the stance foot's sole in single support, the hull of both in
+//! double support), positive inside, negative outside. `cop_margin_min_m` is its minimum over the
+//! ticks that have a CoP and a support polygon, `cop_margin_p5_m` its 5th percentile (nearest
+//! rank) over the same ticks: the minimum is one moment, the percentile says how close to an edge
+//! the CoP runs for the worst 5 % of the time. Both are `None` if no tick qualified.
 //!
 //! **Energy** (§5.2 row 5): `energy_j = ∫ Σⱼ |τⱼ·ωⱼ| dt`, the mechanical work with negative work
 //! counted as spent (servos do not recover it); `cost_of_transport = energy / (mass·g·distance)`
@@ -53,6 +57,7 @@
 //! overflow an accumulated sum. The result therefore never holds a NaN or infinity, which JSON
 //! would otherwise turn into a silent `null`.
 
+use super::percentile::Percentile;
 use serde::Serialize;
 
 /// Touch-down and swing times are differences of tick times that are themselves sums or products
@@ -66,6 +71,10 @@ const SATURATION_FRACTION: f64 = 0.99;
 /// Points closer to a line than this fraction of their distances from its origin count as on it,
 /// so that pads rotated by the foot's yaw, collinear up to rounding, are not kept as hull corners.
 const COLLINEAR_REL: f64 = 1e-12;
+
+/// The percentile of the CoP margin reported beside its minimum: low enough to show the CoP near an
+/// edge, high enough not to be one moment's contact chatter.
+const MARGIN_PERCENTILE: u64 = 5;
 
 /// Below this distance (m) the cost of transport is not reported: the ratio blows up as d → 0.
 const MIN_COT_DISTANCE: f64 = 0.01;
@@ -93,7 +102,8 @@ pub struct Tick<'a> {
     pub foot_force: &'a [f64],
     /// Overall centre of pressure, world x, y (m); `None` when nothing touches the ground.
     pub cop: Option<[f64; 2]>,
-    /// World x, y of every loaded pad (m); the support polygon is their convex hull.
+    /// World x, y of the outline of every foot in contact (m); the support polygon is their
+    /// convex hull.
     pub support: &'a [[f64; 2]],
 }
 
@@ -158,9 +168,11 @@ pub struct Metrics {
     pub torso_pitch_rms_deg: f64,
     /// Largest torso tilt from vertical (degrees).
     pub torso_tilt_max_deg: f64,
-    /// Smallest signed CoP distance to the support polygon edge (m), negative outside; `None` if
-    /// there never was a CoP with support.
+    /// Smallest signed distance of the CoP inside the support polygon, the soles on the ground
+    /// (m), negative outside; `None` if there never was a CoP with support.
     pub cop_margin_min_m: Option<f64>,
+    /// The 5th percentile of that distance over the ticks (m).
+    pub cop_margin_p5_m: Option<f64>,
     /// Mechanical work of the motors, ∫Σ|τ·ω| dt (J).
     pub energy_j: f64,
     /// energy / (m·g·distance); `None` for a distance of 1 cm or less.
@@ -192,8 +204,9 @@ impl Metrics {
         }
         let (fall, fall_unit) = opt(self.time_to_fall_s, 3, "s");
         let (margin, margin_unit) = opt(self.cop_margin_min_m, 4, "m");
+        let (p5, p5_unit) = opt(self.cop_margin_p5_m, 4, "m");
         let (cot, _) = opt(self.cost_of_transport, 3, "");
-        let rows: [(&str, String, &str); 14] = [
+        let rows: [(&str, String, &str); 15] = [
             ("fell", if self.fell { "yes" } else { "no" }.to_string(), ""),
             ("time to fall", fall, fall_unit),
             ("duration", format!("{:.3}", self.duration_s), "s"),
@@ -204,6 +217,7 @@ impl Metrics {
             ("torso pitch RMS", format!("{:.2}", self.torso_pitch_rms_deg), "deg"),
             ("torso tilt max", format!("{:.2}", self.torso_tilt_max_deg), "deg"),
             ("CoP margin min", margin, margin_unit),
+            ("CoP margin 5th pct", p5, p5_unit),
             ("energy", format!("{:.3}", self.energy_j), "J"),
             ("cost of transport", cot, ""),
             ("torque saturation", format!("{:.3}", self.torque_saturation_s), "s"),
@@ -254,6 +268,8 @@ struct Sums {
     /// Largest tilt (rad).
     tilt_max: f64,
     cop_min: Option<f64>,
+    /// The margin of the last observed tick, if it had one.
+    margin: Option<f64>,
     energy: f64,
     saturated: f64,
 }
@@ -264,6 +280,7 @@ impl Sums {
             .iter()
             .chain([self.energy, self.saturated].iter())
             .chain(self.cop_min.iter())
+            .chain(self.margin.iter())
             .all(|x| x.is_finite())
     }
 
@@ -272,11 +289,13 @@ impl Sums {
         self.t_end = tick.t;
         self.base = [tick.base[0], tick.base[1]];
         self.tilt_max = self.tilt_max.max(tick.torso_tilt);
+        self.margin = None;
         if let Some(cop) = tick.cop
             && !tick.support.is_empty()
         {
             let m = support_margin(cop, &convex_hull(tick.support));
             self.cop_min = Some(self.cop_min.map_or(m, |c| c.min(m)));
+            self.margin = Some(m);
         }
     }
 
@@ -311,6 +330,8 @@ pub struct Accumulator {
     /// Time of the fall tick; once set, nothing more is counted.
     fall_t: Option<f64>,
     skipped: u32,
+    /// Every counted tick's CoP margin, for its low percentile.
+    margins: Percentile,
 }
 
 impl Accumulator {
@@ -327,6 +348,7 @@ impl Accumulator {
             steps: 0,
             fall_t: None,
             skipped: 0,
+            margins: Percentile::new(MARGIN_PERCENTILE),
         };
         acc.begin(first);
         acc
@@ -361,6 +383,9 @@ impl Accumulator {
             return;
         }
         self.sums = sums;
+        if let Some(m) = sums.margin {
+            self.margins.push(m);
+        }
         self.count_touchdowns(tick);
         if self.cfg.has_fallen(tick) {
             self.fall_t = Some(tick.t);
@@ -381,6 +406,7 @@ impl Accumulator {
                 torso_pitch_rms_deg: 0.0,
                 torso_tilt_max_deg: 0.0,
                 cop_margin_min_m: None,
+                cop_margin_p5_m: None,
                 energy_j: 0.0,
                 cost_of_transport: None,
                 torque_saturation_s: 0.0,
@@ -411,6 +437,7 @@ impl Accumulator {
             torso_pitch_rms_deg: rms(s.pitch2),
             torso_tilt_max_deg: s.tilt_max.to_degrees(),
             cop_margin_min_m: s.cop_min,
+            cop_margin_p5_m: self.margins.value(),
             energy_j: s.energy,
             cost_of_transport,
             torque_saturation_s: s.saturated,
@@ -430,6 +457,9 @@ impl Accumulator {
         let yaw = tick.torso_rpy[2];
         self.start = Some(Start { t: tick.t, base: [tick.base[0], tick.base[1]], heading: [yaw.cos(), yaw.sin()] });
         self.sums = sums;
+        if let Some(m) = sums.margin {
+            self.margins.push(m);
+        }
         let threshold = self.cfg.contact_threshold_n;
         self.feet = tick.foot_force.iter().map(|&f| Foot { loaded: f > threshold, unloaded_since: tick.t }).collect();
         if self.cfg.has_fallen(tick) {
@@ -909,6 +939,15 @@ mod tests {
         })
         .finish();
         close(m.cop_margin_min_m.unwrap(), -0.05, 1e-9);
+        // The margin falls linearly, 0.05 − 0.1 t: its 5th percentile by nearest rank over the
+        // ticks that have one, sorted independently here.
+        let mut kept: Vec<f64> =
+            (0..=1000usize).filter(|k| k % 7 != 3 && k % 7 != 5).map(|k| 0.05 - 0.1 * (k as f64 * DT)).collect();
+        kept.sort_by(f64::total_cmp);
+        let p5 = m.cop_margin_p5_m.unwrap();
+        close(p5, kept[(kept.len() * 5).div_ceil(100) - 1], 1e-9);
+        // Near -0.045: the worst 5 % of the time, not the one worst moment.
+        close(p5, -0.045, 2e-4);
     }
 
     #[test]
@@ -932,6 +971,7 @@ mod tests {
             "torso_pitch_rms_deg",
             "torso_tilt_max_deg",
             "cop_margin_min_m",
+            "cop_margin_p5_m",
             "energy_j",
             "cost_of_transport",
             "torque_saturation_s",
@@ -941,7 +981,7 @@ mod tests {
         .into_iter()
         .collect();
         assert_eq!(keys, expected);
-        for absent in ["time_to_fall_s", "cop_margin_min_m", "cost_of_transport"] {
+        for absent in ["time_to_fall_s", "cop_margin_min_m", "cop_margin_p5_m", "cost_of_transport"] {
             assert!(obj[absent].is_null(), "{absent}: {}", obj[absent]);
         }
         assert_eq!(obj["fell"], serde_json::Value::Bool(false));
@@ -957,6 +997,7 @@ mod tests {
         let v: serde_json::Value = serde_json::from_str(&m.to_json()).unwrap();
         assert_eq!(v["time_to_fall_s"].as_f64(), m.time_to_fall_s);
         assert_eq!(v["cop_margin_min_m"].as_f64(), m.cop_margin_min_m);
+        assert_eq!(v["cop_margin_p5_m"].as_f64(), m.cop_margin_p5_m);
         assert_eq!(v["cost_of_transport"].as_f64(), m.cost_of_transport);
         assert!(m.cost_of_transport.is_some());
     }
@@ -1031,6 +1072,7 @@ mod tests {
 
         let nothing = Accumulator::new(cfg(), &first.tick()).finish();
         assert_eq!((nothing.skipped_ticks, nothing.duration_s, nothing.cop_margin_min_m), (1, 0.0, None));
+        assert_eq!(nothing.cop_margin_p5_m, None);
     }
 
     #[test]
@@ -1038,7 +1080,7 @@ mod tests {
         let m = run(900, tipping).finish();
         let table = m.table();
         let lines: Vec<&str> = table.lines().collect();
-        assert_eq!(lines.len(), 14);
+        assert_eq!(lines.len(), 15);
         // Every value ends in the same column.
         let unitless = ["fell", "steps", "cost of transport", "skipped ticks"];
         let ends: BTreeSet<usize> = lines

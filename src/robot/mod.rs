@@ -8,8 +8,10 @@
 //! [`rollout`] packages all of that for the CLI, the benchmarks and the NP search.
 
 pub mod bind;
+pub mod math;
 pub mod metrics;
 pub mod model;
+pub mod percentile;
 pub mod plot;
 pub mod ports;
 pub mod record;

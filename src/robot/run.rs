@@ -6,6 +6,7 @@
 //! Dead neurons therefore answer a reading in the same tick; delayed ones integrate over it.
 
 use super::bind::Binding;
+use super::math::rpy_of;
 use super::metrics::{Accumulator, Metrics, MetricsConfig, Tick};
 use super::ports::Ports;
 use super::record::{Frame, LinkGeom, Recording};
@@ -90,12 +91,6 @@ fn torso_link(world: &World) -> usize {
 fn tilt_of(r: &UnitQuaternion<f64>) -> f64 {
     let up = r * Vector3::z();
     up.z.clamp(-1.0, 1.0).acos()
-}
-
-/// Roll, pitch and yaw (URDF's fixed-axis convention, nalgebra's Euler angles).
-fn rpy_of(r: &UnitQuaternion<f64>) -> [f64; 3] {
-    let (roll, pitch, yaw) = r.euler_angles();
-    [roll, pitch, yaw]
 }
 
 /// Runs `backend` (whose inputs read `inputs`) on `world` as `binding` says; `hook`, if any,

@@ -1,6 +1,7 @@
 //! Sensor readings: the physics state turned into the values a circuit's input neurons receive,
 //! with optional Gaussian noise from a seeded generator (so noisy runs repeat exactly).
 
+use super::math::rpy_of;
 use super::ports::{Ports, Sensor};
 use super::world::World;
 use nalgebra::Isometry3;
@@ -8,7 +9,8 @@ use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::SeedableRng;
 use rand_distr::{Distribution, Normal};
 
-/// A pad is loaded, and takes part in the CoP and the support polygon, above this force (N).
+/// A pad is loaded, and takes part in the CoP, above this force (N); a foot with a loaded pad is in
+/// contact, and its sole is part of the support polygon.
 pub const CONTACT_FORCE: f64 = 0.05;
 
 /// Noise levels (standard deviations) at `--noise 1`; `--noise S` scales them all by S.
@@ -29,7 +31,11 @@ pub struct Contact {
     pub foot_force: Vec<f64>,
     /// Overall centre of pressure, world x, y.
     pub cop: Option<[f64; 2]>,
-    /// World x, y of every loaded pad.
+    /// Whether each foot is in contact (has a loaded pad), same order.
+    pub touching: Vec<bool>,
+    /// World x, y of the corners of every pad's contact face on the feet in contact: their convex
+    /// hull is the support polygon, the outline of those feet's soles (the shipped robots' pads
+    /// sit at the corners of the sole plate).
     pub support: Vec<[f64; 2]>,
 }
 
@@ -44,10 +50,13 @@ pub fn contact(world: &World) -> Contact {
 pub fn contact_into(world: &World, c: &mut Contact) {
     c.foot_force.clear();
     c.foot_force.resize(world.n_feet(), 0.0);
+    c.touching.clear();
+    c.touching.resize(world.n_feet(), false);
     c.support.clear();
     let (mut fx, mut fy, mut total) = (0.0, 0.0, 0.0);
     for (p, &force) in world.pad_forces().iter().enumerate() {
-        if let Some(slot) = c.foot_force.get_mut(world.pad_foot(p)) {
+        let foot = world.pad_foot(p);
+        if let Some(slot) = c.foot_force.get_mut(foot) {
             *slot += force;
         }
         if force > CONTACT_FORCE {
@@ -55,10 +64,17 @@ pub fn contact_into(world: &World, c: &mut Contact) {
             fx += force * at.x;
             fy += force * at.y;
             total += force;
-            c.support.push([at.x, at.y]);
+            if let Some(t) = c.touching.get_mut(foot) {
+                *t = true;
+            }
         }
     }
     c.cop = (total > CONTACT_FORCE).then(|| [fx / total, fy / total]);
+    for p in 0..world.pad_forces().len() {
+        if c.touching.get(world.pad_foot(p)).copied().unwrap_or(false) {
+            c.support.extend(world.pad_face_corners(p).iter().map(|q| [q.x, q.y]));
+        }
+    }
 }
 
 /// Reads sensors into a vector in [`Ports::sensors`] order.
@@ -78,7 +94,7 @@ impl SensorReader {
     pub fn read(&mut self, world: &World, out: &mut [f64]) {
         let model = world.model();
         let root = world.link_pose(model.root);
-        let (_, _, heading) = root.rotation.euler_angles();
+        let heading = rpy_of(&root.rotation)[2];
         let c = contact(world);
         for (k, slot) in out.iter_mut().enumerate().take(self.kinds.len()) {
             let kind = self.kinds[k];
@@ -87,8 +103,8 @@ impl SensorReader {
                 Sensor::JointVel(k) => (world.motor_velocity(k), NOISE_VELOCITY),
                 Sensor::Gyro(i, a) => (world.imu_gyro(i)[a], NOISE_GYRO),
                 Sensor::Acc(i, a) => (world.imu_acc(i)[a], NOISE_ACC),
-                Sensor::Roll(i) => (world.imu_rotation(i).map_or(0.0, |r| r.euler_angles().0), NOISE_ANGLE),
-                Sensor::Pitch(i) => (world.imu_rotation(i).map_or(0.0, |r| r.euler_angles().1), NOISE_ANGLE),
+                Sensor::Roll(i) => (world.imu_rotation(i).map_or(0.0, |r| rpy_of(&r)[0]), NOISE_ANGLE),
+                Sensor::Pitch(i) => (world.imu_rotation(i).map_or(0.0, |r| rpy_of(&r)[1]), NOISE_ANGLE),
                 Sensor::Pad(p) => (world.pad_forces()[p], NOISE_FORCE),
                 Sensor::FootForce(f) => (c.foot_force.get(f).copied().unwrap_or(0.0), NOISE_FORCE),
                 Sensor::FootCopX(f) | Sensor::FootCopY(f) => {

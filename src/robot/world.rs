@@ -133,6 +133,20 @@ fn at_rest() -> Vector3<f64> {
     Vector3::new(0.0, 0.0, 9.81)
 }
 
+/// The shortest rotation taking the x axis onto the unit vector `axis`: the quaternion half-way
+/// between them, (1 + x·axis, x × axis) normalised, which for the shipped robots' axes is exact
+/// (`UnitQuaternion::rotation_between` goes through an arc cosine and lands a bit off). The joint
+/// frames, and with them every joint angle read, are built from it.
+fn x_onto(axis: &Vector3<f64>) -> UnitQuaternion<f64> {
+    let x = Vector3::x();
+    let d = x.dot(axis);
+    if d < -1.0 + 1e-12 {
+        // Opposite: half a turn about any axis perpendicular to x.
+        return UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI);
+    }
+    UnitQuaternion::new_normalize(Quaternion::from_parts(1.0 + d, x.cross(axis)))
+}
+
 /// World poses of every link for the given motor angles (by joint index), root at `root`.
 pub fn forward_kinematics(model: &RobotModel, angles: &[f64], root: Isometry3<f64>) -> Vec<Isometry3<f64>> {
     let mut poses = vec![Isometry3::identity(); model.links.len()];
@@ -302,9 +316,7 @@ impl World {
         for (j, joint) in model.joints.iter().enumerate() {
             let (b1, b2) = (bodies[joint.parent], bodies[joint.child]);
             // rapier turns a revolute joint about its frames' x axis: align x with the URDF axis.
-            let align = UnitQuaternion::rotation_between(&Vector3::x(), &Vector3::from(joint.axis))
-                // An axis along -x: half a turn about any perpendicular axis.
-                .unwrap_or_else(|| UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI));
+            let align = x_onto(&Vector3::from(joint.axis));
             let origin = joint.origin.isometry();
             let frame1 = Isometry3::from_parts(origin.translation, origin.rotation * align);
             let frame2 = Isometry3::from_parts(Translation3::identity(), align);
@@ -562,6 +574,15 @@ impl World {
         self.link_pose(pad.link) * Point3::from(pad.xyz)
     }
 
+    /// World positions of the four corners of pad p's contact face (its lowest face).
+    pub fn pad_face_corners(&self, p: usize) -> [Point3<f64>; 4] {
+        let pad = &self.model.pads[p];
+        let pose = self.link_pose(pad.link);
+        let (hx, hy) = (pad.size[0] / 2.0, pad.size[1] / 2.0);
+        [(-hx, -hy), (hx, -hy), (hx, hy), (-hx, hy)]
+            .map(|(dx, dy)| pose * Point3::new(pad.xyz[0] + dx, pad.xyz[1] + dy, pad.xyz[2]))
+    }
+
     fn imu_pose(&self, i: usize) -> Option<Isometry3<f64>> {
         let imu = self.model.imus.get(i)?;
         Some(self.link_pose(imu.link) * imu.origin.isometry())
@@ -694,6 +715,18 @@ mod tests {
     }
 
     #[test]
+    fn x_turns_onto_every_axis() {
+        let h = 1.0 / 2f64.sqrt();
+        for axis in [Vector3::x(), Vector3::y(), Vector3::z(), -Vector3::x(), Vector3::new(0.6, -0.8, 0.0)] {
+            let q = x_onto(&axis);
+            assert!((q * Vector3::x() - axis).norm() < 1e-15, "{axis:?}: {q:?}");
+        }
+        // A quarter turn about z: (1, 0, 0, 1) / √2, to the last bit.
+        let q = x_onto(&Vector3::y());
+        assert_eq!((q.w, q.i, q.j, q.k), (h, 0.0, 0.0, h));
+    }
+
+    #[test]
     fn a_resting_block_weighs_m_g_on_its_pads_and_its_cop_is_its_centre() {
         let mut w = World::new(block(), PhysicsOptions::default());
         for _ in 0..1000 {
@@ -705,7 +738,8 @@ mod tests {
         let c = crate::robot::sensors::contact(&w);
         let cop = c.cop.expect("loaded");
         assert!(cop[0].abs() < 2e-3 && cop[1].abs() < 2e-3, "{cop:?}");
-        assert_eq!(c.support.len(), 4);
+        // The block's outline: the four corners of each of its four pads.
+        assert_eq!((c.touching.as_slice(), c.support.len()), ([true].as_slice(), 16));
     }
 
     #[test]
