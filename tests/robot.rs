@@ -98,7 +98,7 @@ fn a_standing_robots_cop_lies_inside_its_support_polygon() {
         let c = contact(&w);
         let cop = c.cop.expect("the robot stands on its pads");
         assert_eq!(c.touching, [true, true], "{name}: both feet are in contact");
-        assert_eq!(c.support.len(), 4 * m.pads.len(), "{name}: every pad's four corners");
+        assert_eq!(c.support.len(), 8, "{name}: two soles, four corners each");
         let hull = convex_hull(&c.support);
         let margin = support_margin(cop, &hull);
         assert!(margin > 0.01, "{name}: CoP {cop:?} only {margin:.4} m inside the soles");
@@ -233,31 +233,39 @@ fn limp_arms_excursion(name: &str, solver_iterations: usize) -> f64 {
 fn joint_limits_hold_on_limp_arms_of_a_swaying_robot() {
     // The legs stand under their servos; the arms have no servo torque at all, so gravity and the
     // sway lay them on their limits (HOAP-1's right arm rests on its shoulder-roll stop). rapier's
-    // iterative solver lets a loaded limit give a little, less with more iterations (measured on
-    // HOAP-1: 0.056 rad at 4, 0.019 at 8, 0.007 at 16, 0.003 at 32). The bounds pin that down.
-    for (iterations, bound) in [(4, 0.06), (16, 0.01)] {
-        for name in ["hoap1", "bioloid"] {
-            let worst = limp_arms_excursion(name, iterations.max(model(name).solver_iterations.unwrap_or(0)));
-            assert!(worst < bound, "{name}, {iterations} iterations: a joint went {worst} rad past its limit");
-        }
+    // iterative solver lets a loaded limit give a little, less with more iterations: on HOAP-1
+    // 1.3 mrad at 4, 0.5 at 8 and 0.3 at 16 (docs/robots.md §9).
+    for (iterations, documented) in [(4, 0.0013), (8, 0.0005), (16, 0.0003)] {
+        let worst = limp_arms_excursion("hoap1", iterations);
+        assert!((worst - documented).abs() < 0.0001, "hoap1, {iterations} iterations: {worst} rad, not {documented}");
+    }
+    // The Bioloid runs at 8 or more (its file's <rnnc:physics>).
+    for (iterations, bound) in [(8, 0.06), (16, 0.01)] {
+        let worst = limp_arms_excursion("bioloid", iterations);
+        assert!(worst < bound, "bioloid, {iterations} iterations: a joint went {worst} rad past its limit");
     }
 }
 
 #[test]
 fn joint_limits_hold_when_a_limp_robot_collapses_given_enough_iterations() {
     // A robot with no servo torque anywhere, dropped: its whole weight lands on the joint limits.
-    // rapier's iterative solver needs many iterations for that (at the default 4 a limit gives
-    // way by up to ~1 rad for a fraction of a second; see docs/robots.md).
-    for name in ROBOTS {
+    // rapier's iterative solver needs many iterations for that: at the default 4 a limit gives way
+    // for a moment by 0.05 rad on HOAP-1, 0.27 on the Bioloid and 0.11 on biped12, at 64 by at
+    // most 0.012 (docs/robots.md §9).
+    for (name, at_4) in [("hoap1", 0.046), ("bioloid", 0.27), ("biped12", 0.113)] {
         let mut m = model(name);
         for j in &mut m.joints {
             j.servo.kp = 0.0;
             j.servo.kd = 0.02;
         }
-        let opts = PhysicsOptions { drop_height: 0.05, solver_iterations: 64, ..physics(&m) };
-        let mut w = World::new(m.clone(), opts);
-        let worst = worst_limit_excursion(&mut w, &m, 1000);
-        assert!(worst < 0.03, "{name}: a joint went {worst} rad past its limit");
+        let worst = |iterations: usize| {
+            let opts = PhysicsOptions { drop_height: 0.05, solver_iterations: iterations, ..physics(&m) };
+            let mut w = World::new(m.clone(), opts);
+            worst_limit_excursion(&mut w, &m, 1000)
+        };
+        let (few, many) = (worst(4), worst(64));
+        assert!((few - at_4).abs() < 0.1 * at_4, "{name}, 4 iterations: a joint went {few} rad past its limit");
+        assert!(many < 0.013, "{name}, 64 iterations: a joint went {many} rad past its limit");
     }
 }
 
@@ -344,28 +352,10 @@ fn hoap1_sways_its_weight_from_foot_to_foot() {
     assert!(out.metrics.torso_roll_rms_deg < 2.0 && out.metrics.torso_tilt_max_deg < 5.0, "{:?}", out.metrics);
 }
 
-/// HOAP-1 shifts its weight onto the right foot (hips and ankles rolled by 0.2 rad), then bends
-/// the left knee by 0.6 rad more.
-const ONE_FOOT: &str = "circuit one_foot {
-    param a = 0.25;
-    var t(1) = 0;
-    t := t + 1;
-    var side(0.5) = 0;
-    side := 0.2;
-    var up(0.3) = 0;
-    up := 0.3 * max(0, min(1, t - 2));
-    output l_hip_roll(0) = 0; output r_hip_roll(0) = 0;
-    output l_ankle_roll(0) = 0; output r_ankle_roll(0) = 0;
-    l_hip_roll := side; r_hip_roll := side;
-    l_ankle_roll := -1 * side; r_ankle_roll := -1 * side;
-    output l_hip_pitch(0) = -a; output l_knee(0) = 2 * a; output l_ankle_pitch(0) = -a;
-    l_hip_pitch := -a - up; l_knee := 2 * a + 2 * up; l_ankle_pitch := -a - up;
-}";
-
 #[test]
 fn hoap1_stands_on_one_foot_and_the_other_leaves_the_ground() {
     // The lifted foot carries nothing and the torso stays within 5° of upright.
-    let out = run(ONE_FOOT, "hoap1", 6.0, 0.0, 0);
+    let out = run(&circuit_file("circuits/hoap1/one_foot.rnn"), "hoap1", 6.0, 0.0, 0);
     assert!(out.error.is_none() && !out.metrics.fell, "{:?} {:?}", out.error, out.metrics);
     let rec = &out.recording;
     let col = |name: &str| rec.sensors.iter().position(|s| s == name).expect(name);
@@ -400,15 +390,26 @@ fn hoap1_stands_on_one_foot_and_the_other_leaves_the_ground() {
     }
     let margin = out.metrics.cop_margin_min_m.expect("a margin");
     assert!(margin > 0.004 && margin <= closest + 1e-3, "margin {margin} m, late CoP at least {closest} m inside");
-    // Without the servos' armature the solver cannot hold the stance hip (docs/robots.md §9):
-    // the torso rolls onto the lifted side and that foot keeps several newtons.
+    // The stance hip holds 0.046 rad past its goal: 2.7 N·m at kp 60, what the statics need.
+    let joint = |name: &str| rec.joints.iter().position(|j| j == name).expect(name);
+    let hip = joint("r_hip_roll");
+    let past = |f: &&rnnc::robot::record::Frame| f.angles[hip] - f.targets[hip];
+    for f in &late {
+        assert!((past(f) - 0.046).abs() < 0.002, "t = {}: the stance hip is {} rad past its goal", f.t, past(f));
+    }
+    // Without the servos' armature the solver cannot hold the stance hip (docs/robots.md §9): it
+    // gives way by 0.18 rad, the torso rolls 11° onto the lifted side and that foot keeps 9 N.
     let mut soft = model("hoap1");
     for j in &mut soft.joints {
         j.servo.armature = 0.0;
     }
-    let out = run_on(ONE_FOOT, soft, 6.0, 0.0, 0);
-    let last = out.recording.frames.last().expect("frames");
-    assert!(last.sensors[l] > 3.0, "the lifted foot carries {} N", last.sensors[l]);
+    let out = run_on(&circuit_file("circuits/hoap1/one_foot.rnn"), soft, 6.0, 0.0, 0);
+    for f in out.recording.frames.iter().filter(|f| f.t > 4.5) {
+        assert!((past(&f) - 0.18).abs() < 0.01, "t = {}: the soft hip is {} rad past its goal", f.t, past(&f));
+        let roll = f.torso_rpy[0].to_degrees();
+        assert!((roll + 11.5).abs() < 0.5, "t = {}: the torso rolled {roll}°", f.t);
+        assert!((8.0..10.0).contains(&f.sensors[l]), "t = {}: the lifted foot carries {} N", f.t, f.sensors[l]);
+    }
 }
 
 #[test]

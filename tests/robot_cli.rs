@@ -83,9 +83,16 @@ fn a_robot_run_prints_the_metrics_and_writes_json_csv_and_pictures() {
     let out = rnnc(&args);
     assert!(out.status.success(), "{}", text(&out.stderr));
     let table = text(&out.stdout);
-    for row in
-        ["fell", "distance", "steps", "torso roll RMS", "CoP margin min", "cost of transport", "torque saturation"]
-    {
+    for row in [
+        "fell",
+        "distance",
+        "steps",
+        "torso roll RMS",
+        "CoP margin min",
+        "CoP margin p5",
+        "cost of transport",
+        "torque saturation",
+    ] {
         assert!(table.contains(row), "{row} missing from\n{table}");
     }
     let m: serde_json::Value =
@@ -100,6 +107,7 @@ fn a_robot_run_prints_the_metrics_and_writes_json_csv_and_pictures() {
         "torso_pitch_rms_deg",
         "torso_tilt_max_deg",
         "cop_margin_min_m",
+        "cop_margin_p5_m",
         "energy_j",
         "cost_of_transport",
         "torque_saturation_s",

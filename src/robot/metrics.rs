@@ -2,8 +2,9 @@
 //!
 //! The robot loop builds [`Accumulator::new`] from the state at the start of the run, calls
 //! [`Accumulator::push`] after every physics step (1 kHz) and [`Accumulator::finish`] at the end.
-//! The metrics follow the table in `robots.md` §5.2 ("Metrics for a simulated biped walk"), which
-//! advises reporting several together because optimisers exploit any single one.
+//! The metrics are the usual ones for a simulated biped walk (survival, progress, posture, balance
+//! margin, energy, actuator realism), reported together because an optimiser exploits any single
+//! one.
 //!
 //! # The interval
 //!
@@ -13,15 +14,15 @@
 //! the step `(t − dt, t]` that ended at its `t`. If the first tick is unusable (see *Bad input*)
 //! the first usable pushed tick becomes the reference instead.
 //!
-//! **Fall** (§5.2 row 1, *Survival*): the first tick where `torso_tilt > fall_tilt_deg` or the base
-//! height `z < fall_height_frac × standing_height`. The defaults of [`MetricsConfig::new`] (45°,
-//! 0.5) sit inside the ranges §5.2 gives (30–60°, 0.5–0.7); §5.2's third criterion, a non-foot
-//! link touching the ground, needs contact data the tick does not carry. `fell` says whether it
+//! **Fall** (*survival*): the first tick where `torso_tilt > fall_tilt_deg` or the base height
+//! `z < fall_height_frac × standing_height`. The defaults of [`MetricsConfig::new`] (45°, 0.5) sit
+//! inside the usual ranges (30–60°, 0.5–0.7); the third usual criterion, a non-foot link touching
+//! the ground, needs contact data the tick does not carry. `fell` says whether it
 //! happened, `time_to_fall_s = t_fall − t₀` when. The fall tick is the last one counted: every
 //! metric below covers `[t₀, t_fall]` (or `[t₀, t_end]` without a fall), later ticks are ignored,
 //! and `duration_s` is the length of that interval.
 //!
-//! **Progress** (§5.2 row 2): `distance_m` is the base displacement in the horizontal plane
+//! **Progress**: `distance_m` is the base displacement in the horizontal plane
 //! projected on the initial heading, the unit vector at the torso yaw of the reference tick;
 //! walking backwards gives a negative distance. `lateral_drift_m` is the displacement along the
 //! heading turned 90° anticlockwise, so drift to the robot's left is positive (the world is z-up).
@@ -30,11 +31,11 @@
 //! tick above. The contact present at `t₀` is not a step; a foot in the air at `t₀` has been in
 //! swing since `t₀`.
 //!
-//! **Posture** (§5.2 row 3): `torso_roll_rms_deg` and `torso_pitch_rms_deg` are
+//! **Posture**: `torso_roll_rms_deg` and `torso_pitch_rms_deg` are
 //! `√(Σ φ²·dt / Σ dt)` over the pushed ticks, in degrees; `torso_tilt_max_deg` is the largest
 //! `torso_tilt`.
 //!
-//! **Balance margin** (§5.2 row 4): a tick's margin is [`support_margin`]`(cop, `
+//! **Balance margin**: a tick's margin is [`support_margin`]`(cop, `
 //! [`convex_hull`]`(support))`, the CoP's signed distance inside the support polygon: the soles
 //! of the feet on the ground (the stance foot's sole in single support, the hull of both in
 //! double support), positive inside, negative outside. `cop_margin_min_m` is its minimum over the
@@ -42,11 +43,11 @@
 //! rank) over the same ticks: the minimum is one moment, the percentile says how close to an edge
 //! the CoP runs for the worst 5 % of the time. Both are `None` if no tick qualified.
 //!
-//! **Energy** (§5.2 row 5): `energy_j = ∫ Σⱼ |τⱼ·ωⱼ| dt`, the mechanical work with negative work
+//! **Energy**: `energy_j = ∫ Σⱼ |τⱼ·ωⱼ| dt`, the mechanical work with negative work
 //! counted as spent (servos do not recover it); `cost_of_transport = energy / (mass·g·distance)`
 //! when `distance > 0.01 m`, otherwise `None` since the ratio blows up for a robot that stands.
 //!
-//! **Actuator realism** (§5.2 row 7): `torque_saturation_s` is the time during which at least one
+//! **Actuator realism**: `torque_saturation_s` is the time during which at least one
 //! motor has `|τ| ≥ 0.99 × limit`; two motors saturated at once count once.
 //!
 //! # Bad input
@@ -217,7 +218,7 @@ impl Metrics {
             ("torso pitch RMS", format!("{:.2}", self.torso_pitch_rms_deg), "deg"),
             ("torso tilt max", format!("{:.2}", self.torso_tilt_max_deg), "deg"),
             ("CoP margin min", margin, margin_unit),
-            ("CoP margin 5th pct", p5, p5_unit),
+            ("CoP margin p5", p5, p5_unit),
             ("energy", format!("{:.3}", self.energy_j), "J"),
             ("cost of transport", cot, ""),
             ("torque saturation", format!("{:.3}", self.torque_saturation_s), "s"),

@@ -33,8 +33,8 @@ pub struct Contact {
     pub cop: Option<[f64; 2]>,
     /// Whether each foot is in contact (has a loaded pad), same order.
     pub touching: Vec<bool>,
-    /// World x, y of the corners of every pad's contact face on the feet in contact: their convex
-    /// hull is the support polygon, the outline of those feet's soles (the shipped robots' pads
+    /// World x, y of the sole outlines of the feet in contact (the corners of their pads' contact
+    /// faces that bound them): their convex hull is the support polygon (the shipped robots' pads
     /// sit at the corners of the sole plate).
     pub support: Vec<[f64; 2]>,
 }
@@ -70,9 +70,9 @@ pub fn contact_into(world: &World, c: &mut Contact) {
         }
     }
     c.cop = (total > CONTACT_FORCE).then(|| [fx / total, fy / total]);
-    for p in 0..world.pad_forces().len() {
-        if c.touching.get(world.pad_foot(p)).copied().unwrap_or(false) {
-            c.support.extend(world.pad_face_corners(p).iter().map(|q| [q.x, q.y]));
+    for (foot, &touching) in c.touching.iter().enumerate() {
+        if touching {
+            world.sole_outline_into(foot, &mut c.support);
         }
     }
 }

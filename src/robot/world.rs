@@ -5,7 +5,8 @@
 //! 5–8× faster and hold a motor-driven humanoid at 1 kHz; ForceBased motors so that stiffness and
 //! damping are N·m/rad and N·m·s/rad, not mass-scaled; the robot collides only with the terrain.
 
-use super::model::{Geometry, JointKind, RobotModel, Shape};
+use super::metrics::convex_hull;
+use super::model::{Geometry, JointKind, Pad, RobotModel, Shape};
 use super::terrain::Terrain;
 use nalgebra::{Isometry3, Point3, Quaternion, Translation3, Unit, UnitQuaternion, Vector3};
 use rapier3d::prelude::*;
@@ -89,6 +90,9 @@ pub struct World {
     /// The foot (index into `model.feet()`) of every pad, and how many feet there are.
     pad_foot: Vec<usize>,
     n_feet: usize,
+    /// Each foot's sole outline, by link: the corners of its pads' contact faces that are corners
+    /// of their hull (the others can never be), in the link's frame.
+    soles: Vec<Vec<(usize, Vec<Point3<f64>>)>>,
     /// Torque each motor applied in the last step (N·m).
     torque: Vec<f64>,
     /// Velocity of each IMU point before the last step, for the accelerometer.
@@ -145,6 +149,33 @@ fn x_onto(axis: &Vector3<f64>) -> UnitQuaternion<f64> {
         return UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI);
     }
     UnitQuaternion::new_normalize(Quaternion::from_parts(1.0 + d, x.cross(axis)))
+}
+
+/// The four corners of a pad's contact face (its lowest face), in its link's frame.
+fn face_corners(pad: &Pad) -> [Point3<f64>; 4] {
+    let (hx, hy) = (pad.size[0] / 2.0, pad.size[1] / 2.0);
+    [(-hx, -hy), (hx, -hy), (hx, hy), (-hx, hy)]
+        .map(|(dx, dy)| Point3::new(pad.xyz[0] + dx, pad.xyz[1] + dy, pad.xyz[2]))
+}
+
+/// Foot `foot`'s sole outline by link: the corners of its pads' contact faces on that link that are
+/// corners of their convex hull in the link's x-y plane. A foot's pads lie flat under its sole, so
+/// the other corners stay inside the hull however the foot turns, and the support polygon needs
+/// only these: four a foot on the shipped robots instead of sixteen.
+fn sole_outline(model: &RobotModel, pad_foot: &[usize], foot: usize) -> Vec<(usize, Vec<Point3<f64>>)> {
+    let mut by_link: Vec<(usize, Vec<Point3<f64>>)> = Vec::new();
+    for (pad, _) in model.pads.iter().zip(pad_foot).filter(|(_, f)| **f == foot) {
+        let corners = face_corners(pad);
+        match by_link.iter_mut().find(|(l, _)| *l == pad.link) {
+            Some((_, v)) => v.extend(corners),
+            None => by_link.push((pad.link, corners.to_vec())),
+        }
+    }
+    for (_, corners) in &mut by_link {
+        let hull = convex_hull(&corners.iter().map(|c| [c.x, c.y]).collect::<Vec<_>>());
+        corners.retain(|c| hull.contains(&[c.x, c.y]));
+    }
+    by_link
 }
 
 /// World poses of every link for the given motor angles (by joint index), root at `root`.
@@ -349,8 +380,10 @@ impl World {
         let n_imus = model.imus.len();
         let n_pads = model.pads.len();
         let feet = model.feet();
-        let pad_foot = model.pads.iter().map(|p| feet.iter().position(|f| *f == p.foot).unwrap_or(0)).collect();
+        let pad_foot: Vec<usize> =
+            model.pads.iter().map(|p| feet.iter().position(|f| *f == p.foot).unwrap_or(0)).collect();
         let n_feet = feet.len();
+        let soles = (0..n_feet).map(|f| sole_outline(&model, &pad_foot, f)).collect();
         let mut world = World {
             model,
             pw,
@@ -363,6 +396,7 @@ impl World {
             pad_force: vec![0.0; n_pads],
             pad_foot,
             n_feet,
+            soles,
             torque: vec![0.0; n_motors],
             imu_vel_prev: vec![Vector3::zeros(); n_imus],
             imu_acc: vec![at_rest(); n_imus],
@@ -574,13 +608,16 @@ impl World {
         self.link_pose(pad.link) * Point3::from(pad.xyz)
     }
 
-    /// World positions of the four corners of pad p's contact face (its lowest face).
-    pub fn pad_face_corners(&self, p: usize) -> [Point3<f64>; 4] {
-        let pad = &self.model.pads[p];
-        let pose = self.link_pose(pad.link);
-        let (hx, hy) = (pad.size[0] / 2.0, pad.size[1] / 2.0);
-        [(-hx, -hy), (hx, -hy), (hx, hy), (-hx, hy)]
-            .map(|(dx, dy)| pose * Point3::new(pad.xyz[0] + dx, pad.xyz[1] + dy, pad.xyz[2]))
+    /// Appends the world x, y of foot `foot`'s sole outline to `out`: the corners of its pads'
+    /// contact faces, of which the convex hull is the sole.
+    pub fn sole_outline_into(&self, foot: usize, out: &mut Vec<[f64; 2]>) {
+        for (link, corners) in self.soles.get(foot).map(Vec::as_slice).unwrap_or(&[]) {
+            let pose = self.link_pose(*link);
+            out.extend(corners.iter().map(|c| {
+                let q = pose * c;
+                [q.x, q.y]
+            }));
+        }
     }
 
     fn imu_pose(&self, i: usize) -> Option<Isometry3<f64>> {
@@ -738,8 +775,11 @@ mod tests {
         let c = crate::robot::sensors::contact(&w);
         let cop = c.cop.expect("loaded");
         assert!(cop[0].abs() < 2e-3 && cop[1].abs() < 2e-3, "{cop:?}");
-        // The block's outline: the four corners of each of its four pads.
-        assert_eq!((c.touching.as_slice(), c.support.len()), ([true].as_slice(), 16));
+        // The block's outline: the outer corner of each of its four corner pads.
+        assert_eq!((c.touching.as_slice(), c.support.len()), ([true].as_slice(), 4));
+        let hull = crate::robot::metrics::convex_hull(&c.support);
+        let area2: f64 = (0..4).map(|i| hull[i][0] * hull[(i + 1) % 4][1] - hull[i][1] * hull[(i + 1) % 4][0]).sum();
+        assert!((area2 / 2.0 - 0.19 * 0.09).abs() < 1e-6, "the sole is 0.19 x 0.09 m: {hull:?}");
     }
 
     #[test]
@@ -762,7 +802,7 @@ mod tests {
 
     #[test]
     fn the_reported_torque_holds_the_arm_against_gravity() {
-        for iterations in [2, 4, 8] {
+        for (iterations, softer) in [(2, 1.47), (4, 1.17), (8, 1.06)] {
             let opts = PhysicsOptions { solver_iterations: iterations, ..PhysicsOptions::default() };
             let mut w = World::new(block(), opts);
             w.set_goals(&[1.0]);
@@ -774,12 +814,11 @@ mod tests {
             let gravity = 0.1 * 9.81 * 0.05 * a.sin();
             let tau = w.motor_torque(0);
             assert!((tau.abs() - gravity).abs() < 0.03 * gravity, "{iterations} iterations: {tau} vs {gravity}");
-            // The servo's own law agrees: the angle sits past the goal by torque / kp.
             // The servo's own law: the angle sits past the goal by about torque / kp. rapier's
             // soft constraint makes the joint a little softer than kp, less so with more
-            // iterations (measured: +47 % at 2, +17 % at 4, +6 % at 8).
+            // iterations: 47 % at 2, 17 % at 4, 6 % at 8 (docs/robots.md §9).
             let ratio = (a - 1.0) / (gravity / 20.0);
-            assert!((1.0..1.6).contains(&ratio), "{iterations} iterations: deflection {ratio} × torque/kp");
+            assert!((ratio - softer).abs() < 0.01, "{iterations} iterations: deflection {ratio} × torque/kp");
         }
     }
 }

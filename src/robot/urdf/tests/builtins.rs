@@ -320,3 +320,56 @@ fn only_neighbours_touch_in_the_initial_posture() {
         }
     }
 }
+
+/// The height from the soles to the top of the highest shape, standing straight (all angles 0).
+fn standing_height(m: &RobotModel) -> f64 {
+    let frames = forward(m, &vec![0.0; m.joints.len()]);
+    let top = m.links.iter().zip(&frames).map(|(l, f)| f.translation.z + top_of(&l.collisions));
+    let soles = m.pads.iter().map(|p| (frames[p.link] * Point3::from(p.xyz)).z);
+    top.fold(f64::NEG_INFINITY, f64::max) - soles.fold(f64::INFINITY, f64::min)
+}
+
+/// The length of a joint's offset from its parent: a thigh or a shank for the knee and ankle.
+fn offset(m: &RobotModel, joint: &str) -> f64 {
+    m.joint(joint).and_then(|i| m.joints.get(i)).map(|j| Vector3::from(j.origin.xyz).norm()).expect(joint)
+}
+
+#[test]
+fn the_table_of_docs_robots_md_section_1() {
+    // Heights, segment lengths, hip spacing, soles, servos and solver iterations as the table
+    // gives them (to its printed precision); mass, joints, IMUs and pads are checked above.
+    let figures = [
+        // robot, height, thigh, shank, hips apart, sole x, sole y, kp, kd, iterations
+        ("hoap1", 0.48, 0.100, 0.100, 0.078, 0.094, 0.062, 60.0, 0.6, None),
+        ("bioloid", 0.35, 0.076, 0.072, 0.077, 0.101, 0.061, 15.0, 0.24, Some(8)),
+        ("biped12", 0.47, 0.110, 0.110, 0.0705, 0.10, 0.05, 20.0, 0.5, None),
+    ];
+    for (name, height, thigh, shank, hips, sole_x, sole_y, kp, kd, iterations) in figures {
+        let m = builtin_model(name);
+        let h = standing_height(&m);
+        assert!(close(h, height, 0.005), "{name}: height {h}");
+        assert!(close(offset(&m, "l_knee"), thigh, 0.0005), "{name}: thigh {}", offset(&m, "l_knee"));
+        assert!(close(offset(&m, "l_ankle_pitch"), shank, 0.0005), "{name}: shank {}", offset(&m, "l_ankle_pitch"));
+        let y = |j: &str| m.joint(j).and_then(|i| m.joints.get(i)).map(|j| j.origin.xyz[1]).expect(j);
+        assert!(close(y("l_hip_yaw") - y("r_hip_yaw"), hips, 1e-9), "{name}: hips");
+        let (dx, dy) = pad_extent(&m, "l");
+        assert!(close(dx, sole_x, 1e-9) && close(dy, sole_y, 1e-9), "{name}: sole {dx} x {dy}");
+        assert!(m.joints.iter().all(|j| j.servo.kp == kp && close(j.servo.kd, kd, 1e-12)), "{name}: servo");
+        assert_eq!(m.solver_iterations, iterations, "{name}");
+    }
+    // §9: HOAP-1's light hip-yaw links between a heavy torso and the hip-roll block.
+    let m = builtin_model("hoap1");
+    let link = |n: &str| m.link(n).and_then(|i| m.links.get(i)).expect(n);
+    let yaw = link("l_hip_yaw_link");
+    assert!(close(yaw.mass, 0.033, 0.0005), "hip-yaw link {} kg", yaw.mass);
+    assert!(yaw.inertia[..3].iter().all(|&i| close(i, 5e-6, 1e-6)), "hip-yaw inertia {:?}", yaw.inertia);
+    assert!(close(link("torso").mass, 2.5, 0.05) && close(link("l_hip_roll_link").mass, 0.37, 0.005));
+    // §9: the Bioloid's brackets (10–30 g) against its 0.53 kg torso.
+    let m = builtin_model("bioloid");
+    let light: Vec<f64> = m.links.iter().map(|l| l.mass).filter(|&w| w <= 0.03 + 1e-12).collect();
+    assert!(light.len() >= 4 && light.iter().all(|&w| w >= 0.01 - 1e-12), "brackets {light:?}");
+    assert!(m.link("torso").and_then(|i| m.links.get(i)).is_some_and(|t| close(t.mass, 0.53, 0.005)));
+    // §9: biped12's 30 g hip links.
+    let m = builtin_model("biped12");
+    assert!(m.link("l_hip_yaw_link").and_then(|i| m.links.get(i)).is_some_and(|l| close(l.mass, 0.03, 1e-9)));
+}
