@@ -4,6 +4,7 @@
 //! the CoP inside the support polygon, the gyro against the measured rate of the torso's pitch,
 //! a drop that settles, limits that hold on a limp robot, bit-identical reruns.
 
+use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use rnnc::exec::EngineOptions;
 use rnnc::ir::{Bound, Circuit};
 use rnnc::robot::metrics::{convex_hull, support_margin};
@@ -12,8 +13,8 @@ use rnnc::robot::ports::Ports;
 use rnnc::robot::rollout::Rollout;
 use rnnc::robot::run::{LoopOptions, Outcome};
 use rnnc::robot::sensors::contact;
+use rnnc::robot::urdf;
 use rnnc::robot::world::{PhysicsOptions, World};
-use rnnc::robot::{math, urdf};
 use rnnc::solve::Method;
 use rnnc::source::SourceMap;
 
@@ -99,17 +100,31 @@ fn a_standing_robots_cop_lies_inside_its_support_polygon() {
         settle(&mut w, 1.0);
         let c = contact(&w);
         let cop = c.cop.expect("the robot stands on its pads");
-        assert_eq!(c.support.len(), 8, "{name}: every pad is loaded");
+        assert_eq!(c.touching, [true, true], "{name}: both feet are in contact");
+        assert_eq!(c.support.len(), 8, "{name}: two soles, four corners each");
         let hull = convex_hull(&c.support);
         let margin = support_margin(cop, &hull);
         assert!(margin > 0.01, "{name}: CoP {cop:?} only {margin:.4} m inside the soles");
+        // Both soles lie flat side by side: the support polygon is the rectangle around the pads'
+        // outer edges, and the margin the CoP's distance to its nearest side (the pads' centres
+        // would give 5 mm less).
+        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+        for (p, pad) in m.pads.iter().enumerate() {
+            let at = w.pad_position(p);
+            for k in 0..2 {
+                lo[k] = lo[k].min(at[k] - pad.size[k] / 2.0);
+                hi[k] = hi[k].max(at[k] + pad.size[k] / 2.0);
+            }
+        }
+        let nearest_side = (0..2).map(|k| (cop[k] - lo[k]).min(hi[k] - cop[k])).fold(f64::INFINITY, f64::min);
+        assert!((margin - nearest_side).abs() < 5e-4, "{name}: margin {margin:.5} m, nearest side {nearest_side:.5} m");
         // The CoP of a still robot is under its centre of mass.
         let poses = (0..m.links.len()).map(|l| w.link_pose(l)).collect::<Vec<_>>();
         let (mut cx, mut cy) = (0.0, 0.0);
         for (l, link) in m.links.iter().enumerate() {
-            let p = poses[l].apply(link.com);
-            cx += link.mass * p[0];
-            cy += link.mass * p[1];
+            let p = poses[l] * Point3::from(link.com);
+            cx += link.mass * p.x;
+            cy += link.mass * p.y;
         }
         let (cx, cy) = (cx / m.mass(), cy / m.mass());
         assert!(
@@ -162,13 +177,13 @@ fn a_robot_dropped_from_5_cm_settles_upright() {
         let m = model(name);
         let opts = PhysicsOptions { drop_height: 0.05, ..physics(&m) };
         let mut w = World::new(m.clone(), opts);
-        let z0 = w.link_pose(m.root).t[2];
+        let z0 = w.link_pose(m.root).translation.z;
         let total = settle(&mut w, 2.0);
         let root = w.link_pose(m.root);
         let (v, _) = w.link_velocity(m.root);
-        let tilt = math::qrot(root.r, [0.0, 0.0, 1.0])[2].acos().to_degrees();
-        assert!(root.t[2] < z0 - 0.045, "{name} fell {} m", z0 - root.t[2]);
-        assert!(math::norm(v) < 0.01, "{name} still moves at {v:?}");
+        let tilt = (root.rotation * Vector3::z()).z.acos().to_degrees();
+        assert!(root.translation.z < z0 - 0.045, "{name} fell {} m", z0 - root.translation.z);
+        assert!(v.norm() < 0.01, "{name} still moves at {v:?}");
         assert!(tilt < 5.0, "{name} tilted {tilt}°");
         let mg = m.mass() * 9.81;
         assert!((total - mg).abs() < 0.03 * mg, "{name}: {total} N after the drop");
@@ -221,31 +236,39 @@ fn limp_arms_excursion(name: &str, solver_iterations: usize) -> f64 {
 fn joint_limits_hold_on_limp_arms_of_a_swaying_robot() {
     // The legs stand under their servos; the arms have no servo torque at all, so gravity and the
     // sway lay them on their limits (HOAP-1's right arm rests on its shoulder-roll stop). rapier's
-    // iterative solver lets a loaded limit give a little, less with more iterations (measured on
-    // HOAP-1: 0.056 rad at 4, 0.019 at 8, 0.007 at 16, 0.003 at 32). The bounds pin that down.
-    for (iterations, bound) in [(4, 0.06), (16, 0.01)] {
-        for name in ["hoap1", "bioloid"] {
-            let worst = limp_arms_excursion(name, iterations.max(model(name).solver_iterations.unwrap_or(0)));
-            assert!(worst < bound, "{name}, {iterations} iterations: a joint went {worst} rad past its limit");
-        }
+    // iterative solver lets a loaded limit give a little, less with more iterations: on HOAP-1
+    // 1.3 mrad at 4, 0.5 at 8 and 0.3 at 16 (docs/robots.md §9).
+    for (iterations, documented) in [(4, 0.0013), (8, 0.0005), (16, 0.0003)] {
+        let worst = limp_arms_excursion("hoap1", iterations);
+        assert!((worst - documented).abs() < 0.0001, "hoap1, {iterations} iterations: {worst} rad, not {documented}");
+    }
+    // The Bioloid runs at 8 or more (its file's <rnnc:physics>).
+    for (iterations, bound) in [(8, 0.06), (16, 0.01)] {
+        let worst = limp_arms_excursion("bioloid", iterations);
+        assert!(worst < bound, "bioloid, {iterations} iterations: a joint went {worst} rad past its limit");
     }
 }
 
 #[test]
 fn joint_limits_hold_when_a_limp_robot_collapses_given_enough_iterations() {
     // A robot with no servo torque anywhere, dropped: its whole weight lands on the joint limits.
-    // rapier's iterative solver needs many iterations for that (at the default 4 a limit gives
-    // way by up to ~1 rad for a fraction of a second; see docs/robots.md).
-    for name in ROBOTS {
+    // rapier's iterative solver needs many iterations for that: at the default 4 a limit gives way
+    // for a moment by 0.05 rad on HOAP-1, 0.27 on the Bioloid and 0.11 on biped12, at 64 by at
+    // most 0.012 (docs/robots.md §9).
+    for (name, at_4) in [("hoap1", 0.046), ("bioloid", 0.27), ("biped12", 0.113)] {
         let mut m = model(name);
         for j in &mut m.joints {
             j.servo.kp = 0.0;
             j.servo.kd = 0.02;
         }
-        let opts = PhysicsOptions { drop_height: 0.05, solver_iterations: 64, ..physics(&m) };
-        let mut w = World::new(m.clone(), opts);
-        let worst = worst_limit_excursion(&mut w, &m, 1000);
-        assert!(worst < 0.03, "{name}: a joint went {worst} rad past its limit");
+        let worst = |iterations: usize| {
+            let opts = PhysicsOptions { drop_height: 0.05, solver_iterations: iterations, ..physics(&m) };
+            let mut w = World::new(m.clone(), opts);
+            worst_limit_excursion(&mut w, &m, 1000)
+        };
+        let (few, many) = (worst(4), worst(64));
+        assert!((few - at_4).abs() < 0.1 * at_4, "{name}, 4 iterations: a joint went {few} rad past its limit");
+        assert!(many < 0.013, "{name}, 64 iterations: a joint went {many} rad past its limit");
     }
 }
 
@@ -332,28 +355,10 @@ fn hoap1_sways_its_weight_from_foot_to_foot() {
     assert!(out.metrics.torso_roll_rms_deg < 2.0 && out.metrics.torso_tilt_max_deg < 5.0, "{:?}", out.metrics);
 }
 
-/// HOAP-1 shifts its weight onto the right foot (hips and ankles rolled by 0.2 rad), then bends
-/// the left knee by 0.6 rad more.
-const ONE_FOOT: &str = "circuit one_foot {
-    param a = 0.25;
-    var t(1) = 0;
-    t := t + 1;
-    var side(0.5) = 0;
-    side := 0.2;
-    var up(0.3) = 0;
-    up := 0.3 * max(0, min(1, t - 2));
-    output l_hip_roll(0) = 0; output r_hip_roll(0) = 0;
-    output l_ankle_roll(0) = 0; output r_ankle_roll(0) = 0;
-    l_hip_roll := side; r_hip_roll := side;
-    l_ankle_roll := -1 * side; r_ankle_roll := -1 * side;
-    output l_hip_pitch(0) = -a; output l_knee(0) = 2 * a; output l_ankle_pitch(0) = -a;
-    l_hip_pitch := -a - up; l_knee := 2 * a + 2 * up; l_ankle_pitch := -a - up;
-}";
-
 #[test]
 fn hoap1_stands_on_one_foot_and_the_other_leaves_the_ground() {
     // The lifted foot carries nothing and the torso stays within 5° of upright.
-    let out = run(ONE_FOOT, "hoap1", 6.0, 0.0, 0);
+    let out = run(&circuit_file("circuits/hoap1/one_foot.rnn"), "hoap1", 6.0, 0.0, 0);
     assert!(out.error.is_none() && !out.metrics.fell, "{:?} {:?}", out.error, out.metrics);
     let rec = &out.recording;
     let col = |name: &str| rec.sensors.iter().position(|s| s == name).expect(name);
@@ -364,15 +369,50 @@ fn hoap1_stands_on_one_foot_and_the_other_leaves_the_ground() {
         assert!(f.sensors[l] < 0.5 && f.sensors[r] > 55.0, "t = {}: {} N and {} N", f.t, f.sensors[l], f.sensors[r]);
         assert!(f.torso_rpy[0].abs() < 5f64.to_radians(), "t = {}: roll {}", f.t, f.torso_rpy[0]);
     }
-    // Without the servos' armature the solver cannot hold the stance hip (docs/robots.md §9):
-    // the torso rolls onto the lifted side and that foot keeps several newtons.
+    // In single support the support polygon is the stance sole alone: every late CoP lies inside
+    // the right sole (its pads' outline, placed by the recorded foot pose), and the run's
+    // smallest margin is no larger than the closest of them comes to that sole's edge.
+    let m = model("hoap1");
+    let foot = m.link("r_foot").expect("r_foot");
+    let pads: Vec<_> = m.pads.iter().filter(|p| p.link == foot).collect();
+    let lo = |k: usize| pads.iter().map(|p| p.xyz[k] - p.size[k] / 2.0).fold(f64::INFINITY, f64::min);
+    let hi = |k: usize| pads.iter().map(|p| p.xyz[k] + p.size[k] / 2.0).fold(f64::NEG_INFINITY, f64::max);
+    let mut closest = f64::INFINITY;
+    for f in &late {
+        let [x, y, z, qw, qx, qy, qz] = f.links[foot];
+        let pose = Isometry3::from_parts(
+            Translation3::new(x, y, z),
+            UnitQuaternion::new_normalize(Quaternion::new(qw, qx, qy, qz)),
+        );
+        let cop = f.cop.expect("the stance foot is loaded");
+        let sole_z = (pose * Point3::from(pads[0].xyz)).z;
+        let at = pose.inverse_transform_point(&Point3::new(cop[0], cop[1], sole_z));
+        let inside = (0..2).map(|k| (at[k] - lo(k)).min(hi(k) - at[k])).fold(f64::INFINITY, f64::min);
+        assert!(inside > 0.004, "t = {}: the CoP is {inside} m inside the right sole", f.t);
+        closest = closest.min(inside);
+    }
+    let margin = out.metrics.cop_margin_min_m.expect("a margin");
+    assert!(margin > 0.004 && margin <= closest + 1e-3, "margin {margin} m, late CoP at least {closest} m inside");
+    // The stance hip holds 0.046 rad past its goal: 2.7 N·m at kp 60, what the statics need.
+    let joint = |name: &str| rec.joints.iter().position(|j| j == name).expect(name);
+    let hip = joint("r_hip_roll");
+    let past = |f: &&rnnc::robot::record::Frame| f.angles[hip] - f.targets[hip];
+    for f in &late {
+        assert!((past(f) - 0.046).abs() < 0.002, "t = {}: the stance hip is {} rad past its goal", f.t, past(f));
+    }
+    // Without the servos' armature the solver cannot hold the stance hip (docs/robots.md §9): it
+    // gives way by 0.18 rad, the torso rolls 11° onto the lifted side and that foot keeps 9 N.
     let mut soft = model("hoap1");
     for j in &mut soft.joints {
         j.servo.armature = 0.0;
     }
-    let out = run_on(ONE_FOOT, soft, 6.0, 0.0, 0);
-    let last = out.recording.frames.last().expect("frames");
-    assert!(last.sensors[l] > 3.0, "the lifted foot carries {} N", last.sensors[l]);
+    let out = run_on(&circuit_file("circuits/hoap1/one_foot.rnn"), soft, 6.0, 0.0, 0);
+    for f in out.recording.frames.iter().filter(|f| f.t > 4.5) {
+        assert!((past(&f) - 0.18).abs() < 0.01, "t = {}: the soft hip is {} rad past its goal", f.t, past(&f));
+        let roll = f.torso_rpy[0].to_degrees();
+        assert!((roll + 11.5).abs() < 0.5, "t = {}: the torso rolled {roll}°", f.t);
+        assert!((8.0..10.0).contains(&f.sensors[l]), "t = {}: the lifted foot carries {} N", f.t, f.sensors[l]);
+    }
 }
 
 #[test]
@@ -401,7 +441,7 @@ fn a_physics_blow_up_ends_the_run_and_keeps_the_record() {
     for _ in 0..10 {
         w.step().expect("fine so far");
     }
-    w.set_link_angvel(m.root, [1e4, 0.0, 0.0]);
+    w.set_link_angvel(m.root, Vector3::new(1e4, 0.0, 0.0));
     let e = w.step().expect_err("a runaway spin is a blow-up");
     assert!(e.to_string().contains("spins at"), "{e}");
 }
@@ -425,6 +465,12 @@ fn hoap1_steps_forward_with_the_hand_tuned_cpg() {
     assert!(m.steps >= 4, "{} touch-downs", m.steps);
     assert!(m.distance_m > 0.04, "{} m forward", m.distance_m);
     assert!(m.lateral_drift_m.abs() < 0.1, "{} m sideways", m.lateral_drift_m);
+    // The CoP stays inside the stance sole: measured by four corner pads it cannot come closer to
+    // the edge than half a pad (5 mm), and the 5th percentile sits further in. (Measured against
+    // the loaded pads' own hull, as once, the margin was 0 in every single support.)
+    let (min, p5) = (m.cop_margin_min_m.expect("a margin"), m.cop_margin_p5_m.expect("a percentile"));
+    assert!(min > 0.004 && min < 0.031, "CoP margin min {min} m");
+    assert!(p5 >= min && p5 < 0.031, "CoP margin 5th percentile {p5} m, min {min} m");
 }
 
 /// A controller beside the circuit sees every tick's readings, can move a joint and can end the run.

@@ -11,6 +11,7 @@ pub mod bind;
 pub mod math;
 pub mod metrics;
 pub mod model;
+pub mod percentile;
 pub mod plot;
 pub mod ports;
 pub mod record;
