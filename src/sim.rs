@@ -10,8 +10,9 @@ use crate::solve::{Method, SolveError, Stats, Stepper};
 pub struct SimOptions {
     /// End time T.
     pub duration: f64,
-    /// Step size H (the first trial step for adaptive methods).
-    pub dt: f64,
+    /// Step size H. Fixed-step methods need it; for adaptive methods it is the first trial step,
+    /// and `None` lets them choose it ([`crate::solve::Stepper::advance_auto`]).
+    pub dt: Option<f64>,
     /// Sample interval S: rows at 0, S, 2S, ... and at T.
     pub sample: f64,
     /// Integration method.
@@ -39,6 +40,16 @@ pub enum SimError {
         /// The step.
         h: f64,
     },
+    /// The adaptive method took too many steps between two samples.
+    #[error("the solver took {steps} steps between two samples and had only reached t = {t} (step {h:e})")]
+    TooManySteps {
+        /// How far it got.
+        t: f64,
+        /// Its step size there.
+        h: f64,
+        /// The steps taken.
+        steps: u64,
+    },
     /// The sink failed (e.g. the output file could not be written).
     #[error("writing the output failed: {0}")]
     Sink(#[from] std::io::Error),
@@ -53,6 +64,9 @@ impl SimError {
                 "check the circuit's weights for runaway feedback, or use a smaller --dt (an explicit method is unstable when dt is large against the smallest eps)",
             ),
             SimError::StepTooSmall { .. } => d.help("loosen --rtol/--atol or use a fixed-step method"),
+            SimError::TooManySteps { .. } => d.help(
+                "the circuit may be stiff (try --method rodas4), the tolerances too tight, or the samples too far apart (--sample)",
+            ),
             SimError::Sink(_) => d.help("check the output path and free disk space"),
         }
     }
@@ -82,12 +96,17 @@ pub fn simulate<B: Backend + ?Sized>(
     let mut t_prev = 0.0;
     for (k, t) in sample_times(opts).enumerate() {
         if k > 0 {
-            stepper.advance(backend, &mut y, t_prev, t, opts.dt).map_err(|e| match e {
+            let step = match opts.dt {
+                Some(h) => stepper.advance(backend, &mut y, t_prev, t, h),
+                None => stepper.advance_auto(backend, &mut y, t_prev, t),
+            };
+            step.map_err(|e| match e {
                 SolveError::NonFinite { index, t, value } => {
                     let n = backend.state_neurons()[index];
                     SimError::Diverged { neuron: circuit.neurons[n].name.clone(), t, what: format_number(value) }
                 }
                 SolveError::StepTooSmall { t, h } => SimError::StepTooSmall { t, h },
+                SolveError::TooManySteps { t, h, steps } => SimError::TooManySteps { t, h, steps },
             })?;
         }
         backend.observe(t, &y, &mut values);

@@ -108,7 +108,7 @@ fn lag_circuit_at_large_steps_matches_closed_form() {
     let lag = c.neuron("lag").unwrap();
     // Samples every 0.05 s (50 lag time constants). RK4 needs steps below 2.785 ms just to be
     // stable, at least 718 steps over 2 s; Rodas4's steps follow the oscillator's accuracy.
-    let opts = SimOptions { duration: 2.0, dt: 0.05, sample: 0.05, method: rodas4(1e-6, 1e-8) };
+    let opts = SimOptions { duration: 2.0, dt: Some(0.05), sample: 0.05, method: rodas4(1e-6, 1e-8) };
     let (rows, stats) = run(&c, &mut interp(&c), &opts).unwrap();
     for (t, v) in &rows {
         let e = (v[lag] - lag_exact(*t)).abs();
@@ -123,13 +123,13 @@ fn lag_circuit_at_large_steps_matches_closed_form() {
 fn explicit_rk4_at_the_same_step_diverges() {
     let c = compile(LAG);
     // |R(-50)| = 2.4e5 for RK4's stability polynomial: overflow within 60 steps.
-    let opts = SimOptions { duration: 5.0, dt: 0.05, sample: 0.05, method: Method::Rk4 };
+    let opts = SimOptions { duration: 5.0, dt: Some(0.05), sample: 0.05, method: Method::Rk4 };
     match run(&c, &mut interp(&c), &opts) {
         Err(SimError::Diverged { neuron, .. }) => assert_eq!(neuron, "lag"),
         other => panic!("rk4 at dt = 50 eps should diverge: {:?}", other.map(|r| r.1)),
     }
     // ... while at a stable step it is fine (the lag mode is the only problem).
-    let opts = SimOptions { duration: 0.2, dt: 0.002, sample: 0.05, method: Method::Rk4 };
+    let opts = SimOptions { duration: 0.2, dt: Some(0.002), sample: 0.05, method: Method::Rk4 };
     let (rows, _) = run(&c, &mut interp(&c), &opts).unwrap();
     let lag = c.neuron("lag").unwrap();
     for (t, v) in &rows {
@@ -140,13 +140,13 @@ fn explicit_rk4_at_the_same_step_diverges() {
 #[test]
 fn ratio_1e6_system_matches_closed_form_with_few_evaluations() {
     let c = compile(RATIO);
-    let opts = SimOptions { duration: 1.0, dt: 1e-3, sample: 0.1, method: rodas4(1e-8, 1e-10) };
+    let opts = SimOptions { duration: 1.0, dt: Some(1e-3), sample: 0.1, method: rodas4(1e-8, 1e-10) };
     let mut b = interp(&c);
     let mut y = b.initial_state();
     let mut stepper = Stepper::new(opts.method, 2);
     for k in 0..10 {
         let (t0, t1) = (k as f64 * 0.1, (k + 1) as f64 * 0.1);
-        stepper.advance(&mut b, &mut y, t0, t1, opts.dt).unwrap();
+        stepper.advance(&mut b, &mut y, t0, t1, opts.dt.unwrap()).unwrap();
         let e = ratio_exact(t1);
         assert!((y[0] - e[0]).abs() < 1e-7 && (y[1] - e[1]).abs() < 1e-7, "t = {t1}: {y:?} vs {e:?}");
     }
@@ -203,7 +203,7 @@ impl Inputs for Wave {
 fn nonlinear_stiff_circuit_matches_tight_dopri5() {
     let c = compile(NONLINEAR);
     let b = c.bind(&[]).unwrap();
-    let base = SimOptions { duration: 2.0, dt: 0.01, sample: 0.1, method: Method::Rk4 };
+    let base = SimOptions { duration: 2.0, dt: Some(0.01), sample: 0.1, method: Method::Rk4 };
     let opts = SimOptions { method: rodas4(1e-7, 1e-9), ..base };
     let (rows, r) = run(&c, &mut Interp::new(&c, &b, Box::new(Wave)), &opts).unwrap();
     let tight = SimOptions { method: Method::Dopri5 { rtol: 1e-11, atol: 1e-12 }, ..base };
@@ -223,7 +223,7 @@ fn nonlinear_stiff_circuit_matches_tight_dopri5() {
 fn jit_with_symbolic_jacobian_matches_interp() {
     let c = compile(NONLINEAR);
     let b = c.bind(&[]).unwrap();
-    let opts = SimOptions { duration: 1.0, dt: 0.01, sample: 0.1, method: rodas4(1e-8, 1e-10) };
+    let opts = SimOptions { duration: 1.0, dt: Some(0.01), sample: 0.1, method: rodas4(1e-8, 1e-10) };
     let mut jit = Jit::new(&c, &b, Box::new(Wave)).expect("jit");
     assert!(jit.jacobian_pattern().is_none(), "the JIT grew its own Jacobian: test it directly");
     let mut with = WithJacobian::new(&mut jit, &c, &b.params);

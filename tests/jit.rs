@@ -73,7 +73,7 @@ fn jit_shaped<'c>(c: &Circuit, b: &Bound, inputs: Box<dyn Inputs + 'c>, shape: S
 /// inputs from `inputs()`.
 fn check_with(c: &Circuit, b: &Bound, duration: f64, inputs: &dyn Fn() -> Box<dyn Inputs>) {
     for (method, dt) in methods() {
-        let opts = SimOptions { duration, dt, sample: 0.05, method };
+        let opts = SimOptions { duration, dt: Some(dt), sample: 0.05, method };
         let mut interp = Interp::new(c, b, inputs());
         let ti = trace(c, &mut interp, &opts);
         for shape in SHAPES {
@@ -222,6 +222,35 @@ fn constant_subtrees_are_folded_like_the_interpreter() {
 }
 
 #[test]
+fn folded_self_terms_of_every_form() {
+    // Self terms with unit, constant, negated, divided, several and param weights (folded
+    // drives), beside relaxing neurons, non-linear rests and a neuron without an equation; the
+    // 0.1 delays make Euler at dt = 0.1 a unit delay for some neurons and not for others.
+    check(
+        "circuit folds {
+            param p = 0.8;
+            param q = 1.0;
+            input u = 0.5;
+            var a(0.1) = 0.3;
+            var b(0.2) = -0.2;
+            var c(0.1) = 1.0;
+            var d(0.35) = 0.5;
+            var e(0.1) = 0.1;
+            var f(0.3) = 2.0;
+            var g(0.5) = 0.7;
+            a := a + 0.5 * b - 0.00000000000000001;
+            b := 0.9 * b - a / 4 + tanh(c) - b * 0.5 + 2 * b / 4;
+            c := -(-c) - p * c + u * a;
+            d := q * d + sin(a) - d;
+            e := e * 1 + (a + b) * 0.3;
+            f := f;
+            g := 0.25 * u - g / 2 + p * (g * a);
+        }",
+        1.0,
+    );
+}
+
+#[test]
 fn rebind_changes_params_eps_and_init_without_recompiling() {
     let c = compile(
         "circuit r {
@@ -247,7 +276,7 @@ fn rebind_changes_params_eps_and_init_without_recompiling() {
     let b2 = c.bind(&overrides).unwrap();
     let inputs = || Box::new(ConstInputs(vec![0.4])) as Box<dyn Inputs>;
     for (shape, method) in SHAPES.into_iter().flat_map(|s| [(s, Method::Rk4), (s, Method::Euler)]) {
-        let opts = SimOptions { duration: 2.0, dt: 0.01, sample: 0.05, method };
+        let opts = SimOptions { duration: 2.0, dt: Some(0.01), sample: 0.05, method };
         let mut jit = jit_shaped(&c, &b1, inputs(), shape);
         let before = trace(&c, &mut jit, &opts);
         assert_agree(&trace(&c, &mut Interp::new(&c, &b1, inputs()), &opts), &before, "first bind");
@@ -317,7 +346,7 @@ fn a_thousand_neurons_in_many_chunks() {
     let jit = Jit::new(&c, &b, Box::new(ConstInputs(vec![0.5]))).unwrap();
     assert!(jit.stats().functions > 2, "{:?}", jit.stats());
     for (method, dt) in [(Method::Euler, 0.01), (Method::Rk4, 0.02)] {
-        let opts = SimOptions { duration: 0.4, dt, sample: 0.1, method };
+        let opts = SimOptions { duration: 0.4, dt: Some(dt), sample: 0.1, method };
         let mut interp = Interp::new(&c, &b, Box::new(ConstInputs(vec![0.5])));
         let mut jit = Jit::new(&c, &b, Box::new(ConstInputs(vec![0.5]))).unwrap();
         assert_agree(&trace(&c, &mut interp, &opts), &trace(&c, &mut jit, &opts), "big");
@@ -350,7 +379,7 @@ fn one_huge_expression_is_split_across_chunks() {
     s += "}\n";
     let c = compile(&s);
     let b = c.bind(&[]).unwrap();
-    let opts = SimOptions { duration: 0.1, dt: 0.05, sample: 0.05, method: Method::Rk4 };
+    let opts = SimOptions { duration: 0.1, dt: Some(0.05), sample: 0.05, method: Method::Rk4 };
     let mut jit = Jit::new(&c, &b, Box::new(ConstInputs(vec![]))).unwrap();
     assert!(jit.stats().functions >= 4, "{:?}", jit.stats());
     let mut interp = Interp::new(&c, &b, Box::new(ConstInputs(vec![])));
@@ -362,7 +391,7 @@ fn tiny_chunks_give_the_same_results() {
     let src = big_circuit(60, 12);
     let c = compile(&src);
     let b = c.bind(&[]).unwrap();
-    let opts = SimOptions { duration: 0.5, dt: 0.01, sample: 0.05, method: Method::Rk4 };
+    let opts = SimOptions { duration: 0.5, dt: Some(0.01), sample: 0.05, method: Method::Rk4 };
     let reference = trace(&c, &mut Interp::new(&c, &b, Box::new(ConstInputs(vec![0.5]))), &opts);
     for limit in [1, 2, 3, 5, 8, 13, 100] {
         let mut jit = Jit::with_chunk_limit(&c, &b, Box::new(ConstInputs(vec![0.5])), limit).unwrap();
@@ -432,6 +461,7 @@ fn nan_infinity_and_signed_zero_follow_rust_semantics_bit_for_bit() {
     let specials = [0.0, -0.0, 1.0, -1.0, 0.5, f64::NAN, -f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 1e-310, 800.0];
     let n = exprs.len();
     let y = vec![0.0; n];
+    let minus_zero = vec![-0.0; n];
     let shared = Rc::new(RefCell::new(vec![0.0; 3]));
     let mut interp = Interp::new(&c, &b, Box::new(Shared(shared.clone())));
     let mut jit = Jit::new(&c, &b, Box::new(Shared(shared.clone()))).unwrap();
@@ -440,11 +470,23 @@ fn nan_infinity_and_signed_zero_follow_rust_semantics_bit_for_bit() {
         for &yv in &specials {
             for &z in &specials {
                 *shared.borrow_mut() = vec![x, yv, z];
-                interp.rhs(0.0, &y, &mut oi);
-                jit.rhs(0.0, &y, &mut oj);
-                for k in 0..n {
-                    let same = oi[k].to_bits() == oj[k].to_bits() || (oi[k].is_nan() && oj[k].is_nan());
-                    assert!(same, "expr {k} at ({x:e}, {yv:e}, {z:e}): interp {:e}, jit {:e}", oi[k], oj[k]);
+                for (state, drive) in [(&y, false), (&y, true), (&minus_zero, true)] {
+                    if drive {
+                        interp.drive(0.0, state, &mut oi);
+                        jit.drive(0.0, state, &mut oj);
+                    } else {
+                        interp.rhs(0.0, state, &mut oi);
+                        jit.rhs(0.0, state, &mut oj);
+                    }
+                    for k in 0..n {
+                        let same = oi[k].to_bits() == oj[k].to_bits() || (oi[k].is_nan() && oj[k].is_nan());
+                        assert!(
+                            same,
+                            "expr {k} at ({x:e}, {yv:e}, {z:e}), drive {drive}: interp {:e}, jit {:e}",
+                            oi[k],
+                            oj[k]
+                        );
+                    }
                 }
             }
         }
@@ -541,7 +583,7 @@ proptest! {
         let c = compile(&src);
         let b = c.bind(&[]).unwrap();
         for (method, dt) in [(Method::Euler, 0.01), (Method::Rk4, 0.01)] {
-            let opts = SimOptions { duration: 1.0, dt, sample: 0.05, method };
+            let opts = SimOptions { duration: 1.0, dt: Some(dt), sample: 0.05, method };
             let inputs = || Box::new(ConstInputs(vec![u])) as Box<dyn Inputs>;
             let ti = trace(&c, &mut Interp::new(&c, &b, inputs()), &opts);
             for shape in SHAPES {
@@ -569,6 +611,9 @@ impl<B: Backend> Rhs for Staged<B> {
     }
     fn rhs(&mut self, t: f64, y: &[f64], out: &mut [f64]) {
         self.0.rhs(t, y, out)
+    }
+    fn drive(&mut self, t: f64, y: &[f64], out: &mut [f64]) {
+        self.0.drive(t, y, out)
     }
 }
 
@@ -634,7 +679,7 @@ fn check_fused(c: &Circuit, b: &Bound, opts: &SimOptions, inputs: &dyn Fn() -> B
         let what = format!("{} under {:?}, {shape:?}", c.name, opts.method);
         let mut jit = jit_shaped(c, b, inputs(), shape);
         let mut y = jit.initial_state();
-        assert!(jit.fused_step(opts.method, 0.0, &mut y, opts.dt), "{what}: no fused step");
+        assert!(jit.fused_step(opts.method, 0.0, &mut y, opts.dt.unwrap()), "{what}: no fused step");
         let fused = trace(c, &mut jit_shaped(c, b, inputs(), shape), opts);
         let staged = trace(c, &mut Staged(jit_shaped(c, b, inputs(), shape)), opts);
         assert_eq!(bits(&fused), bits(&staged), "{what}: fused and stage-by-stage differ");
@@ -652,7 +697,7 @@ fn fused_steps_match_the_interpreter_bit_for_bit_in_both_shapes() {
         let c = compile(&oscillators(n));
         let b = c.bind(&[]).unwrap();
         for method in [Method::Euler, Method::Rk4] {
-            let opts = SimOptions { duration: 1.0, dt: 1e-3, sample: 0.1, method };
+            let opts = SimOptions { duration: 1.0, dt: Some(1e-3), sample: 0.1, method };
             check_fused(&c, &b, &opts, &|| Box::new(ConstInputs(vec![])), true);
         }
     }
@@ -696,7 +741,7 @@ fn fused_steps_with_dead_neurons_builtins_and_inputs() {
         let c = compile(src);
         let b = c.bind(&[]).unwrap();
         for method in [Method::Euler, Method::Rk4] {
-            let opts = SimOptions { duration: 2.0, dt: 0.01, sample: 0.05, method };
+            let opts = SimOptions { duration: 2.0, dt: Some(0.01), sample: 0.05, method };
             // Constant inputs: exact. Time-varying ones: the last RK4 stage is read at t + h,
             // not the grid time, so within rounding of the time.
             check_fused(&c, &b, &opts, &const_inputs(&c), false);
@@ -728,13 +773,15 @@ fn fused_euler_with_dt_equal_eps_is_an_exact_unit_delay() {
         let mut stepper = Stepper::new(Method::Euler, 3);
         let mut y = jit.initial_state();
         let mut hand = y.clone();
-        let mut u = vec![0.0; 3];
+        let (mut u, mut drive) = (vec![0.0; 3], vec![0.0; 3]);
         for k in 0..300u32 {
             let (t0, t1) = (f64::from(k) * dt, f64::from(k + 1) * dt);
             stepper.advance(&mut jit, &mut y, t0, t1, dt).unwrap();
+            // a and b are unit delays (their rhs); s moves by its drive (its self term folded).
             interp.rhs(t0, &hand, &mut u);
+            interp.drive(t0, &hand, &mut drive);
             let alpha = dt / 0.35;
-            hand = vec![u[0], u[1], hand[2] + alpha * (u[2] - hand[2])];
+            hand = vec![u[0], u[1], hand[2] + alpha * drive[2]];
             assert_eq!(
                 y.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
                 hand.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
@@ -754,7 +801,7 @@ fn fused_steps_follow_rebinding_without_recompiling() {
     let none = || Box::new(ConstInputs(vec![])) as Box<dyn Inputs>;
     for shape in SHAPES {
         for method in [Method::Euler, Method::Rk4] {
-            let opts = SimOptions { duration: 0.5, dt: 1e-3, sample: 0.1, method };
+            let opts = SimOptions { duration: 0.5, dt: Some(1e-3), sample: 0.1, method };
             let mut jit = jit_shaped(&c, &b1, none(), shape);
             let before = trace(&c, &mut jit, &opts);
             assert_eq!(bits(&before), bits(&trace(&c, &mut Interp::new(&c, &b1, none()), &opts)));
@@ -763,7 +810,7 @@ fn fused_steps_follow_rebinding_without_recompiling() {
             assert_eq!(bits(&after), bits(&trace(&c, &mut Interp::new(&c, &b2, none()), &opts)), "{shape:?}");
             assert_ne!(bits(&before), bits(&after));
             // A step of another size after rebinding (the Euler alphas are recomputed).
-            let other = SimOptions { dt: 2e-3, ..opts };
+            let other = SimOptions { dt: Some(2e-3), ..opts };
             assert_eq!(bits(&trace(&c, &mut jit, &other)), bits(&trace(&c, &mut Interp::new(&c, &b2, none()), &other)));
         }
     }
@@ -786,7 +833,7 @@ fn the_shape_is_chosen_by_size_and_csr_code_does_not_grow() {
     let mut y = jit_shaped(&large, &b, Box::new(ConstInputs(vec![])), Shape::Csr).initial_state();
     let mut j = jit;
     assert!(!j.fused_step(Method::Dopri5 { rtol: 1e-6, atol: 1e-6 }, 0.0, &mut y, 0.01));
-    let opts = SimOptions { duration: 0.05, dt: 1e-3, sample: 0.01, method: Method::Rk4 };
+    let opts = SimOptions { duration: 0.05, dt: Some(1e-3), sample: 0.01, method: Method::Rk4 };
     let none = || Box::new(ConstInputs(vec![])) as Box<dyn Inputs>;
     assert_eq!(bits(&trace(&large, &mut j, &opts)), bits(&trace(&large, &mut Interp::new(&large, &b, none()), &opts)));
 }

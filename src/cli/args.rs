@@ -100,9 +100,10 @@ pub struct RunArgs {
     /// End time T in seconds.
     #[arg(long, default_value_t = 10.0, value_parser = non_negative)]
     pub duration: f64,
-    /// Step size H in seconds (the first trial step for dopri5 and rodas4).
-    #[arg(long, default_value_t = 1e-3, value_parser = positive)]
-    pub dt: f64,
+    /// Step size H in seconds [default: 0.001]; for dopri5 and rodas4 the first trial step,
+    /// chosen automatically when not given.
+    #[arg(long, value_parser = positive)]
+    pub dt: Option<f64>,
     /// Integration method.
     #[arg(long, value_enum, default_value_t = MethodArg::Rk4)]
     pub method: MethodArg,
@@ -169,6 +170,16 @@ pub struct RunArgs {
     /// Plot joint angles, CoP and torso tilt as SVG.
     #[arg(long, requires = "robot", value_name = "PATH.svg")]
     pub plot: Option<PathBuf>,
+}
+
+/// The step of fixed-step methods when `--dt` is not given.
+pub const DEFAULT_DT: f64 = 1e-3;
+
+impl RunArgs {
+    /// `--dt`, or [`DEFAULT_DT`].
+    pub fn step(&self) -> f64 {
+        self.dt.unwrap_or(DEFAULT_DT)
+    }
 }
 
 fn terrain(s: &str) -> Result<crate::robot::terrain::Terrain, String> {

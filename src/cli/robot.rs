@@ -154,11 +154,11 @@ pub fn run(args: &RunArgs, circuit: &Circuit, bound: &Bound, report: &mut Report
         return false;
     }
     let control_dt = 1.0 / args.control_rate;
-    if args.dt > control_dt * (1.0 + 1e-9) {
+    if args.step() > control_dt * (1.0 + 1e-9) {
         report.diags.push(
             Diag::error(
                 "rnnc::rates",
-                format!("--dt {} is longer than a control tick ({} s)", args.dt, format_number(control_dt)),
+                format!("--dt {} is longer than a control tick ({} s)", args.step(), format_number(control_dt)),
             )
             .help("the circuit advances tick by tick: use --dt no larger than 1/--control-rate"),
         );
@@ -189,7 +189,7 @@ pub fn run(args: &RunArgs, circuit: &Circuit, bound: &Bound, report: &mut Report
     let opts = LoopOptions {
         duration: args.duration,
         control_dt,
-        circuit_dt: args.dt,
+        circuit_dt: args.step(),
         method,
         noise: args.noise,
         seed: args.seed,

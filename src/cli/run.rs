@@ -12,8 +12,12 @@ use crate::solve::Method;
 use crate::solve::stability::{self, Stiffness};
 use std::io::Write;
 
-/// More integration steps than this is surely a typo in --duration or --dt, not a wish.
+/// More integration steps (or CSV rows) than this is surely a typo in --duration, --dt or
+/// --sample, not a wish.
 const MAX_STEPS: f64 = 1e11;
+/// An adaptive run given neither --dt nor --sample prints about this many rows at most (and
+/// otherwise one every millisecond, as a fixed-step run does).
+const DEFAULT_ROWS: f64 = 1e4;
 
 /// Runs a circuit; true on success.
 pub fn run(args: &RunArgs, report: &mut Report) -> bool {
@@ -42,14 +46,28 @@ pub fn run(args: &RunArgs, report: &mut Report) -> bool {
     if args.robot.is_some() {
         return super::robot::run(args, &circuit, &bound, report);
     }
-    let sample = args.sample.unwrap_or(args.dt);
-    if args.duration / args.dt.min(sample) > MAX_STEPS {
+    let method = args.method.method(args.rtol, args.atol);
+    let adaptive = method.is_adaptive();
+    let dt = args.step();
+    let sample = args.sample.or(args.dt).unwrap_or(if adaptive { dt.max(args.duration / DEFAULT_ROWS) } else { dt });
+    // Adaptive methods take no fixed steps, so only the rows count against them.
+    if !adaptive && args.duration / dt.min(sample) > MAX_STEPS {
         report.diags.push(
             Diag::error(
                 "rnnc::too_long",
-                format!("--duration {} with --dt {} asks for more than 1e11 steps", args.duration, args.dt),
+                format!("--duration {} with --dt {} asks for more than 1e11 steps", args.duration, dt),
             )
             .help("shorten --duration or enlarge --dt"),
+        );
+        return false;
+    }
+    if args.duration / sample > MAX_STEPS {
+        report.diags.push(
+            Diag::error(
+                "rnnc::too_long",
+                format!("--duration {} with --sample {} asks for more than 1e11 rows", args.duration, sample),
+            )
+            .help("shorten --duration or enlarge --sample"),
         );
         return false;
     }
@@ -75,8 +93,7 @@ pub fn run(args: &RunArgs, report: &mut Report) -> bool {
             }
         },
     };
-    let method = args.method.method(args.rtol, args.atol);
-    report.diags.extend(stiffness_warning(&circuit, &bound, method, args.dt));
+    report.diags.extend(stiffness_warning(&circuit, &bound, method, dt));
     // The implicit method needs a Jacobian: a back-end without its own (the JIT) gets the
     // symbolic one, evaluated from the values it observes.
     let mut with_jacobian;
@@ -86,7 +103,7 @@ pub fn run(args: &RunArgs, report: &mut Report) -> bool {
     } else {
         backend.as_mut()
     };
-    let opts = SimOptions { duration: args.duration, dt: args.dt, sample, method };
+    let opts = SimOptions { duration: args.duration, dt: if adaptive { args.dt } else { Some(dt) }, sample, method };
     let mut out = match Output::open(args.out.as_deref()) {
         Ok(o) => o,
         Err(e) => {

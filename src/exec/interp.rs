@@ -2,7 +2,7 @@
 //! other back-end is tested against it.
 
 use super::{Backend, Inputs, SparseJacobian};
-use crate::ir::{Bound, Circuit, NeuronId};
+use crate::ir::{Bound, Circuit, Drive, NeuronId};
 use crate::solve::{Csr, Rhs};
 use std::cell::OnceCell;
 
@@ -77,6 +77,18 @@ impl Rhs for Interp<'_> {
             out[i] = match c.neurons[n].rhs {
                 Some(r) => c.exprs.eval(r, &self.values, &self.params),
                 None => y[i],
+            };
+        }
+    }
+
+    fn drive(&mut self, t: f64, y: &[f64], out: &mut [f64]) {
+        self.settle(t, y);
+        let c = self.circuit;
+        for (i, &n) in self.states.iter().enumerate() {
+            out[i] = match (c.drive(i), c.neurons[n].rhs) {
+                (Drive::Folded(d), _) => c.exprs.eval(d, &self.values, &self.params),
+                (Drive::Relax, Some(r)) => c.exprs.eval(r, &self.values, &self.params) - y[i],
+                (Drive::Relax, None) => y[i] - y[i],
             };
         }
     }

@@ -1,15 +1,18 @@
-//! The sparse Jacobian `d rhs_i / d y_j` of a circuit's state neurons, from its symbolic
-//! partial derivatives ([`crate::ir::Arena::partials`]), for any back-end.
+//! The sparse Jacobian `d drive_i / d y_j` of a circuit's state neurons (the drives
+//! `rhs - V` of [`crate::ir::Drive`]), from its symbolic partial derivatives
+//! ([`crate::ir::Arena::partials`]), for any back-end.
 //!
 //! Built once per circuit ([`SparseJacobian::new`]):
 //! - every equation's local partials (with respect to the neurons it reads) become one tape that
-//!   evaluates each derivative node once;
+//!   evaluates each derivative node once: a folded drive is differentiated as it is, so an
+//!   integrator's self-weight 1 leaves no `1 - 1` on the diagonal; a [`Drive::Relax`] row is the
+//!   rhs's partials with -1 added on the diagonal;
 //! - dead neurons are chained through: the total derivative of dead neuron `d` with respect to
 //!   the states is `sum over u read by d of (d d / d u) * (total derivative of u)`, where a state
 //!   neuron's total derivative is its unit vector and an input's (or a constant dead neuron's)
 //!   is zero. Dead neurons are visited in `dead_order`, so each is complete before it is read;
 //! - the state-by-state sparsity pattern is the union of those; a state neuron without an
-//!   equation (`rhs = y`) has the single entry 1 on the diagonal.
+//!   equation holds its value (drive 0): its row is empty.
 //!
 //! The chain rule is compiled into a flat list of multiply-adds between positions of the
 //! derivative buffers, so [`SparseJacobian::eval`] costs one pass over the tape plus one
@@ -18,7 +21,7 @@
 //! [`WithJacobian`] gives any back-end a Jacobian.
 
 use super::Backend;
-use crate::ir::{Circuit, Expr, ExprId, Func, NeuronId, Role};
+use crate::ir::{Circuit, Drive, Expr, ExprId, Func, NeuronId, Role};
 use crate::solve::{Csr, Method, Rhs};
 
 /// One node of the derivative tape; operands are tape slots.
@@ -55,8 +58,8 @@ pub struct SparseJacobian {
     dead: Vec<f64>,
     dead_fma: Vec<Fma>,
     state_fma: Vec<Fma>,
-    /// Positions in `vals` that are always 1 (state neurons without an equation).
-    ones: Vec<usize>,
+    /// Positions in `vals` that start at -1: the diagonals of [`Drive::Relax`] rows (`- V`).
+    minus_ones: Vec<usize>,
     pattern: Csr,
 }
 
@@ -78,8 +81,13 @@ impl SparseJacobian {
                 local[d] = arena.partials(r);
             }
         }
-        for &s in &states {
-            if let Some(r) = circuit.neurons[s].rhs {
+        // Differentiated: the folded drive, or the rhs of a relaxing one.
+        let differentiated = |i: usize| match (circuit.drive(i), circuit.neurons[states[i]].rhs) {
+            (Drive::Folded(d), _) => Some(d),
+            (Drive::Relax, r) => r,
+        };
+        for (i, &s) in states.iter().enumerate() {
+            if let Some(r) = differentiated(i) {
                 local[s] = arena.partials(r);
             }
         }
@@ -164,11 +172,19 @@ impl SparseJacobian {
         let mut row_start = vec![0usize];
         let mut all_cols = Vec::new();
         let mut state_fma = Vec::new();
-        let mut ones = Vec::new();
+        let mut minus_ones = Vec::new();
         for (i, &s) in states.iter().enumerate() {
             let base = all_cols.len();
-            if circuit.neurons[s].rhs.is_some() {
-                let cols = row_pattern(&local[s], &dead_cols);
+            if differentiated(i).is_some() {
+                let mut cols = row_pattern(&local[s], &dead_cols);
+                let relax = circuit.drive(i) == Drive::Relax;
+                if relax && cols.binary_search(&i).is_err() {
+                    cols.push(i);
+                    cols.sort_unstable();
+                }
+                if relax {
+                    minus_ones.push(base + cols.binary_search(&i).unwrap_or_default());
+                }
                 push_fmas(
                     &mut state_fma,
                     &local[s],
@@ -181,9 +197,6 @@ impl SparseJacobian {
                     &slot_of,
                 );
                 all_cols.extend(cols);
-            } else {
-                ones.push(base);
-                all_cols.push(i);
             }
             row_start.push(all_cols.len());
         }
@@ -194,7 +207,7 @@ impl SparseJacobian {
             dead: vec![0.0; dead_len],
             dead_fma,
             state_fma,
-            ones,
+            minus_ones,
             pattern: Csr { n: states.len(), row_start, cols: all_cols, vals: vec![0.0; nnz] },
         }
     }
@@ -214,7 +227,7 @@ impl SparseJacobian {
         self.tape.len()
     }
 
-    /// Fills `jac.vals` (laid out as [`SparseJacobian::pattern`]) with `d rhs_i / d y_j`, given
+    /// Fills `jac.vals` (laid out as [`SparseJacobian::pattern`]) with `d drive_i / d y_j`, given
     /// every neuron's value (`values`, as [`Backend::observe`] gives them: states, inputs and
     /// the dead neurons computed from them) and the param values.
     ///
@@ -248,8 +261,8 @@ impl SparseJacobian {
             self.dead[f.dst] += s[f.slot] * src;
         }
         jac.vals.fill(0.0);
-        for &k in &self.ones {
-            jac.vals[k] = 1.0;
+        for &k in &self.minus_ones {
+            jac.vals[k] = -1.0;
         }
         for f in &self.state_fma {
             let src = if f.src == UNIT { 1.0 } else { self.dead[f.src] };
@@ -315,6 +328,10 @@ impl<B: Backend + ?Sized> Rhs for WithJacobian<'_, B> {
         self.inner.rhs(t, y, out);
     }
 
+    fn drive(&mut self, t: f64, y: &[f64], out: &mut [f64]) {
+        self.inner.drive(t, y, out);
+    }
+
     fn fused_step(&mut self, method: Method, t: f64, y: &mut [f64], h: f64) -> bool {
         self.inner.fused_step(method, t, y, h)
     }
@@ -359,7 +376,7 @@ mod tests {
         crate::sema::compile(&mut map, id, None).unwrap_or_else(|d| panic!("{d:?}"))
     }
 
-    /// Every entry of `d rhs / d y` against central differences of `Interp::rhs`, and every
+    /// Every entry of `d drive / d y` against central differences of `Interp::drive`, and every
     /// entry outside the pattern is zero.
     fn check(src: &str, points: &[Vec<f64>]) {
         let c = compile(src);
@@ -379,8 +396,8 @@ mod tests {
                 let (mut yu, mut yd) = (y.clone(), y.clone());
                 yu[j] += h;
                 yd[j] -= h;
-                interp.rhs(0.0, &yu, &mut up);
-                interp.rhs(0.0, &yd, &mut down);
+                interp.drive(0.0, &yu, &mut up);
+                interp.drive(0.0, &yd, &mut down);
                 for i in 0..n {
                     let fd = (up[i] - down[i]) / (2.0 * h);
                     let row = &jac.cols[jac.row_start[i]..jac.row_start[i + 1]];
@@ -390,7 +407,7 @@ mod tests {
                     };
                     assert!(
                         (fd - sym).abs() <= 1e-6 * (1.0 + fd.abs()),
-                        "d rhs{i}/d y{j} at {y:?}: {sym} vs {fd}\n{src}"
+                        "d drive{i}/d y{j} at {y:?}: {sym} vs {fd}\n{src}"
                     );
                 }
             }
@@ -421,7 +438,9 @@ mod tests {
 
     #[test]
     fn pattern_is_sparse_and_exact() {
-        // A chain: y_i reads y_{i-1} through a dead neuron; y0 reads nothing.
+        // A chain: y_i reads y_{i-1} through a dead neuron; y0 reads nothing. The drives:
+        // 0.5 - y0 and tanh(y0) - y1 relax (-1 on the diagonal); y2's self term folds away,
+        // leaving m = 2 y1.
         let c = compile(
             "circuit chain {
                 var y0(1) = 1;
@@ -437,9 +456,9 @@ mod tests {
         let j = SparseJacobian::new(&c);
         let p = j.pattern();
         assert_eq!(p.n, 3);
-        assert_eq!(p.row_start, vec![0, 0, 1, 3]);
-        assert_eq!(p.cols, vec![0, 1, 2]);
-        assert_eq!(j.nnz(), 3);
+        assert_eq!(p.row_start, vec![0, 1, 3, 4]);
+        assert_eq!(p.cols, vec![0, 0, 1, 1]);
+        assert_eq!(j.nnz(), 4);
     }
 
     #[test]

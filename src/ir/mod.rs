@@ -10,10 +10,13 @@
 //!   A param's value reads only params with a smaller id, so evaluating in id order works.
 //! - `dead_order` lists every [`Role::Dead`] neuron that has an equation, each after all the
 //!   dead neurons it reads. There is no algebraic loop.
+//! - `drives` gives each state neuron's drive `rhs - V` with its self terms folded
+//!   ([`Circuit::derive_drives`]): the integrators advance `eps dV/dt = drive`.
 
 mod bind;
 mod deriv;
 mod dot;
+mod drive;
 mod expr;
 mod print;
 
@@ -21,6 +24,7 @@ pub use print::format_number;
 
 pub use bind::{BindError, Bound, Override};
 pub use dot::to_dot;
+pub use drive::Drive;
 pub use expr::{Arena, Expr, ExprId, Func};
 
 use crate::source::Span;
@@ -86,6 +90,10 @@ pub struct Circuit {
     pub exprs: Arena,
     /// Dead neurons with equations, in dependency order.
     pub dead_order: Vec<NeuronId>,
+    /// The drive of each state neuron, in state order ([`Circuit::states`]); see
+    /// [`Circuit::derive_drives`]. Empty until derived (every drive then counts as
+    /// [`Drive::Relax`]).
+    pub drives: Vec<Drive>,
 }
 
 impl Circuit {

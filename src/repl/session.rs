@@ -770,10 +770,11 @@ impl Session {
         }
         let Some(bound) = self.bind(out) else { return };
         let sample = spec.sample.unwrap_or(spec.dt);
-        let opts = SimOptions { duration: spec.duration, dt: spec.dt, sample, method: spec.method };
+        let opts = SimOptions { duration: spec.duration, dt: Some(spec.dt), sample, method: spec.method };
         let Some(c) = self.circuit.as_ref() else { return };
         let rows = spec.duration / sample + 2.0;
-        if spec.duration / spec.dt.min(sample) > MAX_STEPS {
+        // Adaptive methods take no fixed steps; their rows are bounded below.
+        if !spec.method.is_adaptive() && spec.duration / spec.dt.min(sample) > MAX_STEPS {
             let msg = format!("{} asks for more than 1e11 steps", spec.command());
             return self.emit(out, &Diag::error("rnnc::too_long", msg).help("shorten the run or enlarge dt"));
         }

@@ -242,6 +242,7 @@ pub fn run_loop(
                     SimError::Diverged { neuron: circuit.neurons[n].name.clone(), t, what: format_number(value) }
                 }
                 SolveError::StepTooSmall { t, h } => SimError::StepTooSmall { t, h },
+                SolveError::TooManySteps { t, h, steps } => SimError::TooManySteps { t, h, steps },
             };
             error = Some(LoopError::Circuit(e));
             break;

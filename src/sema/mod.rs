@@ -42,6 +42,8 @@ pub fn elaborate(lib: &Library, name: &str) -> (ir::Circuit, Vec<Diag>) {
     // constants, so every loop and cable reported is real.
     e.out.dead_order = graph::dead_order(&e.out, &mut errors);
     graph::two_way_cables(&e.out, &e.spans, &e.two_way, &mut errors);
+    // The drives are part of the IR that every back-end reads, so they are derived with it.
+    e.out.derive_drives();
     (e.out, errors.iter().map(CheckError::to_diag).collect())
 }
 

@@ -1,6 +1,7 @@
 //! Adaptive Dormand–Prince 5(4) with first-same-as-last and standard step-size control.
 
-use super::{Rhs, SolveError, Stats, check_finite, derivative, min_step};
+use super::first_step::{Control, initial_step};
+use super::{MAX_ADAPTIVE_STEPS, Rhs, SolveError, Stats, check_finite, derivative, min_step};
 
 // Butcher tableau (Dormand & Prince 1980; Hairer, Nørsett & Wanner, Table II.5.2).
 const C2: f64 = 1.0 / 5.0;
@@ -68,28 +69,42 @@ impl Dopri5 {
         }
     }
 
-    /// Integrates from t0 to t1 (t1 > t0, both finite, checked by the caller).
+    /// Integrates from t0 to t1 (t1 > t0, both finite, checked by the caller), starting with
+    /// the remembered step, else `h_first`, else the automatic starting step.
     pub(super) fn advance<R: Rhs + ?Sized>(
         &mut self,
         sys: &mut R,
         y: &mut [f64],
         t0: f64,
         t1: f64,
-        h_first: f64,
+        h_first: Option<f64>,
         stats: &mut Stats,
     ) -> Result<(), SolveError> {
-        let mut h = self.h_next.unwrap_or(h_first);
-        if h.is_nan() || h <= 0.0 || !super::tolerances_usable(self.rtol, self.atol) {
-            return Err(SolveError::StepTooSmall { t: t0, h });
+        let given = self.h_next.or(h_first);
+        if given.is_some_and(|h| h.is_nan() || h <= 0.0) || !super::tolerances_usable(self.rtol, self.atol) {
+            return Err(SolveError::StepTooSmall { t: t0, h: given.unwrap_or(f64::NAN) });
         }
         // FSAL is only used within a call: the caller may change y or the system between
         // calls, so the first stage is re-evaluated at t0 (one extra evaluation per call).
         derivative(sys, t0, y, &mut self.k[0], stats);
+        let mut h = match given {
+            Some(h) => h,
+            None => {
+                let c = Control { rtol: self.rtol, atol: self.atol, exponent: CONTROL.exponent };
+                let [k1, k2, ..] = &mut self.k;
+                initial_step(sys, &c, t0, y, k1, t1 - t0, (&mut self.ytmp, k2), stats)
+            }
+        };
         let mut t = t0;
         let mut after_reject = false;
         // First non-finite state of the latest rejected trial, reported if h then collapses.
         let mut bad: Option<(usize, f64, f64)> = None;
+        let mut tries: u64 = 0;
         loop {
+            tries += 1;
+            if tries > MAX_ADAPTIVE_STEPS {
+                return Err(SolveError::TooManySteps { t, h, steps: tries - 1 });
+            }
             let rest = t1 - t;
             let last = rest <= h * STRETCH;
             let hs = if last { rest } else { h };

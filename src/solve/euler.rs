@@ -2,27 +2,43 @@
 
 use super::{Rhs, Stats};
 
-/// Scratch for Euler: one buffer for the right-hand side.
+/// Scratch for Euler: the right-hand sides and the drives.
 #[derive(Clone, Debug)]
 pub(super) struct Euler {
     input: Vec<f64>,
+    drive: Vec<f64>,
 }
 
 impl Euler {
     pub(super) fn new(n: usize) -> Self {
-        Euler { input: vec![0.0; n] }
+        Euler { input: vec![0.0; n], drive: vec![0.0; n] }
     }
 
-    /// One step of size `hs` from time `t`: `y += (hs/eps) * (rhs - y)`.
+    /// One step of size `hs` from time `t`: `y += (hs/eps) * drive`.
     ///
     /// `alpha` is a true division and `alpha == 1` copies rhs, so that `hs == eps` gives
-    /// `y[k+1] = rhs[k]` bit-exactly (a unit delay) instead of `y + (rhs - y)` with rounding.
+    /// `y[k+1] = rhs[k]` bit-exactly (a unit delay) instead of `y + drive` with rounding. Each of
+    /// the rhs and the drive is only evaluated when some neuron needs it.
     pub(super) fn step<R: Rhs + ?Sized>(&mut self, sys: &mut R, y: &mut [f64], t: f64, hs: f64, stats: &mut Stats) {
-        sys.rhs(t, y, &mut self.input);
-        stats.rhs_evals += 1;
-        for ((yi, &u), &e) in y.iter_mut().zip(&self.input).zip(sys.eps()) {
+        let (mut unit, mut other) = (false, false);
+        for &e in sys.eps() {
+            if hs / e == 1.0 {
+                unit = true;
+            } else {
+                other = true;
+            }
+        }
+        if unit {
+            sys.rhs(t, y, &mut self.input);
+            stats.rhs_evals += 1;
+        }
+        if other {
+            sys.drive(t, y, &mut self.drive);
+            stats.rhs_evals += 1;
+        }
+        for (((yi, &u), &d), &e) in y.iter_mut().zip(&self.input).zip(&self.drive).zip(sys.eps()) {
             let alpha = hs / e;
-            *yi = if alpha == 1.0 { u } else { *yi + alpha * (u - *yi) };
+            *yi = if alpha == 1.0 { u } else { *yi + alpha * d };
         }
         stats.steps += 1;
     }
@@ -70,13 +86,47 @@ mod tests {
             hand = [u[0], u[1], hand[2] + a2 * (u[2] - hand[2])];
             assert_eq!(y.map(f64::to_bits), hand.map(f64::to_bits), "step {k}");
         }
-        assert_eq!(s.stats(), Stats { steps: 200, rejected: 0, rhs_evals: 200 });
+        // Each step needs the rhs (neurons 0, 1) and the drive (neuron 2): two evaluations.
+        assert_eq!(s.stats(), Stats { steps: 200, rejected: 0, rhs_evals: 400 });
 
         // The same grid covered by one call gives the same bits.
         let mut s = Stepper::new(Method::Euler, 3);
         let mut y2 = [0.2, -0.4, 0.9];
         s.advance(&mut sys, &mut y2, 0.0, 20.0, dt).unwrap();
         assert_eq!(y2.map(f64::to_bits), hand.map(f64::to_bits));
+    }
+
+    #[test]
+    fn unit_delays_take_the_rhs_and_other_steps_the_drive() {
+        // A system whose drive is not rhs - y, to see which one each neuron's step used.
+        struct Marked([f64; 2]);
+        impl Rhs for Marked {
+            fn len(&self) -> usize {
+                2
+            }
+            fn eps(&self) -> &[f64] {
+                &self.0
+            }
+            fn rhs(&mut self, _t: f64, _y: &[f64], out: &mut [f64]) {
+                out.copy_from_slice(&[10.0, 20.0]);
+            }
+            fn drive(&mut self, _t: f64, _y: &[f64], out: &mut [f64]) {
+                out.copy_from_slice(&[1.0, 2.0]);
+            }
+        }
+        let mut s = Stepper::new(Method::Euler, 2);
+        let mut y = [0.5, 0.5];
+        s.advance(&mut Marked([0.1, 0.4]), &mut y, 0.0, 0.1, 0.1).unwrap();
+        // Neuron 0: h = eps, so y = rhs = 10. Neuron 1: y + (0.1 / 0.4) * drive = 0.5 + 0.5.
+        assert_eq!(y, [10.0, 1.0]);
+        assert_eq!(s.stats().rhs_evals, 2);
+        // Only unit delays: the drive is not evaluated; none: the rhs is not.
+        let mut s = Stepper::new(Method::Euler, 2);
+        s.advance(&mut Marked([0.1, 0.1]), &mut y, 0.0, 0.1, 0.1).unwrap();
+        assert_eq!((y, s.stats().rhs_evals), ([10.0, 20.0], 1));
+        let mut s = Stepper::new(Method::Euler, 2);
+        s.advance(&mut Marked([0.2, 0.2]), &mut y, 0.0, 0.1, 0.1).unwrap();
+        assert_eq!((y, s.stats().rhs_evals), ([10.5, 21.0], 1));
     }
 
     #[test]

@@ -3,18 +3,20 @@
 //!
 //! A Rosenbrock method is linearly implicit: each step solves six linear systems with the one
 //! matrix `I/(h*gamma) - J_f`, where `J_f = d f / d y` is the Jacobian of the derivative
-//! `f = (rhs - y) / eps` at the step's start, so `J_f = D^-1 (J_rhs - I)` with `D = diag(eps)`.
-//! There are no Newton iterations. Rows are scaled by eps before factorising:
+//! `f = drive / eps` at the step's start, so `J_f = D^-1 J_drive` with `D = diag(eps)` and
+//! `J_drive = J_rhs - I` the Jacobian of the drives. There are no Newton iterations. Rows are
+//! scaled by eps before factorising:
 //!
 //! ```text
-//! (I/(h*gamma) - J_f) k = b   <=>   (diag(eps/(h*gamma) + 1) - J_rhs) k = eps * b
+//! (I/(h*gamma) - J_f) k = b   <=>   (diag(eps/(h*gamma)) - J_drive) k = eps * b
 //! ```
 //!
 //! which keeps the matrix free of 1/eps (a 1 µs neuron beside a 1 s one does not make its
-//! entries differ by 1e6), and the right-hand-side Jacobian `J_rhs` comes from
-//! [`Rhs::jacobian`] unchanged. The matrix is factorised by [`SparseLu`] on the Jacobian's
-//! sparsity pattern (symbolic analysis once, on the first call), so a step costs six
-//! right-hand sides, one Jacobian (plus one right-hand side for the time derivative, shared by
+//! entries differ by 1e6), and the drives' Jacobian comes from [`Rhs::jacobian`] unchanged. Its
+//! diagonal is derived with the drive, so an integrator's `1 - 1` is an exact 0 there rather than
+//! a rounding of `eps/(h*gamma) + 1 - 1`. The matrix is factorised by [`SparseLu`] on the
+//! Jacobian's sparsity pattern (symbolic analysis once, on the first call), so a step costs six
+//! drive evaluations, one Jacobian (plus one drive evaluation for the time derivative, shared by
 //! the retries of a rejected step) and one sparse factorisation per attempt.
 //!
 //! Coefficients: Hairer & Wanner, "Solving ODEs II" (1996), §IV.7, in the form with
@@ -23,7 +25,8 @@
 //! Non-autonomous systems (inputs that vary in time) get `d f / d t` by a forward difference.
 
 use super::sparse_lu::{SparseLu, valid_pattern};
-use super::{Csr, Rhs, SolveError, Stats, check_finite, derivative, min_step};
+use super::first_step::{Control, initial_step};
+use super::{Csr, MAX_ADAPTIVE_STEPS, Rhs, SolveError, Stats, check_finite, derivative, min_step};
 
 /// Number of stages.
 const S: usize = 6;
@@ -113,7 +116,7 @@ pub(super) struct Rodas4 {
     ytmp: Vec<f64>,
     fstage: Vec<f64>,
     ynew: Vec<f64>,
-    /// `eps/(h*gamma) + 1`, the diagonal of the scaled matrix.
+    /// `eps/(h*gamma)`, the diagonal of the scaled matrix (besides the Jacobian's).
     diag: Vec<f64>,
     pub(super) linear_stats: LinearStats,
 }
@@ -147,12 +150,13 @@ impl Rodas4 {
         y: &mut [f64],
         t0: f64,
         t1: f64,
-        h_first: f64,
+        h_first: Option<f64>,
         stats: &mut Stats,
     ) -> Result<(), SolveError> {
-        let mut h = self.h_next.unwrap_or(h_first);
-        if h.is_nan() || h <= 0.0 || !super::tolerances_usable(self.rtol, self.atol) {
-            return Err(SolveError::StepTooSmall { t: t0, h });
+        let given = self.h_next.or(h_first);
+        let h_or_nan = given.unwrap_or(f64::NAN);
+        if given.is_some_and(|h| h.is_nan() || h <= 0.0) || !super::tolerances_usable(self.rtol, self.atol) {
+            return Err(SolveError::StepTooSmall { t: t0, h: h_or_nan });
         }
         if self.linear.is_none() {
             match sys.jacobian_pattern() {
@@ -169,9 +173,23 @@ impl Rodas4 {
         let mut t = t0;
         // Whether f0, ft and the Jacobian belong to (t, y): they survive rejections.
         let mut fresh = false;
+        let mut h = match given {
+            Some(h) => h,
+            None => {
+                self.start_step(sys, y, t, stats);
+                fresh = true;
+                let c = Control { rtol: self.rtol, atol: self.atol, exponent: CONTROL.exponent };
+                initial_step(sys, &c, t0, y, &self.f0, t1 - t0, (&mut self.ytmp, &mut self.fstage), stats)
+            }
+        };
         let mut after_reject = false;
         let mut bad: Option<(usize, f64, f64)> = None;
+        let mut tries: u64 = 0;
         loop {
+            tries += 1;
+            if tries > MAX_ADAPTIVE_STEPS {
+                return Err(SolveError::TooManySteps { t, h, steps: tries - 1 });
+            }
             let rest = t1 - t;
             let last = rest <= h * STRETCH;
             let hs = if last { rest } else { h };
@@ -236,7 +254,7 @@ impl Rodas4 {
         let lin = self.linear.as_mut().expect("made before the first step");
         let hg = hs * GAMMA;
         for (d, &e) in self.diag.iter_mut().zip(sys.eps()) {
-            *d = e / hg + 1.0;
+            *d = e / hg;
         }
         self.linear_stats.factorizations += 1;
         if !lin.lu.factor(&self.diag, &lin.jac) {
@@ -382,7 +400,8 @@ mod tests {
         }
     }
 
-    /// The Oscillator and Decay test systems with exact Jacobians.
+    /// The Oscillator and Decay test systems with exact Jacobians of their drives
+    /// (`d rhs / d y - I`).
     struct WithJac<R>(R, Csr);
 
     impl<R: Rhs> Rhs for WithJac<R> {
@@ -404,7 +423,7 @@ mod tests {
     }
 
     fn oscillator() -> WithJac<Oscillator> {
-        let j = Csr { n: 2, row_start: vec![0, 2, 4], cols: vec![0, 1, 0, 1], vals: vec![1.0, 1.0, -1.0, 1.0] };
+        let j = Csr { n: 2, row_start: vec![0, 2, 4], cols: vec![0, 1, 0, 1], vals: vec![0.0, 1.0, -1.0, 0.0] };
         WithJac(Oscillator::new(), j)
     }
 
@@ -457,7 +476,7 @@ mod tests {
         // eps = 1e-6 and 1: RK4 would need 10 / 2.785e-6 = 3.6e6 steps over [0, 10]; here the
         // step follows the accuracy of the slow neuron (the embedded order-3 estimate).
         let eps = vec![1e-6, 1.0];
-        let j = Csr { n: 2, row_start: vec![0, 0, 0], cols: vec![], vals: vec![] };
+        let j = Csr { n: 2, row_start: vec![0, 1, 2], cols: vec![0, 1], vals: vec![-1.0, -1.0] };
         let mut sys = WithJac(Decay { eps: eps.clone() }, j);
         let mut s = Stepper::new(Method::Rodas4 { rtol: 1e-8, atol: 1e-10 }, 2);
         let mut y = [1.0, 1.0];
@@ -469,7 +488,7 @@ mod tests {
 
     #[test]
     fn lands_on_t1_and_never_evaluates_past_it() {
-        let j = Csr { n: 1, row_start: vec![0, 1], cols: vec![0], vals: vec![1.0] };
+        let j = Csr { n: 1, row_start: vec![0, 1], cols: vec![0], vals: vec![0.0] };
         let mut sys = WithJac(Clock::new(), j);
         let mut s = Stepper::new(Method::Rodas4 { rtol: 1e-8, atol: 1e-8 }, 1);
         let mut y = [0.0];
@@ -495,9 +514,9 @@ mod tests {
 
     #[test]
     fn singular_matrix_shrinks_the_step() {
-        // rhs = 2 y with eps = 1 (y' = y): the scaled matrix is 1/(h/4) + 1 - 2, singular at
+        // rhs = 2 y with eps = 1 (y' = y, drive y): the scaled matrix is 1/(h/4) - 1, singular at
         // h = 4. Starting there forces a retry; the result is still e^t.
-        let j = Csr { n: 1, row_start: vec![0, 1], cols: vec![0], vals: vec![2.0] };
+        let j = Csr { n: 1, row_start: vec![0, 1], cols: vec![0], vals: vec![1.0] };
         struct Grow([f64; 1]);
         impl Rhs for Grow {
             fn len(&self) -> usize {
@@ -520,7 +539,7 @@ mod tests {
 
     #[test]
     fn overflow_is_reported() {
-        let j = Csr { n: 2, row_start: vec![0, 0, 1], cols: vec![1], vals: vec![0.0] };
+        let j = Csr { n: 2, row_start: vec![0, 1, 2], cols: vec![0, 1], vals: vec![0.0, 0.0] };
         struct BlowupJ(Blowup, Csr);
         impl Rhs for BlowupJ {
             fn len(&self) -> usize {
@@ -536,7 +555,8 @@ mod tests {
                 Some(self.1.clone())
             }
             fn jacobian(&mut self, _t: f64, y: &[f64], jac: &mut Csr) {
-                jac.vals[0] = 2e300 * y[1];
+                jac.vals[0] = -1.0;
+                jac.vals[1] = 2e300 * y[1] - 1.0;
             }
         }
         let mut s = Stepper::new(Method::Rodas4 { rtol: 1e-6, atol: 1e-6 }, 2);

@@ -1,15 +1,21 @@
 //! Time integrators for a circuit's state neurons.
 //!
-//! Every state neuron obeys `eps * dV/dt + V = rhs`, so a system hands the integrator its delays
-//! and the values its neurons relax toward ([`Rhs`]); the derivative is `(rhs - V) / eps`.
-//! Keeping the relaxation form (rather than a plain derivative) is what lets [`Method::Euler`]
-//! be an exact unit delay when the step equals `eps`.
+//! Every state neuron obeys `eps * dV/dt + V = rhs`, so a system hands the integrator its delays,
+//! the values its neurons relax toward ([`Rhs::rhs`]) and their *drives* `rhs - V`
+//! ([`Rhs::drive`]): the derivative is `drive / eps`. A back-end computes the drive without
+//! forming `rhs` first where the neuron's equation contains the neuron itself (see
+//! `ir::Drive`), so an integrator `y := y + x` advances by `x` however small it is against `y`.
+//! Keeping the relaxation form alongside is what lets [`Method::Euler`] be an exact unit delay
+//! when the step equals `eps`: it then takes `V = rhs`.
 //!
 //! A [`Stepper`] owns every scratch buffer, so [`Stepper::advance`] never allocates and can be
-//! called once per output sample.
+//! called once per output sample. The adaptive methods choose their first step themselves when
+//! asked to ([`Stepper::advance_auto`], Hairer–Wanner's starting step) and give up with
+//! [`SolveError::TooManySteps`] rather than creep along for ever.
 
 mod dopri5;
 mod euler;
+mod first_step;
 mod implicit;
 mod rk4;
 mod sparse_lu;
@@ -21,7 +27,8 @@ pub use implicit::LinearStats;
 use implicit::Rodas4;
 use rk4::Rk4;
 
-/// What an integrator needs from a circuit: the state neurons' delays and right-hand sides.
+/// What an integrator needs from a circuit: the state neurons' delays, right-hand sides and
+/// drives.
 pub trait Rhs {
     /// Number of state (eps > 0) neurons.
     fn len(&self) -> usize;
@@ -35,8 +42,20 @@ pub trait Rhs {
     fn eps(&self) -> &[f64];
 
     /// Writes into out[i] the right-hand side ("input", the value the neuron relaxes toward) of
-    /// state neuron i at time t and state y. The derivative is (out[i] - y[i]) / eps[i].
+    /// state neuron i at time t and state y. Euler at a step equal to eps takes it as the new
+    /// value; every other use goes through [`Rhs::drive`].
     fn rhs(&mut self, t: f64, y: &[f64], out: &mut [f64]);
+
+    /// Writes into out[i] the drive `rhs_i - y_i` of state neuron i at time t and state y, so
+    /// that `eps_i * dy_i/dt = out[i]`. A back-end that knows the equations computes it without
+    /// cancellation (the self terms folded); the default forms `rhs - y`. Wrappers must forward
+    /// it, or they silently fall back to the default.
+    fn drive(&mut self, t: f64, y: &[f64], out: &mut [f64]) {
+        self.rhs(t, y, out);
+        for (o, &yi) in out.iter_mut().zip(y) {
+            *o -= yi;
+        }
+    }
 
     /// Advances `y` from `t` by one whole step of size `h` of a fixed-step `method` in one call
     /// (stages fused, e.g. compiled native code). Returns false, having done nothing, when the
@@ -46,14 +65,15 @@ pub trait Rhs {
         false
     }
 
-    /// The sparsity pattern of the Jacobian `d rhs_i / d y_j` (state by state), with zero values,
-    /// or `None` when the back-end cannot compute Jacobians.
+    /// The sparsity pattern of the Jacobian of the drives, `d drive_i / d y_j` (state by state:
+    /// `d rhs_i / d y_j` minus the identity), with zero values, or `None` when the back-end
+    /// cannot compute Jacobians.
     fn jacobian_pattern(&self) -> Option<Csr> {
         None
     }
 
-    /// Fills `jac.vals` (laid out as [`Rhs::jacobian_pattern`] returned) with `d rhs_i / d y_j`
-    /// at `(t, y)`.
+    /// Fills `jac.vals` (laid out as [`Rhs::jacobian_pattern`] returned) with
+    /// `d drive_i / d y_j` at `(t, y)`.
     fn jacobian(&mut self, _t: f64, _y: &[f64], _jac: &mut Csr) {}
 }
 
@@ -144,6 +164,19 @@ pub enum Method {
     },
 }
 
+impl Method {
+    /// Whether the method chooses its own steps (Dopri5, Rodas4) rather than taking fixed ones.
+    pub fn is_adaptive(self) -> bool {
+        matches!(self, Method::Dopri5 { .. } | Method::Rodas4 { .. })
+    }
+}
+
+/// Most steps (accepted and rejected) an adaptive method takes in one [`Stepper::advance`] call
+/// before giving up with [`SolveError::TooManySteps`]: a step size held far below the interval
+/// by stiffness or by unreachable tolerances would otherwise run for hours. (Hairer and Wanner's
+/// codes stop at 100,000 by default; this leaves room for long smooth stretches between samples.)
+pub const MAX_ADAPTIVE_STEPS: u64 = 1_000_000;
+
 /// Why an integration stopped.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum SolveError {
@@ -166,6 +199,16 @@ pub enum SolveError {
         t: f64,
         /// The offending step size.
         h: f64,
+    },
+    /// An adaptive method took [`MAX_ADAPTIVE_STEPS`] steps in one call and had only reached `t`.
+    #[error("{steps} steps without reaching the end of the interval, at t = {t} (step size {h})")]
+    TooManySteps {
+        /// How far it got.
+        t: f64,
+        /// The step size at that point.
+        h: f64,
+        /// The steps taken (accepted and rejected).
+        steps: u64,
     },
 }
 
@@ -232,14 +275,14 @@ impl Stepper {
     ///
     /// Fixed-step methods take steps of `h` at times `t0 + k*h`, the last one shortened so the
     /// run lands exactly on t1; a remainder below `1e-9*h` is absorbed into the previous step
-    /// rather than taken as a sliver step. Dopri5 uses `h` as its first trial step (first call
-    /// only), then its own error control, remembering the step size across calls and never
-    /// stepping past t1.
+    /// rather than taken as a sliver step. The adaptive methods use `h` as their first trial step
+    /// (first call only), then their own error control, remembering the step size across calls
+    /// and never stepping past t1; [`Stepper::advance_auto`] lets them choose the first step too.
     ///
     /// If `t1 <= t0` (or either is NaN) nothing happens. After a `NonFinite` error from an
-    /// accepted step, `y` holds that step's result; when Dopri5 gives up because every shrunken
-    /// trial step came out non-finite, `y` holds the last good state and `t` is the end of the
-    /// last trial.
+    /// accepted step, `y` holds that step's result; when an adaptive method gives up because
+    /// every shrunken trial step came out non-finite, `y` holds the last good state and `t` is
+    /// the end of the last trial.
     ///
     /// # Panics
     ///
@@ -253,12 +296,39 @@ impl Stepper {
         t1: f64,
         h: f64,
     ) -> Result<(), SolveError> {
+        self.advance_with(sys, y, t0, t1, Some(h))
+    }
+
+    /// [`Stepper::advance`] with the first step of an adaptive method chosen by Hairer, Nørsett
+    /// and Wanner's starting-step algorithm (from the derivative's size and change over a trial
+    /// Euler step; "Solving ODEs I", §II.4) on the first call; later calls continue with the
+    /// step they remember. A fixed-step method has nothing to choose with: it returns
+    /// [`SolveError::StepTooSmall`] with a NaN step, having done nothing.
+    pub fn advance_auto<R: Rhs + ?Sized>(
+        &mut self,
+        sys: &mut R,
+        y: &mut [f64],
+        t0: f64,
+        t1: f64,
+    ) -> Result<(), SolveError> {
+        self.advance_with(sys, y, t0, t1, None)
+    }
+
+    fn advance_with<R: Rhs + ?Sized>(
+        &mut self,
+        sys: &mut R,
+        y: &mut [f64],
+        t0: f64,
+        t1: f64,
+        first: Option<f64>,
+    ) -> Result<(), SolveError> {
         assert_eq!(y.len(), self.n, "state length differs from Stepper::new");
         assert_eq!(sys.len(), self.n, "system length differs from Stepper::new");
         assert_eq!(sys.eps().len(), self.n, "eps length differs from Stepper::new");
         if t0.is_nan() || t1.is_nan() || t1 <= t0 {
             return Ok(());
         }
+        let h = first.unwrap_or(f64::NAN);
         // Infinite times would make the step loops run forever (or on NaN times).
         if !t0.is_finite() || !t1.is_finite() {
             return Err(SolveError::StepTooSmall { t: t0, h });
@@ -288,8 +358,8 @@ impl Stepper {
                 }
                 check_finite(y, t_end)
             }),
-            Scratch::Dopri5(d) => d.advance(sys, y, t0, t1, h, stats),
-            Scratch::Rodas4(r) => r.advance(sys, y, t0, t1, h, stats),
+            Scratch::Dopri5(d) => d.advance(sys, y, t0, t1, first, stats),
+            Scratch::Rodas4(r) => r.advance(sys, y, t0, t1, first, stats),
         }
     }
 }
@@ -340,12 +410,14 @@ fn check_finite(y: &[f64], t: f64) -> Result<(), SolveError> {
     }
 }
 
-/// Evaluates the derivative `(rhs - y) / eps` into `k`, using `k` itself as the rhs buffer.
+/// Evaluates the derivative `drive / eps` into `k`, using `k` itself as the drive buffer.
+///
+/// The one place the explicit methods divide by eps (the JIT's fused steps mirror it).
 fn derivative<R: Rhs + ?Sized>(sys: &mut R, t: f64, y: &[f64], k: &mut [f64], stats: &mut Stats) {
-    sys.rhs(t, y, k);
+    sys.drive(t, y, k);
     stats.rhs_evals += 1;
-    for ((ki, &yi), &e) in k.iter_mut().zip(y).zip(sys.eps()) {
-        *ki = (*ki - yi) / e;
+    for (ki, &e) in k.iter_mut().zip(sys.eps()) {
+        *ki /= e;
     }
 }
 

@@ -47,12 +47,15 @@ const CALLED: [(Func, &str, extern "C" fn(f64) -> f64); 5] = [
 
 /// A module holding the compiled chunks of a plan.
 pub(crate) struct Compiled {
-    /// Owns the code: every pointer in `dead`, `out` and `fused` is valid while it lives.
+    /// Owns the code: every pointer in `dead`, `out`, `drive` and `fused` is valid while it
+    /// lives.
     pub module: JITModule,
     /// The dead-neuron chunks, in order.
     pub dead: Vec<ChunkFn>,
     /// The right-hand-side chunks, in order.
     pub out: Vec<ChunkFn>,
+    /// The drive chunks, in order.
+    pub drive: Vec<ChunkFn>,
     /// The fused Euler and RK4 steps, when asked for.
     pub fused: Option<(FusedFn, FusedFn)>,
 }
@@ -97,7 +100,7 @@ pub(crate) fn compile(plan: &Plan, fused: Option<&Fused>) -> Result<Compiled, Ji
             Err(JitError::Internal(msg))
         });
     match result {
-        Ok((dead, out, fused)) => Ok(Compiled { module, dead, out, fused }),
+        Ok(Fns { dead, out, drive, fused }) => Ok(Compiled { module, dead, out, drive, fused }),
         Err(e) => {
             // SAFETY: no pointer into the module has been handed out.
             unsafe { module.free_memory() };
@@ -106,7 +109,13 @@ pub(crate) fn compile(plan: &Plan, fused: Option<&Fused>) -> Result<Compiled, Ji
     }
 }
 
-type Fns = (Vec<ChunkFn>, Vec<ChunkFn>, Option<(FusedFn, FusedFn)>);
+/// The entry points of a compiled plan.
+struct Fns {
+    dead: Vec<ChunkFn>,
+    out: Vec<ChunkFn>,
+    drive: Vec<ChunkFn>,
+    fused: Option<(FusedFn, FusedFn)>,
+}
 
 fn compile_into(module: &mut JITModule, plan: &Plan, fused: Option<&Fused>) -> Result<Fns, JitError> {
     let mut unary = module.make_signature();
@@ -118,12 +127,11 @@ fn compile_into(module: &mut JITModule, plan: &Plan, fused: Option<&Fused>) -> R
     }
     let mut ctx = module.make_context();
     let mut fctx = FunctionBuilderContext::new();
-    let mut ids = (Vec::new(), Vec::new());
-    for chunk in &plan.dead {
-        ids.0.push(define(module, &mut ctx, &mut fctx, &helpers, chunk)?);
-    }
-    for chunk in &plan.out {
-        ids.1.push(define(module, &mut ctx, &mut fctx, &helpers, chunk)?);
+    let mut ids: [Vec<FuncId>; 3] = Default::default();
+    for (chunks, ids) in [&plan.dead, &plan.out, &plan.drive].into_iter().zip(&mut ids) {
+        for chunk in chunks {
+            ids.push(define(module, &mut ctx, &mut fctx, &helpers, chunk)?);
+        }
     }
     let fused_ids = match fused {
         Some(f) => Some((
@@ -147,7 +155,8 @@ fn compile_into(module: &mut JITModule, plan: &Plan, fused: Option<&Fused>) -> R
         unsafe { std::mem::transmute::<*const u8, FusedFn>(code) }
     };
     let fused = fused_ids.map(|(e, r)| (fused_ptr(&e), fused_ptr(&r)));
-    Ok((ids.0.iter().map(ptr).collect(), ids.1.iter().map(ptr).collect(), fused))
+    let [dead, out, drive] = ids.map(|v| v.iter().map(ptr).collect());
+    Ok(Fns { dead, out, drive, fused })
 }
 
 /// Defines one chunk as a function.

@@ -7,14 +7,16 @@
 //! circuits of [`MEMORY_MIN`] states or more keep their stage states in the state slots and
 //! [`scratch_len`] slots after the plan's), `params` the bound params and `aux` the step's
 //! numbers laid out as [`Aux`] says (including the folded constants). Each
-//! stage computes the dead neurons of [`Circuit::dead_order`] in order, then every right-hand
-//! side, with exactly the operations of [`super::plan`] (so of the interpreter), then combines
-//! them exactly as `solve::rk4` and `solve::euler` do, two neurons per SIMD operation (IEEE
-//! arithmetic lane by lane is the scalar arithmetic, so the bits are the same).
+//! stage computes the dead neurons of [`Circuit::dead_order`] in order, then every drive (and,
+//! for Euler, every right-hand side: a unit delay takes it), with exactly the operations of
+//! [`super::plan`] (so of the interpreter), then combines them exactly as `solve::rk4` and
+//! `solve::euler` do, two neurons per SIMD operation (IEEE arithmetic lane by lane is the scalar
+//! arithmetic, so the bits are the same). A pair of relaxing neurons forms its drives `r - y`
+//! with one vector subtraction; a pair with a folded drive evaluates each lane's drive.
 
 use super::JitError;
 use super::codegen::{Helpers, builtin, offset};
-use crate::ir::{Circuit, Expr, ExprId, NeuronId, Role};
+use crate::ir::{Circuit, Drive, Expr, ExprId, NeuronId, Role};
 use crate::solve::Method;
 use cranelift_codegen::Context;
 use cranelift_codegen::ir::condcodes::FloatCC;
@@ -324,6 +326,51 @@ impl Emitter<'_, '_> {
     }
 }
 
+impl Emitter<'_, '_> {
+    /// The drives of the states of group `g` in the current stage, as one value; `cv` is the
+    /// group's stage state and `r` its right-hand sides when the caller has them already.
+    fn drive(
+        &mut self,
+        b: &mut FunctionBuilder,
+        g: Group,
+        k: usize,
+        states: &[NeuronId],
+        cv: Value,
+        r: Option<&[Value]>,
+    ) -> Value {
+        let c = self.f.circuit;
+        if (g.i..g.i + g.len).all(|i| c.drive(i) == Drive::Relax) {
+            let owned;
+            let r = match r {
+                Some(r) => r,
+                None => {
+                    owned = self.rhs(b, g, k, states);
+                    &owned
+                }
+            };
+            let rv = g.pack(b, r);
+            return b.ins().fsub(rv, cv);
+        }
+        let mut lanes = Vec::with_capacity(g.len);
+        for (lane, i) in (g.i..g.i + g.len).enumerate() {
+            let v = match c.drive(i) {
+                Drive::Folded(d) => self.eval(b, d, k),
+                Drive::Relax => {
+                    let ri = match (r, c.neurons[states[i]].rhs) {
+                        (Some(r), _) => r[lane],
+                        (None, Some(root)) => self.eval(b, root, k),
+                        (None, None) => self.neuron(b, states[i], k),
+                    };
+                    let x = self.neuron(b, states[i], k);
+                    b.ins().fsub(ri, x)
+                }
+            };
+            lanes.push(v);
+        }
+        g.pack(b, &lanes)
+    }
+}
+
 /// Circuits with fewer state neurons keep the arithmetic of the step scalar.
 pub(crate) const PAIR_MIN: usize = 4;
 
@@ -460,7 +507,7 @@ impl Fused<'_> {
                         let rv = g.pack(&mut b, &r);
                         let yv = e.load(&mut b, g.ty(), Y, g.i);
                         let alpha = e.load(&mut b, g.ty(), AUXP, self.aux.alpha(g.i));
-                        let d = b.ins().fsub(rv, yv);
+                        let d = e.drive(&mut b, g, 0, &states, yv, Some(&r));
                         let m = b.ins().fmul(alpha, d);
                         let moved = b.ins().fadd(yv, m);
                         let onev = g.splat(&mut b, one);
@@ -495,8 +542,6 @@ impl Fused<'_> {
                             _ => sixth,
                         };
                         for (gi, &g) in groups.iter().enumerate() {
-                            let r = e.rhs(&mut b, g, time, &states);
-                            let rv = g.pack(&mut b, &r);
                             let yv = e.load(&mut b, g.ty(), Y, g.i);
                             let cv = match (memory, curv[gi]) {
                                 (false, Some(v)) => v,
@@ -504,7 +549,7 @@ impl Fused<'_> {
                                 (true, _) => e.load(&mut b, g.ty(), reads[stage].ptr, reads[stage].base + g.i),
                             };
                             let eps = e.load(&mut b, g.ty(), AUXP, self.aux.eps(g.i));
-                            let d = b.ins().fsub(rv, cv);
+                            let d = e.drive(&mut b, g, time, &states, cv, None);
                             let kv = b.ins().fdiv(d, eps);
                             let stepv = g.splat(&mut b, step);
                             match stage {

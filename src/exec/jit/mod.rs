@@ -6,12 +6,13 @@
 //!
 //! - `values`: every neuron's value by [`NeuronId`], then temp slots used between chunks;
 //! - `params`: the bound param values (runtime data: [`Jit::rebind`] never recompiles);
-//! - `out`: the right-hand side of every state neuron.
+//! - `out`: the right-hand side or the drive (`rhs - V`, [`crate::ir::Drive`]) of every state
+//!   neuron.
 //!
 //! Before each evaluation the Rust side copies the state vector and the input values into
 //! `values`, as the interpreter does; the code then computes every dead neuron of
-//! [`crate::ir::Circuit::dead_order`] in order and, for [`crate::solve::Rhs::rhs`], writes the
-//! state neurons' right-hand sides. The code is cut into functions of about [`CHUNK`]
+//! [`crate::ir::Circuit::dead_order`] in order and, for [`crate::solve::Rhs::rhs`] or
+//! [`crate::solve::Rhs::drive`], writes the state neurons' right-hand sides or drives. The code is cut into functions of about [`CHUNK`]
 //! instructions each so that compile time stays linear in the circuit's size. Neuron slots are
 //! laid out state neurons first (in state order), then the others in declaration order.
 //!
@@ -25,11 +26,12 @@
 //!   whole circuit as straight-line code with constants folded and the state in registers
 //!   (`fused.rs`). Its size grows with the circuit, so it is only worth it while it fits the
 //!   instruction cache.
-//! - **Csr** (large circuits): each right-hand side's leading run of `weight * neuron` terms is a
-//!   row of CSR tables (weights, `u32` slots, row starts), summed in the tree's own order by a
-//!   tight Rust loop that also does the stage's RK4/Euler arithmetic in the same pass, into
-//!   double-buffered stage states; only the non-linear remainders and the dead neurons are
-//!   compiled (`linear.rs` explains why the sums are bit-exact).
+//! - **Csr** (large circuits): each drive's (and, for unit delays, each right-hand side's)
+//!   leading run of `weight * neuron` terms is a row of CSR tables (weights, `u32` slots, row
+//!   starts), summed in the tree's own order by a tight Rust loop that also does the stage's
+//!   RK4/Euler arithmetic in the same pass, into double-buffered stage states; only the
+//!   non-linear remainders and the dead neurons are compiled (`linear.rs` explains why the sums
+//!   are bit-exact).
 //!
 //! Inputs: before a fused step the Rust side reads the input source at the stage times `t`,
 //! `t + h/2` and `t + h`. The stage-by-stage RK4 evaluates its last stage at the grid time the
@@ -129,17 +131,22 @@ struct Tables {
 
 /// The CSR shape's tables and buffers.
 struct Csr {
+    /// The right-hand sides' rows (Euler's unit delays, [`Rhs::rhs`]).
     t: Tables,
-    /// Where each weight comes from, to recompute them on [`Jit::rebind`].
-    weight_src: Vec<linear::Weight>,
+    /// The drives' rows (every other use).
+    d: Tables,
+    /// Where each weight of `t` and of `d` comes from, to recompute them on [`Jit::rebind`].
+    weight_src: [Vec<linear::Weight>; 2],
     /// The expressions the weights are computed from.
     exprs: Arena,
     /// The second stage-state buffer (the first is `Jit::values`).
     values2: Vec<f64>,
-    /// RK4's running `k1 + 2 (k2 + k3)`, its `k2`, and the remainders' right-hand sides.
+    /// RK4's running `k1 + 2 (k2 + k3)`, its `k2`, the remainders' right-hand sides or drives,
+    /// and the right-hand sides of an Euler step with unit delays.
     acc: Vec<f64>,
     k2: Vec<f64>,
     rem: Vec<f64>,
+    rhs: Vec<f64>,
 }
 
 /// A bound circuit compiled to native code.
@@ -149,6 +156,7 @@ pub struct Jit<'c> {
     module: ManuallyDrop<JITModule>,
     dead: Vec<ChunkFn>,
     out: Vec<ChunkFn>,
+    drive: Vec<ChunkFn>,
     /// The fused Euler and RK4 steps of the straight shape.
     fused: Option<(FusedFn, FusedFn)>,
     csr: Option<Csr>,
@@ -171,6 +179,8 @@ pub struct Jit<'c> {
     aux_layout: Aux,
     /// The step the Euler `alpha`s in `aux` were computed for.
     alpha_h: Option<f64>,
+    /// Whether some, and whether all, of those `alpha`s are 1 (unit delays).
+    alpha_unit: (bool, bool),
     /// Number of compiled functions and instructions, for reports.
     stats: JitStats,
 }
@@ -245,48 +255,35 @@ impl<'c> Jit<'c> {
             instructions: chunks.map(Vec::len).sum(),
             csr_entries: 0,
         };
-        let csr = match plan.csr {
-            Some(t) => {
-                stats.csr_entries = t.cols.len();
-                // The pass indexes without bounds checks: every index is checked here.
+        let csr = match (plan.csr, plan.csr_drive) {
+            (Some(t), Some(d)) => {
+                stats.csr_entries = t.cols.len() + d.cols.len();
                 let n = states.len();
-                let ok = t.row_start.len() == n + 1
-                    && t.row_start.windows(2).all(|w| w[0] <= w[1])
-                    && t.row_start.last().is_some_and(|&e| e as usize == t.cols.len())
-                    && t.cols.iter().all(|&c| (c as usize) < values.len())
-                    && t.impure.iter().all(|&i| (i as usize) < n);
-                if !ok {
-                    return Err(JitError::InvalidCircuit("inconsistent CSR tables".into()));
-                }
+                let pure_stage = plan.dead.is_empty() && circuit_inputs.is_empty();
+                let (t, t_src) = tables(t, n, values.len(), pure_stage)?;
+                let (d, d_src) = tables(d, n, values.len(), pure_stage)?;
                 let mut c = Csr {
-                    t: Tables {
-                        min_len: t.cols.iter().map(|&c| c as usize + 1).max().unwrap_or(0),
-                        states_only: t.impure.is_empty()
-                            && plan.dead.is_empty()
-                            && circuit_inputs.is_empty()
-                            && t.cols.iter().all(|&c| (c as usize) < n),
-                        row_start: t.row_start,
-                        cols: t.cols,
-                        weights: Vec::new(),
-                        impure: t.impure,
-                    },
-                    weight_src: t.weights,
+                    t,
+                    d,
+                    weight_src: [t_src, d_src],
                     exprs: circuit.exprs.clone(),
                     values2: values.clone(),
                     acc: vec![0.0; n],
                     k2: vec![0.0; n],
                     rem: vec![0.0; n],
+                    rhs: vec![0.0; n],
                 };
                 c.reweigh(&bound.params);
                 Some(c)
             }
-            None => None,
+            _ => None,
         };
         let state_eps: Vec<f64> = states.iter().map(|&n| bound.eps[n]).collect();
         let mut jit = Jit {
             module: ManuallyDrop::new(compiled.module),
             dead: compiled.dead,
             out: compiled.out,
+            drive: compiled.drive,
             fused: compiled.fused,
             csr,
             shape,
@@ -303,6 +300,7 @@ impl<'c> Jit<'c> {
             aux: vec![0.0; aux_layout.len()],
             aux_layout,
             alpha_h: None,
+            alpha_unit: (false, false),
             stats,
         };
         if let Some(f) = &fused_spec {
@@ -404,10 +402,15 @@ impl<'c> Jit<'c> {
         if self.alpha_h.is_some_and(|a| a.to_bits() == h.to_bits()) {
             return;
         }
+        let (mut any, mut all) = (false, true);
         for (i, &e) in self.state_eps.iter().enumerate() {
-            self.aux[self.aux_layout.alpha(i)] = h / e;
+            let a = h / e;
+            self.aux[self.aux_layout.alpha(i)] = a;
+            any |= a == 1.0;
+            all &= a == 1.0;
         }
         self.alpha_h = Some(h);
+        self.alpha_unit = (any, all);
     }
 
     /// Reads the inputs at `t` into `input_values`.
@@ -417,21 +420,32 @@ impl<'c> Jit<'c> {
         }
     }
 
-    /// The CSR shape's fused Euler step.
+    /// The CSR shape's fused Euler step: `y + alpha * drive`, or the rhs where `alpha == 1`.
     fn csr_euler(&mut self, t: f64, y: &mut [f64], h: f64) {
         self.set_alpha(h);
         self.read_inputs(t);
         let n = self.states.len();
+        let (unit_any, unit_all) = self.alpha_unit;
         let Some(c) = &mut self.csr else { return };
         self.values[..n].copy_from_slice(y);
         let alpha = &self.aux[self.aux_layout.alpha(0)..][..n];
         let ins = (&self.layout[..], &self.inputs[..], &self.input_values[..]);
-        let code = (&self.dead[..], &self.out[..], &self.params[..]);
-        let tables = &c.t;
-        stage(tables, &mut self.values, &mut c.rem, code, ins, |lo, r, _| {
-            let y = &mut y[lo..][..r.len()];
-            for ((y, &r), &a) in y.iter_mut().zip(r).zip(&alpha[lo..]) {
-                *y = if a == 1.0 { r } else { *y + a * (r - *y) };
+        if unit_any {
+            let code = (&self.dead[..], &self.out[..], &self.params[..]);
+            let rhs = &mut c.rhs;
+            stage(&c.t, &mut self.values, &mut c.rem, code, ins, |lo, r, _| rhs[lo..][..r.len()].copy_from_slice(r));
+            if unit_all {
+                y.copy_from_slice(&c.rhs);
+                return;
+            }
+        }
+        // Where no alpha is 1, `c.rhs` is stale and never read.
+        let code = (&self.dead[..], &self.drive[..], &self.params[..]);
+        let rhs = &c.rhs;
+        stage(&c.d, &mut self.values, &mut c.rem, code, ins, |lo, r, _| {
+            let m = r.len();
+            for (((y, &d), &a), &u) in y[lo..][..m].iter_mut().zip(r).zip(&alpha[lo..]).zip(&rhs[lo..]) {
+                *y = if a == 1.0 { u } else { *y + a * d };
             }
         });
     }
@@ -442,10 +456,10 @@ impl<'c> Jit<'c> {
         let half = 0.5 * h;
         let tmid = t + half;
         let sixth = h / 6.0;
-        let code = (&self.dead[..], &self.out[..], &self.params[..]);
+        let code = (&self.dead[..], &self.drive[..], &self.params[..]);
         let eps = &self.state_eps[..];
         let Some(c) = &mut self.csr else { return };
-        let tables = &c.t;
+        let tables = &c.d;
         let (v0, v1) = (&mut self.values, &mut c.values2);
         let (acc, k2, rem) = (&mut c.acc[..], &mut c.k2[..], &mut c.rem[..]);
         let (layout, inputs) = (&self.layout[..], &self.inputs[..]);
@@ -463,63 +477,113 @@ impl<'c> Jit<'c> {
             v0[..n].copy_from_slice(y);
             v0
         };
-        stage(tables, first, rem, code, (layout, inputs, input_values), |lo, r, cur| {
-            let m = r.len();
+        stage(tables, first, rem, code, (layout, inputs, input_values), |lo, d, cur| {
+            let m = d.len();
             let out = acc[lo..][..m].iter_mut().zip(&mut v1[lo..][..m]);
-            for ((((acc, next), &r), &cur), &e) in out.zip(r).zip(cur).zip(&eps[lo..]) {
-                let k = (r - cur) / e;
+            for ((((acc, next), &d), &cur), &e) in out.zip(d).zip(cur).zip(&eps[lo..]) {
+                let k = d / e;
                 *acc = k;
                 *next = cur + half * k;
             }
         });
         read(tmid, input_values);
-        stage(tables, v1, rem, code, (layout, inputs, input_values), |lo, r, cur| {
-            let m = r.len();
+        stage(tables, v1, rem, code, (layout, inputs, input_values), |lo, d, _| {
+            let m = d.len();
             let out = k2[lo..][..m].iter_mut().zip(&mut v0[lo..][..m]);
-            for (((((k2, next), &r), &cur), &e), &y) in out.zip(r).zip(cur).zip(&eps[lo..]).zip(&y[lo..]) {
-                let k = (r - cur) / e;
+            for ((((k2, next), &d), &e), &y) in out.zip(d).zip(&eps[lo..]).zip(&y[lo..]) {
+                let k = d / e;
                 *k2 = k;
                 *next = y + half * k;
             }
         });
-        stage(tables, v0, rem, code, (layout, inputs, input_values), |lo, r, cur| {
-            let m = r.len();
+        stage(tables, v0, rem, code, (layout, inputs, input_values), |lo, d, _| {
+            let m = d.len();
             let out = acc[lo..][..m].iter_mut().zip(&mut v1[lo..][..m]);
-            let ins = r.iter().zip(cur).zip(&eps[lo..]).zip(&y[lo..]).zip(&k2[lo..]);
-            for ((acc, next), ((((&r, &cur), &e), &y), &k2)) in out.zip(ins) {
-                let k = (r - cur) / e;
+            let ins = d.iter().zip(&eps[lo..]).zip(&y[lo..]).zip(&k2[lo..]);
+            for ((acc, next), (((&d, &e), &y), &k2)) in out.zip(ins) {
+                let k = d / e;
                 *acc += 2.0 * (k2 + k);
                 *next = y + h * k;
             }
         });
         read(t + h, input_values);
-        stage(tables, v1, rem, code, (layout, inputs, input_values), |lo, r, cur| {
-            let m = r.len();
-            for ((((y, &r), &cur), &e), &acc) in y[lo..][..m].iter_mut().zip(r).zip(cur).zip(&eps[lo..]).zip(&acc[lo..])
-            {
-                let k = (r - cur) / e;
+        stage(tables, v1, rem, code, (layout, inputs, input_values), |lo, d, _| {
+            let m = d.len();
+            for (((y, &d), &e), &acc) in y[lo..][..m].iter_mut().zip(d).zip(&eps[lo..]).zip(&acc[lo..]) {
+                let k = d / e;
                 *y += sixth * (acc + k);
             }
         });
     }
+
+    /// The right-hand sides (`drive == false`) or the drives of every state into `out`.
+    fn evaluate(&mut self, t: f64, y: &[f64], out: &mut [f64], drive: bool) {
+        let n = self.states.len();
+        assert!(out.len() >= n, "output buffer too short");
+        assert!(y.len() >= n, "state vector too short");
+        match &mut self.csr {
+            None => {
+                self.settle(t, y);
+                let chunks = if drive { &self.drive } else { &self.out };
+                run(chunks, &mut self.values, &self.params, out);
+            }
+            Some(c) => {
+                let chunks = if drive { &self.drive } else { &self.out };
+                self.values[..n].copy_from_slice(&y[..n]);
+                if !self.inputs.is_empty() {
+                    self.source.at(t, &mut self.input_values);
+                }
+                let tables = if drive { &c.d } else { &c.t };
+                let code = (&self.dead[..], &chunks[..], &self.params[..]);
+                let ins = (&self.layout[..], &self.inputs[..], &self.input_values[..]);
+                stage(tables, &mut self.values, &mut c.rem, code, ins, |lo, r, _| {
+                    out[lo..][..r.len()].copy_from_slice(r)
+                });
+            }
+        }
+    }
+}
+
+/// Checks a plan's CSR tables (the pass indexes without bounds checks) and makes them runnable,
+/// with the weights' sources. `pure_stage`: a stage computes no dead neurons and reads no inputs.
+fn tables(t: plan::Tables, n: usize, values_len: usize, pure_stage: bool) -> Result<(Tables, Vec<linear::Weight>), JitError> {
+    let ok = t.row_start.len() == n + 1
+        && t.row_start.windows(2).all(|w| w[0] <= w[1])
+        && t.row_start.last().is_some_and(|&e| e as usize == t.cols.len())
+        && t.cols.iter().all(|&c| (c as usize) < values_len)
+        && t.impure.iter().all(|&i| (i as usize) < n);
+    if !ok {
+        return Err(JitError::InvalidCircuit("inconsistent CSR tables".into()));
+    }
+    let tables = Tables {
+        min_len: t.cols.iter().map(|&c| c as usize + 1).max().unwrap_or(0),
+        states_only: t.impure.is_empty() && pure_stage && t.cols.iter().all(|&c| (c as usize) < n),
+        row_start: t.row_start,
+        cols: t.cols,
+        weights: Vec::new(),
+        impure: t.impure,
+    };
+    Ok((tables, t.weights))
 }
 
 impl Csr {
-    /// Evaluates every weight under `params`.
+    /// Evaluates every weight of both tables under `params`.
     fn reweigh(&mut self, params: &[f64]) {
         let mut cache = std::collections::HashMap::new();
         let exprs = &self.exprs;
-        self.t.weights = self
-            .weight_src
-            .iter()
-            .map(|w| {
-                let v = match w.coef {
-                    None => 1.0,
-                    Some(c) => *cache.entry(c).or_insert_with(|| exprs.eval(c, &[], params)),
-                };
-                if w.negate { -v } else { v }
-            })
-            .collect();
+        let mut weigh = |src: &[linear::Weight]| -> Vec<f64> {
+            src.iter()
+                .map(|w| {
+                    let v = match w.coef {
+                        None => 1.0,
+                        Some(c) => *cache.entry(c).or_insert_with(|| exprs.eval(c, &[], params)),
+                    };
+                    if w.negate { -v } else { v }
+                })
+                .collect()
+        };
+        self.t.weights = weigh(&self.weight_src[0]);
+        self.d.weights = weigh(&self.weight_src[1]);
     }
 }
 
@@ -655,27 +719,11 @@ impl Rhs for Jit<'_> {
     }
 
     fn rhs(&mut self, t: f64, y: &[f64], out: &mut [f64]) {
-        let n = self.states.len();
-        assert!(out.len() >= n, "rhs buffer too short");
-        assert!(y.len() >= n, "state vector too short");
-        match &mut self.csr {
-            None => {
-                self.settle(t, y);
-                run(&self.out, &mut self.values, &self.params, out);
-            }
-            Some(c) => {
-                self.values[..n].copy_from_slice(&y[..n]);
-                if !self.inputs.is_empty() {
-                    self.source.at(t, &mut self.input_values);
-                }
-                let tables = &c.t;
-                let code = (&self.dead[..], &self.out[..], &self.params[..]);
-                let ins = (&self.layout[..], &self.inputs[..], &self.input_values[..]);
-                stage(tables, &mut self.values, &mut c.rem, code, ins, |lo, r, _| {
-                    out[lo..][..r.len()].copy_from_slice(r)
-                });
-            }
-        }
+        self.evaluate(t, y, out, false);
+    }
+
+    fn drive(&mut self, t: f64, y: &[f64], out: &mut [f64]) {
+        self.evaluate(t, y, out, true);
     }
 
     fn fused_step(&mut self, method: Method, t: f64, y: &mut [f64], h: f64) -> bool {
@@ -718,6 +766,7 @@ impl Drop for Jit<'_> {
     fn drop(&mut self) {
         self.dead.clear();
         self.out.clear();
+        self.drive.clear();
         self.fused = None;
         // SAFETY: the module is taken once, here; the function pointers into it are gone and
         // no call can be running (drop has `&mut self`).

@@ -12,7 +12,7 @@
 //! or writes outside its buffers when they have the lengths the plan gives.
 
 use super::{JitError, linear};
-use crate::ir::{Circuit, Expr, ExprId, Func, NeuronId, Role};
+use crate::ir::{Circuit, Drive, Expr, ExprId, Func, NeuronId, Role};
 use std::collections::HashMap;
 
 /// Index of an earlier instruction of the same chunk (its value).
@@ -65,10 +65,15 @@ pub(crate) struct Plan {
     /// CSR shape they only finish the rows with a non-linear remainder, continuing from the
     /// linear part the CSR pass left in `out`.
     pub out: Vec<Vec<Inst>>,
+    /// Chunks writing the state neurons' drives (`rhs - V`, self terms folded) to `out`, to run
+    /// after `dead`; in the CSR shape only for the rows of `csr_drive` with a remainder.
+    pub drive: Vec<Vec<Inst>>,
     /// The slot of every neuron in `values` (state neurons first, in state order).
     pub layout: Vec<u32>,
-    /// The CSR tables (CSR shape only).
+    /// The CSR tables of the right-hand sides (CSR shape only).
     pub csr: Option<Tables>,
+    /// The CSR tables of the drives (CSR shape only).
+    pub csr_drive: Option<Tables>,
     /// Length of the `values` buffer: the neurons, then the temp slots.
     pub values_len: usize,
     /// Length of the `params` buffer.
@@ -120,17 +125,17 @@ impl Plan {
                 return Err(JitError::InvalidCircuit(format!("dead_order names neuron {d}, which does not exist")));
             };
             if let Some(r) = n.rhs {
-                p.task(r, Dest::Value(d), None)?;
+                p.task(r, Dest::Value(d), None, None)?;
             }
         }
         let dead = p.finish();
         let states = circuit.states();
-        let mut csr = None;
+        let (mut csr, mut csr_drive) = (None, None);
         match shape {
             Shape::Straight => {
                 for (i, &s) in states.iter().enumerate() {
                     match circuit.neurons[s].rhs {
-                        Some(r) => p.task(r, Dest::Out(slot(i)?), None)?,
+                        Some(r) => p.task(r, Dest::Out(slot(i)?), None, None)?,
                         None => {
                             let v = p.neuron(s)?;
                             p.push(Inst::Out(slot(i)?, v));
@@ -138,35 +143,27 @@ impl Plan {
                     }
                 }
             }
-            Shape::Csr => {
-                let free = linear::neuron_free(&circuit.exprs);
-                let mut t = Tables { row_start: vec![0], ..Tables::default() };
-                for (i, &s) in states.iter().enumerate() {
-                    let split = match circuit.neurons[s].rhs {
-                        Some(r) => linear::split(&circuit.exprs, &free, r),
-                        None => linear::Split::neuron(s),
-                    };
-                    for term in &split.terms {
-                        if term.neuron >= n_neurons {
-                            return Err(JitError::InvalidCircuit(format!(
-                                "an expression reads neuron {}, which does not exist",
-                                term.neuron
-                            )));
-                        }
-                        t.cols.push(layout[term.neuron]);
-                        t.weights.push(term.weight);
-                    }
-                    t.row_start.push(slot(t.cols.len())?);
-                    if let Some(rest) = split.remainder {
-                        t.impure.push(slot(i)?);
-                        let k = slot(i)?;
-                        p.task(rest.root, Dest::Out(k), rest.prefix.map(|node| (node, k)))?;
-                    }
-                }
-                csr = Some(t);
-            }
+            Shape::Csr => csr = Some(csr_rows(&mut p, circuit, &layout, &states, Rows::Rhs)?),
         }
         let out = p.finish();
+        match shape {
+            Shape::Straight => {
+                for (i, &s) in states.iter().enumerate() {
+                    let k = slot(i)?;
+                    match (circuit.drive(i), circuit.neurons[s].rhs) {
+                        (Drive::Folded(d), _) => p.task(d, Dest::Out(k), None, None)?,
+                        (Drive::Relax, Some(r)) => p.task(r, Dest::Out(k), None, Some(s))?,
+                        (Drive::Relax, None) => {
+                            let v = p.neuron(s)?;
+                            let d = p.push(Inst::Sub(v, v));
+                            p.push(Inst::Out(k, d));
+                        }
+                    }
+                }
+            }
+            Shape::Csr => csr_drive = Some(csr_rows(&mut p, circuit, &layout, &states, Rows::Drive)?),
+        }
+        let drive = p.finish();
         let values_len = n_neurons + p.max_temps;
         let params_len = circuit.params.len();
         // Offsets are i32 immediates in the generated code.
@@ -175,8 +172,63 @@ impl Plan {
                 return Err(JitError::TooLarge(len));
             }
         }
-        Ok(Plan { dead, out, layout, csr, values_len, params_len, out_len: states.len() })
+        Ok(Plan { dead, out, drive, layout, csr, csr_drive, values_len, params_len, out_len: states.len() })
     }
+}
+
+/// Which quantity CSR rows compute.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Rows {
+    Rhs,
+    Drive,
+}
+
+/// The CSR tables of every state's right-hand side or drive, the remainders planned into `p`.
+///
+/// A relaxing drive (`rhs - V`) is the rhs's row with the term `-1 * V` appended (`acc + (-V)`
+/// is `acc - V` exactly), or, when the row has a remainder, the remainder's code followed by the
+/// subtraction: either way the interpreter's operations.
+fn csr_rows(
+    p: &mut Planner,
+    circuit: &Circuit,
+    layout: &[u32],
+    states: &[NeuronId],
+    rows: Rows,
+) -> Result<Tables, JitError> {
+    let free = linear::neuron_free(&circuit.exprs);
+    let n_neurons = circuit.neurons.len();
+    let mut t = Tables { row_start: vec![0], ..Tables::default() };
+    for (i, &s) in states.iter().enumerate() {
+        let (root, minus) = match (rows, circuit.drive(i)) {
+            (Rows::Drive, Drive::Folded(d)) => (Some(d), None),
+            (Rows::Drive, Drive::Relax) => (circuit.neurons[s].rhs, Some(s)),
+            (Rows::Rhs, _) => (circuit.neurons[s].rhs, None),
+        };
+        let mut split = match root {
+            Some(r) => linear::split(&circuit.exprs, &free, r),
+            None => linear::Split::neuron(s),
+        };
+        if let (Some(m), None) = (minus, split.remainder) {
+            split.terms.push(linear::Term { neuron: m, weight: linear::Weight { negate: true, coef: None } });
+        }
+        for term in &split.terms {
+            if term.neuron >= n_neurons {
+                return Err(JitError::InvalidCircuit(format!(
+                    "an expression reads neuron {}, which does not exist",
+                    term.neuron
+                )));
+            }
+            t.cols.push(layout[term.neuron]);
+            t.weights.push(term.weight);
+        }
+        t.row_start.push(slot(t.cols.len())?);
+        if let Some(rest) = split.remainder {
+            let k = slot(i)?;
+            t.impure.push(k);
+            p.task(rest.root, Dest::Out(k), rest.prefix.map(|node| (node, k)), minus)?;
+        }
+    }
+    Ok(t)
 }
 
 /// A buffer index as an instruction operand.
@@ -366,9 +418,16 @@ impl<'a> Planner<'a> {
         Ok(())
     }
 
-    /// Computes expression `root` and stores it at `dest`. With `preset = Some((node, k))` the
-    /// interior node `node` is not computed but read from `out[k]` (where the CSR pass left it).
-    fn task(&mut self, root: ExprId, dest: Dest, preset: Option<(ExprId, u32)>) -> Result<(), JitError> {
+    /// Computes expression `root` (minus neuron `minus`, when given) and stores it at `dest`.
+    /// With `preset = Some((node, k))` the interior node `node` is not computed but read from
+    /// `out[k]` (where the CSR pass left it).
+    fn task(
+        &mut self,
+        root: ExprId,
+        dest: Dest,
+        preset: Option<(ExprId, u32)>,
+        minus: Option<NeuronId>,
+    ) -> Result<(), JitError> {
         if self.cur.len() >= self.limit {
             self.cut();
         }
@@ -403,7 +462,11 @@ impl<'a> Planner<'a> {
             self.memo.insert(id, l);
             self.progress = true;
         }
-        let v = self.operand(root)?;
+        let mut v = self.operand(root)?;
+        if let Some(n) = minus {
+            let x = self.neuron(n)?;
+            v = self.push(Inst::Sub(v, x));
+        }
         match dest {
             Dest::Value(n) => {
                 self.push(Inst::Store(self.layout[n], v));
