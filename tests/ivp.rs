@@ -62,16 +62,16 @@ fn robertson_keeps_its_mass_to_1e11() {
     assert!((y[2] - ROBERTSON[2]).abs() <= 1e-8, "y3 = {} vs {}", y[2], ROBERTSON[2]);
     let mass = y[0] + y[1] + y[2];
     assert!((mass - 1.0).abs() <= 1e-13, "y1 + y2 + y3 = {mass:e}, off by {:e}", mass - 1.0);
-    // The small species too, relative to their size (the tolerance scales them: atol 1e-14 is
-    // 12% of y2).
-    assert!(((y[0] - ROBERTSON[0]) / ROBERTSON[0]).abs() <= 1e-4, "y1 = {:e}", y[0]);
-    assert!(((y[1] - ROBERTSON[1]) / ROBERTSON[1]).abs() <= 1e-3, "y2 = {:e}", y[1]);
+    // The small species too, relative to their size (measured: 2.4e-8 for both).
+    assert!(((y[0] - ROBERTSON[0]) / ROBERTSON[0]).abs() <= 1e-6, "y1 = {:e}", y[0]);
+    assert!(((y[1] - ROBERTSON[1]) / ROBERTSON[1]).abs() <= 1e-6, "y2 = {:e}", y[1]);
 }
 
 #[test]
 fn hires_matches_the_reference() {
     let args = ["--rtol", "1e-10", "--atol", "1e-14", "--duration", "321.8122", "--sample", "321.8122"];
-    for (method, tol) in [("rodas4", 1e-7), ("dopri5", 1e-7)] {
+    // Measured: 5.9e-13 (rodas4) and 4.6e-11 (dopri5).
+    for (method, tol) in [("rodas4", 1e-10), ("dopri5", 1e-9)] {
         let y = end_state("hires.rnn", &[&["--method", method], &args[..]].concat());
         let e = max_rel_error(&y, &HIRES);
         assert!(e <= tol, "{method}: largest relative error {e:e}\n{y:?}");
@@ -86,7 +86,8 @@ fn van_der_pol_at_mu_1000_matches_the_reference() {
         &["--method", "rodas4", "--rtol", "1e-9", "--atol", "1e-9", "--duration", "2", "--sample", "2"],
     );
     let e = max_rel_error(&y, &VDPOL);
-    assert!(e <= 1e-6, "largest relative error {e:e}: {y:?}");
+    // Measured: 4.5e-11.
+    assert!(e <= 1e-8, "largest relative error {e:e}: {y:?}");
 }
 
 #[test]

@@ -827,8 +827,9 @@ fn the_shape_is_chosen_by_size_and_csr_code_does_not_grow() {
     let b = large.bind(&[]).unwrap();
     let jit = Jit::new(&large, &b, Box::new(ConstInputs(vec![]))).unwrap();
     assert_eq!(jit.shape(), Shape::Csr);
-    // Every equation is linear: all in the tables, no compiled code at all.
-    assert_eq!(jit.stats().csr_entries, 2000 * 4);
+    // Every equation is linear: all in the tables, no compiled code at all. Four terms per
+    // right-hand side, three per drive (the self-weight 1 folds away).
+    assert_eq!(jit.stats().csr_entries, 2000 * (4 + 3));
     assert_eq!(jit.stats().instructions, 0, "{:?}", jit.stats());
     let mut y = jit_shaped(&large, &b, Box::new(ConstInputs(vec![])), Shape::Csr).initial_state();
     let mut j = jit;

@@ -193,7 +193,7 @@ pub struct JitStats {
     /// Straight-line instructions over all chunks (before cranelift's optimisations; the fused
     /// steps are not counted).
     pub instructions: usize,
-    /// Entries of the CSR tables (0 in the straight shape).
+    /// Entries of the CSR tables, right-hand sides and drives together (0 in the straight shape).
     pub csr_entries: usize,
 }
 
