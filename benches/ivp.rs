@@ -148,7 +148,9 @@ fn main() {
     c.final_summary();
 
     println!("\nWork–precision, rnnc (JIT back-end): error at the end time, work, ms per solve");
-    println!("| problem | method | rtol | atol | max rel. error | f evals | Jacobians | steps (rejected) | median ms | best ms |");
+    println!(
+        "| problem | method | rtol | atol | max rel. error | f evals | Jacobians | steps (rejected) | median ms | best ms |"
+    );
     println!("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|");
     for r in &rows {
         let ms = |f: fn(&[f64]) -> Option<f64>| f(&r.ms).map_or("-".into(), |v| format!("{v:.2}"));

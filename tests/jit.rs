@@ -483,8 +483,7 @@ fn nan_infinity_and_signed_zero_follow_rust_semantics_bit_for_bit() {
                         assert!(
                             same,
                             "expr {k} at ({x:e}, {yv:e}, {z:e}), drive {drive}: interp {:e}, jit {:e}",
-                            oi[k],
-                            oj[k]
+                            oi[k], oj[k]
                         );
                     }
                 }

@@ -367,10 +367,7 @@ mod tests {
     #[test]
     fn terms_that_are_not_self_terms_relax() {
         // tanh(y), y * x (x is a neuron), 2 * (y + x) (a sum inside a product), x.
-        assert_eq!(
-            drive_text(|a, [y, _, _]| a.push(Expr::Call(crate::ir::Func::Tanh, [y, 0, 0]))),
-            "relax"
-        );
+        assert_eq!(drive_text(|a, [y, _, _]| a.push(Expr::Call(crate::ir::Func::Tanh, [y, 0, 0]))), "relax");
         assert_eq!(drive_text(|a, [y, x, _]| a.push(Expr::Mul(y, x))), "relax");
         assert_eq!(
             drive_text(|a, [y, x, _]| {

@@ -24,8 +24,8 @@
 //! RODAS and in KPP's Rosenbrock integrators). The order conditions are checked by a test.
 //! Non-autonomous systems (inputs that vary in time) get `d f / d t` by a forward difference.
 
-use super::sparse_lu::{SparseLu, valid_pattern};
 use super::first_step::{Control, initial_step};
+use super::sparse_lu::{SparseLu, valid_pattern};
 use super::{Csr, MAX_ADAPTIVE_STEPS, Rhs, SolveError, Stats, check_finite, derivative, min_step};
 
 /// Number of stages.

@@ -546,7 +546,12 @@ impl<'c> Jit<'c> {
 
 /// Checks a plan's CSR tables (the pass indexes without bounds checks) and makes them runnable,
 /// with the weights' sources. `pure_stage`: a stage computes no dead neurons and reads no inputs.
-fn tables(t: plan::Tables, n: usize, values_len: usize, pure_stage: bool) -> Result<(Tables, Vec<linear::Weight>), JitError> {
+fn tables(
+    t: plan::Tables,
+    n: usize,
+    values_len: usize,
+    pure_stage: bool,
+) -> Result<(Tables, Vec<linear::Weight>), JitError> {
     let ok = t.row_start.len() == n + 1
         && t.row_start.windows(2).all(|w| w[0] <= w[1])
         && t.row_start.last().is_some_and(|&e| e as usize == t.cols.len())
