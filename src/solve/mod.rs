@@ -563,6 +563,64 @@ mod tests {
     }
 
     #[test]
+    fn adaptive_methods_choose_their_first_step_and_fixed_ones_cannot() {
+        let j = Csr { n: 2, row_start: vec![0, 2, 4], cols: vec![0, 1, 0, 1], vals: vec![0.0; 4] };
+        for method in [Method::Dopri5 { rtol: 1e-10, atol: 1e-10 }, Method::Rodas4 { rtol: 1e-9, atol: 1e-9 }] {
+            struct Osc(Oscillator, Csr);
+            impl Rhs for Osc {
+                fn len(&self) -> usize {
+                    2
+                }
+                fn eps(&self) -> &[f64] {
+                    &self.0.eps
+                }
+                fn rhs(&mut self, t: f64, y: &[f64], out: &mut [f64]) {
+                    self.0.rhs(t, y, out)
+                }
+                fn jacobian_pattern(&self) -> Option<Csr> {
+                    Some(self.1.clone())
+                }
+                fn jacobian(&mut self, _t: f64, _y: &[f64], jac: &mut Csr) {
+                    // Drives y1 and -y0, over eps = 0.1.
+                    jac.vals.copy_from_slice(&[0.0, 1.0, -1.0, 0.0]);
+                }
+            }
+            let mut sys = Osc(Oscillator::new(), j.clone());
+            let mut s = Stepper::new(method, 2);
+            let mut y = [0.0, 1.0];
+            s.advance_auto(&mut sys, &mut y, 0.0, 5.0).unwrap();
+            let e = Oscillator::exact(5.0);
+            let err = (y[0] - e[0]).abs().max((y[1] - e[1]).abs());
+            assert!(err < 1e-6, "{method:?}: error {err}");
+            assert!(s.stats().steps < 5000, "{method:?}: {:?}", s.stats());
+        }
+        for method in [Method::Euler, Method::Rk4] {
+            let mut s = Stepper::new(method, 2);
+            let mut y = [0.0, 1.0];
+            let r = s.advance_auto(&mut Oscillator::new(), &mut y, 0.0, 1.0);
+            assert!(matches!(r, Err(SolveError::StepTooSmall { t: 0.0, h }) if h.is_nan()), "{r:?}");
+            assert_eq!(y, [0.0, 1.0]);
+        }
+    }
+
+    #[test]
+    fn an_adaptive_method_that_cannot_finish_gives_up() {
+        // An explicit method on a 1 ns lag over 1000 s: held near 3.3 ns by stability, it would
+        // need some 3e11 steps.
+        let mut s = Stepper::new(Method::Dopri5 { rtol: 1e-6, atol: 1e-9 }, 1);
+        let mut y = [1.0];
+        let r = s.advance_auto(&mut Decay { eps: vec![1e-9] }, &mut y, 0.0, 1e3);
+        match r {
+            Err(SolveError::TooManySteps { t, h, steps }) => {
+                assert_eq!(steps, MAX_ADAPTIVE_STEPS);
+                assert!(t > 0.0 && t < 1e-2 && h < 1e-8, "t = {t}, h = {h}");
+            }
+            r => panic!("{r:?}"),
+        }
+        assert_eq!(s.stats().steps + s.stats().rejected, MAX_ADAPTIVE_STEPS);
+    }
+
+    #[test]
     fn fixed_grid_lands_on_t1_without_slivers() {
         let mut calls = Vec::new();
         fixed_grid(0.0, 0.95, 0.1, |t, hs, te| {

@@ -12,9 +12,10 @@
 //! dense matrix, and work proportional to the filled pattern's flops.
 //!
 //! No pivoting: the matrices here are `I/(h*gamma) - J_f` scaled row-wise by eps, that is
-//! `diag(eps/(h*gamma) + 1) - J_rhs`, whose diagonal dominates for lagging neurons; a pivot
-//! that comes out zero or tiny against its row is reported (`factor` returns false) and the
-//! integrator retries with a smaller step, where the matrix tends to the identity.
+//! `diag(eps/(h*gamma)) - J_drive` (`J_drive = J_rhs - I`), whose diagonal dominates for lagging
+//! neurons; a pivot that comes out zero or tiny against its row is reported (`factor` returns
+//! false) and the integrator retries with a smaller step, where the scaled matrix tends to
+//! `diag(eps/(h*gamma))`.
 
 use super::Csr;
 use std::cmp::Reverse;
