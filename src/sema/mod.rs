@@ -32,6 +32,7 @@ use crate::source::{FileId, SourceMap};
 use std::collections::{HashMap, HashSet};
 
 /// Elaborates circuit `name` (which must exist in `lib`) into a flat circuit, with every error found.
+/// Its drives are not derived yet ([`compile`] does that, `ir::Circuit::derive_drives`).
 pub fn elaborate(lib: &Library, name: &str) -> (ir::Circuit, Vec<Diag>) {
     let mut e = elaborate::Elab::new(lib, name);
     if let Some((file, circ)) = lib.lookup(name) {
@@ -42,8 +43,6 @@ pub fn elaborate(lib: &Library, name: &str) -> (ir::Circuit, Vec<Diag>) {
     // constants, so every loop and cable reported is real.
     e.out.dead_order = graph::dead_order(&e.out, &mut errors);
     graph::two_way_cables(&e.out, &e.spans, &e.two_way, &mut errors);
-    // The drives are part of the IR that every back-end reads, so they are derived with it.
-    e.out.derive_drives();
     (e.out, errors.iter().map(CheckError::to_diag).collect())
 }
 
@@ -110,7 +109,13 @@ pub fn compile(map: &mut SourceMap, file: FileId, name: Option<&str>) -> Result<
         }
     }
     match result {
-        Some(circuit) if !has_errors(&diags) => Ok(circuit),
+        Some(mut circuit) if !has_errors(&diags) => {
+            // The drives are part of the IR every back-end reads. Derived once the syntax trees
+            // are gone, so that their nodes do not add to the front end's peak memory.
+            drop(lib);
+            circuit.derive_drives();
+            Ok(circuit)
+        }
         _ => Err(dedup(diags)),
     }
 }

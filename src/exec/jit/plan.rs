@@ -131,6 +131,10 @@ impl Plan {
         let dead = p.finish();
         let states = circuit.states();
         let (mut csr, mut csr_drive) = (None, None);
+        let free = match shape {
+            Shape::Straight => Vec::new(),
+            Shape::Csr => linear::neuron_free(&circuit.exprs),
+        };
         match shape {
             Shape::Straight => {
                 for (i, &s) in states.iter().enumerate() {
@@ -143,7 +147,7 @@ impl Plan {
                     }
                 }
             }
-            Shape::Csr => csr = Some(csr_rows(&mut p, circuit, &layout, &states, Rows::Rhs)?),
+            Shape::Csr => csr = Some(csr_rows(&mut p, circuit, &free, &layout, &states, Rows::Rhs)?),
         }
         let out = p.finish();
         match shape {
@@ -161,7 +165,7 @@ impl Plan {
                     }
                 }
             }
-            Shape::Csr => csr_drive = Some(csr_rows(&mut p, circuit, &layout, &states, Rows::Drive)?),
+            Shape::Csr => csr_drive = Some(csr_rows(&mut p, circuit, &free, &layout, &states, Rows::Drive)?),
         }
         let drive = p.finish();
         let values_len = n_neurons + p.max_temps;
@@ -191,11 +195,11 @@ enum Rows {
 fn csr_rows(
     p: &mut Planner,
     circuit: &Circuit,
+    free: &[bool],
     layout: &[u32],
     states: &[NeuronId],
     rows: Rows,
 ) -> Result<Tables, JitError> {
-    let free = linear::neuron_free(&circuit.exprs);
     let n_neurons = circuit.neurons.len();
     let mut t = Tables { row_start: vec![0], ..Tables::default() };
     for (i, &s) in states.iter().enumerate() {
@@ -205,7 +209,7 @@ fn csr_rows(
             (Rows::Rhs, _) => (circuit.neurons[s].rhs, None),
         };
         let mut split = match root {
-            Some(r) => linear::split(&circuit.exprs, &free, r),
+            Some(r) => linear::split(&circuit.exprs, free, r),
             None => linear::Split::neuron(s),
         };
         if let (Some(m), None) = (minus, split.remainder) {
