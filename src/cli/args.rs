@@ -84,7 +84,8 @@ pub struct RunArgs {
     /// End time T in seconds.
     #[arg(long, default_value_t = 10.0, value_parser = non_negative)]
     pub duration: f64,
-    /// Step size H in seconds (the first trial step for dopri5 and rodas4) [default: 0.001].
+    /// Step size H in seconds [default: 0.001]; for dopri5 and rodas4 the first trial step,
+    /// chosen automatically when not given.
     #[arg(long = "dt", value_name = "DT", value_parser = positive)]
     pub dt_arg: Option<f64>,
     /// Integration method.
@@ -155,10 +156,13 @@ pub struct RunArgs {
     pub plot: Option<PathBuf>,
 }
 
+/// The step of fixed-step methods when `--dt` is not given.
+pub const DEFAULT_DT: f64 = 1e-3;
+
 impl RunArgs {
-    /// The step `--dt`, or its default.
+    /// The step `--dt`, or [`DEFAULT_DT`].
     pub fn dt(&self) -> f64 {
-        self.dt_arg.unwrap_or(1e-3)
+        self.dt_arg.unwrap_or(DEFAULT_DT)
     }
 
     /// The integration method asked for (`--method`, `--rtol`, `--atol`).

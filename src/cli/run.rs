@@ -34,6 +34,9 @@ fn prepare(args: &RunArgs, report: &mut Report) -> Option<(Circuit, Bound)> {
     }
 }
 
+/// An adaptive run given neither --dt nor --sample prints about this many rows at most.
+const DEFAULT_ROWS: f64 = 1e4;
+
 /// Runs a circuit, alone or on a robot.
 pub fn run(args: &RunArgs, report: &mut Report) -> Exit {
     let Some((circuit, bound)) = prepare(args, report) else { return Exit::Failed };
@@ -41,8 +44,11 @@ pub fn run(args: &RunArgs, report: &mut Report) -> Exit {
         return super::robot::run(args, &circuit, &bound, report);
     }
     let method = args.method();
+    let adaptive = method.is_adaptive();
     let dt = args.dt();
-    let sample = args.sample.unwrap_or(dt);
+    // An adaptive run given neither --dt nor --sample prints about DEFAULT_ROWS rows (a
+    // fixed-step run, one a step).
+    let sample = args.sample.or(args.dt_arg).unwrap_or(if adaptive { dt.max(args.duration / DEFAULT_ROWS) } else { dt });
     if let Err(e) = check_steps(method, args.duration, dt, sample) {
         report.diags.push(words::run_error(&e));
         return Exit::Usage;
@@ -53,7 +59,8 @@ pub fn run(args: &RunArgs, report: &mut Report) -> Exit {
     let mut engine = Engine::new(&circuit, &bound, given.source, &EngineOptions::new(args.backend, method));
     report.diags.extend(engine.note().map(words::note));
     report.diags.extend(words::stiffness(&circuit, method, dt, engine.stiffness(dt)));
-    let opts = SimOptions { duration: args.duration, dt, sample, method };
+    // An adaptive method not given --dt chooses its first step itself.
+    let opts = SimOptions { duration: args.duration, dt: if adaptive { args.dt_arg } else { Some(dt) }, sample, method };
     let mut out = match Output::open(args.out.as_deref()) {
         Ok(o) => o,
         Err(e) => {

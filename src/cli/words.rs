@@ -26,6 +26,9 @@ pub fn sim_error(e: &SimError) -> Diag {
             "check the circuit's weights for runaway feedback, or use a smaller --dt (an explicit method is unstable when dt is large against the smallest eps)",
         ),
         SimError::StepTooSmall { .. } => d.help("loosen --rtol/--atol, or try --method rodas4 for a stiff circuit"),
+        SimError::TooManySteps { .. } => d.help(
+            "the circuit may be stiff (try --method rodas4), the tolerances too tight, or the samples too far apart (--sample)",
+        ),
         SimError::Sink(_) => d.help("check the output path and free disk space"),
         SimError::Interrupted { .. } => d.help("the rows up to then were written"),
     }

@@ -344,6 +344,10 @@ impl Rhs for Engine<'_> {
         self.backend_mut().rhs(t, y, out);
     }
 
+    fn drive(&mut self, t: f64, y: &[f64], out: &mut [f64]) {
+        self.backend_mut().drive(t, y, out);
+    }
+
     fn fused_step(&mut self, method: Method, t: f64, y: &mut [f64], h: f64) -> bool {
         self.backend_mut().fused_step(method, t, y, h)
     }
@@ -410,7 +414,7 @@ mod tests {
 
     fn final_y(e: &mut Engine<'_>, t: f64) -> f64 {
         let mut last = 0.0;
-        let opts = SimOptions { duration: t, dt: 1e-3, sample: t, method: e.method() };
+        let opts = SimOptions { duration: t, dt: Some(1e-3), sample: t, method: e.method() };
         e.simulate(&opts, |_, v| {
             last = v[1];
             Ok(())

@@ -10,8 +10,9 @@ use crate::solve::{Method, SolveError, Stats, Stepper};
 pub struct SimOptions {
     /// End time T.
     pub duration: f64,
-    /// Step size H (the first trial step for adaptive methods).
-    pub dt: f64,
+    /// Step size H. Fixed-step methods need it; for adaptive methods it is the first trial step,
+    /// and `None` lets them choose it ([`crate::solve::Stepper::advance_auto`]).
+    pub dt: Option<f64>,
     /// Sample interval S: rows at 0, S, 2S, ... and at T.
     pub sample: f64,
     /// Integration method.
@@ -39,6 +40,16 @@ pub enum SimError {
         /// The step.
         h: f64,
     },
+    /// The adaptive method took too many steps between two samples.
+    #[error("the solver took {steps} steps between two samples and had only reached t = {t} (step {h:e})")]
+    TooManySteps {
+        /// How far it got.
+        t: f64,
+        /// Its step size there.
+        h: f64,
+        /// The steps taken.
+        steps: u64,
+    },
     /// The sink failed (e.g. the output file could not be written).
     #[error("writing the output failed: {0}")]
     Sink(#[from] std::io::Error),
@@ -62,6 +73,7 @@ impl SimError {
                 what: format_number(value),
             },
             SolveError::StepTooSmall { t, h } => SimError::StepTooSmall { t, h },
+            SolveError::TooManySteps { t, h, steps } => SimError::TooManySteps { t, h, steps },
         }
     }
 
@@ -103,9 +115,11 @@ pub fn simulate<B: Backend + ?Sized>(
             if crate::interrupt::requested() {
                 return Err(SimError::Interrupted { t: t_prev });
             }
-            stepper
-                .advance(backend, &mut y, t_prev, t, opts.dt)
-                .map_err(|e| SimError::from_solve(e, circuit, backend.state_neurons()))?;
+            let step = match opts.dt {
+                Some(h) => stepper.advance(backend, &mut y, t_prev, t, h),
+                None => stepper.advance_auto(backend, &mut y, t_prev, t),
+            };
+            step.map_err(|e| SimError::from_solve(e, circuit, backend.state_neurons()))?;
         }
         backend.observe(t, &y, &mut values);
         SimError::check_values(circuit, t, &values)?;

@@ -34,6 +34,7 @@ use crate::source::{FileId, SourceMap};
 use std::collections::HashMap;
 
 /// Elaborates circuit `name` (which must exist in `lib`) into a flat circuit, with every error found.
+/// Its drives are not derived yet ([`compile`] does that, `ir::Circuit::derive_drives`).
 pub fn elaborate(lib: &Library, name: &str) -> (ir::Circuit, Vec<Diag>) {
     let mut diags = Diags::new(limits::MAX_ERRORS);
     let circuit = elaborate_into(lib, name, &mut diags);
@@ -104,7 +105,13 @@ pub fn compile(map: &mut SourceMap, file: FileId, name: Option<&str>) -> Result<
         }
     }
     match result {
-        Some(circuit) if !diags.has_errors() => Ok(circuit),
+        Some(mut circuit) if !diags.has_errors() => {
+            // The drives are part of the IR every back-end reads. Derived once the syntax trees
+            // are gone, so that their nodes do not add to the front end's peak memory.
+            drop(lib);
+            circuit.derive_drives();
+            Ok(circuit)
+        }
         _ => Err(diags.finish()),
     }
 }

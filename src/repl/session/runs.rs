@@ -12,6 +12,9 @@ fn sim_diag(e: &SimError) -> Diag {
             "check the circuit's weights for runaway feedback, or use a smaller dt (`:run T DT`): an explicit method is unstable when dt is large against the smallest eps",
         ),
         SimError::StepTooSmall { .. } => d.help("loosen the tolerances (`:run ... rtol=R atol=A`), or try rodas4 for a stiff circuit"),
+        SimError::TooManySteps { .. } => d.help(
+            "the circuit may be stiff (try method=rodas4), the tolerances too tight, or the samples too far apart (`sample=S`)",
+        ),
         SimError::Sink(_) | SimError::Interrupted { .. } => d,
     }
 }
@@ -62,7 +65,7 @@ impl Session {
         }
         let Some(bound) = self.bind(out) else { return };
         let sample = spec.sample.unwrap_or(spec.dt);
-        let opts = SimOptions { duration: spec.duration, dt: spec.dt, sample, method: spec.method };
+        let opts = SimOptions { duration: spec.duration, dt: Some(spec.dt), sample, method: spec.method };
         let Some(c) = self.circuit.as_ref() else { return };
         let rows = spec.duration / sample + 2.0;
         if let Err(e) = check_steps(spec.method, spec.duration, spec.dt, sample) {
