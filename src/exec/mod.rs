@@ -7,10 +7,12 @@ mod inputs;
 mod interp;
 mod jacobian;
 pub mod jit;
+mod program;
 
 pub use inputs::{ConstInputs, Inputs, SeriesInputs, SharedInputs};
 pub use interp::Interp;
 pub use jacobian::{SparseJacobian, WithJacobian};
+pub use program::{Program, ProgramBackend, ProgramRunner};
 
 use crate::solve;
 

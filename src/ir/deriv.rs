@@ -5,7 +5,11 @@
 //! the root down to the leaves, and a neuron's partial is the sum of the adjoints of the nodes
 //! that read it. The new nodes reuse the original ones (`d(a*b)/da` is the node `b` itself,
 //! `tanh' = 1 - tanh^2` reuses the `tanh` node), so a partial costs a few nodes per operation of
-//! the expression, never a copy of it.
+//! the expression, never a copy of it. [`Arena::adjoints`] is the general form: the sweep starts
+//! from any seed expression (the adjoint of the root, for a vector–Jacobian product) and can also
+//! differentiate with respect to params. [`Arena::tangent`] is forward mode (a Jacobian–vector
+//! product): the derivative of a node from the derivatives of its leaves, with the same local
+//! rules.
 //!
 //! Trivial simplifications only: a zero contribution is dropped (`0 + x`, `0 * x`), `1 * x` and
 //! `x / 1` are `x`, `--x` is `x`, and operations on two constants are folded. These are new
@@ -16,31 +20,64 @@
 //! adjoint to the argument they return. Selection is written with `step`, the language's only
 //! comparison, so the partials are ordinary IR expressions that every back-end can evaluate.
 
-use super::{Arena, Circuit, Expr, ExprId, Func, NeuronId};
+use super::{Arena, Circuit, Expr, ExprId, Func, NeuronId, ParamId};
+use std::collections::HashMap;
+
+/// Where a reverse sweep ([`Arena::adjoints`]) starts: the adjoint of the root.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Seed {
+    /// 1: the sweep gives plain partial derivatives.
+    One,
+    /// The value of this node: the sweep gives a vector–Jacobian product.
+    Node(ExprId),
+}
+
+/// The adjoints of an expression's leaves: `d root / d leaf` times the seed, as new nodes.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Adjoints {
+    /// One entry per neuron read (whose adjoint is not the constant 0), sorted by neuron.
+    pub neurons: Vec<(NeuronId, ExprId)>,
+    /// One entry per param asked for and read, sorted by param.
+    pub params: Vec<(ParamId, ExprId)>,
+}
 
 impl Arena {
     /// The partial derivatives of `root` with respect to each neuron it reads, sorted by neuron,
     /// as new expressions in this arena. Neurons whose partial simplifies to the constant 0 (for
     /// instance one read only under `step`) are left out.
     pub fn partials(&mut self, root: ExprId) -> Vec<(NeuronId, ExprId)> {
+        self.adjoints(root, Seed::One, &|_| false).neurons
+    }
+
+    /// Reverse mode from `root` with adjoint `seed`: for every neuron, and every param for which
+    /// `params` is true, that `root` reads, `seed * d root / d leaf` as a new expression (the
+    /// partials themselves with [`Seed::One`]). Leaves whose adjoint simplifies to the constant 0
+    /// are left out.
+    pub fn adjoints(&mut self, root: ExprId, seed: Seed, params: &dyn Fn(ParamId) -> bool) -> Adjoints {
         let nodes = self.subtree(root);
         let pos = |id: ExprId| nodes.binary_search(&id).expect("operand outside the subtree");
-        // Whether a node depends on some neuron: only those receive adjoints.
+        // Whether a node depends on a leaf asked for: only those receive adjoints.
         let mut live = vec![false; nodes.len()];
         for (p, &id) in nodes.iter().enumerate() {
             live[p] = match self.get(id) {
                 Expr::Neuron(_) => true,
+                Expr::Param(q) => params(q),
                 _ => self.operands(id).any(|o| live[pos(o)]),
             };
         }
         let mut adjoint: Vec<Option<ExprId>> = vec![None; nodes.len()];
         let mut out: Vec<(NeuronId, ExprId)> = Vec::new();
-        // Where each neuron's partial is in `out`.
-        let mut slot: std::collections::HashMap<NeuronId, usize> = std::collections::HashMap::new();
+        let mut out_params: Vec<(ParamId, ExprId)> = Vec::new();
+        // Where each leaf's adjoint is in `out` / `out_params`.
+        let mut slot: HashMap<NeuronId, usize> = HashMap::new();
+        let mut param_slot: HashMap<ParamId, usize> = HashMap::new();
         if !live[nodes.len() - 1] {
-            return out;
+            return Adjoints::default();
         }
-        adjoint[nodes.len() - 1] = Some(self.konst(1.0));
+        adjoint[nodes.len() - 1] = Some(match seed {
+            Seed::One => self.konst(1.0),
+            Seed::Node(s) => s,
+        });
         // Users have larger ids than their operands: walking down, each adjoint is complete
         // before it is read.
         for p in (0..nodes.len()).rev() {
@@ -56,7 +93,14 @@ impl Arena {
                 nc += 1;
             };
             match self.get(id) {
-                Expr::Const(_) | Expr::Param(_) => {}
+                Expr::Const(_) => {}
+                Expr::Param(q) => match param_slot.get(&q) {
+                    Some(&k) => out_params[k].1 = self.add(out_params[k].1, a),
+                    None => {
+                        param_slot.insert(q, out_params.len());
+                        out_params.push((q, a));
+                    }
+                },
                 Expr::Neuron(n) => match slot.get(&n) {
                     Some(&k) => out[k].1 = self.add(out[k].1, a),
                     None => {
@@ -203,28 +247,174 @@ impl Arena {
         }
         out.retain(|&(_, d)| self.konst_value(d) != Some(0.0));
         out.sort_unstable_by_key(|&(n, _)| n);
-        out
+        out_params.retain(|&(_, d)| self.konst_value(d) != Some(0.0));
+        out_params.sort_unstable_by_key(|&(q, _)| q);
+        Adjoints { neurons: out, params: out_params }
     }
 
-    fn konst(&mut self, v: f64) -> ExprId {
+    /// Forward mode: the derivative of `root` along one direction, given the derivatives of its
+    /// leaves, as a new expression (`None` when it is 0). `leaf(node)` gives the derivative of a
+    /// `Neuron` or `Param` leaf as an existing node (`None` for 0). `memo` holds the derivatives
+    /// of the nodes already done; keep it across the roots of one direction to share their work.
+    /// The local rules are those of [`Arena::adjoints`], piecewise builtins included.
+    pub fn tangent(
+        &mut self,
+        root: ExprId,
+        leaf: &mut dyn FnMut(Expr) -> Option<ExprId>,
+        memo: &mut HashMap<ExprId, Option<ExprId>>,
+    ) -> Option<ExprId> {
+        // The nodes below `root` not done yet, operands before users.
+        let mut todo = Vec::new();
+        let mut stack = vec![root];
+        let mut seen = std::collections::HashSet::new();
+        while let Some(id) = stack.pop() {
+            if memo.contains_key(&id) || !seen.insert(id) {
+                continue;
+            }
+            todo.push(id);
+            stack.extend(self.operands(id));
+        }
+        todo.sort_unstable();
+        for id in todo {
+            let t = match self.get(id) {
+                Expr::Const(_) => None,
+                e @ (Expr::Param(_) | Expr::Neuron(_)) => leaf(e),
+                Expr::Neg(x) => memo[&x].map(|dx| self.neg(dx)),
+                Expr::Add(x, y) => self.opt_sum(memo[&x], memo[&y]),
+                Expr::Sub(x, y) => match (memo[&x], memo[&y]) {
+                    (dx, None) => dx,
+                    (None, Some(dy)) => Some(self.neg(dy)),
+                    (Some(dx), Some(dy)) => Some(self.sub(dx, dy)),
+                },
+                Expr::Mul(x, y) => {
+                    let a = memo[&x].map(|dx| self.mul(dx, y));
+                    let b = memo[&y].map(|dy| self.mul(dy, x));
+                    self.opt_sum(a, b)
+                }
+                Expr::Div(x, y) => {
+                    let a = memo[&x].map(|dx| self.div(dx, y));
+                    // d(x/y)/dy = -(x/y)/y, reusing the quotient node.
+                    let b = memo[&y].map(|dy| {
+                        let q = self.div(id, y);
+                        self.mul(dy, q)
+                    });
+                    match (a, b) {
+                        (a, None) => a,
+                        (None, Some(b)) => Some(self.neg(b)),
+                        (Some(a), Some(b)) => Some(self.sub(a, b)),
+                    }
+                }
+                Expr::Call(f, [x, y, z]) => {
+                    let (dx, dy, dz) = (memo.get(&x).copied().flatten(), memo.get(&y).copied().flatten(), memo.get(&z).copied().flatten());
+                    self.tangent_call(id, f, [x, y, z], [dx, dy, dz])
+                }
+            };
+            let t = t.filter(|&e| self.konst_value(e) != Some(0.0));
+            memo.insert(id, t);
+        }
+        memo[&root]
+    }
+
+    /// The derivative of the call node `id = f(x, y, z)` from its arguments' derivatives.
+    fn tangent_call(&mut self, id: ExprId, f: Func, [x, y, z]: [ExprId; 3], [dx, dy, dz]: [Option<ExprId>; 3]) -> Option<ExprId> {
+        let scaled = |s: &mut Self, d: Option<ExprId>, local: &mut dyn FnMut(&mut Self) -> ExprId| {
+            d.map(|d| {
+                let l = local(s);
+                s.mul(d, l)
+            })
+        };
+        match f {
+            Func::Tanh => scaled(self, dx, &mut |s| {
+                let sq = s.mul(id, id);
+                let one = s.konst(1.0);
+                s.sub(one, sq)
+            }),
+            Func::Sigmoid => scaled(self, dx, &mut |s| {
+                let one = s.konst(1.0);
+                let rest = s.sub(one, id);
+                s.mul(id, rest)
+            }),
+            Func::Abs => scaled(self, dx, &mut |s| {
+                let pos_part = s.call1(Func::Step, x);
+                let nx = s.neg(x);
+                let neg_part = s.call1(Func::Step, nx);
+                s.sub(pos_part, neg_part)
+            }),
+            Func::Exp => scaled(self, dx, &mut |_| id),
+            Func::Sin => scaled(self, dx, &mut |s| s.call1(Func::Cos, x)),
+            Func::Cos => scaled(self, dx, &mut |s| s.call1(Func::Sin, x)).map(|m| self.neg(m)),
+            Func::Step => None,
+            Func::Min | Func::Max => {
+                if dx.is_none() && dy.is_none() {
+                    return None;
+                }
+                let diff = if f == Func::Min { self.sub(y, x) } else { self.sub(x, y) };
+                let first = self.call1(Func::Step, diff);
+                let a = dx.map(|d| self.mul(d, first));
+                let b = dy.map(|d| {
+                    let one = self.konst(1.0);
+                    let second = self.sub(one, first);
+                    self.mul(d, second)
+                });
+                self.opt_sum(a, b)
+            }
+            Func::Clamp => {
+                if dx.is_none() && dy.is_none() && dz.is_none() {
+                    return None;
+                }
+                let m = self.push(Expr::Call(Func::Max, [x, y, 0]));
+                let below_hi = self.sub(z, m);
+                let takes_m = self.call1(Func::Step, below_hi);
+                let above_lo = self.sub(x, y);
+                let takes_x = self.call1(Func::Step, above_lo);
+                let one = self.konst(1.0);
+                let a = dx.map(|d| {
+                    let local = self.mul(takes_m, takes_x);
+                    self.mul(d, local)
+                });
+                let b = dy.map(|d| {
+                    let not_x = self.sub(one, takes_x);
+                    let local = self.mul(takes_m, not_x);
+                    self.mul(d, local)
+                });
+                let c = dz.map(|d| {
+                    let local = self.sub(one, takes_m);
+                    self.mul(d, local)
+                });
+                let ab = self.opt_sum(a, b);
+                self.opt_sum(ab, c)
+            }
+        }
+    }
+
+    /// `a + b` where `None` is 0.
+    fn opt_sum(&mut self, a: Option<ExprId>, b: Option<ExprId>) -> Option<ExprId> {
+        match (a, b) {
+            (a, None) => a,
+            (None, b) => b,
+            (Some(a), Some(b)) => Some(self.add(a, b)),
+        }
+    }
+
+    pub(crate) fn konst(&mut self, v: f64) -> ExprId {
         self.push(Expr::Const(v))
     }
 
-    fn konst_value(&self, id: ExprId) -> Option<f64> {
+    pub(crate) fn konst_value(&self, id: ExprId) -> Option<f64> {
         match self.get(id) {
             Expr::Const(c) => Some(c),
             _ => None,
         }
     }
 
-    fn call1(&mut self, f: Func, x: ExprId) -> ExprId {
+    pub(crate) fn call1(&mut self, f: Func, x: ExprId) -> ExprId {
         match self.konst_value(x) {
             Some(c) => self.konst(f.apply([c, 0.0, 0.0])),
             None => self.push(Expr::Call(f, [x, 0, 0])),
         }
     }
 
-    fn add(&mut self, a: ExprId, b: ExprId) -> ExprId {
+    pub(crate) fn add(&mut self, a: ExprId, b: ExprId) -> ExprId {
         match (self.konst_value(a), self.konst_value(b)) {
             (Some(0.0), _) => b,
             (_, Some(0.0)) => a,
@@ -233,7 +423,7 @@ impl Arena {
         }
     }
 
-    fn sub(&mut self, a: ExprId, b: ExprId) -> ExprId {
+    pub(crate) fn sub(&mut self, a: ExprId, b: ExprId) -> ExprId {
         match (self.konst_value(a), self.konst_value(b)) {
             (_, Some(0.0)) => a,
             (Some(0.0), _) => self.neg(b),
@@ -242,7 +432,7 @@ impl Arena {
         }
     }
 
-    fn neg(&mut self, a: ExprId) -> ExprId {
+    pub(crate) fn neg(&mut self, a: ExprId) -> ExprId {
         match self.get(a) {
             Expr::Const(c) => self.konst(-c),
             Expr::Neg(inner) => inner,
@@ -250,7 +440,7 @@ impl Arena {
         }
     }
 
-    fn mul(&mut self, a: ExprId, b: ExprId) -> ExprId {
+    pub(crate) fn mul(&mut self, a: ExprId, b: ExprId) -> ExprId {
         // Float patterns compare with ==, so -0.0 counts as 0.
         match (self.konst_value(a), self.konst_value(b)) {
             (Some(0.0), _) | (_, Some(0.0)) => self.konst(0.0),
@@ -263,7 +453,7 @@ impl Arena {
         }
     }
 
-    fn div(&mut self, a: ExprId, b: ExprId) -> ExprId {
+    pub(crate) fn div(&mut self, a: ExprId, b: ExprId) -> ExprId {
         match (self.konst_value(a), self.konst_value(b)) {
             (Some(0.0), _) => self.konst(0.0),
             (_, Some(1.0)) => a,

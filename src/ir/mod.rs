@@ -20,6 +20,7 @@ mod print;
 pub use print::format_number;
 
 pub use bind::{BindError, Bound, Override};
+pub use deriv::{Adjoints, Seed};
 pub use dot::to_dot;
 pub use expr::{Arena, Expr, ExprId, Func};
 

@@ -41,6 +41,7 @@ mod codegen;
 mod fused;
 mod linear;
 mod plan;
+mod program;
 
 use super::{Backend, Inputs};
 use crate::ir::{Arena, Bound, Circuit, NeuronId};
@@ -51,6 +52,7 @@ use fused::{Aux, FusedFn};
 use std::mem::ManuallyDrop;
 
 pub use plan::Shape;
+pub use program::CompiledProgram;
 
 /// Instructions per compiled function, at most (about: a chunk ends at the first node past it).
 pub const CHUNK: usize = 2000;

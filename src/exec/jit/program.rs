@@ -1,0 +1,128 @@
+//! A [`Program`] compiled to native code with the circuit JIT's own planner and code generator.
+//!
+//! The program is handed to [`Plan`] as a circuit made for the purpose: one state neuron per
+//! output (its right-hand side the output's expression), then one neuron per slot, the temps
+//! being dead neurons in evaluation order and the inputs dead neurons without equations. The
+//! planner lays state neurons out first, so slot `k` lives at `values[outputs + k]`. The code is
+//! the straight-line shape's chunks (no fused step): the temps' chunks run first, then the
+//! outputs' chunks write the output buffer. Like the circuit JIT, it computes exactly what the
+//! interpreter computes, operation for operation.
+
+use super::codegen::{self, ChunkFn};
+use super::plan::{Plan, Shape};
+use super::{CHUNK, JitError, run};
+use crate::exec::program::Program;
+use crate::ir::{Arena, Circuit, Expr, ExprId, Neuron, Param, Role};
+use crate::source::Span;
+use cranelift_jit::JITModule;
+use std::mem::ManuallyDrop;
+
+/// A compiled program and its buffers.
+pub struct CompiledProgram {
+    /// Owns the code behind `temps` and `outs`; freed on drop, after which they are never called.
+    module: ManuallyDrop<JITModule>,
+    temps: Vec<ChunkFn>,
+    outs: Vec<ChunkFn>,
+    /// The outputs' (unused) slots, the program's slots from `base`, then the planner's temps.
+    values: Vec<f64>,
+    base: usize,
+    inputs: usize,
+    params: Vec<f64>,
+    out: Vec<f64>,
+}
+
+impl CompiledProgram {
+    /// Compiles `program` (which should have passed [`Program::validate`]). Params start at 0.
+    pub fn new(program: &Program) -> Result<Self, JitError> {
+        let circuit = as_circuit(program);
+        let plan = Plan::new(&circuit, CHUNK, Shape::Straight)?;
+        let base = program.outputs.len();
+        // The layout puts the output neurons first, then the slots in order.
+        if plan.layout.iter().enumerate().any(|(n, &s)| s as usize != n) {
+            return Err(JitError::InvalidCircuit("unexpected slot layout".into()));
+        }
+        let compiled = codegen::compile(&plan, None)?;
+        Ok(CompiledProgram {
+            module: ManuallyDrop::new(compiled.module),
+            temps: compiled.dead,
+            outs: compiled.out,
+            values: vec![0.0; plan.values_len],
+            base,
+            inputs: program.inputs,
+            params: vec![0.0; plan.params_len],
+            out: vec![0.0; plan.out_len],
+        })
+    }
+
+    /// The input slots.
+    pub fn inputs_mut(&mut self) -> &mut [f64] {
+        &mut self.values[self.base..self.base + self.inputs]
+    }
+
+    /// The params buffer.
+    pub fn params_mut(&mut self) -> &mut [f64] {
+        &mut self.params
+    }
+
+    /// Slot `k`'s value.
+    pub fn slot(&self, k: usize) -> f64 {
+        self.values[self.base + k]
+    }
+
+    /// Computes the temps and the outputs.
+    pub fn run(&mut self) {
+        run(&self.temps, &mut self.values, &self.params, &mut []);
+        run(&self.outs, &mut self.values, &self.params, &mut self.out);
+    }
+
+    /// The outputs of the last run.
+    pub fn outputs(&self) -> &[f64] {
+        &self.out
+    }
+}
+
+impl Drop for CompiledProgram {
+    fn drop(&mut self) {
+        self.temps.clear();
+        self.outs.clear();
+        // SAFETY: the module is taken once, here; the function pointers into it are gone and no
+        // call can be running (drop has `&mut self`).
+        unsafe { ManuallyDrop::take(&mut self.module).free_memory() };
+    }
+}
+
+/// The program as a circuit for the planner (see the module docs).
+fn as_circuit(p: &Program) -> Circuit {
+    let base = p.outputs.len();
+    let mut exprs = Arena::default();
+    for id in 0..p.exprs.len() as ExprId {
+        exprs.push(match p.exprs.get(id) {
+            Expr::Neuron(k) => Expr::Neuron(base + k),
+            e => e,
+        });
+    }
+    let zero = exprs.push(Expr::Const(0.0));
+    let neuron = |role, rhs| Neuron {
+        name: String::new(),
+        role,
+        output: false,
+        eps: zero,
+        init: zero,
+        rhs,
+        span: Span::default(),
+        eq_span: None,
+    };
+    let mut rhs = vec![None; p.slots];
+    for &(slot, e) in &p.temps {
+        rhs[slot] = Some(e);
+    }
+    let mut neurons: Vec<Neuron> = p.outputs.iter().map(|&e| neuron(Role::State, Some(e))).collect();
+    neurons.extend(rhs.into_iter().map(|r| neuron(Role::Dead, r)));
+    Circuit {
+        name: String::new(),
+        neurons,
+        params: (0..p.params).map(|_| Param { name: String::new(), value: zero, span: Span::default() }).collect(),
+        exprs,
+        dead_order: p.temps.iter().map(|&(slot, _)| base + slot).collect(),
+    }
+}

@@ -1,0 +1,255 @@
+//! One step of a fixed-step method as a [`Program`]: the Euler and RK4 stage formulas, written
+//! once, here, as expressions.
+//!
+//! These formulas must compute the very numbers `solve::Stepper` computes (`solve::euler`,
+//! `solve::rk4`), operation for operation, so that the trajectory being differentiated is the
+//! one a simulation gives; `tests/learn.rs` checks that they agree bit for bit. When the forward
+//! step changes (issue 17 folds a neuron's self term so that `(rhs - V)` does not cancel), the
+//! change belongs in [`derivative`] and [`euler_update`]; the adjoint and tangent programs are
+//! derived from these expressions, so they follow.
+//!
+//! The program's inputs are the state `y` (in `Circuit::states` order), the input ports `u` (in
+//! `Circuit::inputs` order) and the held neurons (dead, without an equation: they keep their
+//! initial values), in that order. Its outputs are the next state, then the observed neurons'
+//! values at the start of the step (at `y` with inputs `u`, as `Backend::observe` would give
+//! them). Every input port keeps its value `u` through all the stages of the step.
+
+use super::builder::Builder;
+use crate::exec::Program;
+use crate::ir::{Bound, Circuit, ExprId, NeuronId, Role};
+use crate::solve::Method;
+use std::collections::HashMap;
+
+/// The fixed-step methods a trajectory can be differentiated through.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StepMethod {
+    /// Forward Euler in relaxation form (`solve::Method::Euler`).
+    Euler,
+    /// Classic Runge–Kutta (`solve::Method::Rk4`).
+    Rk4,
+}
+
+impl StepMethod {
+    /// The fixed-step method behind a solver method, if it is one.
+    pub fn of(method: Method) -> Option<StepMethod> {
+        match method {
+            Method::Euler => Some(StepMethod::Euler),
+            Method::Rk4 => Some(StepMethod::Rk4),
+            _ => None,
+        }
+    }
+}
+
+/// How a neuron appears in the step program.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Place {
+    /// State index.
+    State(usize),
+    /// Input port index.
+    Input(usize),
+    /// Held neuron index.
+    Held(usize),
+    /// A dead neuron with an equation: computed at every stage.
+    Dead,
+}
+
+/// Where every neuron is, and the sizes of the input groups.
+#[derive(Clone, Debug)]
+pub(crate) struct Layout {
+    pub place: Vec<Place>,
+    pub states: Vec<NeuronId>,
+    pub inputs: Vec<NeuronId>,
+    pub held: Vec<NeuronId>,
+}
+
+impl Layout {
+    pub fn new(c: &Circuit) -> Self {
+        let states = c.states();
+        let inputs = c.inputs();
+        let mut place = vec![Place::Dead; c.neurons.len()];
+        let mut held = Vec::new();
+        for (n, neuron) in c.neurons.iter().enumerate() {
+            if neuron.role == Role::Dead && neuron.rhs.is_none() {
+                place[n] = Place::Held(held.len());
+                held.push(n);
+            }
+        }
+        for (i, &n) in states.iter().enumerate() {
+            place[n] = Place::State(i);
+        }
+        for (j, &n) in inputs.iter().enumerate() {
+            place[n] = Place::Input(j);
+        }
+        Layout { place, states, inputs, held }
+    }
+}
+
+/// What a step program needs to know about the run.
+pub(crate) struct StepSpec<'a> {
+    pub method: StepMethod,
+    pub h: f64,
+    /// The neurons observed at the start of the step.
+    pub targets: &'a [NeuronId],
+    /// Whether a state's delay follows the trained values (its expression is then computed in
+    /// the program, so that it is differentiated; otherwise it is the bound number).
+    pub eps_varies: &'a dyn Fn(NeuronId) -> bool,
+}
+
+/// The step program of `circuit` bound as `bound` (see the module docs).
+pub(crate) fn step_program(c: &Circuit, bound: &Bound, layout: &Layout, spec: &StepSpec) -> Program {
+    let mut b = Builder::new(c.params.len());
+    let y = b.inputs(layout.states.len());
+    let u = b.inputs(layout.inputs.len());
+    let held = b.inputs(layout.held.len());
+    let mut env = Env { c, layout, u: &u, held: &held };
+    // Delays read no neuron (an IR invariant); a stray read would see 0.
+    let zero = b.konst(0.0);
+    let eps: Vec<ExprId> = layout
+        .states
+        .iter()
+        .map(|&n| {
+            if (spec.eps_varies)(n) {
+                b.copy(&c.exprs, c.neurons[n].eps, &|_| zero, &mut HashMap::new())
+            } else {
+                b.konst(bound.eps[n])
+            }
+        })
+        .collect();
+    let first = env.stage(&mut b, &y);
+    let observed_dead = first.dead.clone();
+    let next: Vec<ExprId> = match spec.method {
+        StepMethod::Euler => (0..y.len())
+            .map(|i| {
+                let n = layout.states[i];
+                let unit = !(spec.eps_varies)(n) && spec.h / bound.eps[n] == 1.0;
+                euler_update(&mut b, y[i], first.rhs[i], eps[i], spec.h, unit)
+            })
+            .collect(),
+        StepMethod::Rk4 => {
+            // solve::rk4: half = 0.5 h, sixth = h / 6; k_s = (rhs(Y_s) - Y_s) / eps;
+            // Y2 = y + half k1, Y3 = y + half k2, Y4 = y + h k3;
+            // y' = y + sixth (k1 + 2 (k2 + k3) + k4).
+            let h = spec.h;
+            let (half, sixth) = (0.5 * h, h / 6.0);
+            let mut ks: Vec<Vec<ExprId>> = Vec::with_capacity(4);
+            let mut stage = first;
+            let mut cur = y.clone();
+            for (s, step) in [half, half, h].into_iter().chain([0.0]).enumerate() {
+                let k: Vec<ExprId> = (0..y.len()).map(|i| {
+                    let d = derivative(&mut b, stage.rhs[i], cur[i], eps[i]);
+                    b.temp(d)
+                }).collect();
+                if s < 3 {
+                    cur = (0..y.len())
+                        .map(|i| {
+                            let c = b.konst(step);
+                            let m = b.node(crate::ir::Expr::Mul(c, k[i]));
+                            let e = b.node(crate::ir::Expr::Add(y[i], m));
+                            b.temp(e)
+                        })
+                        .collect();
+                    stage = env.stage(&mut b, &cur);
+                }
+                ks.push(k);
+            }
+            (0..y.len())
+                .map(|i| {
+                    use crate::ir::Expr::{Add, Mul};
+                    let inner = b.node(Add(ks[1][i], ks[2][i]));
+                    let two = b.konst(2.0);
+                    let twice = b.node(Mul(two, inner));
+                    let a = b.node(Add(ks[0][i], twice));
+                    let all = b.node(Add(a, ks[3][i]));
+                    let sx = b.konst(sixth);
+                    let m = b.node(Mul(sx, all));
+                    b.node(Add(y[i], m))
+                })
+                .collect()
+        }
+    };
+    for e in next {
+        b.output(e);
+    }
+    for &t in spec.targets {
+        let v = match layout.place[t] {
+            Place::State(i) => y[i],
+            Place::Input(j) => u[j],
+            Place::Held(k) => held[k],
+            Place::Dead => observed_dead[&t],
+        };
+        b.output(v);
+    }
+    b.finish()
+}
+
+/// The stage derivative `k = (rhs - V) / eps` (`solve::derivative`).
+fn derivative(b: &mut Builder, rhs: ExprId, v: ExprId, eps: ExprId) -> ExprId {
+    use crate::ir::Expr::{Div, Sub};
+    let d = b.node(Sub(rhs, v));
+    b.node(Div(d, eps))
+}
+
+/// Euler's `y + alpha (rhs - y)` with `alpha = h / eps` (`solve::euler`); `unit` (alpha is
+/// exactly 1) takes `rhs` itself, the exact unit delay.
+fn euler_update(b: &mut Builder, y: ExprId, rhs: ExprId, eps: ExprId, h: f64, unit: bool) -> ExprId {
+    use crate::ir::Expr::{Add, Div, Mul, Sub};
+    if unit {
+        return rhs;
+    }
+    let hc = b.konst(h);
+    let alpha = b.node(Div(hc, eps));
+    let d = b.node(Sub(rhs, y));
+    let m = b.node(Mul(alpha, d));
+    b.node(Add(y, m))
+}
+
+/// The circuit's equations evaluated at one stage.
+struct Stage {
+    /// Each state's right-hand side.
+    rhs: Vec<ExprId>,
+    /// Each dead neuron's value (a temp).
+    dead: HashMap<NeuronId, ExprId>,
+}
+
+struct Env<'a> {
+    c: &'a Circuit,
+    layout: &'a Layout,
+    u: &'a [ExprId],
+    held: &'a [ExprId],
+}
+
+impl Env<'_> {
+    /// The dead neurons (in `dead_order`, each a temp) and the right-hand sides at state `ys`.
+    fn stage(&mut self, b: &mut Builder, ys: &[ExprId]) -> Stage {
+        let c = self.c;
+        let mut dead: HashMap<NeuronId, ExprId> = HashMap::new();
+        for &d in &c.dead_order {
+            if let Some(r) = c.neurons[d].rhs {
+                let e = self.copy(b, r, ys, &dead);
+                dead.insert(d, b.temp(e));
+            }
+        }
+        let rhs = self
+            .layout
+            .states
+            .iter()
+            .enumerate()
+            .map(|(i, &n)| match c.neurons[n].rhs {
+                Some(r) => self.copy(b, r, ys, &dead),
+                None => ys[i],
+            })
+            .collect();
+        Stage { rhs, dead }
+    }
+
+    fn copy(&self, b: &mut Builder, root: ExprId, ys: &[ExprId], dead: &HashMap<NeuronId, ExprId>) -> ExprId {
+        let leaf = |n: NeuronId| match self.layout.place[n] {
+            Place::State(i) => ys[i],
+            Place::Input(j) => self.u[j],
+            Place::Held(k) => self.held[k],
+            Place::Dead => dead[&n],
+        };
+        // One memo per equation: the circuit's expressions are trees within an equation.
+        b.copy(&self.c.exprs, root, &leaf, &mut HashMap::new())
+    }
+}
