@@ -133,7 +133,9 @@ fn main() {
     c.final_summary();
 
     println!("\n### Gradient against forward run: ms per 1,000 RK4 steps, N = {N}\n");
-    println!("| circuit | forward median | forward best | loss median | gradient median | gradient best | gradient / forward (median) | gradient / forward (best) |");
+    println!(
+        "| circuit | forward median | forward best | loss median | gradient median | gradient best | gradient / forward (median) | gradient / forward (best) |"
+    );
     println!("|---|---:|---:|---:|---:|---:|---:|---:|");
     for (name, _) in &cases {
         let get = |what| times.get(&(*name, what)).map(|v| v.as_slice()).unwrap_or(&[]);

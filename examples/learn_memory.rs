@@ -61,18 +61,15 @@ fn main() {
     if full {
         bptt.set_checkpoints(Checkpoints::Auto { max_bytes: usize::MAX });
     }
-    let mut loss =
-        MeanSquared::new((0..=steps).step_by(100).map(|k| (k, vec![0.5 * (k as f64 * 1e-3).sin(); targets.len()])).collect());
+    let mut loss = MeanSquared::new(
+        (0..=steps).step_by(100).map(|k| (k, vec![0.5 * (k as f64 * 1e-3).sin(); targets.len()])).collect(),
+    );
     let theta = problem.theta0();
     let t1 = Instant::now();
     match bptt.gradient(&theta, &InputRows::none(), steps, &mut loss) {
         Ok(ev) => {
             let norm = ev.grad.iter().map(|g| g * g).sum::<f64>().sqrt();
-            println!(
-                "n = {n}, steps = {steps}, params = {}, loss = {:.6e}, |grad| = {norm:.6e}",
-                theta.len(),
-                ev.loss
-            );
+            println!("n = {n}, steps = {steps}, params = {}, loss = {:.6e}, |grad| = {norm:.6e}", theta.len(), ev.loss);
             let rec = bptt.record_len();
             let seg = bptt.segment();
             let segments = steps.div_ceil(seg.max(1));

@@ -77,7 +77,13 @@ fn spec(c: &Circuit, method: Method, h: f64, backend: ProgramBackend) -> Spec {
 
 /// Central differences of the loss, Richardson-extrapolated (error O(d⁴)), with a step relative
 /// to each value (a delay of 1e-3 needs a far smaller step than a weight of 1).
-fn finite_differences(b: &mut Bptt, theta: &[f64], inputs: &InputRows, steps: usize, loss: &mut MeanSquared) -> Vec<f64> {
+fn finite_differences(
+    b: &mut Bptt,
+    theta: &[f64],
+    inputs: &InputRows,
+    steps: usize,
+    loss: &mut MeanSquared,
+) -> Vec<f64> {
     let mut central = |i: usize, d: f64| {
         let (mut up, mut down) = (theta.to_vec(), theta.to_vec());
         up[i] += d;
@@ -118,7 +124,11 @@ fn check_gradient(c: &Circuit, method: Method, h: f64, steps: usize, what: &str)
         if backend == ProgramBackend::Interp {
             let fd = finite_differences(&mut b, &theta, &inputs, steps, &mut loss);
             let worst = worst_relative(&ev.grad, &fd);
-            assert!(worst <= 1e-6, "{what} ({method:?}): worst relative error {worst:e}\n bptt {:?}\n   fd {fd:?}", ev.grad);
+            assert!(
+                worst <= 1e-6,
+                "{what} ({method:?}): worst relative error {worst:e}\n bptt {:?}\n   fd {fd:?}",
+                ev.grad
+            );
             assert!(ev.grad.iter().any(|g| *g != 0.0), "{what}: the gradient is all zeros");
         }
         grads.push(ev.grad);
@@ -173,7 +183,8 @@ fn solver_trajectory(c: &Circuit, method: Method, h: f64, inputs: &InputRows, st
 
 #[test]
 fn the_step_program_is_the_solvers_step_bit_for_bit() {
-    let mut circuits: Vec<(String, Circuit)> = rnnc::stdlib::FILES.iter().map(|f| (f.name.to_string(), compile(f.source))).collect();
+    let mut circuits: Vec<(String, Circuit)> =
+        rnnc::stdlib::FILES.iter().map(|f| (f.name.to_string(), compile(f.source))).collect();
     for seed in 1..6 {
         circuits.push((format!("random {seed}"), compile(&random_circuit(seed))));
     }
@@ -184,7 +195,8 @@ fn the_step_program_is_the_solvers_step_bit_for_bit() {
             let steps = 60;
             let inputs = rows(c, steps);
             for backend in [ProgramBackend::Interp, ProgramBackend::Jit] {
-                let p = Problem::new(c, Spec { method, h, fixed: vec![], wrt: vec![], targets: all.clone(), backend }).unwrap();
+                let p = Problem::new(c, Spec { method, h, fixed: vec![], wrt: vec![], targets: all.clone(), backend })
+                    .unwrap();
                 let mut b = Bptt::new(&p).unwrap();
                 let mut rec = Recorder(Vec::new());
                 let r = b.loss(&[], &inputs, steps, &mut rec);
@@ -213,10 +225,8 @@ fn the_step_program_is_the_solvers_step_bit_for_bit() {
 /// lags' initial values are trained through the circuit's inputs too) from an input of the
 /// harness.
 fn harness(name: &str, source: &str) -> String {
-    let ports: Vec<&str> = source
-        .lines()
-        .filter_map(|l| l.trim().strip_prefix("input ").and_then(|r| r.strip_suffix(';')))
-        .collect();
+    let ports: Vec<&str> =
+        source.lines().filter_map(|l| l.trim().strip_prefix("input ").and_then(|r| r.strip_suffix(';'))).collect();
     let mut s = String::from("circuit harness {\n");
     for (j, port) in ports.iter().enumerate() {
         s += &format!(" input u{j};\n var a{j}(0.3) = {};\n a{j} := u{j};\n", 0.2 - 0.15 * j as f64);
@@ -252,7 +262,9 @@ fn random_circuit(seed: u64) -> String {
     let ns = 2 + rng.below(4);
     let nd = 1 + rng.below(3);
     let nh = rng.below(2) + 1;
-    let mut s = String::from("@two_way\ncircuit random {\n param p = 0.7;\n param q = p * 2 - 1.5;\n param r = 0.4;\n input u;\n");
+    let mut s = String::from(
+        "@two_way\ncircuit random {\n param p = 0.7;\n param q = p * 2 - 1.5;\n param r = 0.4;\n input u;\n",
+    );
     for k in 0..nh {
         s += &format!(" var g{k}(0) = {:.3};\n", rng.range(-1.0, 1.0));
     }
@@ -279,7 +291,11 @@ fn random_circuit(seed: u64) -> String {
 
 fn random_expr(rng: &mut Rng, leaves: &[String], depth: u32) -> String {
     if depth == 0 || rng.next() < 0.25 {
-        return if rng.next() < 0.2 { format!("{:.2}", rng.range(-1.0, 1.0)) } else { leaves[rng.below(leaves.len())].clone() };
+        return if rng.next() < 0.2 {
+            format!("{:.2}", rng.range(-1.0, 1.0))
+        } else {
+            leaves[rng.below(leaves.len())].clone()
+        };
     }
     let a = random_expr(rng, leaves, depth - 1);
     let b = random_expr(rng, leaves, depth - 1);
@@ -330,7 +346,13 @@ const DELAYED: &str = "circuit delayed {
 /// The same recurrence written out with an explicit buffer of past states: its loss, and its
 /// gradient with respect to (c, d, j, b, S(0)) by hand-written BPTT, truncated to `window`
 /// transitions back from each observed step when `window` is given.
-fn delayed_by_hand(theta: [f64; 5], u: &[f64], steps: usize, loss: &MeanSquared, window: Option<usize>) -> (f64, [f64; 5]) {
+fn delayed_by_hand(
+    theta: [f64; 5],
+    u: &[f64],
+    steps: usize,
+    loss: &MeanSquared,
+    window: Option<usize>,
+) -> (f64, [f64; 5]) {
     let [c, d, j, b, s0] = theta;
     let tau = 2;
     // s[t] for t = -2..=steps, with s[t] = 0 before 0 (the delay neurons start at 0).
@@ -375,8 +397,11 @@ fn delayed_by_hand(theta: [f64; 5], u: &[f64], steps: usize, loss: &MeanSquared,
 
 fn delayed_problem(c: &Circuit, backend: ProgramBackend) -> Problem<'_> {
     let wrt = vec![Wrt::Param(0), Wrt::Param(1), Wrt::Param(2), Wrt::Param(3), Wrt::Init(c.neuron("s").unwrap())];
-    Problem::new(c, Spec { method: Method::Euler, h: 0.1, fixed: vec![], wrt, targets: vec![c.neuron("s").unwrap()], backend })
-        .unwrap()
+    Problem::new(
+        c,
+        Spec { method: Method::Euler, h: 0.1, fixed: vec![], wrt, targets: vec![c.neuron("s").unwrap()], backend },
+    )
+    .unwrap()
 }
 
 #[test]
@@ -393,8 +418,8 @@ fn a_delay_of_two_steps_is_differentiated_through_both_paths() {
         let ev = b.gradient(&theta, &inputs, steps, &mut loss).unwrap();
         let (e, g) = delayed_by_hand([theta[0], theta[1], theta[2], theta[3], theta[4]], &u, steps, &loss, None);
         assert!((ev.loss - e).abs() <= 1e-13 * e, "loss {} vs {e}", ev.loss);
-        for i in 0..5 {
-            assert!((ev.grad[i] - g[i]).abs() <= 1e-11 * g[i].abs().max(1e-3), "{i}: {} vs {}", ev.grad[i], g[i]);
+        for (i, (a, b)) in ev.grad.iter().zip(&g).enumerate() {
+            assert!((a - b).abs() <= 1e-11 * b.abs().max(1e-3), "{i}: {a} vs {b}");
         }
         // The d path matters: without it the gradient of d is 0.
         assert!(g[1].abs() > 1e-3);
@@ -404,14 +429,10 @@ fn a_delay_of_two_steps_is_differentiated_through_both_paths() {
         for window in [0, 1, 2, 3, 5, 9] {
             let mut t = Truncated::new(&p, window).unwrap();
             let ev = t.gradient(&theta, &inputs, steps, &mut loss).unwrap();
-            let (_, g) = delayed_by_hand([theta[0], theta[1], theta[2], theta[3], theta[4]], &u, steps, &loss, Some(window));
-            for i in 0..5 {
-                assert!(
-                    (ev.grad[i] - g[i]).abs() <= 1e-11 * g[i].abs().max(1e-3),
-                    "window {window}, {i}: {} vs {}",
-                    ev.grad[i],
-                    g[i]
-                );
+            let (_, g) =
+                delayed_by_hand([theta[0], theta[1], theta[2], theta[3], theta[4]], &u, steps, &loss, Some(window));
+            for (i, (a, b)) in ev.grad.iter().zip(&g).enumerate() {
+                assert!((a - b).abs() <= 1e-11 * b.abs().max(1e-3), "window {window}, {i}: {a} vs {b}");
             }
         }
     }
@@ -431,7 +452,9 @@ fn checkpoints_give_the_same_bits() {
         let mut b = Bptt::new(&p).unwrap();
         let full = b.gradient(&theta, &inputs, steps, &mut loss).unwrap();
         assert_eq!(b.segment(), 45, "the last observed step is 44");
-        for cp in [Checkpoints::Every(1), Checkpoints::Every(7), Checkpoints::Every(45), Checkpoints::Auto { max_bytes: 64 }] {
+        for cp in
+            [Checkpoints::Every(1), Checkpoints::Every(7), Checkpoints::Every(45), Checkpoints::Auto { max_bytes: 64 }]
+        {
             b.set_checkpoints(cp);
             let ev = b.gradient(&theta, &inputs, steps, &mut loss).unwrap();
             assert!(b.segment() < 45 || cp == Checkpoints::Every(45), "{cp:?}");
@@ -490,7 +513,10 @@ fn forward_sensitivities_match_finite_differences_of_the_outputs() {
         for o in 0..no {
             let fd = (a[o] - b[o]) / (2.0 * d);
             let an = h[o * nw + w];
-            assert!((an - fd).abs() <= 1e-6 * an.abs().max(fd.abs()).max(1e-4), "d obs {o} / d theta {w}: {an} vs {fd}");
+            assert!(
+                (an - fd).abs() <= 1e-6 * an.abs().max(fd.abs()).max(1e-4),
+                "d obs {o} / d theta {w}: {an} vs {fd}"
+            );
         }
     }
 }
@@ -523,8 +549,14 @@ fn bad_problems_are_diagnostics() {
     assert!(Problem::new(&c, Spec { method: Method::Rk4, ..base.clone() }).is_ok());
     let u = c.neuron("u").unwrap();
     assert!(matches!(err(Spec { wrt: vec![Wrt::Init(u)], ..base.clone() }), LearnError::InitUnused { .. }));
-    assert!(matches!(err(Spec { wrt: vec![Wrt::Param(h), Wrt::Param(h)], method: Method::Rk4, ..base.clone() }), LearnError::Duplicate(_)));
-    assert!(matches!(err(Spec { method: Method::Dopri5 { rtol: 1e-6, atol: 1e-9 }, ..base.clone() }), LearnError::Method(_)));
+    assert!(matches!(
+        err(Spec { wrt: vec![Wrt::Param(h), Wrt::Param(h)], method: Method::Rk4, ..base.clone() }),
+        LearnError::Duplicate(_)
+    ));
+    assert!(matches!(
+        err(Spec { method: Method::Dopri5 { rtol: 1e-6, atol: 1e-9 }, ..base.clone() }),
+        LearnError::Method(_)
+    ));
     assert!(matches!(err(Spec { h: f64::NAN, ..base.clone() }), LearnError::Step(_)));
     assert!(matches!(err(Spec { wrt: vec![Wrt::Param(99)], ..base.clone() }), LearnError::NoParam(99)));
     assert!(matches!(err(Spec { targets: vec![999], ..base.clone() }), LearnError::NoNeuron(999)));
@@ -539,7 +571,18 @@ fn bad_problems_are_diagnostics() {
     assert!(InputRows::new(2, vec![0.0; 3]).is_err());
     // A blow-up is reported with the neuron and the step.
     let c = compile("circuit boom { param w = 3; var x(0.1) = 1; x := exp(w * x); }");
-    let p = Problem::new(&c, Spec { method: Method::Euler, h: 0.1, fixed: vec![], wrt: vec![Wrt::Param(0)], targets: vec![0], backend: ProgramBackend::Interp }).unwrap();
+    let p = Problem::new(
+        &c,
+        Spec {
+            method: Method::Euler,
+            h: 0.1,
+            fixed: vec![],
+            wrt: vec![Wrt::Param(0)],
+            targets: vec![0],
+            backend: ProgramBackend::Interp,
+        },
+    )
+    .unwrap();
     let mut b = Bptt::new(&p).unwrap();
     let mut loss = MeanSquared::new(vec![(30, vec![0.0])]);
     let e = b.gradient(&[3.0], &InputRows::none(), 30, &mut loss).unwrap_err();

@@ -29,9 +29,12 @@ fn settings(p0: f64, q: f64, r: f64) -> EkfSettings {
     EkfSettings { p0, q: Schedule::Constant(q), r: Schedule::Constant(r), eta: Schedule::Constant(1.0), lambda: 1.0 }
 }
 
+/// Regressors (`outputs × n`, row by row) and measurements of one step.
+type Step = (Vec<f64>, Vec<f64>);
+
 /// A linear measurement model: `steps` rows of `outputs × n` regressors and noisy measurements
 /// of `truth`.
-fn linear_data(n: usize, outputs: usize, steps: usize, seed: u64) -> (Vec<f64>, Vec<(Vec<f64>, Vec<f64>)>) {
+fn linear_data(n: usize, outputs: usize, steps: usize, seed: u64) -> (Vec<f64>, Vec<Step>) {
     let mut rng = Rng(seed);
     let truth: Vec<f64> = (0..n).map(|_| rng.range(-2.0, 2.0)).collect();
     let data = (0..steps)
@@ -77,7 +80,10 @@ fn ekf_with_q_zero_is_recursive_least_squares() {
                 p -= &k * ph.transpose();
             }
             for j in 0..n {
-                assert!((theta[j] - rls[j]).abs() <= 1e-10 * (1.0 + rls[j].abs()), "{outputs} outputs: {theta:?} vs {rls:?}");
+                assert!(
+                    (theta[j] - rls[j]).abs() <= 1e-10 * (1.0 + rls[j].abs()),
+                    "{outputs} outputs: {theta:?} vs {rls:?}"
+                );
             }
             let diff = (ekf.covariance() - &p).abs().max();
             assert!(diff <= 1e-10 * p0, "covariance differs by {diff}");
@@ -166,7 +172,7 @@ fn the_decoupled_ekf_keeps_blocks_and_still_fits_a_linear_model() {
     }
     assert!(Dekf::new(n, vec![vec![0, 1], vec![1]], settings(1.0, 0.0, 1.0)).is_err());
     assert!(Ekf::new(2, EkfSettings { lambda: 0.0, ..EkfSettings::default() }).is_err());
-    assert!(g.update(&mut vec![0.0; 3], &[0.0; 3], &[0.0]).is_err());
+    assert!(g.update(&mut [0.0; 3], &[0.0; 3], &[0.0]).is_err());
 }
 
 #[test]

@@ -47,8 +47,12 @@ impl Program {
                 }
             }
             match a.get(id) {
-                Expr::Neuron(k) if k >= self.slots => return Err(format!("expression {id} reads slot {k} of {}", self.slots)),
-                Expr::Param(p) if p >= self.params => return Err(format!("expression {id} reads param {p} of {}", self.params)),
+                Expr::Neuron(k) if k >= self.slots => {
+                    return Err(format!("expression {id} reads slot {k} of {}", self.slots));
+                }
+                Expr::Param(p) if p >= self.params => {
+                    return Err(format!("expression {id} reads param {p} of {}", self.params));
+                }
                 _ => {}
             }
         }

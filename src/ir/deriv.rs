@@ -305,7 +305,11 @@ impl Arena {
                     }
                 }
                 Expr::Call(f, [x, y, z]) => {
-                    let (dx, dy, dz) = (memo.get(&x).copied().flatten(), memo.get(&y).copied().flatten(), memo.get(&z).copied().flatten());
+                    let (dx, dy, dz) = (
+                        memo.get(&x).copied().flatten(),
+                        memo.get(&y).copied().flatten(),
+                        memo.get(&z).copied().flatten(),
+                    );
                     self.tangent_call(id, f, [x, y, z], [dx, dy, dz])
                 }
             };
@@ -316,7 +320,13 @@ impl Arena {
     }
 
     /// The derivative of the call node `id = f(x, y, z)` from its arguments' derivatives.
-    fn tangent_call(&mut self, id: ExprId, f: Func, [x, y, z]: [ExprId; 3], [dx, dy, dz]: [Option<ExprId>; 3]) -> Option<ExprId> {
+    fn tangent_call(
+        &mut self,
+        id: ExprId,
+        f: Func,
+        [x, y, z]: [ExprId; 3],
+        [dx, dy, dz]: [Option<ExprId>; 3],
+    ) -> Option<ExprId> {
         let scaled = |s: &mut Self, d: Option<ExprId>, local: &mut dyn FnMut(&mut Self) -> ExprId| {
             d.map(|d| {
                 let l = local(s);
@@ -592,6 +602,60 @@ mod tests {
                         "root {root}, d/d{n} at {v:?}: symbolic {sym}, finite difference {fd}"
                     );
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn seeded_adjoints_and_tangents_match_central_differences() {
+        // Neurons 0..3 are the variables, param 0 too; neuron 3 holds the seed, neurons 4..7 the
+        // tangents of neurons 0..3 and of the param.
+        let (mut arena, roots) = cases();
+        let seed = arena.push(Expr::Neuron(3));
+        let dirs: Vec<ExprId> = (4..8).map(|k| arena.push(Expr::Neuron(k))).collect();
+        let mut rng = Rng(0x2545_f491_4f6c_dd1d);
+        for &root in &roots {
+            let adj = arena.adjoints(root, Seed::Node(seed), &|p| p == 0);
+            let mut memo = HashMap::new();
+            let tan = arena.tangent(
+                root,
+                &mut |leaf| match leaf {
+                    Expr::Neuron(k) if k < 3 => Some(dirs[k]),
+                    Expr::Param(0) => Some(dirs[3]),
+                    _ => None,
+                },
+                &mut memo,
+            );
+            for _ in 0..100 {
+                let mut v = [0.0; 8];
+                for x in v.iter_mut() {
+                    *x = rng.range(-2.0, 2.0);
+                }
+                let p = [rng.range(-2.0, 2.0)];
+                let f = |v: &[f64; 8], p: &[f64; 1]| arena.eval(root, v, p);
+                let h = 1e-6;
+                let mut grad = [0.0; 4];
+                for (k, g) in grad.iter_mut().enumerate() {
+                    let (mut vu, mut vd, mut pu, mut pd) = (v, v, p, p);
+                    if k < 3 {
+                        vu[k] += h;
+                        vd[k] -= h;
+                    } else {
+                        pu[0] += h;
+                        pd[0] -= h;
+                    }
+                    *g = (f(&vu, &pu) - f(&vd, &pd)) / (2.0 * h);
+                }
+                let close = |a: f64, b: f64| (a - b).abs() <= 1e-5 * (1.0 + b.abs());
+                for (k, &gk) in grad.iter().enumerate().take(3) {
+                    let got = adj.neurons.iter().find(|e| e.0 == k).map_or(0.0, |e| arena.eval(e.1, &v, &p));
+                    assert!(close(got, v[3] * gk), "root {root}, neuron {k}: {got} vs {}", v[3] * gk);
+                }
+                let got = adj.params.iter().find(|e| e.0 == 0).map_or(0.0, |e| arena.eval(e.1, &v, &p));
+                assert!(close(got, v[3] * grad[3]), "root {root}, param: {got} vs {}", v[3] * grad[3]);
+                let want: f64 = (0..4).map(|k| grad[k] * v[4 + k]).sum();
+                let got = tan.map_or(0.0, |t| arena.eval(t, &v, &p));
+                assert!(close(got, want), "root {root}, tangent: {got} vs {want}");
             }
         }
     }

@@ -98,7 +98,13 @@ impl<'p, 'c> Bptt<'p, 'c> {
 
     /// The loss over `steps` steps from the initial state with trained values `theta`, without
     /// its gradient.
-    pub fn loss(&mut self, theta: &[f64], inputs: &InputRows, steps: usize, loss: &mut dyn Loss) -> Result<f64, LearnError> {
+    pub fn loss(
+        &mut self,
+        theta: &[f64],
+        inputs: &InputRows,
+        steps: usize,
+        loss: &mut dyn Loss,
+    ) -> Result<f64, LearnError> {
         let p = self.problem;
         let bound = p.bind(theta)?;
         p.check_inputs(inputs)?;

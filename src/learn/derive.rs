@@ -285,7 +285,8 @@ pub(crate) fn with_tape(fwd: &Program, tape: &[TapeEntry]) -> Program {
             }
         }
     }
-    let mut rest: Vec<(usize, ExprId)> = slot_of.iter().filter(|(_, s)| !placed[**s]).map(|(&id, &s)| (s, id)).collect();
+    let mut rest: Vec<(usize, ExprId)> =
+        slot_of.iter().filter(|(_, s)| !placed[**s]).map(|(&id, &s)| (s, id)).collect();
     rest.sort_unstable();
     temps.extend(rest);
     p.temps = temps;

@@ -185,7 +185,7 @@ pub struct InputRows {
 impl InputRows {
     /// Rows of `width` values, concatenated (a trailing partial row is an error).
     pub fn new(width: usize, values: Vec<f64>) -> Result<Self, LearnError> {
-        if width == 0 && !values.is_empty() || width > 0 && values.len() % width != 0 {
+        if width == 0 && !values.is_empty() || width > 0 && !values.len().is_multiple_of(width) {
             return Err(LearnError::InputWidth { got: values.len() % width.max(1), expected: width });
         }
         Ok(InputRows { width, values })

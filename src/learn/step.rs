@@ -135,10 +135,12 @@ pub(crate) fn step_program(c: &Circuit, bound: &Bound, layout: &Layout, spec: &S
             let mut stage = first;
             let mut cur = y.clone();
             for (s, step) in [half, half, h].into_iter().chain([0.0]).enumerate() {
-                let k: Vec<ExprId> = (0..y.len()).map(|i| {
-                    let d = derivative(&mut b, stage.rhs[i], cur[i], eps[i]);
-                    b.temp(d)
-                }).collect();
+                let k: Vec<ExprId> = (0..y.len())
+                    .map(|i| {
+                        let d = derivative(&mut b, stage.rhs[i], cur[i], eps[i]);
+                        b.temp(d)
+                    })
+                    .collect();
                 if s < 3 {
                     cur = (0..y.len())
                         .map(|i| {

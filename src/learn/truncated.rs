@@ -44,7 +44,8 @@ impl<'p, 'c> Truncated<'p, 'c> {
         let fwd = Forward::new(problem, adj.tape(), backend)?;
         let z = Sizes::of(problem);
         let rec = z.states + z.inputs + adj.tape().len();
-        let ring_len = (window.checked_add(1).and_then(|w| w.checked_mul(rec))).ok_or(LearnError::TooLong { steps: window })?;
+        let ring_len =
+            (window.checked_add(1).and_then(|w| w.checked_mul(rec))).ok_or(LearnError::TooLong { steps: window })?;
         Ok(Truncated {
             problem,
             fwd,

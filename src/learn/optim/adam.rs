@@ -58,13 +58,19 @@ mod tests {
 
     #[test]
     fn first_steps_match_the_textbook_update() {
-        // Kingma & Ba with epsilon hat: the first step moves every value by about lr against
-        // the gradient's sign, whatever its size.
+        // The first step moves each value by lr * s / (s + epsilon) against its gradient, with
+        // s = sqrt(1 - beta_2) |g|: about lr whatever the gradient's size, less when the
+        // gradient is so small that epsilon matters.
         let mut a = Adam::new(3);
         let mut x = [1.0, -2.0, 0.5];
         a.step(&mut x, &[4.0, -1e-3, 0.0]);
-        assert!((x[0] - (1.0 - 1e-3)).abs() < 1e-9, "{}", x[0]);
-        assert!((x[1] - (-2.0 + 1e-3)).abs() < 1e-6, "{}", x[1]);
+        let first = |g: f64| {
+            let s = 0.001f64.sqrt() * g;
+            1e-3 * s / (s + 1e-7)
+        };
+        assert!((x[0] - (1.0 - first(4.0))).abs() < 1e-15, "{}", x[0]);
+        assert!((x[1] - (-2.0 + first(1e-3))).abs() < 1e-15, "{}", x[1]);
+        assert!(first(1e-3) < 0.998e-3);
         assert_eq!(x[2], 0.5);
         // Against an independent implementation of the same recurrences.
         let (mut m, mut v, mut y) = (0.0f64, 0.0f64, 3.0f64);

@@ -198,11 +198,8 @@ impl Dekf {
         let (q, r, eta) = (self.settings.q.at(self.t), self.settings.r.at(self.t), self.settings.eta.at(self.t));
         self.t += 1;
         let m = rows.len();
-        let hs: Vec<DMatrix<f64>> = self
-            .groups
-            .iter()
-            .map(|g| DMatrix::from_fn(m, g.len(), |i, j| h[rows[i] * n + g[j]]))
-            .collect();
+        let hs: Vec<DMatrix<f64>> =
+            self.groups.iter().map(|g| DMatrix::from_fn(m, g.len(), |i, j| h[rows[i] * n + g[j]])).collect();
         let phs: Vec<DMatrix<f64>> = self.blocks.iter().zip(&hs).map(|(p, hi)| p * hi.transpose()).collect();
         let mut s = DMatrix::zeros(m, m);
         for (hi, phi) in hs.iter().zip(&phs) {
@@ -261,8 +258,8 @@ pub fn node_groups(problem: &Problem) -> Vec<Vec<usize>> {
             groups.push(g);
         }
     }
-    for w in 0..wrt.len() {
-        if group_of[w].is_none() {
+    for (w, g) in group_of.iter().enumerate() {
+        if g.is_none() {
             groups.push(vec![w]);
         }
     }
