@@ -133,11 +133,10 @@ fn check_gradient(c: &Circuit, method: Method, h: f64, steps: usize, what: &str)
         }
         grads.push(ev.grad);
     }
+    // The JIT computes the interpreter's operations: the gradients are equal (`==`, so up to
+    // the sign of a zero, which min/max ties may flip on hosts other than x86-64).
     for (i, (a, b)) in grads[0].iter().zip(&grads[1]).enumerate() {
-        assert!(
-            a == b || (a - b).abs() <= 1e-12 * a.abs().max(b.abs()),
-            "{what}: interp and JIT differ at {i}: {a:e} vs {b:e}"
-        );
+        assert!(a == b, "{what}: interp and JIT differ at {i}: {a:e} vs {b:e}");
     }
     grads.swap_remove(0)
 }
@@ -461,6 +460,50 @@ fn checkpoints_give_the_same_bits() {
             assert_eq!(ev, full, "{cp:?}");
         }
     }
+}
+
+#[test]
+fn without_a_tape_the_forward_sweep_is_a_plain_simulation_with_the_same_numbers() {
+    // Constant weights and trained initial values: the adjoint reads no forward value, so with
+    // the JIT the forward sweeps are the circuit JIT's fused steps.
+    let src = "circuit lin {
+        input u;
+        var a(0.5) = 0.3;
+        var b(0.7) = -0.2;
+        var d(0);
+        d := 0.5 * a - 0.25 * b + u;
+        a := a + b + 0.1 * d;
+        b := -a + b;
+    }";
+    let c = compile(src);
+    let steps = 50;
+    let inputs = rows(&c, steps);
+    let wrt = vec![Wrt::Init(c.neuron("a").unwrap()), Wrt::Init(c.neuron("b").unwrap())];
+    let targets = vec![c.neuron("a").unwrap(), c.neuron("d").unwrap()];
+    let mut results = Vec::new();
+    for backend in [ProgramBackend::Interp, ProgramBackend::Jit] {
+        for method in [Method::Euler, Method::Rk4] {
+            let spec = Spec { method, h: 0.05, fixed: vec![], wrt: wrt.clone(), targets: targets.clone(), backend };
+            let p = Problem::new(&c, spec).unwrap();
+            let theta = p.theta0();
+            let mut b = Bptt::new(&p).unwrap();
+            assert_eq!(b.record_len(), 2, "only the states are recorded");
+            let mut loss = targets_loss(2, steps);
+            let ev = b.gradient(&theta, &inputs, steps, &mut loss).unwrap();
+            let fd = finite_differences(&mut b, &theta, &inputs, steps, &mut loss);
+            assert!(worst_relative(&ev.grad, &fd) <= 1e-6, "{:?} vs {fd:?}", ev.grad);
+            b.set_checkpoints(Checkpoints::Every(4));
+            assert_eq!(b.gradient(&theta, &inputs, steps, &mut loss).unwrap(), ev);
+            results.push(ev);
+        }
+    }
+    // Interp (the step program) and JIT (the fused simulation) agree.
+    assert_eq!(results[0], results[2]);
+    assert_eq!(results[1], results[3]);
+}
+
+fn targets_loss(n: usize, steps: usize) -> MeanSquared {
+    targets(n, steps, 2, 13)
 }
 
 #[test]

@@ -222,3 +222,72 @@ fn eval(a: &Arena, nodes: &[ExprId], slots: &[f64], params: &[f64], node: &mut [
     }
     last
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ir::Func;
+
+    /// slots 0, 1 inputs; slot 2 = tanh(s0 * p0) + s1; out = [s2 / (1 + s2 * s2), s2 - s0].
+    fn sample() -> Program {
+        let mut a = Arena::default();
+        let s0 = a.push(Expr::Neuron(0));
+        let s1 = a.push(Expr::Neuron(1));
+        let p = a.push(Expr::Param(0));
+        let m = a.push(Expr::Mul(s0, p));
+        let t = a.push(Expr::Call(Func::Tanh, [m, m, m]));
+        let e = a.push(Expr::Add(t, s1));
+        let s2 = a.push(Expr::Neuron(2));
+        let sq = a.push(Expr::Mul(s2, s2));
+        let one = a.push(Expr::Const(1.0));
+        let den = a.push(Expr::Add(one, sq));
+        let o1 = a.push(Expr::Div(s2, den));
+        let o2 = a.push(Expr::Sub(s2, s0));
+        Program { exprs: a, inputs: 2, slots: 3, temps: vec![(2, e)], outputs: vec![o1, o2], params: 1 }
+    }
+
+    #[test]
+    fn both_back_ends_compute_the_expressions_bit_for_bit() {
+        let p = sample();
+        p.validate().unwrap();
+        let mut runs: Vec<ProgramRunner> =
+            [ProgramBackend::Interp, ProgramBackend::Jit].iter().map(|&b| ProgramRunner::new(&p, b).unwrap()).collect();
+        for (x, y, w) in [(0.3, -1.2, 0.7), (2.0, 0.5, -3.0), (-0.1, 0.0, 10.0)] {
+            let mut outs = Vec::new();
+            for r in &mut runs {
+                r.inputs_mut().copy_from_slice(&[x, y]);
+                r.params_mut()[0] = w;
+                r.run();
+                outs.push((r.outputs().to_vec(), r.slot(2)));
+            }
+            let s2 = (x * w).tanh() + y;
+            let want = [s2 / (1.0 + s2 * s2), s2 - x];
+            assert_eq!(outs[0].0, want);
+            assert_eq!(outs[0].1, s2);
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&outs[0].0), bits(&outs[1].0));
+            assert_eq!(outs[0].1.to_bits(), outs[1].1.to_bits());
+        }
+    }
+
+    #[test]
+    fn malformed_programs_are_refused() {
+        let ok = sample();
+        let bad = |f: &dyn Fn(&mut Program)| {
+            let mut p = ok.clone();
+            f(&mut p);
+            assert!(p.validate().is_err());
+            assert!(ProgramRunner::new(&p, ProgramBackend::Jit).is_err());
+        };
+        bad(&|p| p.slots = 2);
+        bad(&|p| p.params = 0);
+        bad(&|p| p.temps.push((2, 0)));
+        bad(&|p| p.temps[0].0 = 1);
+        bad(&|p| p.outputs.push(999));
+        // A temp reading a later temp (node 6 reads slot 2).
+        bad(&|p| {
+            p.slots = 4;
+            p.temps.insert(0, (3, 6));
+        });
+    }
+}

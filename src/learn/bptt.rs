@@ -9,6 +9,7 @@
 //! checkpoint: one more forward pass, for memory that grows as `sqrt(steps)`.
 
 use super::engine::{Adjoint, Forward, Sizes};
+use super::simulate::Simulation;
 use super::{InputRows, LearnError, Loss, Problem};
 
 /// How much of the trajectory the forward sweep keeps.
@@ -44,6 +45,8 @@ pub struct Bptt<'p, 'c> {
     problem: &'p Problem<'c>,
     fwd: Forward,
     adj: Adjoint,
+    /// The JIT's fused simulation, for the forward sweeps when the adjoint reads no tape.
+    sim: Option<Simulation<'c>>,
     z: Sizes,
     tape: usize,
     checkpoints: Checkpoints,
@@ -65,10 +68,16 @@ impl<'p, 'c> Bptt<'p, 'c> {
         let adj = Adjoint::new(problem, backend)?;
         let fwd = Forward::new(problem, adj.tape(), backend)?;
         let tape = adj.tape().len();
+        let sim = if tape == 0 && backend == crate::exec::ProgramBackend::Jit {
+            Some(Simulation::new(problem, &problem.bind(&problem.theta0())?)?)
+        } else {
+            None
+        };
         Ok(Bptt {
             problem,
             fwd,
             adj,
+            sim,
             z: Sizes::of(problem),
             tape,
             checkpoints: Checkpoints::default(),
@@ -105,24 +114,52 @@ impl<'p, 'c> Bptt<'p, 'c> {
         steps: usize,
         loss: &mut dyn Loss,
     ) -> Result<f64, LearnError> {
+        let mut e = 0.0;
+        let mut grad = vec![0.0; self.z.obs];
+        self.observe(theta, inputs, steps, &mut |k, values| {
+            if loss.observes(k) {
+                e += loss.term(k, values, &mut grad);
+            }
+        })?;
+        Ok(e)
+    }
+
+    /// Runs `steps` steps from the initial state with trained values `theta`, calling
+    /// `f(k, values)` with the observed values at every step `k` (0 to `steps`): the prediction,
+    /// e.g. for a plot of the fit.
+    pub fn observe(
+        &mut self,
+        theta: &[f64],
+        inputs: &InputRows,
+        steps: usize,
+        f: &mut dyn FnMut(usize, &[f64]),
+    ) -> Result<(), LearnError> {
         let p = self.problem;
         let bound = p.bind(theta)?;
         p.check_inputs(inputs)?;
-        self.fwd.bind(&bound, &p.held(&bound));
+        self.bind_forward(&bound);
         let mut y = p.y0(&bound);
-        let mut e = 0.0;
-        let mut grad = vec![0.0; self.z.obs];
         for k in 0..=steps {
-            self.fwd.run(&y, inputs.row(k));
-            if loss.observes(k) {
-                e += loss.term(k, self.fwd.observed(), &mut grad);
+            let u = inputs.row(k);
+            match &mut self.sim {
+                Some(sim) => {
+                    sim.set_inputs(u);
+                    f(k, sim.observe(k, &y));
+                    if k < steps {
+                        sim.step(k, &mut y)?;
+                    }
+                }
+                None => {
+                    self.fwd.run(&y, u);
+                    f(k, self.fwd.observed());
+                    if k < steps {
+                        y.copy_from_slice(self.fwd.next());
+                    }
+                }
             }
-            if k < steps {
-                y.copy_from_slice(self.fwd.next());
-                p.check_finite(&y, k + 1)?;
-            }
+            p.check_finite(&y, k + 1)?;
         }
-        Ok(e)
+        Ok(())
     }
 
     /// The loss over `steps` steps and its gradient with respect to the trained values at
@@ -139,7 +176,7 @@ impl<'p, 'c> Bptt<'p, 'c> {
         let bound = p.bind(theta)?;
         p.check_inputs(inputs)?;
         let held = p.held(&bound);
-        self.fwd.bind(&bound, &held);
+        self.bind_forward(&bound);
         self.adj.bind(&bound, &held);
         let jac = p.jacobian(&bound);
         let y0 = p.y0(&bound);
@@ -153,8 +190,11 @@ impl<'p, 'c> Bptt<'p, 'c> {
         let stored = seg.min(n);
         self.records.clear();
         self.records.resize(stored.checked_mul(rec).ok_or(LearnError::TooLong { steps })?, 0.0);
+        // Every buffer is sized here: the sweeps below allocate nothing.
         self.saved.clear();
+        self.saved.reserve(if seg < n { n.div_ceil(seg) * z.states } else { 0 });
         self.seeds.clear();
+        self.seeds.reserve((0..n).filter(|&k| loss.observes(k)).count() * z.obs);
         self.seed_of.clear();
         self.seed_of.resize(n, u32::MAX);
 
@@ -166,17 +206,33 @@ impl<'p, 'c> Bptt<'p, 'c> {
             if seg < n && k % seg == 0 {
                 self.saved.extend_from_slice(&y);
             }
-            self.fwd.run(&y, inputs.row(k));
-            if seg >= n {
-                record(&mut self.records[k * rec..(k + 1) * rec], &y, self.fwd.tape());
-            }
+            let u = inputs.row(k);
+            let observed = match &mut self.sim {
+                Some(sim) => {
+                    if seg >= n {
+                        record(&mut self.records[k * rec..(k + 1) * rec], &y, &[]);
+                    }
+                    sim.set_inputs(u);
+                    sim.observe(k, &y)
+                }
+                None => {
+                    self.fwd.run(&y, u);
+                    if seg >= n {
+                        record(&mut self.records[k * rec..(k + 1) * rec], &y, self.fwd.tape());
+                    }
+                    self.fwd.observed()
+                }
+            };
             if loss.observes(k) {
-                e += loss.term(k, self.fwd.observed(), &mut grad);
+                e += loss.term(k, observed, &mut grad);
                 self.seed_of[k] = (self.seeds.len() / z.obs.max(1)) as u32;
                 self.seeds.extend_from_slice(&grad);
             }
             if k < last {
-                y.copy_from_slice(self.fwd.next());
+                match &mut self.sim {
+                    Some(sim) => sim.step(k, &mut y)?,
+                    None => y.copy_from_slice(self.fwd.next()),
+                }
                 p.check_finite(&y, k + 1)?;
             }
         }
@@ -191,10 +247,20 @@ impl<'p, 'c> Bptt<'p, 'c> {
             if seg < n {
                 y.copy_from_slice(&self.saved[s * z.states..(s + 1) * z.states]);
                 for k in a..b {
-                    self.fwd.run(&y, inputs.row(k));
                     let i = k - a;
-                    record(&mut self.records[i * rec..(i + 1) * rec], &y, self.fwd.tape());
-                    y.copy_from_slice(self.fwd.next());
+                    let r = &mut self.records[i * rec..(i + 1) * rec];
+                    match &mut self.sim {
+                        Some(sim) => {
+                            record(r, &y, &[]);
+                            sim.set_inputs(inputs.row(k));
+                            sim.step(k, &mut y)?;
+                        }
+                        None => {
+                            self.fwd.run(&y, inputs.row(k));
+                            record(r, &y, self.fwd.tape());
+                            y.copy_from_slice(self.fwd.next());
+                        }
+                    }
                 }
             }
             for k in (a..b).rev() {
@@ -213,6 +279,14 @@ impl<'p, 'c> Bptt<'p, 'c> {
         }
         let grad = p.gradient(&jac, &dparams, &dheld, &lambda);
         Ok(Evaluation { loss: e, grad })
+    }
+
+    /// Binds whichever runs the forward sweeps.
+    fn bind_forward(&mut self, bound: &crate::ir::Bound) {
+        match &mut self.sim {
+            Some(sim) => sim.bind(bound),
+            None => self.fwd.bind(bound, &self.problem.held(bound)),
+        }
     }
 
     /// The segment length for `n` steps of `rec` numbers each.

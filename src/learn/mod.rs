@@ -30,6 +30,7 @@ mod loss;
 pub mod optim;
 mod problem;
 mod rtrl;
+mod simulate;
 mod step;
 mod truncated;
 
