@@ -13,6 +13,7 @@ pub mod exec;
 mod fuzz;
 pub mod interrupt;
 pub mod ir;
+pub mod learn;
 pub mod np;
 pub mod repl;
 pub mod robot;

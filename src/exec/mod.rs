@@ -10,11 +10,13 @@ mod interp;
 mod jacobian;
 pub mod jit;
 pub mod sim;
+mod program;
 
 pub use engine::{BackendKind, Engine, EngineOptions, InputSource, MAX_STEPS, Note, RunError, check_steps};
 pub use inputs::{ConstInputs, Inputs, SeriesInputs};
 pub use interp::Interp;
 pub use jacobian::SparseJacobian;
+pub use program::{Program, ProgramBackend, ProgramRunner};
 pub use sim::{SimError, SimOptions, sample_times, simulate};
 
 use crate::solve;
