@@ -12,6 +12,7 @@ pub mod exec;
 #[cfg(test)]
 mod fuzz;
 pub mod ir;
+pub mod learn;
 pub mod np;
 pub mod repl;
 pub mod robot;
