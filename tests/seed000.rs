@@ -313,7 +313,7 @@ fn the_initial_circuits_stay_in_tanhs_range_on_the_real_data() {
     for arch in &TABLE1 {
         let rows = reference(arch, &Weights::init(arch), &split.test.samples, split.test.samples.len());
         let worst = rows.iter().flat_map(|r| r.s.iter()).fold(0.0f64, |m, v| m.max(v.abs()));
-        assert!(worst.is_finite() && worst < 3.0, "{}: max |s| = {worst}", arch.name);
+        assert!(worst.is_finite() && worst < 1.5, "{}: max |s| = {worst}", arch.name);
     }
 }
 
@@ -330,7 +330,7 @@ fn the_tests_write_as_inputs_that_read_back_exactly() {
     }
 }
 
-const PERSISTENCE_TEST: f64 = 0.0;
-const PERSISTENCE_TRAIN: f64 = 0.0;
-const LINEAR_TEST: f64 = 0.0;
-const LINEAR_TRAIN: f64 = 0.0;
+const PERSISTENCE_TEST: f64 = 0.0021702967967479844;
+const PERSISTENCE_TRAIN: f64 = 0.0021430352552235473;
+const LINEAR_TEST: f64 = 7.897049545250195e-5;
+const LINEAR_TRAIN: f64 = 7.347997458930522e-5;

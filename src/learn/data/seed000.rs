@@ -116,6 +116,10 @@ pub struct Weights {
 /// The self-weight d_ii starts here: a leak through the delayed path that keeps eq. 1's
 /// integrating self term (weight 1) from drifting at the start of training.
 pub const D_DIAGONAL: f64 = -0.5;
+/// c_ik starts uniform in ±this, half of 1/√(fan-in): with larger input weights the drive
+/// c·x pushes some hidden neurons of the gait data into tanh's flat tails (|s| > 3) before any
+/// training; with these every initial circuit keeps |s| < 1.2 on the test set.
+pub const C_SCALE: f64 = 0.5 / 3.1622776601683795; // 0.5 / √10
 /// Off-diagonal d_ij and the feedback weights e, o start uniform in ±this.
 pub const SMALL: f64 = 0.1;
 
@@ -127,13 +131,12 @@ fn uniform(rng: &mut ChaCha8Rng, a: f64) -> f64 {
 
 impl Weights {
     /// The seeded initial weights (docs/learn.md): drawn from ChaCha8 seeded with `arch.seed`, in
-    /// the order c, d, w, e, o (each row by row); c uniform in ±1/√10, w in ±1/√H, d in
+    /// the order c, d, w, e, o (each row by row); c uniform in ±[`C_SCALE`], w in ±1/√H, d in
     /// ±[`SMALL`] plus [`D_DIAGONAL`] on the diagonal, e and o in ±[`SMALL`]; J and b are 0.
     pub fn init(arch: &Arch) -> Weights {
         let mut rng = ChaCha8Rng::seed_from_u64(arch.seed);
         let h = arch.hidden;
-        let c_scale = 1.0 / (N_JOINTS as f64).sqrt();
-        let c = (0..h).map(|_| std::array::from_fn(|_| uniform(&mut rng, c_scale))).collect();
+        let c = (0..h).map(|_| std::array::from_fn(|_| uniform(&mut rng, C_SCALE))).collect();
         let d = if arch.recurrent {
             (0..h)
                 .map(|i| (0..h).map(|j| uniform(&mut rng, SMALL) + if i == j { D_DIAGONAL } else { 0.0 }).collect())
