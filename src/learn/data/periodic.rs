@@ -86,15 +86,19 @@ mod tests {
             assert!((s.at(i as f64 / 50.0) - v).abs() < 1e-12);
             assert!((s.at(i as f64 / 50.0 + 3.0) - v).abs() < 1e-11);
         }
-        // C¹ and C² across a knot and across the seam: one-sided differences agree.
+        // C¹ and C² across a knot and across the seam. One-sided four-point differences are exact
+        // on a cubic, so each side sees its own piece's derivatives (up to rounding).
         for x in [0.0, 0.2, 0.98] {
-            let e = 1e-5;
-            let (l, c, r) = (s.at(x - e), s.at(x), s.at(x + e));
-            let (l2, r2) = (s.at(x - 2.0 * e), s.at(x + 2.0 * e));
-            let (dl, dr) = ((c - l) / e, (r - c) / e);
-            assert!((dl - dr).abs() < 1e-2 * (1.0 + dl.abs()), "slope jumps at {x}: {dl} vs {dr}");
-            let (ddl, ddr) = ((c - 2.0 * l + l2) / (e * e), (r2 - 2.0 * r + c) / (e * e));
-            assert!((ddl - ddr).abs() < 1e-2 * (1.0 + ddl.abs()) + 50.0, "curvature jumps at {x}: {ddl} vs {ddr}");
+            let e = 1e-3;
+            let side = |dir: f64| {
+                let f: Vec<f64> = (0..4).map(|k| s.at(x + dir * k as f64 * e)).collect();
+                let d1 = dir * (-11.0 * f[0] + 18.0 * f[1] - 9.0 * f[2] + 2.0 * f[3]) / (6.0 * e);
+                let d2 = (2.0 * f[0] - 5.0 * f[1] + 4.0 * f[2] - f[3]) / (e * e);
+                (d1, d2)
+            };
+            let ((l1, l2), (r1, r2)) = (side(-1.0), side(1.0));
+            assert!((l1 - r1).abs() < 1e-6 * (1.0 + l1.abs()), "slope jumps at {x}: {l1} vs {r1}");
+            assert!((l2 - r2).abs() < 1e-5 * (1.0 + l2.abs()), "curvature jumps at {x}: {l2} vs {r2}");
         }
     }
 

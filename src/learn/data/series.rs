@@ -61,7 +61,7 @@ impl Series {
 /// row usually breaks the ones after it too); it points at its line.
 pub fn parse(map: &SourceMap, file: FileId) -> Result<Series, Diag> {
     let text = map.get(file).text.clone();
-    let mut reader = csv::ReaderBuilder::new().has_headers(false).trim(csv::Trim::All).from_reader(text.as_bytes());
+    let mut reader = csv::ReaderBuilder::new().has_headers(false).flexible(true).trim(csv::Trim::All).from_reader(text.as_bytes());
     let err = |span: Span, msg: String, help: &str| Diag::error(CODE, msg).label(span, "here").help(help);
     let line_span = |pos: Option<&csv::Position>| {
         let mut start = pos.map_or(0, |p| p.byte() as usize).min(text.len());
