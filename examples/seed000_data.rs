@@ -28,7 +28,11 @@ fn main() -> ExitCode {
             return ExitCode::FAILURE;
         }
     };
-    println!("step: {:.3} ms (a gait cycle at the mean cadence is {} steps)", split.step_seconds * 1e3, gait::STEPS_PER_CYCLE);
+    println!(
+        "step: {:.3} ms (a gait cycle at the mean cadence is {} steps)",
+        split.step_seconds * 1e3,
+        gait::STEPS_PER_CYCLE
+    );
     println!("predictor | train E | test E");
     for (name, s) in [
         ("persistence", baseline::score(&split, baseline::persistence)),
@@ -40,7 +44,9 @@ fn main() -> ExitCode {
         let tests = split.train.iter().enumerate().map(|(i, s)| (format!("train{}.csv", i + 1), s));
         for (name, seq) in tests.chain([("test.csv".to_string(), &split.test)]) {
             let path = dir.join(name);
-            if let Err(e) = std::fs::create_dir_all(&dir).and_then(|()| rnnc::atomic::write(&path, seq.to_series().to_csv().as_bytes())) {
+            if let Err(e) = std::fs::create_dir_all(&dir)
+                .and_then(|()| rnnc::atomic::write(&path, seq.to_series().to_csv().as_bytes()))
+            {
                 eprintln!("cannot write {}: {e}", path.display());
                 return ExitCode::FAILURE;
             }

@@ -27,6 +27,8 @@ struct Row {
 
 /// Seed 000's recurrence written directly, summing in the order the circuit's equations do.
 /// Row k holds the state after k steps and the outputs read from it; inputs[k] drives step k.
+/// Indexed loops on purpose: they read like eq. 1 and fix the summation order.
+#[allow(clippy::needless_range_loop)]
 fn reference(arch: &Arch, w: &Weights, inputs: &[[f64; N_JOINTS]], rows: usize) -> Vec<Row> {
     let h = arch.hidden;
     let tau = arch.tau;
@@ -141,11 +143,23 @@ fn assert_matches_reference(arch: &Arch, inputs: &[[f64; N_JOINTS]]) {
         for (k, row) in want.iter().enumerate() {
             for i in 0..arch.hidden {
                 let got = csv.rows[k][col(&names::state(i))];
-                assert!(got.to_bits() == row.s[i].to_bits(), "{} ({backend}) row {k}: s_h{} = {got:e}, the recurrence gives {:e}", arch.name, i + 1, row.s[i]);
+                assert!(
+                    got.to_bits() == row.s[i].to_bits(),
+                    "{} ({backend}) row {k}: s_h{} = {got:e}, the recurrence gives {:e}",
+                    arch.name,
+                    i + 1,
+                    row.s[i]
+                );
             }
             for m in 0..N_JOINTS {
                 let got = csv.rows[k][col(&names::output(m))];
-                assert!(got.to_bits() == row.out[m].to_bits(), "{} ({backend}) row {k}: {} = {got:e}, the recurrence gives {:e}", arch.name, names::output(m), row.out[m]);
+                assert!(
+                    got.to_bits() == row.out[m].to_bits(),
+                    "{} ({backend}) row {k}: {} = {got:e}, the recurrence gives {:e}",
+                    arch.name,
+                    names::output(m),
+                    row.out[m]
+                );
             }
         }
         // The delay chain is the activation shifted by its lag.
@@ -197,7 +211,8 @@ fn impulse_response(arch: &Arch, set: &[String]) -> Vec<f64> {
     let bound = circuit.bind(&overrides).expect("binds");
     let n = 30;
     let times: Vec<f64> = (0..n).map(|k| k as f64).collect();
-    let values: Vec<Vec<f64>> = (0..n).map(|k| (0..N_JOINTS).map(|j| if k == 10 && j == 0 { 0.5 } else { 0.0 }).collect()).collect();
+    let values: Vec<Vec<f64>> =
+        (0..n).map(|k| (0..N_JOINTS).map(|j| if k == 10 && j == 0 { 0.5 } else { 0.0 }).collect()).collect();
     let inputs = SeriesInputs::new(times, values, (0..N_JOINTS).map(Some).collect(), vec![0.0; N_JOINTS]);
     let mut backend = Interp::new(&circuit, &bound, Box::new(inputs));
     let out = circuit.neuron(&names::output(0)).expect("output");
@@ -244,7 +259,10 @@ fn a_delay_of_tau_is_tau_steps_of_latency() {
     let rnn8 = &TABLE1[8];
     let set = [names::c(0, 0), names::w(1, 0), names::o(2, 1), names::c(1, 2), names::w(0, 1)];
     assert_eq!(first_nonzero(&impulse_response(rnn8, &set)), Some(13));
-    assert_eq!(first_nonzero(&impulse_response(rnn8, &set[..2].iter().chain(&set[3..]).cloned().collect::<Vec<_>>())), None);
+    assert_eq!(
+        first_nonzero(&impulse_response(rnn8, &set[..2].iter().chain(&set[3..]).cloned().collect::<Vec<_>>())),
+        None
+    );
 }
 
 /// The real data, fetched on first use; a failed fetch fails the test with its diagnostic.

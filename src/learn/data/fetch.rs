@@ -110,7 +110,15 @@ impl Fetcher {
         let python = &self.python;
         let spec = format!("{}=={}", what.package, what.version);
         let out = std::process::Command::new(python)
-            .args(["-m", "pip", "download", "--no-deps", "--only-binary=:all:", "--no-input", "--disable-pip-version-check"])
+            .args([
+                "-m",
+                "pip",
+                "download",
+                "--no-deps",
+                "--only-binary=:all:",
+                "--no-input",
+                "--disable-pip-version-check",
+            ])
             .arg("--dest")
             .arg(dir)
             .arg(&spec)
@@ -213,13 +221,18 @@ mod tests {
         assert!(d.message.contains("failed") && d.message.contains("No matching distribution"), "{}", d.message);
         let f = fake(
             "tampered",
-            Some("while [ $# -gt 0 ]; do [ \"$1\" = --dest ] && echo junk > \"$2/gaitutils-0.13.9-py3-none-any.whl\"; shift; done; exit 0"),
+            Some(
+                "while [ $# -gt 0 ]; do [ \"$1\" = --dest ] && echo junk > \"$2/gaitutils-0.13.9-py3-none-any.whl\"; shift; done; exit 0",
+            ),
         );
         let d = f.fetch(&GAITUTILS_NORMAL).unwrap_err();
         assert!(d.message.contains("not the recorded 46ddcc0e"), "{}", d.message);
         // Nothing half-made is left in the cache.
         assert!(!f.cached_path(&GAITUTILS_NORMAL).exists());
-        let leftovers = std::fs::read_dir(&f.dir).unwrap().filter(|e| e.as_ref().is_ok_and(|e| e.file_name().to_string_lossy().starts_with("tmp-"))).count();
+        let leftovers = std::fs::read_dir(&f.dir)
+            .unwrap()
+            .filter(|e| e.as_ref().is_ok_and(|e| e.file_name().to_string_lossy().starts_with("tmp-")))
+            .count();
         assert_eq!(leftovers, 0);
         let _ = std::fs::remove_dir_all(&f.dir);
     }

@@ -248,7 +248,11 @@ mod tests {
             text.push_str(&format!("!{} 3\n", j.gcd));
             for i in 0..51 {
                 let p = i as f64 / 50.0;
-                text.push_str(&format!("{} {}\n", 10.0 * (k as f64 + 1.0) * (TAU * p).sin(), 1.0 + 0.5 * (TAU * p).cos()));
+                text.push_str(&format!(
+                    "{} {}\n",
+                    10.0 * (k as f64 + 1.0) * (TAU * p).sin(),
+                    1.0 + 0.5 * (TAU * p).cos()
+                ));
             }
         }
         let mut map = SourceMap::new();

@@ -230,10 +230,13 @@ pub fn parse(map: &SourceMap, file: FileId) -> Result<Gcd, Vec<Diag>> {
                     let Some(var) = gcd.variables.last_mut() else { continue };
                     if let Some(width) = var.rows.first().map(Vec::len).filter(|&w| w != row.len()) {
                         errors.push(
-                            Diag::error(CODE, format!("this row of `!{}` has {} values, its first has {width}", var.name, row.len()))
-                                .label(span, "this row")
-                                .label(var.row_spans[0], "the first row")
-                                .help("every row of a variable has the same number of values"),
+                            Diag::error(
+                                CODE,
+                                format!("this row of `!{}` has {} values, its first has {width}", var.name, row.len()),
+                            )
+                            .label(span, "this row")
+                            .label(var.row_spans[0], "the first row")
+                            .help("every row of a variable has the same number of values"),
                         );
                     }
                     var.rows.push(row);
@@ -245,11 +248,14 @@ pub fn parse(map: &SourceMap, file: FileId) -> Result<Gcd, Vec<Diag>> {
                     errors.push(
                         Diag::error(CODE, format!("`{tok}` is not a finite number"))
                             .label(Span::new(file, at, at + tok.len()), "in this row")
-                            .help("a variable's rows are numbers such as `12.5 0.3`; a new variable starts with `!NAME`"),
+                            .help(
+                                "a variable's rows are numbers such as `12.5 0.3`; a new variable starts with `!NAME`",
+                            ),
                     );
                 }
                 (Open::Nothing, _) | (Open::Section, Ok(_)) => {
-                    let what = if matches!(open, Open::Nothing) { "before any `!NAME` variable" } else { "in a `$` section" };
+                    let what =
+                        if matches!(open, Open::Nothing) { "before any `!NAME` variable" } else { "in a `$` section" };
                     errors.push(
                         Diag::error(CODE, format!("a row of numbers {what}"))
                             .label(span, "this row")
@@ -324,7 +330,9 @@ mod tests {
 
     /// A small file in the layout of the gait-lab normal data (made up numbers, CRLF, the 0x1A mark).
     pub(crate) fn sample() -> String {
-        let mut s = String::from("#!DST-0.1 GCD Oxford Metrics\r\n$PREFIXES\r\nLeft\r\nRight\r\n!Cadence 3\r\n0.851 0.006 \r\n");
+        let mut s = String::from(
+            "#!DST-0.1 GCD Oxford Metrics\r\n$PREFIXES\r\nLeft\r\nRight\r\n!Cadence 3\r\n0.851 0.006 \r\n",
+        );
         for (name, base) in [("HipFlexExt", 30.0), ("KneeFlexExt", 5.0)] {
             s.push_str(&format!("!{name} 3\r\n"));
             for k in 0..51 {

@@ -61,7 +61,8 @@ impl Series {
 /// row usually breaks the ones after it too); it points at its line.
 pub fn parse(map: &SourceMap, file: FileId) -> Result<Series, Diag> {
     let text = map.get(file).text.clone();
-    let mut reader = csv::ReaderBuilder::new().has_headers(false).flexible(true).trim(csv::Trim::All).from_reader(text.as_bytes());
+    let mut reader =
+        csv::ReaderBuilder::new().has_headers(false).flexible(true).trim(csv::Trim::All).from_reader(text.as_bytes());
     let err = |span: Span, msg: String, help: &str| Diag::error(CODE, msg).label(span, "here").help(help);
     let line_span = |pos: Option<&csv::Position>| {
         let mut start = pos.map_or(0, |p| p.byte() as usize).min(text.len());
@@ -75,7 +76,11 @@ pub fn parse(map: &SourceMap, file: FileId) -> Result<Series, Diag> {
     let header = match records.next() {
         Some(Ok(h)) => h,
         Some(Err(e)) => {
-            return Err(err(line_span(e.position()), format!("cannot read the header: {e}"), "the first line is `t,NAME,...`"));
+            return Err(err(
+                line_span(e.position()),
+                format!("cannot read the header: {e}"),
+                "the first line is `t,NAME,...`",
+            ));
         }
         None => return Err(err(Span::new(file, 0, 0), "the file is empty".into(), "the first line is `t,NAME,...`")),
     };
@@ -90,13 +95,18 @@ pub fn parse(map: &SourceMap, file: FileId) -> Result<Series, Diag> {
             return Err(err(hspan, format!("the header has {what}"), "give every column its own name"));
         }
     }
-    let mut series = Series { names, times: Vec::new(), rows: Vec::new(), row_spans: Vec::new(), header_span: Some(hspan) };
+    let mut series =
+        Series { names, times: Vec::new(), rows: Vec::new(), row_spans: Vec::new(), header_span: Some(hspan) };
     let width = header.len();
     for rec in records {
         let rec = match rec {
             Ok(r) => r,
             Err(e) => {
-                return Err(err(line_span(e.position()), format!("bad CSV row: {e}"), "every row has as many fields as the header"));
+                return Err(err(
+                    line_span(e.position()),
+                    format!("bad CSV row: {e}"),
+                    "every row has as many fields as the header",
+                ));
             }
         };
         let span = line_span(rec.position());
@@ -111,11 +121,21 @@ pub fn parse(map: &SourceMap, file: FileId) -> Result<Series, Diag> {
         for field in rec.iter() {
             match field.parse::<f64>() {
                 Ok(v) if v.is_finite() => row.push(v),
-                _ => return Err(err(span, format!("`{field}` is not a finite number"), "fields are numbers like 0.5 or 1e-3")),
+                _ => {
+                    return Err(err(
+                        span,
+                        format!("`{field}` is not a finite number"),
+                        "fields are numbers like 0.5 or 1e-3",
+                    ));
+                }
             }
         }
         if series.times.last().is_some_and(|&last| row[0] <= last) {
-            return Err(err(span, format!("time {} does not come after the previous row's", row[0]), "rows go in strictly increasing time"));
+            return Err(err(
+                span,
+                format!("time {} does not come after the previous row's", row[0]),
+                "rows go in strictly increasing time",
+            ));
         }
         series.times.push(row[0]);
         series.rows.push(row[1..].to_vec());
