@@ -15,6 +15,7 @@
 //! - [`Truncated`]: truncated BPTT over a window of steps, online or over a sequence.
 //! - [`Rtrl`]: forward sensitivities, the Jacobian of the observed values step by step.
 //! - [`optim`]: Adam, SGD, L2, and the global and node-decoupled extended Kalman filters.
+//! - [`data`]: what they train on: CSV series, `.gcd` gait cycles, seed 000's data and circuits.
 //!
 //! A [`Loss`] is a sum of terms over observed steps ([`MeanSquared`]: seed 000's error). Trained
 //! values reach the run through [`crate::ir::Circuit::bind`] (`chain.rs`): the gradient follows
@@ -23,6 +24,7 @@
 mod bptt;
 mod builder;
 mod chain;
+pub mod data;
 mod derive;
 mod engine;
 mod error;
