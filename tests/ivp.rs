@@ -135,11 +135,11 @@ fn adaptive_runs_are_not_refused_for_their_length() {
     assert!((last[1] - (1.0 + 1e-6)).abs() <= 1e-11, "y(1e11) = {}", last[1]);
     // A fixed-step method over the same span would take 1e14 steps: refused.
     let out = rnnc(&["run", &path, "--method", "rk4", "--duration", "1e11"]);
-    assert_eq!(out.status.code(), Some(1));
+    assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("rnnc::too_long"));
     // Rows are still bounded for adaptive methods.
     let out = rnnc(&["run", &path, "--method", "dopri5", "--duration", "1e11", "--sample", "1e-3"]);
-    assert_eq!(out.status.code(), Some(1));
+    assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("rnnc::too_long") && err.contains("rows"), "{err}");
 }

@@ -4,7 +4,7 @@
 //! interpreter; checkpoints, truncated BPTT and forward sensitivities against full BPTT and
 //! against the delayed recurrence written out by hand; and the diagnostics of bad problems.
 
-use rnnc::exec::{Backend, Interp, ProgramBackend, SharedInputs};
+use rnnc::exec::{Backend, ConstInputs, Interp, ProgramBackend};
 use rnnc::ir::{Circuit, NeuronId, Role};
 use rnnc::learn::{Bptt, Checkpoints, InputRows, LearnError, Loss, MeanSquared, Problem, Rtrl, Spec, Truncated, Wrt};
 use rnnc::solve::{Method, Stepper};
@@ -160,14 +160,13 @@ impl Loss for Recorder {
 /// Every neuron after each step, by the interpreter and `Stepper`, with input row k during step k.
 fn solver_trajectory(c: &Circuit, method: Method, h: f64, inputs: &InputRows, steps: usize) -> Vec<Vec<f64>> {
     let b = c.bind(&[]).unwrap();
-    let shared = SharedInputs::new(inputs.row(0).to_vec());
-    let mut interp = Interp::new(c, &b, Box::new(shared.clone()));
+    let mut interp = Interp::new(c, &b, Box::new(ConstInputs(inputs.row(0).to_vec())));
     let mut y = interp.initial_state();
     let mut stepper = Stepper::new(method, y.len());
     let mut out = Vec::new();
     let mut all = vec![0.0; c.neurons.len()];
     for k in 0..=steps {
-        *shared.0.borrow_mut() = inputs.row(k).to_vec();
+        interp.inputs_mut().held_mut().copy_from_slice(inputs.row(k));
         interp.observe(k as f64 * h, &y, &mut all);
         out.push(all.clone());
         if k < steps {

@@ -13,7 +13,7 @@ use rnnc::exec::{Interp, SeriesInputs};
 use rnnc::learn::data::gait::{self, JOINTS, N_JOINTS, Sequence};
 use rnnc::learn::data::seed000::{Arch, TABLE1, Weights, generate, names};
 use rnnc::learn::data::{baseline, series::Series};
-use rnnc::sim::{SimOptions, simulate};
+use rnnc::exec::{SimOptions, simulate};
 use rnnc::solve::Method;
 use rnnc::source::SourceMap;
 use std::path::Path;
@@ -217,7 +217,7 @@ fn impulse_response(arch: &Arch, set: &[String]) -> Vec<f64> {
     let mut backend = Interp::new(&circuit, &bound, Box::new(inputs));
     let out = circuit.neuron(&names::output(0)).expect("output");
     let mut trace = Vec::new();
-    let opts = SimOptions { duration: (n - 1) as f64, dt: 1.0, sample: 1.0, method: Method::Euler };
+    let opts = SimOptions { duration: (n - 1) as f64, dt: Some(1.0), sample: 1.0, method: Method::Euler };
     simulate(&circuit, &mut backend, &opts, |_, v| {
         trace.push(v[out]);
         Ok(())

@@ -91,7 +91,7 @@ pub enum RunError {
         steps: f64,
     },
     /// More than [`MAX_STEPS`] samples would be handed to the sink.
-    #[error("the run asks for {samples:.1e} samples, more than {MAX_STEPS:.0e}")]
+    #[error("the run asks for {samples:.1e} sample rows, more than {MAX_STEPS:.0e}")]
     TooManySamples {
         /// The number of samples asked for.
         samples: f64,

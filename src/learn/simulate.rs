@@ -5,20 +5,20 @@
 //! fused steps are the stage-by-stage ones bit for bit (`tests/jit.rs`), so this gives the very
 //! same trajectory, only faster: one native function per step with the state in registers or
 //! SIMD pairs. Inputs are held through all the stages of a step, as the step program holds them.
+//! It runs through `exec::Engine`, the one way every front door runs a circuit: should the JIT
+//! refuse the circuit, the interpreter gives the same numbers.
 
 use super::engine::Sizes;
 use super::step::{Place, StepMethod};
 use super::{LearnError, Problem};
-use crate::exec::jit::Jit;
-use crate::exec::{Backend, SharedInputs};
+use crate::exec::{Backend, BackendKind, ConstInputs, Engine, EngineOptions, InputSource};
 use crate::ir::Bound;
 use crate::solve::{Method, SolveError, Stepper};
 
 /// A compiled simulation of a problem's circuit.
 pub(crate) struct Simulation<'c> {
-    jit: Jit<'c>,
+    engine: Engine<'c>,
     stepper: Stepper,
-    inputs: SharedInputs,
     h: f64,
     /// Where each observed value comes from: a state index, or a neuron of `all`.
     observed: Vec<Source>,
@@ -37,12 +37,12 @@ impl<'c> Simulation<'c> {
     pub fn new(p: &Problem<'c>, bound: &Bound) -> Result<Self, LearnError> {
         let c = p.circuit();
         let z = Sizes::of(p);
-        let inputs = SharedInputs::new(vec![0.0; z.inputs]);
-        let jit = Jit::new(c, bound, Box::new(inputs.clone()))?;
         let method = match p.method() {
             StepMethod::Euler => Method::Euler,
             StepMethod::Rk4 => Method::Rk4,
         };
+        let inputs = InputSource::Held(ConstInputs(vec![0.0; z.inputs]));
+        let engine = Engine::new(c, bound, inputs, &EngineOptions::new(BackendKind::Jit, method));
         let observed = p
             .spec()
             .targets
@@ -53,9 +53,8 @@ impl<'c> Simulation<'c> {
             })
             .collect();
         Ok(Simulation {
-            jit,
+            engine,
             stepper: Stepper::new(method, z.states),
-            inputs,
             h: p.spec().h,
             observed,
             all: vec![0.0; c.neurons.len()],
@@ -65,18 +64,18 @@ impl<'c> Simulation<'c> {
 
     /// Takes the numbers of another bind of the circuit.
     pub fn bind(&mut self, bound: &Bound) {
-        self.jit.rebind(bound);
+        self.engine.rebind(bound);
     }
 
     /// Sets the inputs of step `k`.
     pub fn set_inputs(&mut self, u: &[f64]) {
-        self.inputs.0.borrow_mut().copy_from_slice(u);
+        self.engine.held_inputs().copy_from_slice(u);
     }
 
     /// The observed values at state `y` (with the inputs last set).
     pub fn observe(&mut self, k: usize, y: &[f64]) -> &[f64] {
         if self.observed.iter().any(|s| matches!(s, Source::Neuron(_))) {
-            self.jit.observe(k as f64 * self.h, y, &mut self.all);
+            self.engine.observe(k as f64 * self.h, y, &mut self.all);
         }
         for (v, s) in self.values.iter_mut().zip(&self.observed) {
             *v = match *s {
@@ -91,10 +90,11 @@ impl<'c> Simulation<'c> {
     /// for the caller's check.
     pub fn step(&mut self, k: usize, y: &mut [f64]) -> Result<(), LearnError> {
         let t0 = k as f64 * self.h;
-        match self.stepper.advance(&mut self.jit, y, t0, t0 + self.h, self.h) {
+        match self.stepper.advance(&mut self.engine, y, t0, t0 + self.h, self.h) {
             Ok(()) | Err(SolveError::NonFinite { .. }) => Ok(()),
-            // Times so large that the step no longer resolves them.
-            Err(SolveError::StepTooSmall { .. }) => Err(LearnError::Step(self.h)),
+            // Times so large that the step no longer resolves them (a fixed-step method takes
+            // no adaptive steps to count).
+            Err(SolveError::StepTooSmall { .. } | SolveError::TooManySteps { .. }) => Err(LearnError::Step(self.h)),
         }
     }
 }

@@ -3,10 +3,10 @@
 //!
 //! These formulas must compute the very numbers `solve::Stepper` computes (`solve::euler`,
 //! `solve::rk4`), operation for operation, so that the trajectory being differentiated is the
-//! one a simulation gives; `tests/learn.rs` checks that they agree bit for bit. When the forward
-//! step changes (issue 17 folds a neuron's self term so that `(rhs - V)` does not cancel), the
-//! change belongs in [`derivative`] and [`euler_update`]; the adjoint and tangent programs are
-//! derived from these expressions, so they follow.
+//! one a simulation gives; `tests/learn.rs` checks that they agree bit for bit. Like the
+//! solver, they advance each state by its *drive* `rhs - V` (`ir::Drive`): the equation's self
+//! terms folded where it has them, `rhs - V` formed after the rhs where it has none. The adjoint
+//! and tangent programs are derived from these expressions, so they follow.
 //!
 //! The program's inputs are the state `y` (in `Circuit::states` order), the input ports `u` (in
 //! `Circuit::inputs` order) and the held neurons (dead, without an equation: they keep their
@@ -16,7 +16,7 @@
 
 use super::builder::Builder;
 use crate::exec::Program;
-use crate::ir::{Bound, Circuit, ExprId, NeuronId, Role};
+use crate::ir::{Bound, Circuit, Drive, ExprId, NeuronId, Role};
 use crate::solve::Method;
 use std::collections::HashMap;
 
@@ -115,34 +115,38 @@ pub(crate) fn step_program(c: &Circuit, bound: &Bound, layout: &Layout, spec: &S
             }
         })
         .collect();
-    let first = env.stage(&mut b, &y);
+    // Euler at h = eps takes the rhs itself (the exact unit delay); every other use reads the drive.
+    let unit: Vec<bool> = layout
+        .states
+        .iter()
+        .map(|&n| spec.method == StepMethod::Euler && !(spec.eps_varies)(n) && spec.h / bound.eps[n] == 1.0)
+        .collect();
+    let first = env.stage(&mut b, &y, &unit);
     let observed_dead = first.dead.clone();
     let next: Vec<ExprId> = match spec.method {
         StepMethod::Euler => (0..y.len())
-            .map(|i| {
-                let n = layout.states[i];
-                let unit = !(spec.eps_varies)(n) && spec.h / bound.eps[n] == 1.0;
-                euler_update(&mut b, y[i], first.rhs[i], eps[i], spec.h, unit)
+            .map(|i| match first.rhs[i] {
+                Some(rhs) if unit[i] => rhs,
+                _ => euler_update(&mut b, y[i], first.drive[i], eps[i], spec.h),
             })
             .collect(),
         StepMethod::Rk4 => {
-            // solve::rk4: half = 0.5 h, sixth = h / 6; k_s = (rhs(Y_s) - Y_s) / eps;
+            // solve::rk4: half = 0.5 h, sixth = h / 6; k_s = drive(Y_s) / eps;
             // Y2 = y + half k1, Y3 = y + half k2, Y4 = y + h k3;
             // y' = y + sixth (k1 + 2 (k2 + k3) + k4).
             let h = spec.h;
             let (half, sixth) = (0.5 * h, h / 6.0);
             let mut ks: Vec<Vec<ExprId>> = Vec::with_capacity(4);
             let mut stage = first;
-            let mut cur = y.clone();
             for (s, step) in [half, half, h].into_iter().chain([0.0]).enumerate() {
                 let k: Vec<ExprId> = (0..y.len())
                     .map(|i| {
-                        let d = derivative(&mut b, stage.rhs[i], cur[i], eps[i]);
+                        let d = derivative(&mut b, stage.drive[i], eps[i]);
                         b.temp(d)
                     })
                     .collect();
                 if s < 3 {
-                    cur = (0..y.len())
+                    let cur: Vec<ExprId> = (0..y.len())
                         .map(|i| {
                             let c = b.konst(step);
                             let m = b.node(crate::ir::Expr::Mul(c, k[i]));
@@ -150,7 +154,7 @@ pub(crate) fn step_program(c: &Circuit, bound: &Bound, layout: &Layout, spec: &S
                             b.temp(e)
                         })
                         .collect();
-                    stage = env.stage(&mut b, &cur);
+                    stage = env.stage(&mut b, &cur, &unit);
                 }
                 ks.push(k);
             }
@@ -184,31 +188,27 @@ pub(crate) fn step_program(c: &Circuit, bound: &Bound, layout: &Layout, spec: &S
     b.finish()
 }
 
-/// The stage derivative `k = (rhs - V) / eps` (`solve::derivative`).
-fn derivative(b: &mut Builder, rhs: ExprId, v: ExprId, eps: ExprId) -> ExprId {
-    use crate::ir::Expr::{Div, Sub};
-    let d = b.node(Sub(rhs, v));
-    b.node(Div(d, eps))
+/// The stage derivative `k = drive / eps` (`solve::derivative`).
+fn derivative(b: &mut Builder, drive: ExprId, eps: ExprId) -> ExprId {
+    b.node(crate::ir::Expr::Div(drive, eps))
 }
 
-/// Euler's `y + alpha (rhs - y)` with `alpha = h / eps` (`solve::euler`); `unit` (alpha is
-/// exactly 1) takes `rhs` itself, the exact unit delay.
-fn euler_update(b: &mut Builder, y: ExprId, rhs: ExprId, eps: ExprId, h: f64, unit: bool) -> ExprId {
-    use crate::ir::Expr::{Add, Div, Mul, Sub};
-    if unit {
-        return rhs;
-    }
+/// Euler's `y + alpha * drive` with `alpha = h / eps` (`solve::euler`).
+fn euler_update(b: &mut Builder, y: ExprId, drive: ExprId, eps: ExprId, h: f64) -> ExprId {
+    use crate::ir::Expr::{Add, Div, Mul};
     let hc = b.konst(h);
     let alpha = b.node(Div(hc, eps));
-    let d = b.node(Sub(rhs, y));
-    let m = b.node(Mul(alpha, d));
+    let m = b.node(Mul(alpha, drive));
     b.node(Add(y, m))
 }
 
 /// The circuit's equations evaluated at one stage.
 struct Stage {
-    /// Each state's right-hand side.
-    rhs: Vec<ExprId>,
+    /// Each state's right-hand side, where it is read: by a relaxing drive, or by Euler's unit
+    /// delay.
+    rhs: Vec<Option<ExprId>>,
+    /// Each state's drive `rhs - V` (`ir::Drive`).
+    drive: Vec<ExprId>,
     /// Each dead neuron's value (a temp).
     dead: HashMap<NeuronId, ExprId>,
 }
@@ -221,8 +221,9 @@ struct Env<'a> {
 }
 
 impl Env<'_> {
-    /// The dead neurons (in `dead_order`, each a temp) and the right-hand sides at state `ys`.
-    fn stage(&mut self, b: &mut Builder, ys: &[ExprId]) -> Stage {
+    /// The dead neurons (in `dead_order`, each a temp), the drives and the right-hand sides that
+    /// are read (`want_rhs`, or a relaxing drive) at state `ys`.
+    fn stage(&mut self, b: &mut Builder, ys: &[ExprId], want_rhs: &[bool]) -> Stage {
         let c = self.c;
         let mut dead: HashMap<NeuronId, ExprId> = HashMap::new();
         for &d in &c.dead_order {
@@ -231,17 +232,22 @@ impl Env<'_> {
                 dead.insert(d, b.temp(e));
             }
         }
-        let rhs = self
-            .layout
-            .states
-            .iter()
-            .enumerate()
-            .map(|(i, &n)| match c.neurons[n].rhs {
-                Some(r) => self.copy(b, r, ys, &dead),
-                None => ys[i],
-            })
-            .collect();
-        Stage { rhs, dead }
+        let (mut rhs, mut drive) = (Vec::new(), Vec::new());
+        for (i, &n) in self.layout.states.iter().enumerate() {
+            let eq = c.neurons[n].rhs;
+            let copy_rhs = |b: &mut Builder| eq.map_or(ys[i], |r| self.copy(b, r, ys, &dead));
+            let (r, d) = match c.drive(i) {
+                Drive::Relax => {
+                    // The interpreter's `rhs - V`, after the rhs.
+                    let r = copy_rhs(b);
+                    (Some(r), b.node(crate::ir::Expr::Sub(r, ys[i])))
+                }
+                Drive::Folded(d) => (want_rhs[i].then(|| copy_rhs(b)), self.copy(b, d, ys, &dead)),
+            };
+            rhs.push(r);
+            drive.push(d);
+        }
+        Stage { rhs, drive, dead }
     }
 
     fn copy(&self, b: &mut Builder, root: ExprId, ys: &[ExprId], dead: &HashMap<NeuronId, ExprId>) -> ExprId {

@@ -124,5 +124,7 @@ fn as_circuit(p: &Program) -> Circuit {
         params: (0..p.params).map(|_| Param { name: String::new(), value: zero, span: Span::default() }).collect(),
         exprs,
         dead_order: p.temps.iter().map(|&(slot, _)| base + slot).collect(),
+        // The outputs are read as right-hand sides, never integrated: no drives.
+        drives: Vec::new(),
     }
 }
