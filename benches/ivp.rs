@@ -17,8 +17,7 @@ mod common;
 
 use common::{SAMPLES, best, median};
 use criterion::{BenchmarkId, Criterion, SamplingMode};
-use rnnc::exec::jit::Jit;
-use rnnc::exec::{Backend, ConstInputs, WithJacobian};
+use rnnc::exec::{Backend, BackendKind, ConstInputs, Engine, EngineOptions, InputSource};
 use rnnc::ir::Circuit;
 use rnnc::solve::{LinearStats, Method, Stats, Stepper};
 use rnnc::source::SourceMap;
@@ -36,6 +35,8 @@ struct Problem {
     reference: &'static [f64],
 }
 
+// The references with the digits the Test Set publishes.
+#[allow(clippy::excessive_precision)]
 const PROBLEMS: [Problem; 3] = [
     Problem {
         name: "Robertson",
@@ -112,7 +113,10 @@ fn main() {
     for p in &PROBLEMS {
         let circuit = compile(p.src);
         let bound = circuit.bind(&[]).expect("the IVP circuits bind");
-        let mut jit = Jit::new(&circuit, &bound, Box::new(ConstInputs(vec![]))).expect("the JIT compiles them");
+        let rodas4 = Method::Rodas4 { rtol: 1e-6, atol: 1e-6 };
+        let inputs = InputSource::Held(ConstInputs(vec![]));
+        let mut engine = Engine::new(&circuit, &bound, inputs, &EngineOptions::new(BackendKind::Jit, rodas4));
+        assert!(engine.note().is_none(), "the JIT compiles the IVP circuits");
         let mut group = c.benchmark_group(format!("ivp/{}", p.name));
         group.sampling_mode(SamplingMode::Flat);
         let methods: &[&'static str] = if p.stiff { &["rodas4"] } else { &["rodas4", "dopri5"] };
@@ -123,16 +127,17 @@ fn main() {
                     "rodas4" => Method::Rodas4 { rtol, atol },
                     _ => Method::Dopri5 { rtol, atol },
                 };
-                // The JIT has no Jacobian of its own: the symbolic one, as `rnnc run` gives it.
-                let mut sys = WithJacobian::new(&mut jit, &circuit, &bound.params);
-                let (y, stats, linear) = solve(&mut sys, method, p.t_end);
+                // The engine gives the JIT the symbolic Jacobian, as `rnnc run` has it.
+                engine.set_method(method);
+                let sys = &mut engine;
+                let (y, stats, linear) = solve(sys, method, p.t_end);
                 let error = y.iter().zip(p.reference).map(|(g, w)| ((g - w) / w).abs()).fold(0.0, f64::max);
                 let mut ms = Vec::new();
                 group.bench_function(BenchmarkId::new(name, format!("{rtol:e}")), |b| {
                     b.iter_custom(|iters| {
                         let start = Instant::now();
                         for _ in 0..iters {
-                            black_box(solve(&mut sys, method, p.t_end));
+                            black_box(solve(sys, method, p.t_end));
                         }
                         let total = start.elapsed();
                         ms.push(total.as_secs_f64() * 1e3 / iters as f64);

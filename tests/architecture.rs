@@ -63,8 +63,13 @@ fn read_tree(root: &Path) -> Vec<File> {
             if p.is_dir() {
                 stack.push(p);
             } else if p.extension().is_some_and(|x| x == "rs") {
+                let module = module_of(root, &p);
+                // A test module in files of its own (`urdf/tests/`) is a test module too.
+                if module.iter().any(|m| m == "tests") {
+                    continue;
+                }
                 let text = std::fs::read_to_string(&p).unwrap_or_default();
-                files.push(File { module: module_of(root, &p), code: strip(&text) });
+                files.push(File { module, code: strip(&text) });
             }
         }
     }

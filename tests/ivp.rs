@@ -32,7 +32,8 @@ fn max_rel_error(got: &[f64], want: &[f64]) -> f64 {
     got.iter().zip(want).map(|(g, w)| ((g - w) / w).abs()).fold(0.0, f64::max)
 }
 
-/// Robertson at t = 1e11 (Test Set, rober.f).
+/// Robertson at t = 1e11 (Test Set, rober.f), digits as published.
+#[allow(clippy::excessive_precision)]
 const ROBERTSON: [f64; 3] = [0.2083340149701255e-07, 0.8333360770334713e-13, 0.9999999791665050];
 
 /// HIRES at t = 321.8122 (Test Set, hires.f).

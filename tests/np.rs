@@ -141,19 +141,20 @@ fn spec_error(spec: &str) -> String {
 #[test]
 fn bad_specs_get_diagnostics_that_point_into_the_spec() {
     let e = spec_error(&SPEC.replace("params = [\"d1\"]", "params = [\"d9\"]").replace("initial = { d1 = 0.02 }", ""));
-    assert!(e.contains("no param `d9`") && e.contains("bad.toml:10:") && e.contains("d1, d2"), "{e}");
+    let line = 1 + SPEC.lines().position(|l| l.contains("params = [\"d1\"]")).expect("the shipped spec searches d1");
+    assert!(e.contains("no param `d9`") && e.contains(&format!("bad.toml:{line}:")) && e.contains("d1, d2"), "{e}");
     let e = spec_error(&SPEC.replace("kind = \"stability\"", "kind = \"happiness\""));
     assert!(e.contains("unknown advice `happiness`") && e.contains("bad.toml:"), "{e}");
     let e = spec_error(&SPEC.replace("budget = 7", "budget = -3"));
-    assert!(e.contains("budget must be at least 1") && e.contains("bad.toml:14:"), "{e}");
+    assert!(e.contains("budget must be at least 1") && e.contains("bad.toml:16:"), "{e}");
     let e = spec_error(&SPEC.replace("robot = \"biped12\"", "robot = \"r2d2\""));
     assert!(e.contains("no robot `r2d2`"), "{e}");
     let e = spec_error(&SPEC.replace("base = \"grow.rnn\"", "base = \"nope.rnn\""));
-    assert!(e.contains("does not exist") && e.contains("bad.toml:1:"), "{e}");
+    assert!(e.contains("does not exist") && e.contains("bad.toml:3:"), "{e}");
     let e = spec_error(&SPEC.replace("name = \"pitch_cost\"", "name = \"pitch_costs\""));
     assert!(e.contains("no neuron `pitch_costs`"), "{e}");
     let e = spec_error(&SPEC.replace("duration = 1.0", "duration = \"long\""));
-    assert!(e.contains("not valid") && e.contains("bad.toml:3:"), "{e}");
+    assert!(e.contains("not valid") && e.contains("bad.toml:5:"), "{e}");
     let e = spec_error(&SPEC.replace("seed = 3", "seed = 3\ncolour = \"blue\""));
     assert!(e.contains("colour"), "{e}");
     let e = spec_error(&SPEC.replace("workers = 2", "workers = 100000"));
@@ -161,13 +162,13 @@ fn bad_specs_get_diagnostics_that_point_into_the_spec() {
     let e = spec_error(&SPEC.replace("delta = 0.01", "delta = -0.01"));
     assert!(e.contains("delta of `d1` must be positive"), "{e}");
     let e = spec_error(&SPEC.replace("seed = 3", "seed = 3\nmethod = \"genetic\""));
-    assert!(e.contains("unknown search method `genetic`") && e.contains("bad.toml:5:") && e.contains("`ga`"), "{e}");
+    assert!(e.contains("unknown search method `genetic`") && e.contains("bad.toml:7:") && e.contains("`ga`"), "{e}");
     let e = spec_error(&SPEC.replace("seed = 3", "seed = 3\nmethod = \"ga\"\npopulation = 1"));
-    assert!(e.contains("population must be 4 to 1000, not 1") && e.contains("bad.toml:6:"), "{e}");
+    assert!(e.contains("population must be 4 to 1000, not 1") && e.contains("bad.toml:8:"), "{e}");
     let e = spec_error(&SPEC.replace("budget = 7", "budget = 7\nrepeats = 0"));
-    assert!(e.contains("repeats must be 1 to 100, not 0") && e.contains("bad.toml:15:"), "{e}");
+    assert!(e.contains("repeats must be 1 to 100, not 0") && e.contains("bad.toml:17:"), "{e}");
     let e = spec_error(&SPEC.replace("budget = 7", "budget = 7\nnoise = -1"));
-    assert!(e.contains("noise must be 0 or more, not -1") && e.contains("bad.toml:15:"), "{e}");
+    assert!(e.contains("noise must be 0 or more, not -1") && e.contains("bad.toml:17:"), "{e}");
 }
 
 #[test]

@@ -9,8 +9,10 @@ use std::path::PathBuf;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-/// Longest any single run may take before it counts as a hang.
-const DEADLINE: Duration = Duration::from_secs(20);
+/// Longest any single run may take before it counts as a hang: a guard against runs that never
+/// end, not a speed test (the slowest input, `exponential_instantiation`'s million neurons, takes
+/// 10–20 s in a debug build while other tests run beside it on two cores).
+const DEADLINE: Duration = Duration::from_secs(60);
 
 /// Most stderr any single run may print: diagnostics are capped per file and long lines clipped.
 const MAX_STDERR: usize = 2 << 20;
@@ -176,8 +178,10 @@ fn not_utf8_variants() {
 
 #[test]
 fn utf8_bom_and_crlf() {
-    // A UTF-8 byte order mark is not whitespace in the language; it must be rejected cleanly.
-    check_fails("utf8_bom", b"\xef\xbb\xbfcircuit a { var x(0.1) = 0; x := 1; }\n");
+    // A UTF-8 byte order mark at the start of a file (as Windows editors write) is skipped.
+    check_passes("utf8_bom", b"\xef\xbb\xbfcircuit a { var x(0.1) = 0; x := 1; }\n");
+    // Anywhere else it is not whitespace in the language: rejected cleanly.
+    check_fails("utf8_bom_inside", b"circuit a { \xef\xbb\xbfvar x(0.1) = 0; x := 1; }\n");
     // Windows line endings are whitespace.
     check_passes("crlf", b"circuit a {\r\n    var x(0.1) = 0;\r\n    x := 1;\r\n}\r\n");
     // An old-Mac lone CR, with an error after it, still renders.
@@ -195,16 +199,13 @@ fn exotic_unicode() {
 
 // ---- Huge inputs ----
 
-/// 1 MB on one line: a left-associated sum of ~500,000 terms, far past the nesting limit. The
-/// diagnostic is `too_deep` (not a stack overflow) and its 1 MB label is printed once. ~1 s.
+/// 1 MB on one line: 500,000 nested parentheses, far past the nesting limit. The diagnostic is
+/// `too_deep` (not a stack overflow) and its 1 MB line is shown clipped. ~2 s.
 #[test]
-fn one_megabyte_single_line_sum() {
-    let mut src = String::from("circuit a { var x(0.1) = 0; x := 1");
-    while src.len() < MB {
-        src.push_str("+1");
-    }
-    src.push_str("; }");
-    let r = check_fails("mb_sum", src.as_bytes());
+fn one_megabyte_single_line_nesting() {
+    let src = format!("circuit a {{ var x(0.1) = 0; x := {}1{}; }}", "(".repeat(MB / 2), ")".repeat(MB / 2));
+    let r = check_fails("mb_nesting", src.as_bytes());
+    assert!(r.stderr.len() < 20_000, "the 1 MB line is clipped: {} bytes of diagnostics", r.stderr.len());
     assert!(r.stderr.contains("rnnc::syntax::too_deep"), "{}", &r.stderr[..r.stderr.len().min(2000)]);
 }
 
@@ -342,20 +343,23 @@ fn nesting_at_the_limit() {
     check_passes("depth_1000", ok.as_bytes());
     let bad = format!("circuit a {{ var x(0.1) = 0; x := {}x{}; }}", "(".repeat(1000), ")".repeat(1000));
     check_fails("depth_1001", bad.as_bytes());
-    // A left-associated sum of N terms is N levels deep.
+    // A chain of `+` is one level however long: depth counts nesting, not the chain's length.
     let sum = |n: usize| vec!["x"; n].join(" + ");
     check_passes("sum_1000", format!("circuit a {{ var x(0.1) = 0; x := {}; }}", sum(1000)).as_bytes());
-    check_fails("sum_1001", format!("circuit a {{ var x(0.1) = 0; x := {}; }}", sum(1001)).as_bytes());
+    check_passes("sum_1001", format!("circuit a {{ var x(0.1) = 0; x := {}; }}", sum(1001)).as_bytes());
+    // A sum inside 998 parentheses is still within the limit; inside 999 it is not.
+    let wrapped =
+        |n: usize| format!("circuit a {{ var x(0.1) = 0; x := {}{}{}; }}", "(".repeat(n), sum(3), ")".repeat(n));
+    check_passes("sum_in_998", wrapped(998).as_bytes());
+    check_fails("sum_in_999", wrapped(999).as_bytes());
 }
 
-/// A 100,000-term sum is 100,000 levels deep: refused with `too_deep` (and the advice to split
-/// it); the same terms split over 200 neurons of 500 terms each are fine. ~0.5 s.
+/// A flat 100,000-term sum is one chain, a few levels deep: it checks; so do the same terms split
+/// over 200 neurons of 500 terms each. ~2 s.
 #[test]
 fn hundred_thousand_term_sum() {
     let terms = vec!["x"; 100_000].join(" + ");
-    let r = check_fails("sum_100k", format!("circuit a {{ var x(0.1) = 0; x := {terms}; }}").as_bytes());
-    assert!(r.stderr.contains("rnnc::syntax::too_deep"), "{}", &r.stderr[..2000]);
-    assert!(r.stderr.contains("split it into several neurons or equations"));
+    check_passes("sum_100k", format!("circuit a {{ var x(0.1) = 0; x := {terms}; }}").as_bytes());
     let mut src = String::from("circuit a {\n    var x(0.1) = 0;\n");
     let part = vec!["x"; 500].join(" + ");
     for i in 0..200 {

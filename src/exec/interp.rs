@@ -81,6 +81,9 @@ impl Rhs for Interp<'_> {
         }
     }
 
+    // `y - y` on purpose: a hand-built circuit's neuron without an equation drives with its own
+    // rhs `y` minus `y`, NaN for an infinite state, as the JIT computes it.
+    #[allow(clippy::eq_op)]
     fn drive(&mut self, t: f64, y: &[f64], out: &mut [f64]) {
         self.settle(t, y);
         let c = self.circuit;

@@ -16,13 +16,9 @@ pub struct Binding {
     pub outputs: Vec<(NeuronId, usize)>,
 }
 
+/// The port most likely meant by `name` ([`crate::suggest`]).
 fn closest<'a>(name: &str, ports: &'a [Port]) -> Option<&'a str> {
-    ports
-        .iter()
-        .map(|p| (strsim::jaro_winkler(name, &p.name), p.name.as_str()))
-        .filter(|(score, _)| *score > 0.8)
-        .max_by(|a, b| a.0.total_cmp(&b.0))
-        .map(|(_, n)| n)
+    crate::suggest::close_names(name, ports.iter().map(|p| p.name.as_str()), 1).first().copied()
 }
 
 fn listing(ports: &[Port]) -> String {

@@ -15,7 +15,7 @@
 //! with one vector subtraction; a pair with a folded drive evaluates each lane's drive.
 
 use super::JitError;
-use super::codegen::{Helpers, builtin, offset};
+use super::emit::{Helpers, builtin, offset};
 use crate::ir::{Circuit, Drive, Expr, ExprId, NeuronId, Role};
 use crate::solve::Method;
 use cranelift_codegen::Context;

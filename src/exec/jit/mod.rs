@@ -40,6 +40,7 @@
 //! below 1e-12 relative); with constant inputs or none the two are identical.
 
 mod codegen;
+mod emit;
 mod fused;
 mod linear;
 mod plan;

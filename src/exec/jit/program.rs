@@ -13,7 +13,6 @@ use super::plan::{Plan, Shape};
 use super::{CHUNK, JitError, run};
 use crate::exec::program::Program;
 use crate::ir::{Arena, Circuit, Expr, ExprId, Neuron, Param, Role};
-use crate::source::Span;
 use cranelift_jit::JITModule;
 use std::mem::ManuallyDrop;
 
@@ -109,7 +108,7 @@ fn as_circuit(p: &Program) -> Circuit {
         eps: zero,
         init: zero,
         rhs,
-        span: Span::default(),
+        span: Default::default(),
         eq_span: None,
     };
     let mut rhs = vec![None; p.slots];
@@ -121,7 +120,7 @@ fn as_circuit(p: &Program) -> Circuit {
     Circuit {
         name: String::new(),
         neurons,
-        params: (0..p.params).map(|_| Param { name: String::new(), value: zero, span: Span::default() }).collect(),
+        params: (0..p.params).map(|_| Param { name: String::new(), value: zero, span: Default::default() }).collect(),
         exprs,
         dead_order: p.temps.iter().map(|&(slot, _)| base + slot).collect(),
         // The outputs are read as right-hand sides, never integrated: no drives.

@@ -1,47 +1,47 @@
 //! The diagnostics of one URDF file: the capped list they are collected in, and the name
 //! suggestion of the "unknown link" and "unknown attribute" messages.
 //!
-//! Every phase of the reader reports through [`Report`], and every suggestion comes from
-//! [`close_names`]: how many problems are shown and which names look alike is decided here only.
+//! Every phase of the reader reports through [`Report`] (the crate's capped collector), and every
+//! suggestion comes from [`close_names`] (the crate's one suggestion function).
 
 use super::code;
-use crate::diag::Diag;
+use crate::diag::{Diag, Diags};
 use crate::source::Span;
 
 /// At most this many diagnostics are reported for one file; a last one says how many more there were.
 pub const MAX_DIAGS: usize = 100;
 
-/// The problems found in one file, at most [`MAX_DIAGS`] of them kept.
-#[derive(Default)]
+/// The problems found in one file: the crate's one capped collector ([`Diags`]), at most
+/// [`MAX_DIAGS`] of them kept, each distinct one once.
 pub(super) struct Report {
-    diags: Vec<Diag>,
-    /// Diagnostics not kept because there were already [`MAX_DIAGS`].
-    dropped: usize,
+    diags: Diags,
+}
+
+impl Default for Report {
+    fn default() -> Self {
+        Report { diags: Diags::new(MAX_DIAGS) }
+    }
 }
 
 impl Report {
     /// Keeps `d`, or counts it as dropped when the list is full.
     pub(super) fn push(&mut self, d: Diag) {
-        if self.full() {
-            self.dropped += 1;
-        } else {
-            self.diags.push(d);
-        }
+        self.diags.push(d);
     }
 
     /// Whether further diagnostics would be dropped (so costly ones need not be prepared).
     pub(super) fn full(&self) -> bool {
-        self.diags.len() >= MAX_DIAGS
+        self.diags.is_full()
     }
 
-    /// How many problems have been found so far (kept or dropped).
+    /// How many problems have been reported so far (kept, repeated or dropped).
     pub(super) fn count(&self) -> usize {
-        self.diags.len() + self.dropped
+        self.diags.pushed()
     }
 
     /// Whether nothing has been reported.
     pub(super) fn is_empty(&self) -> bool {
-        self.count() == 0
+        self.diags.is_empty()
     }
 
     /// An error with one label and a help.
@@ -60,9 +60,12 @@ impl Report {
 
     /// Reports a reference to a name that is not defined, with the likely intended ones.
     pub(super) fn unknown(&mut self, what: &str, name: &str, span: Span, known: &[&str]) {
+        let label = format!("no {what} is called this");
+        let message = format!("unknown {what} `{}`", short(name));
         if self.full() {
-            // The suggestion scans every known name: not worth it for a message that is dropped.
-            self.dropped += 1;
+            // Only counted: the suggestion scans every known name, not worth it for a message
+            // that is dropped.
+            self.push(Diag::error(code::UNKNOWN_NAME, message).label(span, label));
             return;
         }
         let close = close_names(name, known);
@@ -72,27 +75,26 @@ impl Report {
             let shown: Vec<String> = close.iter().map(|c| format!("`{c}`")).collect();
             format!("did you mean {}?", shown.join(" or "))
         };
-        let label = format!("no {what} is called this");
-        self.error(code::UNKNOWN_NAME, span, format!("unknown {what} `{}`", short(name)), &label, help);
+        self.error(code::UNKNOWN_NAME, span, message, &label, help);
     }
 
     /// The diagnostics, with a last one counting those dropped.
-    pub(super) fn finish(mut self) -> Vec<Diag> {
-        if self.dropped > 0 {
-            let d = Diag::error(code::TOO_MANY, format!("{} more errors in this file were not shown", self.dropped))
+    pub(super) fn finish(self) -> Vec<Diag> {
+        self.diags.finish_with(|more, next| {
+            let d = Diag::error(code::TOO_MANY, format!("{more} more errors in this file were not shown"))
                 .help("fix the errors above and read the file again");
-            self.diags.push(d);
-        }
-        self.diags
+            match next {
+                Some(span) => d.label(span, "the next one is here"),
+                None => d,
+            }
+        })
     }
 }
 
-/// Up to three of `known` that look like `name` mistyped, best first.
+/// Up to three of `known` that look like `name` mistyped, best first ([`crate::suggest`]: case
+/// and separators ignored, a transposition one edit).
 pub(super) fn close_names<'k>(name: &str, known: &[&'k str]) -> Vec<&'k str> {
-    let mut scored: Vec<(f64, &str)> =
-        known.iter().map(|k| (strsim::jaro_winkler(name, k), *k)).filter(|(s, _)| *s > 0.75).collect();
-    scored.sort_by(|a, b| b.0.total_cmp(&a.0));
-    scored.into_iter().take(3).map(|(_, k)| k).collect()
+    crate::suggest::close_names(name, known.iter().copied(), 3)
 }
 
 /// A value shown inside a message, cut so that a huge attribute does not make a huge line.
