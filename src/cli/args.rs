@@ -38,6 +38,22 @@ pub enum Command {
         #[arg(long)]
         resume: bool,
     },
+    /// Train a circuit's params on data (a TOML spec; see docs/learn.md, "rnnc train").
+    ///
+    /// The spec names the circuit, the params to train (names or patterns such as `c_*`, with
+    /// starting values or a seeded initialiser), the data (CSV series or seed 000's gait data)
+    /// and how its columns map to input ports and target neurons, the windows, the method
+    /// (adam, sgd, ekf, dekf) and its settings, the epochs and a seed. The outputs go to the
+    /// spec's `out` folder: trained.rnn, train.jsonl (one line per epoch), checkpoint.json,
+    /// loss.svg and fit.svg. Ctrl-C stops between two updates and saves them.
+    Train {
+        /// The training spec.
+        spec: PathBuf,
+        /// Continue from the checkpoint in the spec's `out` folder (same result as an
+        /// uninterrupted run; the spec may raise `epochs`).
+        #[arg(long)]
+        resume: bool,
+    },
     /// Describe a simulated robot: its model, and with --ports every motor and sensor port.
     Robot {
         /// A built-in robot (hoap1, bioloid, biped12) or the path of a URDF file.

@@ -1,4 +1,4 @@
-//! The command line: `rnnc check`, `run`, `graph`, `repl`, `robot`, `np`.
+//! The command line: `rnnc check`, `run`, `graph`, `repl`, `robot`, `np`, `train`.
 //!
 //! Exit codes: 0 success, 1 an error in the user's program or files, 2 a usage error (clap's, and
 //! options that clap cannot check alone, such as rates that do not divide), 130 after Ctrl-C
@@ -12,6 +12,7 @@ mod np;
 mod output;
 mod robot;
 mod run;
+mod train;
 mod words;
 
 use crate::diag::{Diag, render};
@@ -129,6 +130,7 @@ pub fn run_command(cmd: &Command, report: &mut Report) -> Exit {
         Command::Check { files } => Exit::from_ok(check::check(files, report)),
         Command::Run(args) => run::run(args, report),
         Command::Np { spec, resume } => np::np(spec, *resume, report),
+        Command::Train { spec, resume } => train::train(spec, *resume, report),
         Command::Robot { robot, ports } => Exit::from_ok(robot::describe(robot, *ports, report)),
         Command::Graph { file, circuit } => Exit::from_ok(graph::graph(file, circuit.as_deref(), report)),
         Command::Repl { file } => Exit::from_ok(crate::repl::run(file.as_deref())),

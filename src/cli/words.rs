@@ -99,3 +99,21 @@ pub fn stiffness(circuit: &Circuit, method: Method, dt: f64, found: Option<(Neur
     };
     Some(diag)
 }
+
+/// A training failure, in the words of a training spec (the library's help names no keys).
+pub fn learn_error(e: &crate::learn::LearnError, circuit: &Circuit) -> Diag {
+    use crate::learn::LearnError;
+    let d = e.to_diag(circuit);
+    let help = match e {
+        LearnError::NonFinite { .. } => {
+            "lower the learning rate (`lr`) or `dt`, or start from smaller weights ([trainable.init])"
+        }
+        LearnError::UnitDelay { .. } => {
+            "do not train this param (it sets a delay that dt = eps makes an exact unit delay), or change `dt`"
+        }
+        LearnError::Jit(_) => "set backend = \"interp\" in the spec to run the derived programs with the interpreter",
+        LearnError::Optimiser(_) => "check the method's settings in the spec ([adam], [sgd] or [ekf])",
+        _ => return d,
+    };
+    d.help(help)
+}

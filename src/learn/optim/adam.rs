@@ -37,6 +37,23 @@ impl Adam {
     pub fn updates(&self) -> u64 {
         self.t
     }
+
+    /// The moments and the update count, to save a run (see [`Adam::restore`]).
+    pub fn moments(&self) -> (&[f64], &[f64], u64) {
+        (&self.m, &self.v, self.t)
+    }
+
+    /// Goes on from saved moments and update count; `false` (and nothing changed) when their
+    /// lengths are not this optimiser's.
+    pub fn restore(&mut self, m: &[f64], v: &[f64], t: u64) -> bool {
+        if m.len() != self.m.len() || v.len() != self.v.len() {
+            return false;
+        }
+        self.m.copy_from_slice(m);
+        self.v.copy_from_slice(v);
+        self.t = t;
+        true
+    }
 }
 
 impl Optimiser for Adam {

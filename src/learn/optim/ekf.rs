@@ -119,6 +119,17 @@ impl Ekf {
         self.t
     }
 
+    /// Goes on from a saved covariance and update count (see [`Ekf::covariance`],
+    /// [`Ekf::updates`]); `false` (and nothing changed) when `p` is not `n × n`.
+    pub fn restore(&mut self, p: DMatrix<f64>, t: usize) -> bool {
+        if p.shape() != self.p.shape() {
+            return false;
+        }
+        self.p = p;
+        self.t = t;
+        true
+    }
+
     /// One update of `theta` from the Jacobian `h` (outputs × values, row by row) and the
     /// innovation `xi` (target − prediction, per output).
     pub fn update(&mut self, theta: &mut [f64], h: &[f64], xi: &[f64]) -> Result<(), LearnError> {
@@ -185,6 +196,23 @@ impl Dekf {
     /// The groups.
     pub fn groups(&self) -> &[Vec<usize>] {
         &self.groups
+    }
+
+    /// Updates done.
+    pub fn updates(&self) -> usize {
+        self.t
+    }
+
+    /// Goes on from saved covariance blocks and update count (see [`Dekf::blocks`],
+    /// [`Dekf::updates`]); `false` (and nothing changed) when the blocks' shapes are not this
+    /// filter's.
+    pub fn restore(&mut self, blocks: Vec<DMatrix<f64>>, t: usize) -> bool {
+        if blocks.len() != self.blocks.len() || blocks.iter().zip(&self.blocks).any(|(a, b)| a.shape() != b.shape()) {
+            return false;
+        }
+        self.blocks = blocks;
+        self.t = t;
+        true
     }
 
     /// One update of `theta` from the Jacobian `h` (outputs × values, row by row) and the

@@ -18,6 +18,21 @@ impl Sgd {
     pub fn new(n: usize, lr: f64, momentum: f64) -> Self {
         Sgd { lr, momentum, velocity: vec![0.0; n] }
     }
+
+    /// The velocity `m`, to save a run (see [`Sgd::restore`]).
+    pub fn velocity(&self) -> &[f64] {
+        &self.velocity
+    }
+
+    /// Goes on from a saved velocity; `false` (and nothing changed) when its length is not this
+    /// optimiser's.
+    pub fn restore(&mut self, velocity: &[f64]) -> bool {
+        if velocity.len() != self.velocity.len() {
+            return false;
+        }
+        self.velocity.copy_from_slice(velocity);
+        true
+    }
 }
 
 impl Optimiser for Sgd {

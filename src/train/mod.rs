@@ -1,0 +1,743 @@
+//! The training driver behind `rnnc train SPEC.toml` (issue 13 §3; docs/learn.md "rnnc train").
+//!
+//! A spec ([`spec`]) names a circuit, the params to train and how they start, the data
+//! ([`data`]: CSV series or seed 000's gait split, columns mapped to input ports and target
+//! neurons, cut into windows that each run from the circuit's initial state), and the method:
+//! Adam or SGD over BPTT gradients (full or truncated), or the global or node-decoupled EKF over
+//! forward sensitivities. Everything is seeded, so a run is a pure function of its spec and data.
+//!
+//! Files, in the spec's `out` folder: `trained.rnn` (the circuit file with the learned values
+//! written into the trained params' declarations), `train.jsonl` (one line per epoch: the E of
+//! the training and test windows), `checkpoint.json` (after every epoch, and on Ctrl-C between
+//! updates), `loss.svg` and `fit.svg` ([`plot`]). Every file is written atomically. `--resume`
+//! reads the checkpoint, cuts the log back to it and goes on; the result is the one an
+//! uninterrupted run gives, byte for byte.
+
+pub mod data;
+pub mod plot;
+pub mod spec;
+
+use crate::diag::Diag;
+use crate::ir::{Circuit, format_number};
+use crate::learn::optim::{Adam, Dekf, Ekf, L2, Optimiser, Sgd, node_groups};
+use crate::learn::{Bptt, LearnError, Problem, Rtrl, Truncated, Wrt};
+use crate::source::{FileId, SourceMap, Span};
+use data::{Data, Window};
+use nalgebra::DMatrix;
+use rand_chacha::ChaCha8Rng;
+use rand_chacha::rand_core::{Rng, SeedableRng};
+use serde::{Deserialize, Serialize};
+use spec::{CODE, Init, Method, Spec};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// Why a training run stopped with an error.
+#[derive(Debug)]
+pub enum TrainError {
+    /// The learning library refused or failed (a gradient that became NaN, say): words for it
+    /// are the front door's.
+    Learn(LearnError),
+    /// Files: outputs that cannot be written, a damaged or foreign checkpoint.
+    Files(Diag),
+}
+
+impl From<LearnError> for TrainError {
+    fn from(e: LearnError) -> Self {
+        TrainError::Learn(e)
+    }
+}
+
+/// The optimiser's state in a checkpoint.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase")]
+pub enum OptState {
+    /// Adam's moments and update count.
+    Adam {
+        /// First moments.
+        m: Vec<f64>,
+        /// Second moments.
+        v: Vec<f64>,
+        /// Updates done.
+        t: u64,
+    },
+    /// SGD's velocity.
+    Sgd {
+        /// The velocity.
+        velocity: Vec<f64>,
+    },
+    /// The global EKF's covariance (column-major) and update count.
+    Ekf {
+        /// P, column by column.
+        p: Vec<f64>,
+        /// Updates done.
+        t: usize,
+    },
+    /// The decoupled EKF's blocks (each column-major) and update count.
+    Dekf {
+        /// Each group's block, column by column.
+        blocks: Vec<Vec<f64>>,
+        /// Updates done.
+        t: usize,
+    },
+}
+
+/// Everything needed to go on.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Checkpoint {
+    /// SHA-256 of the spec (its `epochs` value blanked), the circuit file and the data files.
+    pub fingerprint: String,
+    /// Epochs finished.
+    pub epoch: usize,
+    /// Windows used in the epoch in progress.
+    pub position: usize,
+    /// The trained values.
+    pub theta: Vec<f64>,
+    /// The optimiser.
+    pub optimiser: OptState,
+    /// Lines of the log that belong to this checkpoint.
+    pub log_lines: u64,
+    /// Training and test E after each epoch (the first: before training).
+    pub history: Vec<(f64, Option<f64>)>,
+}
+
+/// The result of a finished run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Summary {
+    /// Epochs trained.
+    pub epochs: usize,
+    /// Trained values.
+    pub trained: usize,
+    /// E on the training windows, before and after.
+    pub train: (f64, f64),
+    /// E on the test windows, before and after (`None`: no test set).
+    pub test: Option<(f64, f64)>,
+    /// Persistence (each target predicted by its value one row earlier) on the training and test
+    /// windows.
+    pub persistence: (f64, Option<f64>),
+    /// Scored rows in the training and test windows.
+    pub rows: (usize, usize),
+    /// The files written.
+    pub files: Vec<PathBuf>,
+}
+
+/// How a run ended.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Ended {
+    /// Every epoch is done.
+    Finished(Summary),
+    /// Ctrl-C stopped it between two updates; the checkpoint holds them all.
+    Interrupted {
+        /// The checkpoint file.
+        checkpoint: PathBuf,
+        /// Epochs finished.
+        epoch: usize,
+    },
+}
+
+/// A training run set up: the spec checked against the circuit, the data loaded.
+pub struct Driver<'c> {
+    spec: Spec,
+    circuit: &'c Circuit,
+    circuit_text: String,
+    circuit_name: String,
+    wrt: Vec<Wrt>,
+    theta0: Vec<f64>,
+    data: Data,
+    out_dir: PathBuf,
+    fingerprint: String,
+    /// Where each trained param's declaration is in the circuit file's text.
+    decls: Vec<(usize, usize)>,
+}
+
+fn io_diag(path: &Path, e: impl std::fmt::Display) -> Diag {
+    Diag::error("rnnc::io", format!("cannot write `{}`: {e}", path.display()))
+        .help("check that the output folder exists and is writable")
+}
+
+fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), TrainError> {
+    crate::atomic::write(path, bytes).map_err(|e| TrainError::Files(io_diag(path, e)))
+}
+
+/// The whole `param NAME = VALUE;` statement around the param name at `start..end` of `text`.
+fn declaration(text: &str, start: usize, end: usize) -> Option<(usize, usize)> {
+    let before = text.get(..start)?.trim_end();
+    let kw = before.strip_suffix("param")?;
+    let to = end + text.get(end..)?.find(';')? + 1;
+    Some((kw.len(), to))
+}
+
+/// A uniform number in [0, 1) from the top 53 bits of one draw.
+fn uniform(rng: &mut ChaCha8Rng) -> f64 {
+    (rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+}
+
+impl<'c> Driver<'c> {
+    /// Checks the spec against `circuit` (compiled from file `circuit_file` of `map`), loads the
+    /// data (paths relative to `dir`) and draws the starting values.
+    pub fn new(
+        spec: Spec,
+        circuit: &'c Circuit,
+        map: &mut SourceMap,
+        circuit_file: FileId,
+        dir: &Path,
+    ) -> Result<Driver<'c>, Vec<Diag>> {
+        let mut diags = Vec::new();
+        let circuit_text = map.get(circuit_file).text.to_string();
+        // Trainable params: the circuit's own (undotted) params that a name or pattern matches.
+        let own: Vec<usize> = (0..circuit.params.len()).filter(|&p| !circuit.params[p].name.contains('.')).collect();
+        let mut chosen = vec![false; circuit.params.len()];
+        for (pat, span) in &spec.trainable {
+            let hits: Vec<usize> = own.iter().copied().filter(|&p| spec::matches(pat, &circuit.params[p].name)).collect();
+            if hits.is_empty() {
+                let mut names: Vec<&str> = own.iter().map(|&p| circuit.params[p].name.as_str()).collect();
+                names.sort_unstable();
+                let what = if spec::is_pattern(pat) { "matches no param" } else { "is not a param" };
+                let mut help = format!("the circuit's own params are: {}", names.join(", "));
+                if pat.contains('.') {
+                    help = "params of instances cannot be written back into the file: train a param of the circuit itself".into();
+                } else if let Some(s) = crate::suggest::suggest(pat, names.iter().copied()) {
+                    help = format!("did you mean `{s}`? {help}");
+                }
+                diags.push(Diag::error(CODE, format!("`{pat}` {what} of the circuit")).label(*span, "here").help(help));
+            }
+            for p in hits {
+                chosen[p] = true;
+            }
+        }
+        let trained: Vec<usize> = (0..circuit.params.len()).filter(|&p| chosen[p]).collect();
+        let mut decls = Vec::new();
+        for &p in &trained {
+            let prm = &circuit.params[p];
+            match (prm.span.file == circuit_file).then(|| declaration(&circuit_text, prm.span.start, prm.span.end)).flatten() {
+                Some(d) => decls.push(d),
+                None => diags.push(
+                    Diag::error(CODE, format!("cannot find the declaration of `{}` to write its trained value", prm.name))
+                        .label(spec.spans["trainable"], "trained here")
+                        .help("train params declared as `param NAME = VALUE;` in the circuit file itself"),
+                ),
+            }
+        }
+        // Starting values: an exact name's rule wins over patterns; two patterns may not both apply.
+        let wrt: Vec<Wrt> = trained.iter().map(|&p| Wrt::Param(p)).collect();
+        let mut rules: Vec<Option<Init>> = vec![None; trained.len()];
+        for rule in &spec.init {
+            let hits: Vec<usize> =
+                (0..trained.len()).filter(|&i| spec::matches(&rule.pattern, &circuit.params[trained[i]].name)).collect();
+            if hits.is_empty() {
+                diags.push(
+                    Diag::error(CODE, format!("`{}` in [trainable.init] names no trained param", rule.pattern))
+                        .label(rule.span, "here")
+                        .help("starting values are for the params listed in `params`"),
+                );
+            }
+        }
+        for (i, &p) in trained.iter().enumerate() {
+            let name = &circuit.params[p].name;
+            let exact = spec.init.iter().find(|r| &r.pattern == name);
+            let patterns: Vec<_> = spec.init.iter().filter(|r| spec::is_pattern(&r.pattern) && spec::matches(&r.pattern, name)).collect();
+            rules[i] = match (exact, patterns.as_slice()) {
+                (Some(r), _) | (None, [r]) => Some(r.init),
+                (None, []) => None,
+                (None, [a, b, ..]) => {
+                    diags.push(
+                        Diag::error(CODE, format!("`{name}` is matched by both `{}` and `{}`", a.pattern, b.pattern))
+                            .label(a.span, "first")
+                            .label(b.span, "second")
+                            .help(format!("give `{name}` its own entry, or make the patterns disjoint")),
+                    );
+                    None
+                }
+            };
+        }
+        let data = match data::load(&spec, circuit, map, dir) {
+            Ok(d) => Some(d),
+            Err(d) => {
+                diags.extend(d);
+                None
+            }
+        };
+        let Some(data) = data.filter(|_| diags.is_empty()) else { return Err(diags) };
+        let base = circuit.bind(&[]).map_err(|e| vec![e.to_diag(circuit)])?;
+        let mut rng = ChaCha8Rng::seed_from_u64(spec.seed);
+        let theta0: Vec<f64> = trained
+            .iter()
+            .zip(&rules)
+            .map(|(&p, r)| match *r {
+                None => base.params[p],
+                Some(Init::Value(v)) => v,
+                Some(Init::Uniform(a)) => a * (2.0 * uniform(&mut rng) - 1.0),
+                Some(Init::Normal(sd)) => {
+                    // Box–Muller from two draws (1 - u keeps the log finite).
+                    let (u1, u2) = (1.0 - uniform(&mut rng), uniform(&mut rng));
+                    sd * (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+                }
+            })
+            .collect();
+        let mut fp = Vec::new();
+        fp.extend_from_slice(spec.fingerprint_text.as_bytes());
+        fp.extend_from_slice(circuit_text.as_bytes());
+        fp.extend_from_slice(&data.bytes);
+        let fingerprint = crate::learn::data::fetch::sha256_hex(&fp);
+        let out_dir = dir.join(&spec.out);
+        Ok(Driver {
+            circuit_name: spec.circuit.clone(),
+            spec,
+            circuit,
+            circuit_text,
+            wrt,
+            theta0,
+            data,
+            out_dir,
+            fingerprint,
+            decls,
+        })
+    }
+
+    /// The output folder.
+    pub fn out_dir(&self) -> &Path {
+        &self.out_dir
+    }
+
+    /// The checkpoint file.
+    pub fn checkpoint_path(&self) -> PathBuf {
+        self.out_dir.join("checkpoint.json")
+    }
+
+    /// The trained values' names, in order.
+    pub fn trained_names(&self) -> Vec<String> {
+        self.wrt.iter().map(|w| w.name(self.circuit)).collect()
+    }
+
+    /// The training and test windows.
+    pub fn windows(&self) -> (&[Window], &[Window]) {
+        (&self.data.train, &self.data.test)
+    }
+
+    fn problem(&self) -> Result<Problem<'c>, LearnError> {
+        Problem::new(
+            self.circuit,
+            crate::learn::Spec {
+                method: self.spec.integrator,
+                h: self.spec.dt,
+                fixed: vec![],
+                wrt: self.wrt.clone(),
+                targets: self.data.targets.clone(),
+                backend: self.spec.backend,
+            },
+        )
+    }
+
+    /// The window order of epoch `epoch` (0-based): seeded, the same on every run.
+    fn order(&self, epoch: usize) -> Vec<usize> {
+        let n = self.data.train.len();
+        let mut idx: Vec<usize> = (0..n).collect();
+        if self.spec.shuffle {
+            let mut rng = ChaCha8Rng::seed_from_u64(self.spec.seed ^ 0x7472_6169_6e00_0000 ^ (epoch as u64 + 1));
+            for i in (1..n).rev() {
+                let j = (rng.next_u64() % (i as u64 + 1)) as usize;
+                idx.swap(i, j);
+            }
+        }
+        idx
+    }
+
+    /// Windows per update.
+    fn batch(&self) -> usize {
+        let n = self.data.train.len();
+        if !self.spec.method.is_gradient() {
+            return 1;
+        }
+        match self.spec.batch {
+            0 => n,
+            b => b.min(n),
+        }
+    }
+
+    /// Seed 000's E over `windows` (each window's mean weighted by its scored rows).
+    fn error(&self, bptt: &mut Bptt, theta: &[f64], windows: &[Window]) -> Result<f64, LearnError> {
+        let (mut e, mut n) = (0.0, 0usize);
+        for w in windows {
+            e += bptt.loss(theta, &w.inputs, w.steps(), &mut w.loss())? * w.scored() as f64;
+            n += w.scored();
+        }
+        Ok(if n == 0 { 0.0 } else { e / n as f64 })
+    }
+
+    /// Persistence's E over `windows`: each target predicted by its value one row earlier.
+    fn persistence(windows: &[Window]) -> f64 {
+        let (mut e, mut n) = (0.0, 0usize);
+        for w in windows {
+            for k in w.warmup.max(1)..w.desired.len() {
+                let half: f64 =
+                    w.desired[k].iter().zip(&w.desired[k - 1]).map(|(a, b)| 0.5 * (a - b) * (a - b)).filter(|x| !x.is_nan()).sum();
+                e += half;
+                n += 1;
+            }
+        }
+        if n == 0 { 0.0 } else { e / n as f64 }
+    }
+
+    /// The circuit file with the values of `theta` written into the trained params'
+    /// declarations, under a header.
+    pub fn trained_source(&self, theta: &[f64], header: &str) -> String {
+        let mut edits: Vec<(usize, usize, String)> = self
+            .decls
+            .iter()
+            .zip(&self.wrt)
+            .zip(theta)
+            .map(|((&(a, b), w), &v)| (a, b, format!("param {} = {};", w.name(self.circuit), format_number(v))))
+            .collect();
+        edits.sort_by_key(|e| std::cmp::Reverse(e.0));
+        let mut text = self.circuit_text.clone();
+        for (a, b, new) in edits {
+            text.replace_range(a..b, &new);
+        }
+        format!("{header}{text}")
+    }
+
+    fn header(&self, epoch: usize, history: &[(f64, Option<f64>)]) -> String {
+        let (train, test) = history.last().copied().unwrap_or((f64::NAN, None));
+        let test = test.map_or(String::new(), |t| format!(", test E = {}", format_number(t)));
+        format!(
+            "// Trained by `rnnc train` from {}: {} params, {epoch} epochs of {}, train E = {}{test}.\n",
+            self.circuit_name,
+            self.wrt.len(),
+            self.spec.method.name(),
+            format_number(train)
+        )
+    }
+
+    fn save(&self, ck: &Checkpoint) -> Result<(), TrainError> {
+        let path = self.checkpoint_path();
+        let text = serde_json::to_string(ck).map_err(|e| TrainError::Files(io_diag(&path, e)))?;
+        write_atomic(&path, text.as_bytes())
+    }
+
+    fn load_checkpoint(&self) -> Result<Checkpoint, TrainError> {
+        let path = self.checkpoint_path();
+        let damaged = |e: String| {
+            TrainError::Files(
+                Diag::error("rnnc::train", format!("the checkpoint `{}` is damaged: {e}", path.display()))
+                    .help("delete the output folder to start afresh"),
+            )
+        };
+        let text = std::fs::read_to_string(&path).map_err(|e| damaged(e.to_string()))?;
+        let ck: Checkpoint = serde_json::from_str(&text).map_err(|e| damaged(e.to_string()))?;
+        if ck.fingerprint != self.fingerprint {
+            return Err(TrainError::Files(
+                Diag::error(
+                    "rnnc::train",
+                    format!("the checkpoint `{}` belongs to another spec, circuit or data", path.display()),
+                )
+                .help("only `epochs` may change between a run and its --resume: delete the output folder to start afresh"),
+            ));
+        }
+        if ck.theta.len() != self.wrt.len() {
+            return Err(damaged(format!("it has {} trained values, the spec {}", ck.theta.len(), self.wrt.len())));
+        }
+        Ok(ck)
+    }
+
+    /// Runs (or resumes) the training; `progress` shows a bar on a terminal.
+    pub fn run(&self, resume: bool, progress: bool) -> Result<Ended, TrainError> {
+        std::fs::create_dir_all(&self.out_dir).map_err(|e| TrainError::Files(io_diag(&self.out_dir, e)))?;
+        let log_path = self.out_dir.join("train.jsonl");
+        let problem = self.problem()?;
+        let mut bptt = Bptt::new(&problem)?;
+        let n = self.wrt.len();
+        let mut opt = match &self.spec.method {
+            Method::Adam { lr, beta_1, beta_2, epsilon } => Opt::Adam(Adam::with(n, *lr, *beta_1, *beta_2, *epsilon)),
+            Method::Sgd { lr, momentum } => Opt::Sgd(Sgd::new(n, *lr, *momentum)),
+            Method::Ekf(s) => Opt::Ekf(Ekf::new(n, *s)?),
+            Method::Dekf(s) => Opt::Dekf(Dekf::new(n, node_groups(&problem), *s)?),
+        };
+        let fresh = !resume || !self.checkpoint_path().exists();
+        let mut ck = if fresh {
+            let e_train = self.error(&mut bptt, &self.theta0, &self.data.train)?;
+            let e_test = (!self.data.test.is_empty()).then(|| self.error(&mut bptt, &self.theta0, &self.data.test)).transpose()?;
+            let ck = Checkpoint {
+                fingerprint: self.fingerprint.clone(),
+                epoch: 0,
+                position: 0,
+                theta: self.theta0.clone(),
+                optimiser: opt.state(),
+                log_lines: 1,
+                history: vec![(e_train, e_test)],
+            };
+            write_atomic(&log_path, format!("{}\n", log_line(0, 0, e_train, e_test)).as_bytes())?;
+            self.save(&ck)?;
+            ck
+        } else {
+            let ck = self.load_checkpoint()?;
+            if !opt.restore(&ck.optimiser) {
+                return Err(TrainError::Files(
+                    Diag::error("rnnc::train", "the checkpoint's optimiser state does not fit the spec's method")
+                        .help("delete the output folder to start afresh"),
+                ));
+            }
+            // The log may hold epochs after the checkpoint: they are run again.
+            let log = std::fs::read_to_string(&log_path).unwrap_or_default();
+            let kept: String = log.lines().take(ck.log_lines as usize).map(|l| format!("{l}\n")).collect();
+            write_atomic(&log_path, kept.as_bytes())?;
+            ck
+        };
+        let mut log = std::fs::OpenOptions::new()
+            .append(true)
+            .open(&log_path)
+            .map_err(|e| TrainError::Files(io_diag(&log_path, e)))?;
+        let batch = self.batch();
+        let windows = self.data.train.len();
+        let per_epoch = windows.div_ceil(batch) as u64;
+        let bar = progress.then(|| {
+            let b = indicatif::ProgressBar::new(self.spec.epochs as u64 * per_epoch);
+            b.set_style(
+                indicatif::ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} updates, {msg}, {eta} left")
+                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            );
+            b.set_prefix(format!("train {}", self.spec.method.name()));
+            b
+        });
+        let mut truncated = match self.spec.truncate {
+            Some(h) if self.spec.method.is_gradient() => Some(Truncated::new(&problem, h)?),
+            _ => None,
+        };
+        let mut rtrl = if self.spec.method.is_gradient() { None } else { Some(Rtrl::new(&problem)?) };
+        let l2 = L2 { lambda: self.spec.l2, mask: vec![true; n] };
+        let mut theta = ck.theta.clone();
+        while ck.epoch < self.spec.epochs {
+            let order = self.order(ck.epoch);
+            while ck.position < windows {
+                if crate::interrupt::requested() {
+                    ck.theta.clone_from(&theta);
+                    ck.optimiser = opt.state();
+                    self.save(&ck)?;
+                    if let Some(b) = &bar {
+                        b.abandon();
+                    }
+                    return Ok(Ended::Interrupted { checkpoint: self.checkpoint_path(), epoch: ck.epoch });
+                }
+                let chunk = &order[ck.position..(ck.position + batch).min(windows)];
+                match (&mut opt, &mut rtrl) {
+                    (Opt::Ekf(_) | Opt::Dekf(_), Some(r)) => {
+                        let w = &self.data.train[chunk[0]];
+                        r.start(&theta)?;
+                        for k in 0..w.desired.len() {
+                            r.advance(w.inputs.row(k))?;
+                            if k < w.warmup {
+                                continue;
+                            }
+                            let xi: Vec<f64> = w.desired[k].iter().zip(r.observed()).map(|(d, s)| d - s).collect();
+                            let h = r.jacobian().to_vec();
+                            match &mut opt {
+                                Opt::Ekf(f) => f.update(&mut theta, &h, &xi)?,
+                                Opt::Dekf(f) => f.update(&mut theta, &h, &xi)?,
+                                _ => {}
+                            }
+                            r.set_theta(&theta)?;
+                        }
+                    }
+                    _ => {
+                        let total: usize = chunk.iter().map(|&i| self.data.train[i].scored()).sum();
+                        let mut grad = vec![0.0; n];
+                        for &i in chunk {
+                            let w = &self.data.train[i];
+                            let ev = match &mut truncated {
+                                Some(t) => t.gradient(&theta, &w.inputs, w.steps(), &mut w.loss())?,
+                                None => bptt.gradient(&theta, &w.inputs, w.steps(), &mut w.loss())?,
+                            };
+                            let share = w.scored() as f64 / total.max(1) as f64;
+                            for (g, x) in grad.iter_mut().zip(&ev.grad) {
+                                *g += share * x;
+                            }
+                        }
+                        if self.spec.l2 > 0.0 {
+                            l2.add_gradient(&theta, &mut grad);
+                        }
+                        opt.step(&mut theta, &grad);
+                    }
+                }
+                ck.position += chunk.len();
+                if let Some(b) = &bar {
+                    b.inc(1);
+                }
+            }
+            ck.epoch += 1;
+            ck.position = 0;
+            let e_train = self.error(&mut bptt, &theta, &self.data.train)?;
+            let e_test = (!self.data.test.is_empty()).then(|| self.error(&mut bptt, &theta, &self.data.test)).transpose()?;
+            ck.history.push((e_train, e_test));
+            ck.theta.clone_from(&theta);
+            ck.optimiser = opt.state();
+            let updates = match opt {
+                Opt::Sgd(_) => ck.epoch as u64 * per_epoch,
+                _ => opt.updates(),
+            };
+            let _ = writeln!(log, "{}", log_line(ck.epoch, updates, e_train, e_test));
+            let _ = log.flush();
+            let _ = log.sync_data();
+            ck.log_lines += 1;
+            write_atomic(&self.out_dir.join("trained.rnn"), self.trained_source(&theta, &self.header(ck.epoch, &ck.history)).as_bytes())?;
+            self.save(&ck)?;
+            if let Some(b) = &bar {
+                let test = e_test.map_or(String::new(), |t| format!(", test E {t:.3e}"));
+                b.set_message(format!("epoch {}: train E {e_train:.3e}{test}", ck.epoch));
+            }
+        }
+        if let Some(b) = &bar {
+            b.finish_and_clear();
+        }
+        self.finish(&mut bptt, &ck)
+    }
+
+    /// The last files: the trained circuit, the loss curves and the fit on the test set.
+    fn finish(&self, bptt: &mut Bptt, ck: &Checkpoint) -> Result<Ended, TrainError> {
+        let theta = &ck.theta;
+        let trained = self.out_dir.join("trained.rnn");
+        write_atomic(&trained, self.trained_source(theta, &self.header(ck.epoch, &ck.history)).as_bytes())?;
+        let loss_svg = self.out_dir.join("loss.svg");
+        let svg = plot::loss_svg(&ck.history).map_err(|e| TrainError::Files(io_diag(&loss_svg, e)))?;
+        write_atomic(&loss_svg, svg.as_bytes())?;
+        // The fit: the test windows one after another (the training windows without a test set).
+        let (windows, which) =
+            if self.data.test.is_empty() { (&self.data.train, "training") } else { (&self.data.test, "test") };
+        let cols: Vec<usize> = if self.spec.plot.is_empty() {
+            (0..self.data.target_names.len()).collect()
+        } else {
+            self.spec.plot.iter().filter_map(|p| self.data.target_names.iter().position(|t| t == p)).collect()
+        };
+        let mut lines: Vec<plot::Fit> = cols
+            .iter()
+            .map(|&c| plot::Fit { name: self.data.target_names[c].clone(), desired: Vec::new(), predicted: Vec::new() })
+            .collect();
+        let mut row = 0usize;
+        for w in windows.iter() {
+            if row >= plot::MAX_ROWS {
+                break;
+            }
+            let mut predicted: Vec<Vec<f64>> = Vec::with_capacity(w.desired.len());
+            bptt.observe(theta, &w.inputs, w.steps(), &mut |_, v| predicted.push(v.to_vec()))?;
+            for (k, (d, p)) in w.desired.iter().zip(&predicted).enumerate() {
+                let scored = k >= w.warmup;
+                for (line, &c) in lines.iter_mut().zip(&cols) {
+                    line.desired.push((row as f64, d[c]));
+                    line.predicted.push((row as f64, if scored { Some(p[c]) } else { None }));
+                }
+                row += 1;
+            }
+        }
+        let fit_svg = self.out_dir.join("fit.svg");
+        let svg = plot::fit_svg(&lines, which).map_err(|e| TrainError::Files(io_diag(&fit_svg, e)))?;
+        write_atomic(&fit_svg, svg.as_bytes())?;
+        let first = ck.history.first().copied().unwrap_or((f64::NAN, None));
+        let last = ck.history.last().copied().unwrap_or(first);
+        let test = match (first.1, last.1) {
+            (Some(a), Some(b)) => Some((a, b)),
+            _ => None,
+        };
+        let rows = |ws: &[Window]| ws.iter().map(Window::scored).sum();
+        Ok(Ended::Finished(Summary {
+            epochs: ck.epoch,
+            trained: theta.len(),
+            train: (first.0, last.0),
+            test,
+            persistence: (
+                Self::persistence(&self.data.train),
+                (!self.data.test.is_empty()).then(|| Self::persistence(&self.data.test)),
+            ),
+            rows: (rows(&self.data.train), rows(&self.data.test)),
+            files: vec![trained, self.out_dir.join("train.jsonl"), self.checkpoint_path(), loss_svg, fit_svg],
+        }))
+    }
+}
+
+fn log_line(epoch: usize, updates: u64, train: f64, test: Option<f64>) -> serde_json::Value {
+    serde_json::json!({ "epoch": epoch, "updates": updates, "train": train, "test": test })
+}
+
+/// The summary as the command prints it.
+pub fn table(s: &Summary) -> String {
+    let e = |x: f64| format!("{x:.4e}");
+    let mut out = format!("{:<28} {:>12} {:>12}\n", "", "train E", "test E");
+    let (t0, t1) = s.test.map_or(("-".to_string(), "-".to_string()), |(a, b)| (e(a), e(b)));
+    out.push_str(&format!("{:<28} {:>12} {:>12}\n", "before training", e(s.train.0), t0));
+    out.push_str(&format!("{:<28} {:>12} {:>12}\n", format!("after {} epochs", s.epochs), e(s.train.1), t1));
+    out.push_str(&format!(
+        "{:<28} {:>12} {:>12}\n",
+        "persistence (previous row)",
+        e(s.persistence.0),
+        s.persistence.1.map_or("-".to_string(), e)
+    ));
+    out.push_str(&format!("{} trained values; {} scored training rows, {} test rows\n", s.trained, s.rows.0, s.rows.1));
+    for f in &s.files {
+        out.push_str(&format!("wrote {}\n", f.display()));
+    }
+    out
+}
+
+/// The optimiser in use.
+enum Opt {
+    Adam(Adam),
+    Sgd(Sgd),
+    Ekf(Ekf),
+    Dekf(Dekf),
+}
+
+impl Opt {
+    fn step(&mut self, theta: &mut [f64], grad: &[f64]) {
+        match self {
+            Opt::Adam(a) => a.step(theta, grad),
+            Opt::Sgd(s) => s.step(theta, grad),
+            Opt::Ekf(_) | Opt::Dekf(_) => {}
+        }
+    }
+
+    fn updates(&self) -> u64 {
+        match self {
+            Opt::Adam(a) => a.updates(),
+            Opt::Sgd(_) => 0, // counted by the driver
+            Opt::Ekf(f) => f.updates() as u64,
+            Opt::Dekf(f) => f.updates() as u64,
+        }
+    }
+
+    fn state(&self) -> OptState {
+        match self {
+            Opt::Adam(a) => {
+                let (m, v, t) = a.moments();
+                OptState::Adam { m: m.to_vec(), v: v.to_vec(), t }
+            }
+            Opt::Sgd(s) => OptState::Sgd { velocity: s.velocity().to_vec() },
+            Opt::Ekf(f) => OptState::Ekf { p: f.covariance().as_slice().to_vec(), t: f.updates() },
+            Opt::Dekf(f) => {
+                OptState::Dekf { blocks: f.blocks().iter().map(|b| b.as_slice().to_vec()).collect(), t: f.updates() }
+            }
+        }
+    }
+
+    fn restore(&mut self, s: &OptState) -> bool {
+        let square = |v: &[f64]| {
+            let n = (v.len() as f64).sqrt().round() as usize;
+            (n * n == v.len()).then(|| DMatrix::from_column_slice(n, n, v))
+        };
+        match (self, s) {
+            (Opt::Adam(a), OptState::Adam { m, v, t }) => a.restore(m, v, *t),
+            (Opt::Sgd(a), OptState::Sgd { velocity }) => a.restore(velocity),
+            (Opt::Ekf(f), OptState::Ekf { p, t }) => square(p).is_some_and(|p| f.restore(p, *t)),
+            (Opt::Dekf(f), OptState::Dekf { blocks, t }) => {
+                let b: Option<Vec<DMatrix<f64>>> = blocks.iter().map(|b| square(b)).collect();
+                b.is_some_and(|b| f.restore(b, *t))
+            }
+            _ => false,
+        }
+    }
+}
+
+/// Where a spec's relative paths start.
+pub fn spec_dir(spec_path: &Path) -> &Path {
+    spec_path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."))
+}
+
+/// The span of a spec key, for the front door's own diagnostics.
+pub fn key_span(spec: &Spec, key: &str) -> Option<Span> {
+    spec.spans.get(key).copied()
+}
