@@ -236,7 +236,8 @@ impl<'c> Driver<'c> {
             let exact = spec.init.iter().find(|r| &r.pattern == name);
             let patterns: Vec<_> = spec.init.iter().filter(|r| spec::is_pattern(&r.pattern) && spec::matches(&r.pattern, name)).collect();
             rules[i] = match (exact, patterns.as_slice()) {
-                (Some(r), _) | (None, [r]) => Some(r.init),
+                (Some(r), _) => Some(r.init),
+                (None, [r]) => Some(r.init),
                 (None, []) => None,
                 (None, [a, b, ..]) => {
                     diags.push(

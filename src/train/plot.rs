@@ -89,7 +89,7 @@ pub fn loss_svg(history: &[(f64, Option<f64>)]) -> Result<String, String> {
             .draw()
             .map_err(err)?;
         for (i, (name, points)) in [("training", &train), ("test", &test)].into_iter().enumerate() {
-            let color = Palette99::pick(i);
+            let color = Palette99::pick(i).to_rgba();
             let mut first = true;
             for seg in segments(points.iter().copied()) {
                 let s = chart.draw_series(LineSeries::new(seg, color.stroke_width(2))).map_err(err)?;
@@ -140,7 +140,7 @@ pub fn fit_svg(lines: &[Fit], which: &str) -> Result<String, String> {
             .draw()
             .map_err(err)?;
         for (i, l) in lines.iter().enumerate() {
-            let color = Palette99::pick(i);
+            let color = Palette99::pick(i).to_rgba();
             let light = color.mix(0.35);
             for seg in segments(l.desired.iter().map(|&(x, y)| (x, Some(y)))) {
                 chart.draw_series(LineSeries::new(seg, light.stroke_width(3))).map_err(err)?;

@@ -203,12 +203,12 @@ struct RawDrawn {
 #[derive(Deserialize)]
 #[serde(untagged)]
 enum OneOrMany {
-    One(Spanned<String>),
-    Many(Vec<Spanned<String>>),
+    One(String),
+    Many(Vec<String>),
 }
 
 impl OneOrMany {
-    fn list(&self) -> Vec<&Spanned<String>> {
+    fn list(&self) -> Vec<&String> {
         match self {
             OneOrMany::One(s) => vec![s],
             OneOrMany::Many(v) => v.iter().collect(),
@@ -556,7 +556,9 @@ pub fn parse(map: &SourceMap, file: FileId) -> Result<Spec, Vec<Diag>> {
     let d = raw.data.get_ref();
     let lists = |o: &Option<Spanned<OneOrMany>>| -> Vec<(String, Span)> {
         o.as_ref().map_or(Vec::new(), |o| {
-            o.get_ref().list().into_iter().map(|s| (s.get_ref().clone(), Span::new(file, s.span().start, s.span().end))).collect()
+            // Untagged enums cannot hold spanned values: every file points at the whole key.
+            let span = Span::new(file, o.span().start, o.span().end);
+            o.get_ref().list().into_iter().map(|s| (s.clone(), span)).collect()
         })
     };
     let source = match (&d.gait, &d.csv) {
