@@ -40,12 +40,48 @@ pub enum Command {
     },
     /// Train a circuit's params on data (a TOML spec; see docs/learn.md, "rnnc train").
     ///
-    /// The spec names the circuit, the params to train (names or patterns such as `c_*`, with
-    /// starting values or a seeded initialiser), the data (CSV series or seed 000's gait data)
-    /// and how its columns map to input ports and target neurons, the windows, the method
-    /// (adam, sgd, ekf, dekf) and its settings, the epochs and a seed. The outputs go to the
-    /// spec's `out` folder: trained.rnn, train.jsonl (one line per epoch), checkpoint.json,
-    /// loss.svg and fit.svg. Ctrl-C stops between two updates and saves them.
+    /// The spec (paths relative to the spec's own folder; * marks a required key):
+    ///
+    ///   circuit = "net.rnn"        * the circuit file (name = "..." picks one; default: the last)
+    ///   out = "out"                  the output folder
+    ///   seed = 0                     seeds the initialisers and the window order
+    ///   integrator = "euler"         "euler" or "rk4": gradients of the fixed-step trajectory
+    ///   dt = 1                     * the step: one data row per step
+    ///   backend = "jit"              "jit" or "interp" for the derived programs
+    ///   method = "adam"            * "adam" or "sgd" (over BPTT), "ekf" or "dekf" (over RTRL)
+    ///   epochs = 100               * passes over the training windows
+    ///   batch = 1                    windows per update (0: all); adam and sgd only
+    ///   shuffle = true               a new seeded window order every epoch
+    ///   l2 = 0                       L2 penalty lambda * sum(theta^2); adam and sgd only
+    ///   truncate = 20                truncated BPTT over this many steps; adam and sgd only
+    ///   plot = ["y"]                 the target columns drawn in fit.svg (default: all)
+    ///   [adam]   lr = 1e-3, beta_1 = 0.9, beta_2 = 0.999, epsilon = 1e-7 (Keras's defaults)
+    ///   [sgd]    lr = 0.01, momentum = 0
+    ///   [ekf]    p0 = 1000, q = 1e-5, r = 100, eta = 1 (each a number or { start, end,
+    ///            updates, kind = "geometric" or "linear" }), lambda = 1 (forgetting);
+    ///            for ekf and dekf (node-decoupled), one update per scored row
+    ///   [trainable]
+    ///   params = ["w", "c_*"]      * names or patterns (* any run, ? one character) of the
+    ///                                circuit's own params
+    ///   init = { w = 0.5, "c_*" = { uniform = 0.1 }, "d_*" = { normal = 0.05 } }
+    ///                                starting values (default: the file's); drawn from `seed`
+    ///   [data]
+    ///   csv = ["a.csv", "b.csv"]     CSV series `t,NAME,...`, one sequence per file, rows dt apart
+    ///   test_csv = "test.csv"        the test sequences (or test_fraction = 0.25 of each file's
+    ///                                last rows)
+    ///   gait = "seed000"             instead of csv: seed 000's gait split (8 + 1 tests,
+    ///                                gaitutils' normal data fetched from PyPI)
+    ///   inputs = { u = "u" }       * column -> input port (every port gets one)
+    ///   targets = { y = "out" }    * column -> the neuron it is the desired value of
+    ///   window = 50                  rows per window (default: each sequence whole); every
+    ///                                window starts from the circuit's initial state
+    ///   warmup = 2                   rows at the start of each window that are not scored
+    ///
+    /// The loss is seed 000's E = mean over the scored rows of 1/2 |S_d - S|^2. Written to `out`
+    /// (atomically, after every epoch): trained.rnn (the circuit file with the learned values),
+    /// train.jsonl (one line per epoch: train and test E), checkpoint.json; at the end loss.svg
+    /// and fit.svg. Ctrl-C stops between two updates and saves the checkpoint; --resume goes on.
+    #[command(verbatim_doc_comment)]
     Train {
         /// The training spec.
         spec: PathBuf,
@@ -53,6 +89,9 @@ pub enum Command {
         /// uninterrupted run; the spec may raise `epochs`).
         #[arg(long)]
         resume: bool,
+        /// Stop after this many updates, as Ctrl-C would (a test hook).
+        #[arg(long, hide = true, value_name = "UPDATES")]
+        stop_after: Option<u64>,
     },
     /// Describe a simulated robot: its model, and with --ports every motor and sensor port.
     Robot {

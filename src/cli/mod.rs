@@ -130,7 +130,7 @@ pub fn run_command(cmd: &Command, report: &mut Report) -> Exit {
         Command::Check { files } => Exit::from_ok(check::check(files, report)),
         Command::Run(args) => run::run(args, report),
         Command::Np { spec, resume } => np::np(spec, *resume, report),
-        Command::Train { spec, resume } => train::train(spec, *resume, report),
+        Command::Train { spec, resume, stop_after } => train::train(spec, *resume, *stop_after, report),
         Command::Robot { robot, ports } => Exit::from_ok(robot::describe(robot, *ports, report)),
         Command::Graph { file, circuit } => Exit::from_ok(graph::graph(file, circuit.as_deref(), report)),
         Command::Repl { file } => Exit::from_ok(crate::repl::run(file.as_deref())),

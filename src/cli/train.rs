@@ -7,7 +7,7 @@ use std::io::{IsTerminal, Write};
 use std::path::Path;
 
 /// Runs (or resumes) the training a spec describes.
-pub fn train(spec_path: &Path, resume: bool, report: &mut Report) -> Exit {
+pub fn train(spec_path: &Path, resume: bool, stop_after: Option<u64>, report: &mut Report) -> Exit {
     let Some(file) = load_file(report, spec_path) else { return Exit::Failed };
     let spec = match spec::parse(&report.map, file) {
         Ok(s) => s,
@@ -35,17 +35,21 @@ pub fn train(spec_path: &Path, resume: bool, report: &mut Report) -> Exit {
         }
     };
     let spec_name = spec_path.display().to_string();
-    let driver = match Driver::new(spec, &circuit, &mut report.map, cfile, dir) {
+    let mut driver = match Driver::new(spec, &circuit, &mut report.map, cfile, dir) {
         Ok(d) => d,
         Err(d) => {
             report.diags.extend(d);
             return Exit::Failed;
         }
     };
+    driver.set_stop_after(stop_after);
     if resume && !driver.checkpoint_path().exists() {
         report.diags.push(
-            Diag::warning("rnnc::train", format!("no checkpoint `{}`: starting afresh", driver.checkpoint_path().display()))
-                .help("--resume continues a training that was stopped; this one had not started"),
+            Diag::warning(
+                "rnnc::train",
+                format!("no checkpoint `{}`: starting afresh", driver.checkpoint_path().display()),
+            )
+            .help("--resume continues a training that was stopped; this one had not started"),
         );
     }
     match driver.run(resume, std::io::stderr().is_terminal()) {

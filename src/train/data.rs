@@ -67,10 +67,21 @@ fn err(span: Span, msg: impl Into<String>, help: impl Into<String>) -> Diag {
 }
 
 /// Reads one CSV file named in the spec.
-fn read_csv(map: &mut SourceMap, dir: &Path, name: &str, span: Span, dt: f64, bytes: &mut Vec<u8>) -> Result<Table, Diag> {
+fn read_csv(
+    map: &mut SourceMap,
+    dir: &Path,
+    name: &str,
+    span: Span,
+    dt: f64,
+    bytes: &mut Vec<u8>,
+) -> Result<Table, Diag> {
     let path = dir.join(name);
     let text = std::fs::read_to_string(&path).map_err(|e| {
-        err(span, format!("cannot read `{}`: {e}", path.display()), "paths in a spec are relative to the spec's own directory")
+        err(
+            span,
+            format!("cannot read `{}`: {e}", path.display()),
+            "paths in a spec are relative to the spec's own directory",
+        )
     })?;
     bytes.extend_from_slice(text.as_bytes());
     let file = map.add(path.display().to_string(), text);
@@ -91,7 +102,15 @@ fn read_csv(map: &mut SourceMap, dir: &Path, name: &str, span: Span, dt: f64, by
 }
 
 /// Cuts `rows` of `table` into windows.
-fn windows(table: &Table, from: usize, to: usize, cols_in: &[usize], cols_out: &[usize], spec: &Spec, out: &mut Vec<Window>) {
+fn windows(
+    table: &Table,
+    from: usize,
+    to: usize,
+    cols_in: &[usize],
+    cols_out: &[usize],
+    spec: &Spec,
+    out: &mut Vec<Window>,
+) {
     let len = spec.window.unwrap_or(to - from).max(1);
     let mut a = from;
     while a < to {
@@ -104,7 +123,12 @@ fn windows(table: &Table, from: usize, to: usize, cols_in: &[usize], cols_out: &
             // Widths always agree: the rows are built from the columns' count.
             let inputs = InputRows::new(cols_in.len(), values).unwrap_or_default();
             let desired = table.rows[a..b].iter().map(|r| cols_out.iter().map(|&c| r[c]).collect()).collect();
-            out.push(Window { label: format!("{} rows {}..{}", table.label, a + 1, b), inputs, desired, warmup: spec.warmup });
+            out.push(Window {
+                label: format!("{} rows {}..{}", table.label, a + 1, b),
+                inputs,
+                desired,
+                warmup: spec.warmup,
+            });
         }
         a = b;
     }
@@ -122,7 +146,8 @@ pub fn load(spec: &Spec, circuit: &Circuit, map: &mut SourceMap, dir: &Path) -> 
                 names: gait::JOINTS.iter().map(|j| j.name.to_string()).collect(),
                 rows: s.samples.iter().map(|r| r.to_vec()).collect(),
             };
-            let train = split.train.iter().enumerate().map(|(i, s)| table(format!("seed000 test {}", i + 1), s)).collect();
+            let train =
+                split.train.iter().enumerate().map(|(i, s)| table(format!("seed000 test {}", i + 1), s)).collect();
             (train, vec![table("seed000 test 9".into(), &split.test)], 0.0)
         }
         Source::Csv { train, test, test_fraction } => {
@@ -150,7 +175,11 @@ pub fn load(spec: &Spec, circuit: &Circuit, map: &mut SourceMap, dir: &Path) -> 
     let column = |t: &Table, name: &str| t.names.iter().position(|n| n == name);
     for (col, _, span) in spec.inputs.iter().chain(&spec.targets) {
         if let Some(t) = all.iter().find(|t| column(t, col).is_none()) {
-            diags.push(err(*span, format!("`{}` has no column `{col}`", t.label), format!("its columns are: {}", t.names.join(", "))));
+            diags.push(err(
+                *span,
+                format!("`{}` has no column `{col}`", t.label),
+                format!("its columns are: {}", t.names.join(", ")),
+            ));
         }
     }
     // Inputs: every input port gets exactly one column; targets: any neuron.
@@ -161,19 +190,35 @@ pub fn load(spec: &Spec, circuit: &Circuit, map: &mut SourceMap, dir: &Path) -> 
             Some(n) if circuit.neurons[n].role == Role::Input => {
                 if let Some(i) = ports.iter().position(|&p| p == n) {
                     if port_col[i].is_some() {
-                        diags.push(err(*span, format!("input port `{neuron}` is given two columns"), "map one column to each input port"));
+                        diags.push(err(
+                            *span,
+                            format!("input port `{neuron}` is given two columns"),
+                            "map one column to each input port",
+                        ));
                     }
                     port_col[i] = Some(col);
                 }
             }
-            Some(_) => diags.push(err(*span, format!("`{neuron}` is not an input port of the circuit"), "inputs map columns to `input` neurons; targets may be any neuron")),
-            None => diags.push(err(*span, format!("the circuit has no neuron `{neuron}`"), format!("its input ports are: {}", names(circuit, &ports)))),
+            Some(_) => diags.push(err(
+                *span,
+                format!("`{neuron}` is not an input port of the circuit"),
+                "inputs map columns to `input` neurons; targets may be any neuron",
+            )),
+            None => diags.push(err(
+                *span,
+                format!("the circuit has no neuron `{neuron}`"),
+                format!("its input ports are: {}", names(circuit, &ports)),
+            )),
         }
     }
     for (i, c) in port_col.iter().enumerate() {
         if c.is_none() {
             let name = &circuit.neurons[ports[i]].name;
-            diags.push(err(spec.spans["inputs"], format!("input port `{name}` gets no column"), format!("add `COLUMN = \"{name}\"` to inputs: every input port is driven by the data")));
+            diags.push(err(
+                spec.spans["inputs"],
+                format!("input port `{name}` gets no column"),
+                format!("add `COLUMN = \"{name}\"` to inputs: every input port is driven by the data"),
+            ));
         }
     }
     let mut targets = Vec::new();
@@ -185,8 +230,13 @@ pub fn load(spec: &Spec, circuit: &Circuit, map: &mut SourceMap, dir: &Path) -> 
                 target_names.push(col.clone());
             }
             None => {
-                let all: Vec<NeuronId> = (0..circuit.neurons.len()).filter(|&n| !circuit.neurons[n].name.contains('.')).collect();
-                diags.push(err(*span, format!("the circuit has no neuron `{neuron}`"), format!("its neurons are: {}", names(circuit, &all))));
+                let all: Vec<NeuronId> =
+                    (0..circuit.neurons.len()).filter(|&n| !circuit.neurons[n].name.contains('.')).collect();
+                diags.push(err(
+                    *span,
+                    format!("the circuit has no neuron `{neuron}`"),
+                    format!("its neurons are: {}", names(circuit, &all)),
+                ));
             }
         }
     }

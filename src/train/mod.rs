@@ -147,6 +147,9 @@ pub struct Driver<'c> {
     fingerprint: String,
     /// Where each trained param's declaration is in the circuit file's text.
     decls: Vec<(usize, usize)>,
+    /// Stop (as Ctrl-C does) after this many updates of this run: the hook by which tests and
+    /// `rnnc train --stop-after` cut a run at a chosen point.
+    stop_after: Option<u64>,
 }
 
 fn io_diag(path: &Path, e: impl std::fmt::Display) -> Diag {
@@ -187,14 +190,17 @@ impl<'c> Driver<'c> {
         let own: Vec<usize> = (0..circuit.params.len()).filter(|&p| !circuit.params[p].name.contains('.')).collect();
         let mut chosen = vec![false; circuit.params.len()];
         for (pat, span) in &spec.trainable {
-            let hits: Vec<usize> = own.iter().copied().filter(|&p| spec::matches(pat, &circuit.params[p].name)).collect();
+            let hits: Vec<usize> =
+                own.iter().copied().filter(|&p| spec::matches(pat, &circuit.params[p].name)).collect();
             if hits.is_empty() {
                 let mut names: Vec<&str> = own.iter().map(|&p| circuit.params[p].name.as_str()).collect();
                 names.sort_unstable();
                 let what = if spec::is_pattern(pat) { "matches no param" } else { "is not a param" };
                 let mut help = format!("the circuit's own params are: {}", names.join(", "));
                 if pat.contains('.') {
-                    help = "params of instances cannot be written back into the file: train a param of the circuit itself".into();
+                    help =
+                        "params of instances cannot be written back into the file: train a param of the circuit itself"
+                            .into();
                 } else if let Some(s) = crate::suggest::suggest(pat, names.iter().copied()) {
                     help = format!("did you mean `{s}`? {help}");
                 }
@@ -208,12 +214,18 @@ impl<'c> Driver<'c> {
         let mut decls = Vec::new();
         for &p in &trained {
             let prm = &circuit.params[p];
-            match (prm.span.file == circuit_file).then(|| declaration(&circuit_text, prm.span.start, prm.span.end)).flatten() {
+            match (prm.span.file == circuit_file)
+                .then(|| declaration(&circuit_text, prm.span.start, prm.span.end))
+                .flatten()
+            {
                 Some(d) => decls.push(d),
                 None => diags.push(
-                    Diag::error(CODE, format!("cannot find the declaration of `{}` to write its trained value", prm.name))
-                        .label(spec.spans["trainable"], "trained here")
-                        .help("train params declared as `param NAME = VALUE;` in the circuit file itself"),
+                    Diag::error(
+                        CODE,
+                        format!("cannot find the declaration of `{}` to write its trained value", prm.name),
+                    )
+                    .label(spec.spans["trainable"], "trained here")
+                    .help("train params declared as `param NAME = VALUE;` in the circuit file itself"),
                 ),
             }
         }
@@ -221,8 +233,9 @@ impl<'c> Driver<'c> {
         let wrt: Vec<Wrt> = trained.iter().map(|&p| Wrt::Param(p)).collect();
         let mut rules: Vec<Option<Init>> = vec![None; trained.len()];
         for rule in &spec.init {
-            let hits: Vec<usize> =
-                (0..trained.len()).filter(|&i| spec::matches(&rule.pattern, &circuit.params[trained[i]].name)).collect();
+            let hits: Vec<usize> = (0..trained.len())
+                .filter(|&i| spec::matches(&rule.pattern, &circuit.params[trained[i]].name))
+                .collect();
             if hits.is_empty() {
                 diags.push(
                     Diag::error(CODE, format!("`{}` in [trainable.init] names no trained param", rule.pattern))
@@ -234,7 +247,8 @@ impl<'c> Driver<'c> {
         for (i, &p) in trained.iter().enumerate() {
             let name = &circuit.params[p].name;
             let exact = spec.init.iter().find(|r| &r.pattern == name);
-            let patterns: Vec<_> = spec.init.iter().filter(|r| spec::is_pattern(&r.pattern) && spec::matches(&r.pattern, name)).collect();
+            let patterns: Vec<_> =
+                spec.init.iter().filter(|r| spec::is_pattern(&r.pattern) && spec::matches(&r.pattern, name)).collect();
             rules[i] = match (exact, patterns.as_slice()) {
                 (Some(r), _) => Some(r.init),
                 (None, [r]) => Some(r.init),
@@ -291,7 +305,14 @@ impl<'c> Driver<'c> {
             out_dir,
             fingerprint,
             decls,
+            stop_after: None,
         })
+    }
+
+    /// Stops the run after `updates` updates (counted from this run's start, a resumed one's
+    /// too), as if Ctrl-C had been pressed then: the checkpoint holds them all.
+    pub fn set_stop_after(&mut self, updates: Option<u64>) {
+        self.stop_after = updates;
     }
 
     /// The output folder.
@@ -369,8 +390,12 @@ impl<'c> Driver<'c> {
         let (mut e, mut n) = (0.0, 0usize);
         for w in windows {
             for k in w.warmup.max(1)..w.desired.len() {
-                let half: f64 =
-                    w.desired[k].iter().zip(&w.desired[k - 1]).map(|(a, b)| 0.5 * (a - b) * (a - b)).filter(|x| !x.is_nan()).sum();
+                let half: f64 = w.desired[k]
+                    .iter()
+                    .zip(&w.desired[k - 1])
+                    .map(|(a, b)| 0.5 * (a - b) * (a - b))
+                    .filter(|x| !x.is_nan())
+                    .sum();
                 e += half;
                 n += 1;
             }
@@ -430,7 +455,9 @@ impl<'c> Driver<'c> {
                     "rnnc::train",
                     format!("the checkpoint `{}` belongs to another spec, circuit or data", path.display()),
                 )
-                .help("only `epochs` may change between a run and its --resume: delete the output folder to start afresh"),
+                .help(
+                    "only `epochs` may change between a run and its --resume: delete the output folder to start afresh",
+                ),
             ));
         }
         if ck.theta.len() != self.wrt.len() {
@@ -455,7 +482,9 @@ impl<'c> Driver<'c> {
         let fresh = !resume || !self.checkpoint_path().exists();
         let mut ck = if fresh {
             let e_train = self.error(&mut bptt, &self.theta0, &self.data.train)?;
-            let e_test = (!self.data.test.is_empty()).then(|| self.error(&mut bptt, &self.theta0, &self.data.test)).transpose()?;
+            let e_test = (!self.data.test.is_empty())
+                .then(|| self.error(&mut bptt, &self.theta0, &self.data.test))
+                .transpose()?;
             let ck = Checkpoint {
                 fingerprint: self.fingerprint.clone(),
                 epoch: 0,
@@ -505,10 +534,11 @@ impl<'c> Driver<'c> {
         let mut rtrl = if self.spec.method.is_gradient() { None } else { Some(Rtrl::new(&problem)?) };
         let l2 = L2 { lambda: self.spec.l2, mask: vec![true; n] };
         let mut theta = ck.theta.clone();
+        let mut done = 0u64;
         while ck.epoch < self.spec.epochs {
             let order = self.order(ck.epoch);
             while ck.position < windows {
-                if crate::interrupt::requested() {
+                if crate::interrupt::requested() || self.stop_after.is_some_and(|n| done >= n) {
                     ck.theta.clone_from(&theta);
                     ck.optimiser = opt.state();
                     self.save(&ck)?;
@@ -558,6 +588,7 @@ impl<'c> Driver<'c> {
                     }
                 }
                 ck.position += chunk.len();
+                done += 1;
                 if let Some(b) = &bar {
                     b.inc(1);
                 }
@@ -565,7 +596,8 @@ impl<'c> Driver<'c> {
             ck.epoch += 1;
             ck.position = 0;
             let e_train = self.error(&mut bptt, &theta, &self.data.train)?;
-            let e_test = (!self.data.test.is_empty()).then(|| self.error(&mut bptt, &theta, &self.data.test)).transpose()?;
+            let e_test =
+                (!self.data.test.is_empty()).then(|| self.error(&mut bptt, &theta, &self.data.test)).transpose()?;
             ck.history.push((e_train, e_test));
             ck.theta.clone_from(&theta);
             ck.optimiser = opt.state();
@@ -577,7 +609,10 @@ impl<'c> Driver<'c> {
             let _ = log.flush();
             let _ = log.sync_data();
             ck.log_lines += 1;
-            write_atomic(&self.out_dir.join("trained.rnn"), self.trained_source(&theta, &self.header(ck.epoch, &ck.history)).as_bytes())?;
+            write_atomic(
+                &self.out_dir.join("trained.rnn"),
+                self.trained_source(&theta, &self.header(ck.epoch, &ck.history)).as_bytes(),
+            )?;
             self.save(&ck)?;
             if let Some(b) = &bar {
                 let test = e_test.map_or(String::new(), |t| format!(", test E {t:.3e}"));

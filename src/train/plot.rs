@@ -28,7 +28,8 @@ pub struct Fit {
 
 /// A non-empty range around the finite values of `v`, padded.
 fn range(v: impl Iterator<Item = f64>) -> (f64, f64) {
-    let (lo, hi) = v.filter(|x| x.is_finite()).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
+    let (lo, hi) =
+        v.filter(|x| x.is_finite()).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
     if lo > hi {
         return (-1.0, 1.0);
     }
@@ -94,7 +95,8 @@ pub fn loss_svg(history: &[(f64, Option<f64>)]) -> Result<String, String> {
             for seg in segments(points.iter().copied()) {
                 let s = chart.draw_series(LineSeries::new(seg, color.stroke_width(2))).map_err(err)?;
                 if first {
-                    s.label(name).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+                    s.label(name)
+                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
                     first = false;
                 }
             }
@@ -116,9 +118,8 @@ pub fn loss_svg(history: &[(f64, Option<f64>)]) -> Result<String, String> {
 pub fn fit_svg(lines: &[Fit], which: &str) -> Result<String, String> {
     let rows = lines.iter().flat_map(|l| l.desired.iter().map(|p| p.0));
     let x1 = rows.fold(1.0f64, f64::max);
-    let (y0, y1) = range(
-        lines.iter().flat_map(|l| l.desired.iter().map(|p| p.1).chain(l.predicted.iter().filter_map(|p| p.1))),
-    );
+    let (y0, y1) =
+        range(lines.iter().flat_map(|l| l.desired.iter().map(|p| p.1).chain(l.predicted.iter().filter_map(|p| p.1))));
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (WIDTH, HEIGHT)).into_drawing_area();

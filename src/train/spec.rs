@@ -316,7 +316,11 @@ impl Checker {
             RawSchedule::Annealed(a) => {
                 let steps = a.updates.max(0) as usize;
                 if a.updates < 1 {
-                    self.err(v.span(), format!("{what}: `updates` must be at least 1"), "the updates over which it anneals");
+                    self.err(
+                        v.span(),
+                        format!("{what}: `updates` must be at least 1"),
+                        "the updates over which it anneals",
+                    );
                 }
                 match a.kind.as_str() {
                     "geometric" => Schedule::Geometric { start: a.start, end: a.end, steps },
@@ -446,21 +450,21 @@ pub fn parse(map: &SourceMap, file: FileId) -> Result<Spec, Vec<Diag>> {
             };
             Method::Adam {
                 lr: get(&mut c, a.and_then(|a| a.lr.as_ref()), "lr", 1e-3, 0.0, f64::MAX),
-                beta_1: a.and_then(|a| a.beta_1.as_ref()).map_or(0.9, |v| {
-                    c.range(v, "beta_1", 0.0, 1.0, true, "a decay in [0, 1), e.g. 0.9")
-                }),
-                beta_2: a.and_then(|a| a.beta_2.as_ref()).map_or(0.999, |v| {
-                    c.range(v, "beta_2", 0.0, 1.0, true, "a decay in [0, 1), e.g. 0.999")
-                }),
+                beta_1: a
+                    .and_then(|a| a.beta_1.as_ref())
+                    .map_or(0.9, |v| c.range(v, "beta_1", 0.0, 1.0, true, "a decay in [0, 1), e.g. 0.9")),
+                beta_2: a
+                    .and_then(|a| a.beta_2.as_ref())
+                    .map_or(0.999, |v| c.range(v, "beta_2", 0.0, 1.0, true, "a decay in [0, 1), e.g. 0.999")),
                 epsilon: get(&mut c, a.and_then(|a| a.epsilon.as_ref()), "epsilon", 1e-7, 0.0, f64::MAX),
             }
         }
         "sgd" => {
             let s = raw.sgd.as_ref().map(|a| a.get_ref());
             Method::Sgd {
-                lr: s.and_then(|s| s.lr.as_ref()).map_or(0.01, |v| {
-                    c.range(v, "lr", 0.0, f64::MAX, false, "the learning rate, e.g. 0.01")
-                }),
+                lr: s
+                    .and_then(|s| s.lr.as_ref())
+                    .map_or(0.01, |v| c.range(v, "lr", 0.0, f64::MAX, false, "the learning rate, e.g. 0.01")),
                 momentum: s.and_then(|s| s.momentum.as_ref()).map_or(0.0, |v| {
                     c.range(v, "momentum", 0.0, 1.0, true, "a momentum in [0, 1), e.g. 0.9 (0: none)")
                 }),
@@ -488,7 +492,11 @@ pub fn parse(map: &SourceMap, file: FileId) -> Result<Spec, Vec<Diag>> {
             if m == "ekf" { Method::Ekf(s) } else { Method::Dekf(s) }
         }
         other => {
-            c.err(raw.method.span(), format!("unknown training method `{other}`"), "use `adam`, `sgd`, `ekf` or `dekf`");
+            c.err(
+                raw.method.span(),
+                format!("unknown training method `{other}`"),
+                "use `adam`, `sgd`, `ekf` or `dekf`",
+            );
             Method::Adam { lr: 1e-3, beta_1: 0.9, beta_2: 0.999, epsilon: 1e-7 }
         }
     };
@@ -509,7 +517,11 @@ pub fn parse(map: &SourceMap, file: FileId) -> Result<Spec, Vec<Diag>> {
         section(&mut c, "ekf", a.span(), m);
     }
     if !method.is_gradient() {
-        for (v, what) in [(raw.batch.as_ref().map(|b| b.span()), "batch"), (raw.truncate.as_ref().map(|b| b.span()), "truncate"), (raw.l2.as_ref().map(|b| b.span()), "l2")] {
+        for (v, what) in [
+            (raw.batch.as_ref().map(|b| b.span()), "batch"),
+            (raw.truncate.as_ref().map(|b| b.span()), "truncate"),
+            (raw.l2.as_ref().map(|b| b.span()), "l2"),
+        ] {
             if let Some(span) = v {
                 c.err(
                     span,
@@ -564,11 +576,22 @@ pub fn parse(map: &SourceMap, file: FileId) -> Result<Spec, Vec<Diag>> {
     let source = match (&d.gait, &d.csv) {
         (Some(g), None) => {
             if g.get_ref() != "seed000" {
-                c.err(g.span(), format!("unknown gait data `{}`", g.get_ref()), "the gait data are `seed000` (gaitutils' normal curves, split as seed 000)");
+                c.err(
+                    g.span(),
+                    format!("unknown gait data `{}`", g.get_ref()),
+                    "the gait data are `seed000` (gaitutils' normal curves, split as seed 000)",
+                );
             }
-            for (v, what) in [(d.test_csv.as_ref().map(|x| x.span()), "test_csv"), (d.test_fraction.as_ref().map(|x| x.span()), "test_fraction")] {
+            for (v, what) in [
+                (d.test_csv.as_ref().map(|x| x.span()), "test_csv"),
+                (d.test_fraction.as_ref().map(|x| x.span()), "test_fraction"),
+            ] {
                 if let Some(span) = v {
-                    c.err(span, format!("`{what}` does not apply to the gait data"), "seed 000's split has its own test set (test 9)");
+                    c.err(
+                        span,
+                        format!("`{what}` does not apply to the gait data"),
+                        "seed 000's split has its own test set (test 9)",
+                    );
                 }
             }
             Source::Seed000
@@ -580,9 +603,20 @@ pub fn parse(map: &SourceMap, file: FileId) -> Result<Spec, Vec<Diag>> {
                 c.err(raw.data.span(), "no CSV files are given", "csv = \"series.csv\" or a list of files");
             }
             let test_fraction = match (&d.test_fraction, test.is_empty()) {
-                (Some(f), true) => c.range(f, "test_fraction", 0.0, 1.0, true, "the share of each file's last rows held out, e.g. 0.25"),
+                (Some(f), true) => c.range(
+                    f,
+                    "test_fraction",
+                    0.0,
+                    1.0,
+                    true,
+                    "the share of each file's last rows held out, e.g. 0.25",
+                ),
                 (Some(f), false) => {
-                    c.err(f.span(), "`test_fraction` and `test_csv` are both given", "hold out rows, or name test files, not both");
+                    c.err(
+                        f.span(),
+                        "`test_fraction` and `test_csv` are both given",
+                        "hold out rows, or name test files, not both",
+                    );
                     0.0
                 }
                 (None, true) => 0.25,
@@ -591,35 +625,61 @@ pub fn parse(map: &SourceMap, file: FileId) -> Result<Spec, Vec<Diag>> {
             Source::Csv { train, test, test_fraction }
         }
         (Some(g), Some(_)) => {
-            c.err(g.span(), "the data are both `gait` and `csv`", "train on one source: csv = [...] or gait = \"seed000\"");
+            c.err(
+                g.span(),
+                "the data are both `gait` and `csv`",
+                "train on one source: csv = [...] or gait = \"seed000\"",
+            );
             Source::Seed000
         }
         (None, None) => {
-            c.err(raw.data.span(), "the spec names no data", "add csv = \"series.csv\" or gait = \"seed000\" to [data]");
+            c.err(
+                raw.data.span(),
+                "the spec names no data",
+                "add csv = \"series.csv\" or gait = \"seed000\" to [data]",
+            );
             Source::Seed000
         }
     };
     let pairs = |m: &Spanned<BTreeMap<String, Spanned<String>>>| -> Vec<(String, String, Span)> {
-        m.get_ref().iter().map(|(k, v)| (k.clone(), v.get_ref().clone(), Span::new(file, v.span().start, v.span().end))).collect()
+        m.get_ref()
+            .iter()
+            .map(|(k, v)| (k.clone(), v.get_ref().clone(), Span::new(file, v.span().start, v.span().end)))
+            .collect()
     };
     let inputs = pairs(&d.inputs);
     let targets = pairs(&d.targets);
     if targets.is_empty() {
-        c.err(d.targets.span(), "no targets are given", "map data columns to the neurons they are the desired values of, e.g. targets = { y = \"y\" }");
+        c.err(
+            d.targets.span(),
+            "no targets are given",
+            "map data columns to the neurons they are the desired values of, e.g. targets = { y = \"y\" }",
+        );
     }
     let window = d.window.as_ref().map(|w| c.count(w, "window", 2, 100_000_000, "the rows per window, e.g. 50"));
-    let warmup = d.warmup.as_ref().map_or(0, |w| c.count(w, "warmup", 0, 100_000_000, "the rows of each window not scored, e.g. 2"));
+    let warmup = d
+        .warmup
+        .as_ref()
+        .map_or(0, |w| c.count(w, "warmup", 0, 100_000_000, "the rows of each window not scored, e.g. 2"));
     if let (Some(w), Some(ws)) = (window, &d.window)
         && warmup >= w
     {
-        c.err(ws.span(), format!("a window of {w} rows with a warm-up of {warmup} scores nothing"), "make the window longer than the warm-up");
+        c.err(
+            ws.span(),
+            format!("a window of {w} rows with a warm-up of {warmup} scores nothing"),
+            "make the window longer than the warm-up",
+        );
     }
     let plot = raw.plot.as_ref().map_or(Vec::new(), |p| {
         p.get_ref()
             .iter()
             .map(|s| {
                 if !d.targets.get_ref().contains_key(s.get_ref()) {
-                    c.err(s.span(), format!("`{}` is not a target column", s.get_ref()), "plot names target columns (the keys of [data] targets)");
+                    c.err(
+                        s.span(),
+                        format!("`{}` is not a target column", s.get_ref()),
+                        "plot names target columns (the keys of [data] targets)",
+                    );
                 }
                 s.get_ref().clone()
             })

@@ -1,0 +1,359 @@
+//! `rnnc train`: a small CSV training that lowers the loss with every method, bad specs as
+//! diagnostics that point into the spec, a run cut short (between epochs, in the middle of one,
+//! or killed) and resumed to the bytes of an uninterrupted run, and a trained circuit that
+//! re-parses and reproduces the logged test loss through `rnnc run`.
+
+mod common;
+
+use common::{Csv, rnnc};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// A one-state linear recurrence, `s(t+1) = a s(t) + w u(t)`, read out as `y`.
+const CIRCUIT: &str = "circuit tiny {
+    input u;
+    param a = 0.1;
+    param w = 0.1;
+    var s(1) = 0;
+    s := a * s + w * u;
+    output y(0);
+    y := s;
+}
+";
+
+/// Trains `a` and `w` of [`CIRCUIT`] on [`series`] with Adam.
+const SPEC: &str = r#"circuit = "tiny.rnn"
+out = "out"
+seed = 1
+dt = 1
+method = "adam"
+epochs = 12
+batch = 2
+
+[adam]
+lr = 0.1
+
+[trainable]
+params = ["a", "w"]
+init = { w = { uniform = 0.2 } }
+
+[data]
+csv = ["a.csv", "b.csv", "c.csv", "d.csv"]
+test_csv = "test.csv"
+window = 40
+warmup = 1
+inputs = { u = "u" }
+targets = { y = "y" }
+"#;
+
+/// `rows` rows of a drive `u` and the response `y(t+1) = 0.8 y(t) + 0.5 u(t)` (from `y = 0`).
+fn series(rows: usize, phase: f64) -> String {
+    let mut out = String::from("t,u,y\n");
+    let mut y = 0.0f64;
+    for k in 0..rows {
+        let t = k as f64;
+        let u = (0.3 * t + phase).sin() + 0.5 * (0.07 * t).sin();
+        out.push_str(&format!("{k},{u:?},{y:?}\n"));
+        y = 0.8 * y + 0.5 * u;
+    }
+    out
+}
+
+fn setup(name: &str, spec: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("train").join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("scratch dir");
+    std::fs::write(dir.join("tiny.rnn"), CIRCUIT).expect("circuit");
+    for (k, name) in ["a", "b", "c", "d"].iter().enumerate() {
+        std::fs::write(dir.join(format!("{name}.csv")), series(40, k as f64)).expect("train data");
+    }
+    std::fs::write(dir.join("test.csv"), series(40, 0.5)).expect("test data");
+    std::fs::write(dir.join("spec.toml"), spec).expect("spec");
+    dir
+}
+
+fn read(p: &Path) -> String {
+    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+fn train(dir: &Path, extra: &[&str]) -> std::process::Output {
+    let spec = dir.join("spec.toml");
+    let mut args = vec!["train", spec.to_str().expect("utf-8")];
+    args.extend_from_slice(extra);
+    rnnc(&args)
+}
+
+/// The log's lines as JSON.
+fn log(dir: &Path) -> Vec<serde_json::Value> {
+    read(&dir.join("out/train.jsonl")).lines().map(|l| serde_json::from_str(l).expect("a JSON line")).collect()
+}
+
+const OUTPUTS: [&str; 5] = ["trained.rnn", "train.jsonl", "checkpoint.json", "loss.svg", "fit.svg"];
+
+fn assert_same_outputs(a: &Path, b: &Path) {
+    for f in OUTPUTS {
+        assert!(read(&a.join("out").join(f)) == read(&b.join("out").join(f)), "{f} differs after the resume");
+    }
+}
+
+#[test]
+fn every_method_lowers_the_loss_and_writes_its_files() {
+    for (method, section) in
+        [("adam", "[adam]\nlr = 0.1"), ("sgd", "[sgd]\nlr = 0.1\nmomentum = 0.5"), ("ekf", ""), ("dekf", "")]
+    {
+        let mut spec = SPEC
+            .replace("epochs = 12", "epochs = 40")
+            .replace("method = \"adam\"", &format!("method = \"{method}\""))
+            .replace("[adam]\nlr = 0.1", section);
+        if !method.starts_with("adam") && !method.starts_with("sgd") {
+            spec = spec.replace("batch = 2\n", "");
+        }
+        let dir = setup(&format!("lower_{method}"), &spec);
+        let out = train(&dir, &[]);
+        assert!(out.status.success(), "{method}: {}", String::from_utf8_lossy(&out.stderr));
+        let table = String::from_utf8_lossy(&out.stdout);
+        assert!(table.contains("after 40 epochs") && table.contains("persistence"), "{table}");
+        let lines = log(&dir);
+        assert_eq!(lines.len(), 41, "{method}: epoch 0 and 40 epochs");
+        for (k, l) in lines.iter().enumerate() {
+            assert_eq!(l["epoch"], serde_json::json!(k));
+        }
+        let e = |k: usize, key: &str| lines[k][key].as_f64().expect("a number");
+        assert!(e(40, "train") < 0.1 * e(0, "train"), "{method}: {} -> {}", e(0, "train"), e(40, "train"));
+        assert!(e(40, "test") < 0.1 * e(0, "test"), "{method}: {} -> {}", e(0, "test"), e(40, "test"));
+        for f in OUTPUTS {
+            assert!(dir.join("out").join(f).is_file(), "{method}: no {f}");
+        }
+        for svg in ["loss.svg", "fit.svg"] {
+            assert!(read(&dir.join("out").join(svg)).starts_with("<svg"), "{svg}");
+        }
+        // The learned values approach the data's 0.8 and 0.5.
+        let trained = read(&dir.join("out/trained.rnn"));
+        let value = |name: &str| -> f64 {
+            let line = trained.lines().find(|l| l.trim_start().starts_with(&format!("param {name} ="))).expect(name);
+            line.split('=').nth(1).and_then(|v| v.trim().trim_end_matches(';').parse().ok()).expect("a number")
+        };
+        assert!((value("a") - 0.8).abs() < 0.15 && (value("w") - 0.5).abs() < 0.15, "{method}: {trained}");
+    }
+}
+
+#[test]
+fn the_trained_circuit_reparses_and_reproduces_the_logged_test_loss() {
+    // One window per file, scored from row 1, so `rnnc run` over the test file is the test set.
+    let spec = SPEC.replace("window = 40\n", "");
+    let dir = setup("reproduce", &spec);
+    let out = train(&dir, &[]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let trained = dir.join("out/trained.rnn");
+    assert!(read(&trained).starts_with("// Trained by `rnnc train`"));
+    let check = rnnc(&["check", trained.to_str().expect("utf-8")]);
+    assert!(check.status.success(), "{}", String::from_utf8_lossy(&check.stderr));
+    // The test file's inputs alone, run through the trained circuit.
+    let test = Csv::parse(&read(&dir.join("test.csv")));
+    let (u, d) = (test.col("u"), test.col("y"));
+    let inputs: String =
+        std::iter::once("t,u\n".to_string()).chain(u.iter().enumerate().map(|(k, u)| format!("{k},{u:?}\n"))).collect();
+    std::fs::write(dir.join("u.csv"), inputs).expect("inputs");
+    let run = rnnc(&[
+        "run",
+        trained.to_str().expect("utf-8"),
+        "--method",
+        "euler",
+        "--dt",
+        "1",
+        "--duration",
+        &(u.len() - 1).to_string(),
+        "--inputs",
+        dir.join("u.csv").to_str().expect("utf-8"),
+    ]);
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let y = Csv::parse(&String::from_utf8_lossy(&run.stdout)).col("y");
+    assert_eq!(y.len(), d.len());
+    let e: f64 = (1..d.len()).map(|k| 0.5 * (y[k] - d[k]).powi(2)).sum::<f64>() / (d.len() - 1) as f64;
+    let logged = log(&dir).last().and_then(|l| l["test"].as_f64()).expect("a test E");
+    assert!((e - logged).abs() <= 1e-12 * logged.abs(), "run: {e}, log: {logged}");
+}
+
+#[test]
+fn a_run_stopped_and_resumed_equals_an_uninterrupted_one() {
+    let whole = setup("whole", SPEC);
+    let out = train(&whole, &[]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+
+    // Stopped in the middle of epoch 3 (2 updates of 2 windows an epoch), then resumed.
+    let cut = setup("cut", SPEC);
+    let out = train(&cut, &["--stop-after", "5"]);
+    assert_eq!(out.status.code(), Some(130), "{}", String::from_utf8_lossy(&out.stderr));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("interrupted in epoch 3") && err.contains("--resume"), "{err}");
+    let ck: serde_json::Value = serde_json::from_str(&read(&cut.join("out/checkpoint.json"))).expect("json");
+    assert_eq!((ck["epoch"].as_u64(), ck["position"].as_u64()), (Some(2), Some(2)), "{ck}");
+    // Stopped again, twice, and finished.
+    for stop in ["3", "7"] {
+        let out = train(&cut, &["--resume", "--stop-after", stop]);
+        assert_eq!(out.status.code(), Some(130), "{}", String::from_utf8_lossy(&out.stderr));
+    }
+    let out = train(&cut, &["--resume"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_same_outputs(&whole, &cut);
+
+    // Trained for fewer epochs, then resumed with the spec's `epochs` raised.
+    let short = setup("short", &SPEC.replace("epochs = 12", "epochs = 5"));
+    assert!(train(&short, &[]).status.success());
+    std::fs::write(short.join("spec.toml"), SPEC).expect("spec");
+    let out = train(&short, &["--resume"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_same_outputs(&whole, &short);
+
+    // Any other change to the spec makes the checkpoint foreign.
+    std::fs::write(short.join("spec.toml"), SPEC.replace("lr = 0.1", "lr = 0.2")).expect("spec");
+    let out = train(&short, &["--resume"]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("belongs to another"), "{out:?}");
+}
+
+#[test]
+fn a_killed_run_resumes_to_the_result_of_an_uninterrupted_one() {
+    let spec = SPEC.replace("epochs = 12", "epochs = 150").replace("batch = 2", "batch = 1");
+    let whole = setup("kill_whole", &spec);
+    let out = train(&whole, &[]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+
+    let dir = setup("killed", &spec);
+    let mut child = Command::new(env!("CARGO_BIN_EXE_rnnc"))
+        .args(["train", dir.join("spec.toml").to_str().expect("utf-8")])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("start rnnc train");
+    let ckpt = dir.join("out/checkpoint.json");
+    let start = Instant::now();
+    loop {
+        let epoch = std::fs::read_to_string(&ckpt)
+            .ok()
+            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+            .and_then(|v| v["epoch"].as_u64())
+            .unwrap_or(0);
+        if epoch >= 3 || start.elapsed() > Duration::from_secs(60) || child.try_wait().ok().flatten().is_some() {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    let _ = child.kill();
+    let _ = child.wait();
+    let out = train(&dir, &["--resume"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_same_outputs(&whole, &dir);
+}
+
+/// The stderr of a spec that fails, with the spec written as `bad.toml`.
+fn spec_error(spec: &str) -> String {
+    let dir = setup("bad", SPEC);
+    let path = dir.join("bad.toml");
+    std::fs::write(&path, spec).expect("spec");
+    let out = rnnc(&["train", path.to_str().expect("utf-8")]);
+    assert_eq!(out.status.code(), Some(1), "{spec}");
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+/// The 1-based line of the spec's first line containing `what`.
+fn line_of(spec: &str, what: &str) -> usize {
+    1 + spec.lines().position(|l| l.contains(what)).unwrap_or_else(|| panic!("no `{what}` in the spec"))
+}
+
+#[test]
+fn bad_specs_get_diagnostics_that_point_into_the_spec() {
+    let check = |spec: String, at: &str, words: &[&str]| {
+        let e = spec_error(&spec);
+        let line = line_of(&spec, at);
+        assert!(e.contains(&format!("bad.toml:{line}:")), "want bad.toml:{line}: in\n{e}");
+        for w in words {
+            assert!(e.contains(w), "want `{w}` in\n{e}");
+        }
+    };
+    check(
+        SPEC.replace("method = \"adam\"", "method = \"lbfgs\""),
+        "lbfgs",
+        &["unknown training method `lbfgs`", "`dekf`"],
+    );
+    check(
+        SPEC.replace("params = [\"a\", \"w\"]", "params = [\"a\", \"ww\"]"),
+        "params",
+        &["`ww` is not a param", "a, w"],
+    );
+    check(SPEC.replace("params = [\"a\", \"w\"]", "params = [\"c_*\"]"), "params", &["`c_*` matches no param", "a, w"]);
+    check(SPEC.replace("epochs = 12", "epochs = 0"), "epochs", &["epochs must be 1 to"]);
+    check(SPEC.replace("epochs = 12", "epochs = \"many\""), "epochs", &["not valid"]);
+    check(SPEC.replace("seed = 1", "seed = 1\ncolour = \"blue\""), "colour", &["colour"]);
+    check(SPEC.replace("lr = 0.1", "lr = -1"), "lr = -1", &["lr must lie in (0"]);
+    check(SPEC.replace("dt = 1", "dt = 0"), "dt = 0", &["dt must lie in (0"]);
+    check(SPEC.replace("u = \"u\"", "u = \"v\""), "inputs", &["the circuit has no neuron `v`", "u"]);
+    check(
+        SPEC.replace("targets = { y = \"y\" }", "targets = { z = \"y\" }"),
+        "targets",
+        &["has no column `z`", "u, y"],
+    );
+    check(
+        SPEC.replace("test_csv = \"test.csv\"", "test_csv = \"nope.csv\""),
+        "nope.csv",
+        &["cannot read", "relative to the spec"],
+    );
+    check(SPEC.replace("circuit = \"tiny.rnn\"", "circuit = \"nope.rnn\""), "nope.rnn", &["does not exist"]);
+    check(SPEC.replace("[adam]", "[sgd]"), "[sgd]", &["the spec sets [sgd] but the method is `adam`"]);
+    check(
+        SPEC.replace("method = \"adam\"", "method = \"ekf\"").replace("[adam]\nlr = 0.1\n", ""),
+        "batch",
+        &["`batch` applies to the gradient methods"],
+    );
+    check(
+        SPEC.replace("init = { w = { uniform = 0.2 } }", "init = { q = 1.0 }"),
+        "init",
+        &["`q` in [trainable.init] names no trained param"],
+    );
+    check(
+        SPEC.replace("init = { w = { uniform = 0.2 } }", "init = { w = { uniform = -1 } }"),
+        "init",
+        &["starting value of `w` is not usable"],
+    );
+    check(SPEC.replace("warmup = 1", "warmup = 40"), "window", &["scores nothing"]);
+    check(
+        SPEC.replace("csv = [\"a.csv\", \"b.csv\", \"c.csv\", \"d.csv\"]", "gait = \"seed001\""),
+        "seed001",
+        &["unknown gait data `seed001`"],
+    );
+    // A CSV whose rows are not one step apart points at the row in the data file.
+    let dir = setup("bad_rows", SPEC);
+    std::fs::write(dir.join("test.csv"), "t,u,y\n0,1,2\n1,1,2\n3,1,2\n").expect("data");
+    let out = train(&dir, &[]);
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(e.contains("row 3 is at t = 3") && e.contains("test.csv:4:"), "{e}");
+}
+
+#[test]
+fn the_help_documents_the_spec() {
+    let out = rnnc(&["train", "--help"]);
+    assert!(out.status.success());
+    let help = String::from_utf8_lossy(&out.stdout);
+    for key in [
+        "circuit",
+        "trainable",
+        "params",
+        "init",
+        "csv",
+        "gait",
+        "inputs",
+        "targets",
+        "window",
+        "warmup",
+        "method",
+        "epochs",
+        "seed",
+        "--resume",
+        "ekf",
+        "dekf",
+    ] {
+        assert!(help.contains(key), "no `{key}` in\n{help}");
+    }
+    assert!(!help.contains("stop-after"), "the test hook is hidden");
+}
