@@ -118,6 +118,8 @@ pub struct Summary {
     pub rows: (usize, usize),
     /// The files written.
     pub files: Vec<PathBuf>,
+    /// The trained values, in the order of [`Driver::trained_names`].
+    pub theta: Vec<f64>,
 }
 
 /// How a run ended.
@@ -333,6 +335,26 @@ impl<'c> Driver<'c> {
     /// The training and test windows.
     pub fn windows(&self) -> (&[Window], &[Window]) {
         (&self.data.train, &self.data.test)
+    }
+
+    /// The target columns, in the order of the desired and predicted values.
+    pub fn target_names(&self) -> &[String] {
+        &self.data.target_names
+    }
+
+    /// The circuit's predictions with trained values `theta` on every test window (`test`) or
+    /// training window: per window, per row, the target neurons' values.
+    pub fn predict(&self, theta: &[f64], test: bool) -> Result<Vec<Vec<Vec<f64>>>, TrainError> {
+        let problem = self.problem()?;
+        let mut bptt = Bptt::new(&problem)?;
+        let windows = if test { &self.data.test } else { &self.data.train };
+        let mut out = Vec::with_capacity(windows.len());
+        for w in windows {
+            let mut rows: Vec<Vec<f64>> = Vec::with_capacity(w.desired.len());
+            bptt.observe(theta, &w.inputs, w.steps(), &mut |_, v| rows.push(v.to_vec()))?;
+            out.push(rows);
+        }
+        Ok(out)
     }
 
     fn problem(&self) -> Result<Problem<'c>, LearnError> {
@@ -682,6 +704,7 @@ impl<'c> Driver<'c> {
             ),
             rows: (rows(&self.data.train), rows(&self.data.test)),
             files: vec![trained, self.out_dir.join("train.jsonl"), self.checkpoint_path(), loss_svg, fit_svg],
+            theta: theta.clone(),
         }))
     }
 }

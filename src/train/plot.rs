@@ -169,3 +169,68 @@ pub fn fit_svg(lines: &[Fit], which: &str) -> Result<String, String> {
     }
     Ok(svg)
 }
+
+/// One target against several predictors, as seed 000's Fig. 2 draws the right knee: the
+/// desired values (thick, green) and each predictor's values (thin, in turn) against the row.
+pub fn compare_svg(
+    title: &str,
+    y_desc: &str,
+    desired: &[(f64, f64)],
+    predicted: &[(String, Vec<(f64, Option<f64>)>)],
+) -> Result<String, String> {
+    let x0 = desired.iter().map(|p| p.0).fold(f64::INFINITY, f64::min);
+    let x1 = desired.iter().map(|p| p.0).fold(f64::NEG_INFINITY, f64::max);
+    let (x0, x1) = if x0 < x1 { (x0, x1) } else { (0.0, 1.0) };
+    let (y0, y1) =
+        range(desired.iter().map(|p| p.1).chain(predicted.iter().flat_map(|s| s.1.iter().filter_map(|p| p.1))));
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (WIDTH, HEIGHT)).into_drawing_area();
+        root.fill(&WHITE).map_err(err)?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 16))
+            .margin(10)
+            .x_label_area_size(36)
+            .y_label_area_size(64)
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(err)?;
+        chart
+            .configure_mesh()
+            .x_desc("row (step)")
+            .y_desc(y_desc)
+            .label_style(("sans-serif", 12))
+            .axis_desc_style(("sans-serif", 13))
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()
+            .map_err(err)?;
+        let green = RGBColor(40, 170, 60).to_rgba();
+        chart
+            .draw_series(LineSeries::new(desired.iter().copied(), green.stroke_width(4)))
+            .map_err(err)?
+            .label("desired")
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], green.stroke_width(3)));
+        let colours =
+            [RGBColor(220, 40, 40).to_rgba(), RGBColor(40, 80, 220).to_rgba(), RGBColor(120, 120, 120).to_rgba()];
+        for (i, (name, points)) in predicted.iter().enumerate() {
+            let color = colours[i % colours.len()];
+            let mut first = true;
+            for seg in segments(points.iter().copied()) {
+                let s = chart.draw_series(LineSeries::new(seg, color.stroke_width(1))).map_err(err)?;
+                if first {
+                    s.label(name.clone())
+                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+                    first = false;
+                }
+            }
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 12))
+            .draw()
+            .map_err(err)?;
+        root.present().map_err(err)?;
+    }
+    Ok(svg)
+}
