@@ -170,13 +170,16 @@ pub fn fit_svg(lines: &[Fit], which: &str) -> Result<String, String> {
     Ok(svg)
 }
 
+/// A named series of predictions: `(row, value)`, `None` where there is none.
+pub type Predicted = (String, Vec<(f64, Option<f64>)>);
+
 /// One target against several predictors, as seed 000's Fig. 2 draws the right knee: the
 /// desired values (thick, green) and each predictor's values (thin, in turn) against the row.
 pub fn compare_svg(
     title: &str,
     y_desc: &str,
     desired: &[(f64, f64)],
-    predicted: &[(String, Vec<(f64, Option<f64>)>)],
+    predicted: &[Predicted],
 ) -> Result<String, String> {
     let x0 = desired.iter().map(|p| p.0).fold(f64::INFINITY, f64::min);
     let x1 = desired.iter().map(|p| p.0).fold(f64::NEG_INFINITY, f64::max);
