@@ -357,3 +357,24 @@ fn the_help_documents_the_spec() {
     }
     assert!(!help.contains("stop-after"), "the test hook is hidden");
 }
+
+#[test]
+fn every_seed000_spec_parses_and_names_its_rows_circuit() {
+    use rnnc::learn::data::seed000::TABLE1;
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("circuits/seed000");
+    for arch in &TABLE1 {
+        let path = dir.join(format!("{}.toml", arch.name));
+        let mut map = rnnc::source::SourceMap::new();
+        let file = map.add(path.display().to_string(), read(&path));
+        let spec = rnnc::train::spec::parse(&map, file).unwrap_or_else(|d| panic!("{}: {d:?}", path.display()));
+        assert_eq!(spec.circuit, format!("{}.rnn", arch.name));
+        assert_eq!(spec.method.name(), if arch.name == "rnn_ekf" { "ekf" } else { "adam" }, "{}", arch.name);
+        assert_eq!((spec.dt, spec.warmup, spec.source.clone()), (1.0, 2, rnnc::train::spec::Source::Seed000));
+        let cfile = map.add(arch.name.to_string(), read(&dir.join(&spec.circuit)));
+        let circuit = rnnc::sema::compile(&mut map, cfile, None).unwrap_or_else(|d| panic!("{}: {d:?}", arch.name));
+        assert_eq!(spec.inputs.len(), circuit.inputs().len(), "{}", arch.name);
+        for (_, neuron, _) in &spec.targets {
+            assert!(circuit.neuron(neuron).is_some(), "{}: no {neuron}", arch.name);
+        }
+    }
+}
