@@ -211,6 +211,20 @@ fn a_run_stopped_and_resumed_equals_an_uninterrupted_one() {
     let out = train(&short, &["--resume"]);
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("belongs to another"), "{out:?}");
+
+    // A damaged checkpoint is an error, not a panic.
+    std::fs::write(short.join("spec.toml"), SPEC).expect("spec");
+    let ckpt = short.join("out/checkpoint.json");
+    let mut ck: serde_json::Value = serde_json::from_str(&read(&ckpt)).expect("json");
+    ck["position"] = serde_json::json!(99);
+    std::fs::write(&ckpt, ck.to_string()).expect("checkpoint");
+    let out = train(&short, &["--resume"]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("does not add up"), "{out:?}");
+    std::fs::write(&ckpt, "{\"epoch\": ").expect("checkpoint");
+    let out = train(&short, &["--resume"]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("is damaged"), "{out:?}");
 }
 
 #[test]

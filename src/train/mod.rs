@@ -485,6 +485,15 @@ impl<'c> Driver<'c> {
         if ck.theta.len() != self.wrt.len() {
             return Err(damaged(format!("it has {} trained values, the spec {}", ck.theta.len(), self.wrt.len())));
         }
+        if ck.position >= self.data.train.len().max(1) || ck.history.len() != ck.epoch + 1 || ck.log_lines == 0 {
+            return Err(damaged(format!(
+                "its place (epoch {}, window {} of {}, {} errors logged) does not add up",
+                ck.epoch,
+                ck.position,
+                self.data.train.len(),
+                ck.history.len()
+            )));
+        }
         Ok(ck)
     }
 
