@@ -42,5 +42,6 @@ pub use error::LearnError;
 pub use loss::{Loss, MeanSquared};
 pub use problem::{InputRows, Problem, Spec};
 pub use rtrl::Rtrl;
+pub(crate) use simulate::Simulation;
 pub use step::StepMethod;
 pub use truncated::Truncated;

@@ -20,7 +20,7 @@ pub mod spec;
 use crate::diag::Diag;
 use crate::ir::{Circuit, format_number};
 use crate::learn::optim::{Adam, Dekf, Ekf, L2, Optimiser, Sgd, node_groups};
-use crate::learn::{Bptt, LearnError, Problem, Rtrl, Truncated, Wrt};
+use crate::learn::{Bptt, LearnError, Loss, Problem, Rtrl, Simulation, Truncated, Wrt};
 use crate::source::{FileId, SourceMap, Span};
 use data::{Data, Window};
 use nalgebra::DMatrix;
@@ -346,12 +346,12 @@ impl<'c> Driver<'c> {
     /// training window: per window, per row, the target neurons' values.
     pub fn predict(&self, theta: &[f64], test: bool) -> Result<Vec<Vec<Vec<f64>>>, TrainError> {
         let problem = self.problem()?;
-        let mut bptt = Bptt::new(&problem)?;
+        let mut runs = Runs::new(&problem, theta)?;
         let windows = if test { &self.data.test } else { &self.data.train };
         let mut out = Vec::with_capacity(windows.len());
         for w in windows {
             let mut rows: Vec<Vec<f64>> = Vec::with_capacity(w.desired.len());
-            bptt.observe(theta, &w.inputs, w.steps(), &mut |_, v| rows.push(v.to_vec()))?;
+            runs.observe(theta, w, &mut |_, v| rows.push(v.to_vec()))?;
             out.push(rows);
         }
         Ok(out)
@@ -398,10 +398,10 @@ impl<'c> Driver<'c> {
     }
 
     /// Seed 000's E over `windows` (each window's mean weighted by its scored rows).
-    fn error(&self, bptt: &mut Bptt, theta: &[f64], windows: &[Window]) -> Result<f64, LearnError> {
+    fn error(&self, runs: &mut Runs, theta: &[f64], windows: &[Window]) -> Result<f64, LearnError> {
         let (mut e, mut n) = (0.0, 0usize);
         for w in windows {
-            e += bptt.loss(theta, &w.inputs, w.steps(), &mut w.loss())? * w.scored() as f64;
+            e += runs.loss(theta, w)? * w.scored() as f64;
             n += w.scored();
         }
         Ok(if n == 0 { 0.0 } else { e / n as f64 })
@@ -502,7 +502,7 @@ impl<'c> Driver<'c> {
         std::fs::create_dir_all(&self.out_dir).map_err(|e| TrainError::Files(io_diag(&self.out_dir, e)))?;
         let log_path = self.out_dir.join("train.jsonl");
         let problem = self.problem()?;
-        let mut bptt = Bptt::new(&problem)?;
+        let mut runs = Runs::new(&problem, &self.theta0)?;
         let n = self.wrt.len();
         let mut opt = match &self.spec.method {
             Method::Adam { lr, beta_1, beta_2, epsilon } => Opt::Adam(Adam::with(n, *lr, *beta_1, *beta_2, *epsilon)),
@@ -512,9 +512,9 @@ impl<'c> Driver<'c> {
         };
         let fresh = !resume || !self.checkpoint_path().exists();
         let mut ck = if fresh {
-            let e_train = self.error(&mut bptt, &self.theta0, &self.data.train)?;
+            let e_train = self.error(&mut runs, &self.theta0, &self.data.train)?;
             let e_test = (!self.data.test.is_empty())
-                .then(|| self.error(&mut bptt, &self.theta0, &self.data.test))
+                .then(|| self.error(&mut runs, &self.theta0, &self.data.test))
                 .transpose()?;
             let ck = Checkpoint {
                 fingerprint: self.fingerprint.clone(),
@@ -562,6 +562,8 @@ impl<'c> Driver<'c> {
             Some(h) if self.spec.method.is_gradient() => Some(Truncated::new(&problem, h)?),
             _ => None,
         };
+        let mut bptt =
+            if self.spec.method.is_gradient() && truncated.is_none() { Some(Bptt::new(&problem)?) } else { None };
         let mut rtrl = if self.spec.method.is_gradient() { None } else { Some(Rtrl::new(&problem)?) };
         let l2 = L2 { lambda: self.spec.l2, mask: vec![true; n] };
         let mut theta = ck.theta.clone();
@@ -603,9 +605,14 @@ impl<'c> Driver<'c> {
                         let mut grad = vec![0.0; n];
                         for &i in chunk {
                             let w = &self.data.train[i];
-                            let ev = match &mut truncated {
-                                Some(t) => t.gradient(&theta, &w.inputs, w.steps(), &mut w.loss())?,
-                                None => bptt.gradient(&theta, &w.inputs, w.steps(), &mut w.loss())?,
+                            let ev = match (&mut truncated, &mut bptt) {
+                                (Some(t), _) => t.gradient(&theta, &w.inputs, w.steps(), &mut w.loss())?,
+                                (None, Some(b)) => b.gradient(&theta, &w.inputs, w.steps(), &mut w.loss())?,
+                                (None, None) => {
+                                    return Err(TrainError::Learn(LearnError::Optimiser(
+                                        "no gradient for a gradient method".into(),
+                                    )));
+                                }
                             };
                             let share = w.scored() as f64 / total.max(1) as f64;
                             for (g, x) in grad.iter_mut().zip(&ev.grad) {
@@ -626,9 +633,9 @@ impl<'c> Driver<'c> {
             }
             ck.epoch += 1;
             ck.position = 0;
-            let e_train = self.error(&mut bptt, &theta, &self.data.train)?;
+            let e_train = self.error(&mut runs, &theta, &self.data.train)?;
             let e_test =
-                (!self.data.test.is_empty()).then(|| self.error(&mut bptt, &theta, &self.data.test)).transpose()?;
+                (!self.data.test.is_empty()).then(|| self.error(&mut runs, &theta, &self.data.test)).transpose()?;
             ck.history.push((e_train, e_test));
             ck.theta.clone_from(&theta);
             ck.optimiser = opt.state();
@@ -653,11 +660,11 @@ impl<'c> Driver<'c> {
         if let Some(b) = &bar {
             b.finish_and_clear();
         }
-        self.finish(&mut bptt, &ck)
+        self.finish(&mut runs, &ck)
     }
 
     /// The last files: the trained circuit, the loss curves and the fit on the test set.
-    fn finish(&self, bptt: &mut Bptt, ck: &Checkpoint) -> Result<Ended, TrainError> {
+    fn finish(&self, runs: &mut Runs, ck: &Checkpoint) -> Result<Ended, TrainError> {
         let theta = &ck.theta;
         let trained = self.out_dir.join("trained.rnn");
         write_atomic(&trained, self.trained_source(theta, &self.header(ck.epoch, &ck.history)).as_bytes())?;
@@ -682,7 +689,7 @@ impl<'c> Driver<'c> {
                 break;
             }
             let mut predicted: Vec<Vec<f64>> = Vec::with_capacity(w.desired.len());
-            bptt.observe(theta, &w.inputs, w.steps(), &mut |_, v| predicted.push(v.to_vec()))?;
+            runs.observe(theta, w, &mut |_, v| predicted.push(v.to_vec()))?;
             for (k, (d, p)) in w.desired.iter().zip(&predicted).enumerate() {
                 let scored = k >= w.warmup;
                 for (line, &c) in lines.iter_mut().zip(&cols) {
@@ -808,4 +815,54 @@ pub fn spec_dir(spec_path: &Path) -> &Path {
 /// The span of a spec key, for the front door's own diagnostics.
 pub fn key_span(spec: &Spec, key: &str) -> Option<Span> {
     spec.spans.get(key).copied()
+}
+
+/// Runs of the circuit with trained values through `exec::Engine`, the engine every front door
+/// runs circuits with (`learn::Simulation`: the JIT's fused step, or the interpreter should the
+/// JIT refuse the circuit): the errors logged, the predictions and the fit. The step program the
+/// gradients come from computes the same numbers (the library's tests), so the logged E is the
+/// E that `rnnc run` of the trained circuit gives (`tests/train.rs`).
+struct Runs<'p, 'c> {
+    problem: &'p Problem<'c>,
+    sim: Simulation<'c>,
+}
+
+impl<'p, 'c> Runs<'p, 'c> {
+    fn new(problem: &'p Problem<'c>, theta: &[f64]) -> Result<Self, LearnError> {
+        let bound = problem.bind(theta)?;
+        Ok(Runs { problem, sim: Simulation::new(problem, &bound)? })
+    }
+
+    /// Runs window `w` from the initial state with trained values `theta`, calling `f(k, values)`
+    /// with the target neurons' values at every row `k`.
+    fn observe(&mut self, theta: &[f64], w: &Window, f: &mut dyn FnMut(usize, &[f64])) -> Result<(), LearnError> {
+        let p = self.problem;
+        let bound = p.bind(theta)?;
+        p.check_inputs(&w.inputs)?;
+        self.sim.bind(&bound);
+        let mut y = p.y0(&bound);
+        let steps = w.steps();
+        for k in 0..=steps {
+            self.sim.set_inputs(w.inputs.row(k));
+            f(k, self.sim.observe(k, &y));
+            if k < steps {
+                self.sim.step(k, &mut y)?;
+            }
+            p.check_finite(&y, k + 1)?;
+        }
+        Ok(())
+    }
+
+    /// Seed 000's E over the scored rows of `w`.
+    fn loss(&mut self, theta: &[f64], w: &Window) -> Result<f64, LearnError> {
+        let mut loss = w.loss();
+        let mut grad = vec![0.0; w.desired.first().map_or(0, Vec::len)];
+        let mut e = 0.0;
+        self.observe(theta, w, &mut |k, values| {
+            if loss.observes(k) {
+                e += loss.term(k, values, &mut grad);
+            }
+        })?;
+        Ok(e)
+    }
 }
