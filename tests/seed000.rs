@@ -352,3 +352,68 @@ const PERSISTENCE_TEST: f64 = 0.0021702967967479844;
 const PERSISTENCE_TRAIN: f64 = 0.0021430352552235473;
 const LINEAR_TEST: f64 = 7.897049545250195e-5;
 const LINEAR_TRAIN: f64 = 7.347997458930522e-5;
+
+/// `circuits/seed000/robot.sh --compose`: RNN3 free running, as the robot runs it (eps and
+/// `--dt` one data row in seconds). Its first rows equal the recurrence fed its own outputs, bit
+/// for bit, on both back-ends, and the motors are the angles with the signs its header gives.
+#[test]
+fn the_robot_circuit_runs_free_as_its_recurrence() {
+    const ROW: &str = "0.011750881316098707";
+    let rnn3 = TABLE1.iter().find(|a| a.name == "rnn3").expect("RNN3 is in Table 1");
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let out = write_temp("rnn3_robot.rnn", "");
+    let status = std::process::Command::new("bash")
+        .arg(root.join("circuits/seed000/robot.sh"))
+        .arg("--compose")
+        .arg(circuit_path(rnn3))
+        .arg(&out)
+        .status()
+        .expect("bash runs robot.sh");
+    assert!(status.success());
+    // Free running: the input of step k is the output of row k.
+    let rows = 30;
+    let w = Weights::init(rnn3);
+    let mut inputs: Vec<[f64; N_JOINTS]> = Vec::new();
+    let mut want = Vec::new();
+    for k in 0..rows {
+        want = reference(rnn3, &w, &inputs, k + 1);
+        inputs.push(want[k].out);
+    }
+    let row: f64 = ROW.parse().unwrap_or_default();
+    let duration = ((rows - 1) as f64 * row).to_string();
+    for backend in ["interp", "jit"] {
+        let file = out.to_str().unwrap_or_default();
+        let run = rnnc(&["run", file, "--method", "euler", "--dt", ROW, "--duration", &duration, "--backend", backend]);
+        assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+        let csv = Csv::parse(&String::from_utf8_lossy(&run.stdout));
+        assert_eq!(csv.rows.len(), rows, "{backend}");
+        let col = |name: &str| csv.header.iter().position(|h| h == name).unwrap_or_else(|| panic!("no column {name}"));
+        for (k, r) in want.iter().enumerate() {
+            let got = &csv.rows[k];
+            for i in 0..rnn3.hidden {
+                assert_eq!(
+                    got[col(&format!("net.{}", names::state(i)))].to_bits(),
+                    r.s[i].to_bits(),
+                    "{backend} row {k} s_h{}",
+                    i + 1
+                );
+            }
+            for m in 0..N_JOINTS {
+                let next = got[col(&format!("net.{}", names::output(m)))];
+                assert_eq!(next.to_bits(), r.out[m].to_bits(), "{backend} row {k} {}", names::output(m));
+                assert_eq!(got[col(&format!("net.{}", JOINTS[m].name))].to_bits(), next.to_bits(), "fed back");
+            }
+            let next = |joint: &str| got[col(&format!("net.next_{joint}"))];
+            for (side, s) in [("r", 1.0), ("l", -1.0)] {
+                let motor = |name: &str| got[col(&format!("{side}_{name}"))];
+                assert_eq!(motor("hip_pitch"), -next(&format!("{side}_hip_flex")));
+                assert_eq!(motor("hip_roll"), s * next(&format!("{side}_hip_add")));
+                assert_eq!(motor("hip_yaw"), s * next(&format!("{side}_ankle_rot")));
+                assert_eq!(motor("knee"), next(&format!("{side}_knee_flex")));
+                assert_eq!(motor("ankle_pitch"), -next(&format!("{side}_ankle_dorsi")));
+                assert_eq!(motor("ankle_roll"), -motor("hip_roll"));
+            }
+        }
+    }
+    remove_temp(&out);
+}
