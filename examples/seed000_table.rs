@@ -200,8 +200,8 @@ fn main() -> ExitCode {
             }
         };
         let path = root.join("target/seed000/fig2.svg");
-        if let Err(e) =
-            std::fs::create_dir_all(root.join("target/seed000")).and_then(|()| rnnc::atomic::write(&path, svg.as_bytes()))
+        if let Err(e) = std::fs::create_dir_all(root.join("target/seed000"))
+            .and_then(|()| rnnc::atomic::write(&path, svg.as_bytes()))
         {
             eprintln!("{}: {e}", path.display());
             return ExitCode::FAILURE;
