@@ -12,6 +12,8 @@ pub mod exec;
 #[cfg(test)]
 mod fuzz;
 pub mod ir;
+pub mod job;
+pub mod nnm;
 pub mod np;
 pub mod repl;
 pub mod robot;

@@ -36,6 +36,8 @@ pub enum Command {
         #[arg(long)]
         resume: bool,
     },
+    /// Train the neuronal network model to balance the Bioloid's walk (seed 002; docs/nnm.md).
+    Nnm(Box<super::nnm::NnmArgs>),
     /// Describe a simulated robot: its model, and with --ports every motor and sensor port.
     Robot {
         /// A built-in robot (hoap1, bioloid, biped12) or the path of a URDF file.

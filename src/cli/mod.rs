@@ -6,6 +6,7 @@ mod args;
 mod check;
 mod graph;
 mod inputs;
+mod nnm;
 mod np;
 mod output;
 mod robot;
@@ -109,6 +110,7 @@ pub fn run_command(cmd: &Command, report: &mut Report) -> bool {
         Command::Check { files } => check::check(files, report),
         Command::Run(args) => run::run(args, report),
         Command::Np { spec, resume } => np::np(spec, *resume, report),
+        Command::Nnm(args) => nnm::nnm(args, report),
         Command::Robot { robot, ports } => robot::describe(robot, *ports, report),
         Command::Graph { file, circuit } => graph::graph(file, circuit.as_deref(), report),
         Command::Repl { file } => crate::repl::run(file.as_deref(), report),

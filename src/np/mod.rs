@@ -16,6 +16,7 @@ pub mod spec;
 
 use crate::diag::Diag;
 use crate::ir::{Bound, Circuit, Override};
+use crate::job::{io_diag, write_atomic};
 use crate::robot::rollout::{Evaluator, Rollout};
 use crate::robot::run::LoopOptions;
 use crate::robot::world::PhysicsOptions;
@@ -27,7 +28,7 @@ use serde::{Deserialize, Serialize};
 use spec::Spec;
 use std::collections::BTreeMap;
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// The summary of one finished order, for the final table.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -97,11 +98,6 @@ pub struct Driver<'c> {
     order_physics: Vec<PhysicsOptions>,
 }
 
-fn io_diag(path: &Path, e: impl std::fmt::Display) -> Diag {
-    Diag::error("rnnc::io", format!("cannot write `{}`: {e}", path.display()))
-        .help("check that the directory exists and is writable")
-}
-
 /// The whole `param NAME = VALUE;` statement around the param name at `start..end` of `text`:
 /// back over blanks to the `param` keyword, forward to the `;` (a constant expression holds none).
 fn declaration(text: &str, start: usize, end: usize) -> Option<(usize, usize)> {
@@ -110,11 +106,6 @@ fn declaration(text: &str, start: usize, end: usize) -> Option<(usize, usize)> {
     let from = kw.len();
     let to = end + text.get(end..)?.find(';')? + 1;
     Some((from, to))
-}
-
-/// Writes a file atomically ([`crate::atomic::write`]), a failure as a diagnostic.
-fn write_atomic(path: &Path, text: &[u8]) -> Result<(), Diag> {
-    crate::atomic::write(path, text).map_err(|e| io_diag(path, e))
 }
 
 impl<'c> Driver<'c> {
@@ -333,9 +324,7 @@ impl<'c> Driver<'c> {
                 ]
             })?;
             // The log may hold trials after the checkpoint: they will be run again.
-            let log = std::fs::read_to_string(&log_path).unwrap_or_default();
-            let kept: String = log.lines().take(ck.log_lines as usize).map(|l| format!("{l}\n")).collect();
-            write_atomic(&log_path, kept.as_bytes()).map_err(|d| vec![d])?;
+            crate::job::cut_log(&log_path, ck.log_lines).map_err(|d| vec![d])?;
             ck
         } else {
             write_atomic(&log_path, b"").map_err(|d| vec![d])?;

@@ -4,6 +4,7 @@
 
 use super::advice::{Advice, AdviceKind};
 use crate::diag::Diag;
+use crate::job::Checker;
 use crate::source::{FileId, SourceMap, Span};
 use serde::Deserialize;
 use std::collections::BTreeMap;
@@ -189,35 +190,6 @@ fn one() -> Spanned<f64> {
     Spanned::new(0..0, 1.0)
 }
 
-struct Checker {
-    file: FileId,
-    diags: Vec<Diag>,
-}
-
-impl Checker {
-    fn span(&self, r: Range<usize>) -> Span {
-        Span::new(self.file, r.start, r.end)
-    }
-
-    fn err(&mut self, r: Range<usize>, msg: impl Into<String>, label: &str, help: impl Into<String>) {
-        let d = Diag::error("rnnc::np_spec", msg).label(self.span(r), label).help(help);
-        self.diags.push(d);
-    }
-
-    fn positive(&mut self, v: &Spanned<f64>, what: &str) -> f64 {
-        let x = *v.get_ref();
-        if !(x.is_finite() && x > 0.0) {
-            self.err(
-                v.span(),
-                format!("{what} must be a positive number, not {x}"),
-                "here",
-                format!("give {what} a value above 0"),
-            );
-        }
-        x
-    }
-}
-
 /// Parses and checks a spec (the circuit-dependent checks come later, see [`super::check_against`]).
 pub fn parse(map: &SourceMap, file: FileId) -> Result<Spec, Vec<Diag>> {
     let text = &map.get(file).text;
@@ -232,7 +204,7 @@ pub fn parse(map: &SourceMap, file: FileId) -> Result<Spec, Vec<Diag>> {
             return Err(vec![d]);
         }
     };
-    let mut c = Checker { file, diags: Vec::new() };
+    let mut c = Checker::new(file, "rnnc::np_spec");
     let duration = c.positive(&raw.duration, "duration");
     let control_rate = c.positive(&raw.control_rate, "control_rate");
     let noise = *raw.noise.get_ref();

@@ -1,0 +1,141 @@
+//! `rnnc nnm SPEC [--resume] [...]`: the NNM training's front door (docs/nnm.md).
+
+use super::{Report, load_file};
+use crate::diag::Diag;
+use crate::nnm::file::Networks;
+use crate::nnm::{Trainer, dir_of, report as summary, spec};
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
+
+/// Options of `rnnc nnm`; each overrides the spec's key of the same name.
+#[derive(Debug, clap::Args)]
+pub struct NnmArgs {
+    /// The training spec (TOML; docs/nnm.md).
+    pub spec: PathBuf,
+    /// Continue from the checkpoint (same result as an uninterrupted run).
+    #[arg(long)]
+    pub resume: bool,
+    /// Seed of the random increments and the sensor noise.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// How increments are chosen: nnm, biased_random, random or none.
+    #[arg(long, value_parser = mode)]
+    pub mode: Option<crate::nnm::walk::Mode>,
+    /// Start from these networks (a `.networks.json` written by an earlier run).
+    #[arg(long, value_name = "FILE")]
+    pub networks: Option<PathBuf>,
+    /// Run the networks without changing them.
+    #[arg(long)]
+    pub no_learn: bool,
+    /// Trials allowed.
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
+    pub trials: Option<u64>,
+    /// Go on after the first trial that reaches the step goal, to the end of the budget.
+    #[arg(long)]
+    pub keep_going: bool,
+    /// Output prefix (relative to the current directory).
+    #[arg(long, value_name = "PREFIX")]
+    pub out: Option<PathBuf>,
+}
+
+fn mode(s: &str) -> Result<crate::nnm::walk::Mode, String> {
+    spec::parse_mode(s).ok_or_else(|| format!("`{s}` is not a mode: use nnm, biased_random, random or none"))
+}
+
+fn compile(report: &mut Report, file: crate::source::FileId, name: &str) -> Option<crate::ir::Circuit> {
+    match crate::sema::compile(&mut report.map, file, Some(name)) {
+        Ok(c) => Some(c),
+        Err(d) => {
+            report.diags.extend(d);
+            None
+        }
+    }
+}
+
+/// Runs (or resumes) the training a spec describes; true on success.
+pub fn nnm(args: &NnmArgs, report: &mut Report) -> bool {
+    let Some(file) = load_file(report, &args.spec) else { return false };
+    let mut spec = match spec::parse(&report.map, file) {
+        Ok(s) => s,
+        Err(d) => {
+            report.diags.extend(d);
+            return false;
+        }
+    };
+    let dir = dir_of(&args.spec).to_path_buf();
+    if let Some(s) = args.seed {
+        spec.seed = s;
+    }
+    if let Some(m) = args.mode {
+        spec.settings.mode = m;
+    }
+    if args.no_learn {
+        spec.settings.learn = false;
+    }
+    if let Some(t) = args.trials {
+        spec.trials = t;
+    }
+    if args.keep_going {
+        spec.stop_at_success = false;
+    }
+    let circuit_path = dir.join(&spec.circuit);
+    if !circuit_path.exists() {
+        let mut d = Diag::error("rnnc::nnm_spec", format!("the circuit file `{}` does not exist", circuit_path.display()))
+            .help("paths in a spec are relative to the spec's own directory");
+        if let Some(s) = spec.spans.get("circuit") {
+            d = d.label(*s, "named here");
+        }
+        report.diags.push(d);
+        return false;
+    }
+    let Some(cfile) = load_file(report, &circuit_path) else { return false };
+    let (Some(crouch), Some(preset)) = (compile(report, cfile, "crouch"), compile(report, cfile, "preset")) else {
+        return false;
+    };
+    let robot = if Path::new(&spec.robot).extension().is_some() {
+        dir.join(&spec.robot).display().to_string()
+    } else {
+        spec.robot.clone()
+    };
+    let Some(model) = super::robot::load_model(report, &robot) else { return false };
+    let out = match &args.out {
+        Some(o) => o.clone(),
+        None => dir.join(&spec.out),
+    };
+    // The start networks: --networks, else the spec's `networks`; checked against the units later.
+    let start_path = args.networks.clone().or_else(|| spec.networks.as_ref().map(|n| dir.join(n)));
+    let trainer = match Trainer::new(spec, &crouch, &preset, model, out) {
+        Ok(t) => t,
+        Err(d) => {
+            report.diags.extend(d);
+            return false;
+        }
+    };
+    let trainer = match start_path {
+        None => trainer,
+        Some(p) => match Networks::load(&p, trainer.settings()) {
+            Ok(n) => trainer.starting_from(n),
+            Err(d) => {
+                report.diags.push(d);
+                return false;
+            }
+        },
+    };
+    if args.resume && !trainer.checkpoint_path().exists() {
+        report.diags.push(
+            Diag::warning("rnnc::nnm", format!("no checkpoint `{}`: starting afresh", trainer.checkpoint_path().display()))
+                .help("--resume continues a training that was stopped; this one had not started"),
+        );
+    }
+    match trainer.run(args.resume, std::io::stderr().is_terminal()) {
+        Ok(s) => {
+            report.diags.extend(s.warnings.iter().cloned());
+            let _ = std::io::stdout().lock().write_all(summary(&s, trainer.settings().steps).as_bytes());
+            true
+        }
+        Err(d) => {
+            report.diags.extend(d);
+            false
+        }
+    }
+}
