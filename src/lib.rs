@@ -11,15 +11,18 @@ pub mod diag;
 pub mod exec;
 #[cfg(test)]
 mod fuzz;
+pub mod interrupt;
 pub mod ir;
 pub mod job;
+pub mod learn;
 pub mod nnm;
 pub mod np;
 pub mod repl;
 pub mod robot;
 pub mod sema;
-pub mod sim;
+
 pub mod solve;
 pub mod source;
 pub mod stdlib;
+pub mod suggest;
 pub mod syntax;

@@ -1,6 +1,6 @@
 //! `rnnc nnm SPEC [--resume] [...]`: the NNM training's front door (docs/nnm.md).
 
-use super::{Report, load_file};
+use super::{Exit, Report, load_file};
 use crate::diag::Diag;
 use crate::nnm::file::Networks;
 use crate::nnm::{Trainer, dir_of, report as summary, spec};
@@ -52,14 +52,14 @@ fn compile(report: &mut Report, file: crate::source::FileId, name: &str) -> Opti
     }
 }
 
-/// Runs (or resumes) the training a spec describes; true on success.
-pub fn nnm(args: &NnmArgs, report: &mut Report) -> bool {
-    let Some(file) = load_file(report, &args.spec) else { return false };
+/// Runs (or resumes) the training a spec describes.
+pub fn nnm(args: &NnmArgs, report: &mut Report) -> Exit {
+    let Some(file) = load_file(report, &args.spec) else { return Exit::Failed };
     let mut spec = match spec::parse(&report.map, file) {
         Ok(s) => s,
         Err(d) => {
             report.diags.extend(d);
-            return false;
+            return Exit::Failed;
         }
     };
     let dir = dir_of(&args.spec).to_path_buf();
@@ -86,38 +86,39 @@ pub fn nnm(args: &NnmArgs, report: &mut Report) -> bool {
             d = d.label(*s, "named here");
         }
         report.diags.push(d);
-        return false;
+        return Exit::Failed;
     }
-    let Some(cfile) = load_file(report, &circuit_path) else { return false };
+    let Some(cfile) = load_file(report, &circuit_path) else { return Exit::Failed };
     let (Some(crouch), Some(preset)) = (compile(report, cfile, "crouch"), compile(report, cfile, "preset")) else {
-        return false;
+        return Exit::Failed;
     };
     let robot = if Path::new(&spec.robot).extension().is_some() {
         dir.join(&spec.robot).display().to_string()
     } else {
         spec.robot.clone()
     };
-    let Some(model) = super::robot::load_model(report, &robot) else { return false };
+    let Some(model) = super::robot::load_model(report, &robot) else { return Exit::Failed };
     let out = match &args.out {
         Some(o) => o.clone(),
         None => dir.join(&spec.out),
     };
     // The start networks: --networks, else the spec's `networks`; checked against the units later.
     let start_path = args.networks.clone().or_else(|| spec.networks.as_ref().map(|n| dir.join(n)));
+    let spec_name = args.spec.display().to_string();
     let trainer = match Trainer::new(spec, &crouch, &preset, model, out) {
         Ok(t) => t,
         Err(d) => {
             report.diags.extend(d);
-            return false;
+            return Exit::Failed;
         }
     };
-    let trainer = match start_path {
+    let mut trainer = match start_path {
         None => trainer,
         Some(p) => match Networks::load(&p, trainer.settings()) {
             Ok(n) => trainer.starting_from(n),
             Err(d) => {
                 report.diags.push(d);
-                return false;
+                return Exit::Failed;
             }
         },
     };
@@ -127,15 +128,32 @@ pub fn nnm(args: &NnmArgs, report: &mut Report) -> bool {
                 .help("--resume continues a training that was stopped; this one had not started"),
         );
     }
+    report.diags.extend(trainer.take_note().as_ref().map(super::words::note));
     match trainer.run(args.resume, std::io::stderr().is_terminal()) {
         Ok(s) => {
             report.diags.extend(s.warnings.iter().cloned());
             let _ = std::io::stdout().lock().write_all(summary(&s, trainer.settings().steps).as_bytes());
-            true
+            if s.interrupted {
+                report.diags.push(
+                    Diag::warning(
+                        "rnnc::interrupted",
+                        format!(
+                            "interrupted after {} trials; the training is saved in `{}`",
+                            s.records.len(),
+                            trainer.checkpoint_path().display()
+                        ),
+                    )
+                    .help(format!(
+                        "`rnnc nnm {spec_name} --resume` goes on from there, with the same result as an uninterrupted run"
+                    )),
+                );
+                return Exit::Interrupted;
+            }
+            Exit::Ok
         }
         Err(d) => {
             report.diags.extend(d);
-            false
+            Exit::Failed
         }
     }
 }

@@ -24,14 +24,17 @@ pub mod spec;
 pub mod walk;
 
 use crate::diag::Diag;
+use crate::exec::{EngineOptions, Note};
 use crate::ir::{Bound, Circuit, Override};
 use crate::job::{cut_log, io_diag, write_atomic};
 use crate::robot::model::RobotModel;
-use crate::robot::rollout::{Evaluator, Rollout};
+use crate::robot::rollout::Rollout;
 use crate::robot::run::LoopOptions;
+use crate::robot::settings::LoopSettings;
 use crate::robot::world::PhysicsOptions;
-use crate::solve::Method;
 use crate::source::Span;
+use crate::exec::SimError;
+use crate::robot::run::LoopError;
 use file::Networks;
 use serde::{Deserialize, Serialize};
 use spec::Spec;
@@ -42,6 +45,21 @@ use walk::{CONTROLLERS, Settings, Walk};
 
 /// The control tick: 200 Hz, the seed's ~5 ms sensor polling.
 pub const CONTROL_DT: f64 = 0.005;
+/// The physics rate (Hz).
+pub const PHYSICS_RATE: f64 = 1000.0;
+
+/// The robot loop's settings of a trial `trial_time` long ([`LoopSettings::check`]d by the spec).
+pub fn loop_settings(trial_time: f64, noise: f64, seed: u64) -> LoopSettings {
+    LoopSettings {
+        duration: trial_time,
+        control_rate: 1.0 / CONTROL_DT,
+        physics_rate: PHYSICS_RATE,
+        circuit_dt: Some(1e-3),
+        noise,
+        seed,
+        ..LoopSettings::default()
+    }
+}
 
 /// One trial, as logged (one JSONL line) and kept for the pictures.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -103,6 +121,8 @@ pub struct Summary {
     pub networks: Networks,
     /// Warnings met on the way (a replay that did not reproduce, say).
     pub warnings: Vec<Diag>,
+    /// Whether Ctrl-C ended it (the checkpoint holds every whole trial; `--resume` goes on).
+    pub interrupted: bool,
 }
 
 /// A seed for trial `trial` of a run seeded `seed` (splitmix64 of both).
@@ -122,6 +142,7 @@ pub struct Trainer<'c> {
     preset_span: Span,
     rollout: Rollout<'c>,
     physics: PhysicsOptions,
+    opts: LoopOptions,
     settings: Settings,
     out_prefix: PathBuf,
     start: Option<Networks>,
@@ -156,14 +177,18 @@ impl<'c> Trainer<'c> {
                 }
             }
         }
-        let rollout = Rollout::new(crouch, model).map_err(|mut d| {
+        let crouch_bound = crouch.bind(&[]).map_err(|e| vec![e.to_diag(crouch)])?;
+        let rollout = Rollout::new(crouch, &crouch_bound, model, &EngineOptions::default()).map_err(|mut d| {
             d.extend(diags.clone());
             d
         })?;
         if !diags.is_empty() {
             return Err(diags);
         }
-        let crouch_bound = crouch.bind(&[]).map_err(|e| vec![e.to_diag(crouch)])?;
+        // The spec checked these settings; a failure here is the spec's trial_time after all.
+        let (opts, physics_dt) = loop_settings(spec.trial_time, spec.noise, spec.seed).check().map_err(|e| {
+            vec![Diag::error("rnnc::nnm_spec", e.to_string()).label(spec.spans.get("trial_time").copied().unwrap_or(span), "here")]
+        })?;
         let preset_bound = preset.bind(&overrides).map_err(|e| vec![e.to_diag(preset)])?;
         let param = |name: &str| preset.param(name).and_then(|p| preset_bound.params.get(p).copied());
         let (Some(lift), Some(crouch_a)) = (param("lift"), param("a")) else {
@@ -177,6 +202,7 @@ impl<'c> Trainer<'c> {
         preset::Preset::new(preset, &preset_bound, rollout.ports(), 1e-3, span)?;
         let m = rollout.model();
         let physics = PhysicsOptions {
+            dt: physics_dt,
             solver_iterations: m.solver_iterations.unwrap_or(crate::robot::world::DEFAULT_SOLVER_ITERATIONS as usize),
             ..PhysicsOptions::default()
         };
@@ -189,6 +215,7 @@ impl<'c> Trainer<'c> {
             preset_span: span,
             rollout,
             physics,
+            opts: LoopOptions { stop_after_fall: Some(0.0), record: false, ..opts },
             settings,
             out_prefix,
             start: None,
@@ -199,6 +226,11 @@ impl<'c> Trainer<'c> {
     pub fn starting_from(mut self, networks: Networks) -> Self {
         self.start = Some(networks);
         self
+    }
+
+    /// What the user should know about how the robot's circuit runs (a JIT fallback), once.
+    pub fn take_note(&mut self) -> Option<Note> {
+        self.rollout.take_note()
     }
 
     /// The walk's settings, with the preset's lift and crouch.
@@ -245,7 +277,7 @@ impl<'c> Trainer<'c> {
     /// Runs trial `trial` on `networks` (which learn from it, if the spec says so). With
     /// `record`, the recording of the run comes back too; `on_step` hears of every step.
     pub fn trial(
-        &self,
+        &mut self,
         networks: &mut Networks,
         trial: u64,
         record: bool,
@@ -258,23 +290,13 @@ impl<'c> Trainer<'c> {
         let mut walk = Walk::new(&self.settings, &mut networks.controllers, preset, self.rollout.ports(), CONTROL_DT, seed)
             .map_err(|e| Diag::error("rnnc::nnm", e).help("the walk needs the Bioloid's legs, feet pads and torso IMU"))?;
         walk.on_step = on_step;
-        let opts = LoopOptions {
-            duration: self.spec.trial_time,
-            control_dt: CONTROL_DT,
-            circuit_dt: 1e-3,
-            method: Method::Rk4,
-            noise: self.spec.noise,
-            seed,
-            stop_after_fall: Some(0.0),
-            record,
-        };
-        let out = self
-            .rollout
-            .run_with(&self.crouch_bound, self.physics, &opts, Evaluator::Interp, Some(&mut walk))
-            .map_err(|e| Diag::error("rnnc::nnm", format!("the robot's circuit cannot run: {e}")))?;
+        let opts = LoopOptions { seed, record, ..self.opts };
+        let out = self.rollout.run_with(&self.crouch_bound, self.physics, &opts, Some(&mut walk));
         let mut end = walk.end.to_string();
-        if let Some(e) = &out.error {
-            end = format!("physics: {e}");
+        match &out.error {
+            Some(LoopError::Circuit(SimError::Interrupted { .. })) => end = "interrupted".to_string(),
+            Some(e) => end = format!("physics: {e}"),
+            None => {}
         }
         let stats = walk.stats.clone();
         drop(walk);
@@ -319,7 +341,7 @@ impl<'c> Trainer<'c> {
     }
 
     /// Runs (or resumes) the training; `progress` shows a bar on a terminal.
-    pub fn run(&self, resume: bool, progress: bool) -> Result<Summary, Vec<Diag>> {
+    pub fn run(&mut self, resume: bool, progress: bool) -> Result<Summary, Vec<Diag>> {
         let ckpt_path = self.checkpoint_path();
         let log_path = self.log_path();
         let mut warnings = Vec::new();
@@ -347,7 +369,8 @@ impl<'c> Trainer<'c> {
         let mut log =
             std::fs::OpenOptions::new().append(true).open(&log_path).map_err(|e| vec![io_diag(&log_path, e)])?;
         let goal = self.settings.steps;
-        let done = |ck: &Checkpoint| ck.trials >= self.spec.trials || (self.spec.stop_at_success && ck.first_success.is_some());
+        let (budget, stop_at_success) = (self.spec.trials, self.spec.stop_at_success);
+        let done = |ck: &Checkpoint| ck.trials >= budget || (stop_at_success && ck.first_success.is_some());
         let bar = progress.then(|| {
             let b = indicatif::ProgressBar::new(self.spec.trials);
             b.set_style(
@@ -358,7 +381,12 @@ impl<'c> Trainer<'c> {
             b.set_position(ck.trials);
             b
         });
+        let mut interrupted = false;
         while !done(&ck) {
+            if crate::interrupt::requested() {
+                interrupted = true;
+                break;
+            }
             let trial = ck.trials;
             let before = ck.networks.clone();
             let best = ck.records.iter().map(|r| r.steps).max().unwrap_or(0);
@@ -372,6 +400,12 @@ impl<'c> Trainer<'c> {
                 b.set_message(format!("trial {}: step 0/{goal}, best {best}, {neurons} neurons", trial + 1));
             }
             let (rec, _) = self.trial(&mut ck.networks, trial, false, Some(&mut on_step)).map_err(|d| vec![d])?;
+            if crate::interrupt::requested() {
+                // Half a trial teaches nothing a resumed run would repeat: it is dropped.
+                ck.networks = before;
+                interrupted = true;
+                break;
+            }
             let line = serde_json::to_string(&rec).map_err(|e| vec![io_diag(&log_path, e)])?;
             writeln!(log, "{line}").map_err(|e| vec![io_diag(&log_path, e)])?;
             let _ = log.sync_data();
@@ -407,7 +441,14 @@ impl<'c> Trainer<'c> {
         if let Some(b) = &bar {
             b.finish_and_clear();
         }
-        Ok(Summary { records: ck.records, first_success: ck.first_success, wall_s: ck.wall_s, networks: ck.networks, warnings })
+        Ok(Summary {
+            records: ck.records,
+            first_success: ck.first_success,
+            wall_s: ck.wall_s,
+            networks: ck.networks,
+            warnings,
+            interrupted,
+        })
     }
 }
 

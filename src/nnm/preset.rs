@@ -1,38 +1,29 @@
 //! The preset forward motion: a circuit (`circuits/bioloid/walk.rnn`, circuit `preset`) that the
 //! walk steps beside the robot's own circuit. Its inputs are commands from the sub-step machine
 //! (lift a leg, swing the legs), not sensors, so the walk owns it: every control tick it sets the
-//! commands, reads the outputs as goals of the joints they name, and advances it over the tick.
+//! commands as the engine's held inputs, reads the outputs as goals of the joints they name, and
+//! advances it over the tick.
 
 use crate::diag::Diag;
-use crate::exec::{Backend, Inputs, Interp};
+use crate::exec::{Backend, BackendKind, Engine, EngineOptions, InputSource};
 use crate::ir::{Bound, Circuit, NeuronId};
 use crate::robot::ports::Ports;
 use crate::solve::{Method, Stepper};
 use crate::source::Span;
-use std::cell::RefCell;
-use std::rc::Rc;
 
 /// The commands, in the order [`COMMANDS`] names them.
 pub const COMMANDS: [&str; 3] = ["lift_r", "lift_l", "swing"];
 /// The neurons the walk reads besides the outputs: the smoothed lift of each leg (0..1).
 pub const LIFT_NEURONS: [&str; 2] = ["up_r", "up_l"];
 
-/// The commands as the circuit reads them.
-struct Commands(Rc<RefCell<[f64; 3]>>, Vec<usize>);
-
-impl Inputs for Commands {
-    fn at(&mut self, _t: f64, out: &mut [f64]) {
-        let c = self.0.borrow();
-        for (slot, &k) in out.iter_mut().zip(&self.1) {
-            *slot = c[k];
-        }
-    }
-}
-
-/// The preset circuit, running.
+/// The preset circuit, running (on the interpreter: it is a handful of neurons, and a trial
+/// makes its own).
 pub struct Preset<'c> {
-    backend: Interp<'c>,
-    commands: Rc<RefCell<[f64; 3]>>,
+    engine: Engine<'c>,
+    /// The commands in force, in [`COMMANDS`] order.
+    commands: [f64; 3],
+    /// For each input of the circuit (in [`Circuit::inputs`] order), its command.
+    order: Vec<usize>,
     stepper: Stepper,
     y: Vec<f64>,
     values: Vec<f64>,
@@ -89,14 +80,16 @@ impl<'c> Preset<'c> {
         if !diags.is_empty() {
             return Err(diags);
         }
-        let commands = Rc::new(RefCell::new([0.0; 3]));
-        let backend = Interp::new(circuit, bound, Box::new(Commands(commands.clone(), order)));
-        let y = backend.initial_state();
-        let values = vec![0.0; backend.n_neurons()];
+        let opts = EngineOptions::new(BackendKind::Interp, Method::Rk4);
+        let mut engine = Engine::new(circuit, bound, InputSource::defaults(circuit, bound), &opts);
+        engine.held_inputs().fill(0.0);
+        let y = engine.initial_state();
+        let values = vec![0.0; engine.n_neurons()];
         Ok(Preset {
-            stepper: Stepper::new(Method::Rk4, y.len()),
-            backend,
-            commands,
+            stepper: engine.stepper(),
+            engine,
+            commands: [0.0; 3],
+            order,
             y,
             values,
             outputs,
@@ -107,17 +100,21 @@ impl<'c> Preset<'c> {
 
     /// Sets the commands: lift of the right and left leg (0 or 1), swing (-1 to 1).
     pub fn command(&mut self, lift_r: f64, lift_l: f64, swing: f64) {
-        *self.commands.borrow_mut() = [lift_r, lift_l, swing];
+        self.commands = [lift_r, lift_l, swing];
+        let order = &self.order;
+        for (slot, &k) in self.engine.held_inputs().iter_mut().zip(order) {
+            *slot = self.commands[k];
+        }
     }
 
     /// The commands now in force.
     pub fn commands(&self) -> [f64; 3] {
-        *self.commands.borrow()
+        self.commands
     }
 
     /// Writes the circuit's outputs at `t` into the goals of the joints they name.
     pub fn goals(&mut self, t: f64, goals: &mut [f64]) {
-        self.backend.observe(t, &self.y, &mut self.values);
+        self.engine.observe(t, &self.y, &mut self.values);
         for &(n, k) in &self.outputs {
             if let Some(g) = goals.get_mut(k) {
                 *g = self.values[n];
@@ -132,6 +129,6 @@ impl<'c> Preset<'c> {
 
     /// Advances the circuit from `t0` to `t1`; `Err` names the neuron that diverged.
     pub fn advance(&mut self, t0: f64, t1: f64) -> Result<(), String> {
-        self.stepper.advance(&mut self.backend, &mut self.y, t0, t1, self.dt).map_err(|e| e.to_string())
+        self.engine.advance(&mut self.stepper, &mut self.y, t0, t1, self.dt).map_err(|e| e.to_string())
     }
 }

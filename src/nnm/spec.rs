@@ -191,7 +191,13 @@ pub fn parse(map: &SourceMap, file: FileId) -> Result<Spec, Vec<Diag>> {
         c.err(raw.noise.span(), format!("noise must be 0 or more, not {noise}"), "here", "0 means exact readings");
     }
     let trial_time = c.positive(&raw.trial_time, "trial_time");
+    if trial_time > 0.0
+        && let Err(e) = super::loop_settings(trial_time, noise.max(0.0), 0).check()
+    {
+        c.err(raw.trial_time.span(), e.to_string(), "here", "a trial of a few minutes of simulated time is plenty");
+    }
     let mut spans = BTreeMap::new();
+    spans.insert("trial_time".to_string(), c.span(raw.trial_time.span()));
     spans.insert("circuit".to_string(), c.span(raw.circuit.span()));
     spans.insert("robot".to_string(), c.span(raw.robot.span()));
     if let Some(n) = &raw.networks {

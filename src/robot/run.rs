@@ -6,16 +6,15 @@
 //! Dead neurons therefore answer a reading in the same tick; delayed ones integrate over it.
 
 use super::bind::Binding;
-use super::math::{self, Iso};
+use super::math::rpy_of;
 use super::metrics::{Accumulator, Metrics, MetricsConfig, Tick};
 use super::ports::Ports;
 use super::record::{Frame, LinkGeom, Recording};
 use super::sensors::{self, SensorReader};
 use super::world::{BlowUp, World};
-use crate::exec::{Backend, SharedInputs};
-use crate::ir::{Circuit, format_number};
-use crate::sim::SimError;
-use crate::solve::{Method, SolveError, Stepper};
+use crate::exec::{Backend, Engine, SimError};
+use crate::solve::Method;
+use nalgebra::{UnitQuaternion, Vector3};
 
 /// How to run the loop.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -87,18 +86,15 @@ fn torso_link(world: &World) -> usize {
     world.model().imus.first().map_or(world.model().root, |i| i.link)
 }
 
-fn tilt_of(r: math::Q) -> f64 {
-    let up = math::qrot(r, [0.0, 0.0, 1.0]);
-    up[2].clamp(-1.0, 1.0).acos()
+fn tilt_of(r: &UnitQuaternion<f64>) -> f64 {
+    let up = r * Vector3::z();
+    up.z.clamp(-1.0, 1.0).acos()
 }
 
-/// Runs `backend` (whose inputs read `inputs`) on `world` as `binding` says; `hook`, if any,
-/// adjusts the goals every tick after the circuit.
-#[allow(clippy::too_many_arguments)]
+/// Runs the circuit of `engine` on `world` as `binding` says; `hook`, if any, adjusts the goals
+/// every tick after the circuit. Ctrl-C ends the run at the next tick, with what was recorded.
 pub fn run_loop(
-    circuit: &Circuit,
-    backend: &mut dyn Backend,
-    inputs: &SharedInputs,
+    engine: &mut Engine<'_>,
     binding: &Binding,
     ports: &Ports,
     mut world: World,
@@ -115,9 +111,10 @@ pub fn run_loop(
 
     let mut reader = SensorReader::new(ports, opts.noise, opts.seed);
     let mut readings = vec![0.0; ports.sensors.len()];
-    let mut values = vec![0.0; backend.n_neurons()];
-    let mut y = backend.initial_state();
-    let mut stepper = Stepper::new(opts.method, y.len());
+    engine.set_method(opts.method);
+    let mut values = vec![0.0; engine.n_neurons()];
+    let mut y = engine.initial_state();
+    let mut stepper = engine.stepper();
     let mut goals = world.goals();
 
     let mut recording = Recording {
@@ -143,17 +140,17 @@ pub fn run_loop(
             vel[k] = world.motor_velocity(k);
         }
         sensors::contact_into(world, c);
-        (sensors::root_pose(world), world.link_pose(torso).r)
+        (sensors::root_pose(world), world.link_pose(torso).rotation)
     };
     let (root0, tr0) = tick_of(&world, &mut torque, &mut vel, &mut c);
     let c0 = c.clone();
-    let standing = root0.t[2] - world.options().terrain.height_at(root0.t[0]);
+    let standing = root0.translation.z - world.options().terrain.height_at(root0.translation.x);
     let first = Tick {
         t: 0.0,
         dt: physics_dt,
-        base: root0.t,
-        torso_rpy: math::rpy_of(tr0),
-        torso_tilt: tilt_of(tr0),
+        base: root0.translation.vector.into(),
+        torso_rpy: rpy_of(&tr0),
+        torso_tilt: tilt_of(&tr0),
         joint_torque: &torque,
         joint_vel: &vel,
         torque_limit: &limits,
@@ -171,19 +168,12 @@ pub fn run_loop(
         // Sense, then think: the circuit sees the readings of this instant.
         reader.read(&world, &mut readings);
         world.mark_sensors();
-        {
-            let mut buf = inputs.0.borrow_mut();
-            for (slot, &k) in buf.iter_mut().zip(&binding.inputs) {
-                *slot = readings[k];
-            }
+        let held = engine.held_inputs();
+        for &(j, k) in &binding.inputs {
+            held[j] = readings[k];
         }
-        backend.observe(t, &y, &mut values);
-        if let Some(i) = values.iter().position(|v| !v.is_finite()) {
-            error = Some(LoopError::Circuit(SimError::Diverged {
-                neuron: circuit.neurons[i].name.clone(),
-                t,
-                what: format_number(values[i]),
-            }));
+        if let Err(e) = engine.observe_checked(t, &y, &mut values) {
+            error = Some(LoopError::Circuit(e));
             break;
         }
         for &(id, k) in &binding.outputs {
@@ -199,6 +189,10 @@ pub fn run_loop(
             recording.frames.push(frame(&world, t, torso, &readings));
         }
         if tick == n_ticks || hook_stop {
+            break;
+        }
+        if crate::interrupt::requested() {
+            error = Some(LoopError::Circuit(SimError::Interrupted { t }));
             break;
         }
         if let (Some(tf), Some(after)) = (fall_time, opts.stop_after_fall)
@@ -217,9 +211,9 @@ pub fn run_loop(
             acc.push(&Tick {
                 t: world.time(),
                 dt: physics_dt,
-                base: root.t,
-                torso_rpy: math::rpy_of(tr),
-                torso_tilt: tilt_of(tr),
+                base: root.translation.vector.into(),
+                torso_rpy: rpy_of(&tr),
+                torso_tilt: tilt_of(&tr),
                 joint_torque: &torque,
                 joint_vel: &vel,
                 torque_limit: &limits,
@@ -235,14 +229,7 @@ pub fn run_loop(
             fall_time = acc.finish().time_to_fall_s;
         }
         // ... and the circuit with it.
-        if let Err(e) = stepper.advance(backend, &mut y, t, t + control_dt, opts.circuit_dt) {
-            let e = match e {
-                SolveError::NonFinite { index, t, value } => {
-                    let n = backend.state_neurons()[index];
-                    SimError::Diverged { neuron: circuit.neurons[n].name.clone(), t, what: format_number(value) }
-                }
-                SolveError::StepTooSmall { t, h } => SimError::StepTooSmall { t, h },
-            };
+        if let Err(e) = engine.advance(&mut stepper, &mut y, t, t + control_dt, opts.circuit_dt) {
             error = Some(LoopError::Circuit(e));
             break;
         }
@@ -271,8 +258,9 @@ fn frame(world: &World, t: f64, torso: usize, readings: &[f64]) -> Frame {
     let model = world.model();
     let links = (0..model.links.len())
         .map(|l| {
-            let Iso { t: p, r } = world.link_pose(l);
-            [p[0], p[1], p[2], r[0], r[1], r[2], r[3]]
+            let pose = world.link_pose(l);
+            let (p, r) = (pose.translation, pose.rotation);
+            [p.x, p.y, p.z, r.w, r.i, r.j, r.k]
         })
         .collect();
     let c = sensors::contact(world);
@@ -283,6 +271,6 @@ fn frame(world: &World, t: f64, torso: usize, readings: &[f64]) -> Frame {
         targets: world.goals(),
         sensors: readings.to_vec(),
         cop: c.cop,
-        torso_rpy: math::rpy_of(world.link_pose(torso).r),
+        torso_rpy: rpy_of(&world.link_pose(torso).rotation),
     }
 }

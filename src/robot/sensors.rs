@@ -1,14 +1,16 @@
 //! Sensor readings: the physics state turned into the values a circuit's input neurons receive,
 //! with optional Gaussian noise from a seeded generator (so noisy runs repeat exactly).
 
-use super::math::{self, Iso};
+use super::math::rpy_of;
 use super::ports::{Ports, Sensor};
 use super::world::World;
+use nalgebra::Isometry3;
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::SeedableRng;
 use rand_distr::{Distribution, Normal};
 
-/// A pad is loaded, and takes part in the CoP and the support polygon, above this force (N).
+/// A pad is loaded, and takes part in the CoP, above this force (N); a foot with a loaded pad is in
+/// contact, and its sole is part of the support polygon.
 pub const CONTACT_FORCE: f64 = 0.05;
 
 /// Noise levels (standard deviations) at `--noise 1`; `--noise S` scales them all by S.
@@ -29,7 +31,11 @@ pub struct Contact {
     pub foot_force: Vec<f64>,
     /// Overall centre of pressure, world x, y.
     pub cop: Option<[f64; 2]>,
-    /// World x, y of every loaded pad.
+    /// Whether each foot is in contact (has a loaded pad), same order.
+    pub touching: Vec<bool>,
+    /// World x, y of the sole outlines of the feet in contact (the corners of their pads' contact
+    /// faces that bound them): their convex hull is the support polygon (the shipped robots' pads
+    /// sit at the corners of the sole plate).
     pub support: Vec<[f64; 2]>,
 }
 
@@ -44,21 +50,31 @@ pub fn contact(world: &World) -> Contact {
 pub fn contact_into(world: &World, c: &mut Contact) {
     c.foot_force.clear();
     c.foot_force.resize(world.n_feet(), 0.0);
+    c.touching.clear();
+    c.touching.resize(world.n_feet(), false);
     c.support.clear();
     let (mut fx, mut fy, mut total) = (0.0, 0.0, 0.0);
     for (p, &force) in world.pad_forces().iter().enumerate() {
-        if let Some(slot) = c.foot_force.get_mut(world.pad_foot(p)) {
+        let foot = world.pad_foot(p);
+        if let Some(slot) = c.foot_force.get_mut(foot) {
             *slot += force;
         }
         if force > CONTACT_FORCE {
             let at = world.pad_position(p);
-            fx += force * at[0];
-            fy += force * at[1];
+            fx += force * at.x;
+            fy += force * at.y;
             total += force;
-            c.support.push([at[0], at[1]]);
+            if let Some(t) = c.touching.get_mut(foot) {
+                *t = true;
+            }
         }
     }
     c.cop = (total > CONTACT_FORCE).then(|| [fx / total, fy / total]);
+    for (foot, &touching) in c.touching.iter().enumerate() {
+        if touching {
+            world.sole_outline_into(foot, &mut c.support);
+        }
+    }
 }
 
 /// Reads sensors into a vector in [`Ports::sensors`] order.
@@ -78,7 +94,7 @@ impl SensorReader {
     pub fn read(&mut self, world: &World, out: &mut [f64]) {
         let model = world.model();
         let root = world.link_pose(model.root);
-        let heading = math::rpy_of(root.r)[2];
+        let heading = rpy_of(&root.rotation)[2];
         let c = contact(world);
         for (k, slot) in out.iter_mut().enumerate().take(self.kinds.len()) {
             let kind = self.kinds[k];
@@ -87,8 +103,8 @@ impl SensorReader {
                 Sensor::JointVel(k) => (world.motor_velocity(k), NOISE_VELOCITY),
                 Sensor::Gyro(i, a) => (world.imu_gyro(i)[a], NOISE_GYRO),
                 Sensor::Acc(i, a) => (world.imu_acc(i)[a], NOISE_ACC),
-                Sensor::Roll(i) => (world.imu_rotation(i).map_or(0.0, |r| math::rpy_of(r)[0]), NOISE_ANGLE),
-                Sensor::Pitch(i) => (world.imu_rotation(i).map_or(0.0, |r| math::rpy_of(r)[1]), NOISE_ANGLE),
+                Sensor::Roll(i) => (world.imu_rotation(i).map_or(0.0, |r| rpy_of(&r)[0]), NOISE_ANGLE),
+                Sensor::Pitch(i) => (world.imu_rotation(i).map_or(0.0, |r| rpy_of(&r)[1]), NOISE_ANGLE),
                 Sensor::Pad(p) => (world.pad_forces()[p], NOISE_FORCE),
                 Sensor::FootForce(f) => (c.foot_force.get(f).copied().unwrap_or(0.0), NOISE_FORCE),
                 Sensor::FootCopX(f) | Sensor::FootCopY(f) => {
@@ -99,7 +115,7 @@ impl SensorReader {
                     let v = match c.cop {
                         Some(p) => {
                             // Ahead of / left of the root, in its heading frame.
-                            let d = [p[0] - root.t[0], p[1] - root.t[1]];
+                            let d = [p[0] - root.translation.x, p[1] - root.translation.y];
                             let (s, co) = heading.sin_cos();
                             if matches!(kind, Sensor::CopX) { co * d[0] + s * d[1] } else { -s * d[0] + co * d[1] }
                         }
@@ -138,6 +154,6 @@ fn foot_cop(world: &World, foot: usize, axis: usize) -> f64 {
 }
 
 /// The pose of the root link, for records and metrics.
-pub fn root_pose(world: &World) -> Iso {
+pub fn root_pose(world: &World) -> Isometry3<f64> {
     world.link_pose(world.model().root)
 }
