@@ -102,6 +102,18 @@ pub fn nnm(args: &NnmArgs, report: &mut Report) -> Exit {
         Some(o) => o.clone(),
         None => dir.join(&spec.out),
     };
+    // The outputs' folder is made if it is missing (`out = "runs/walk"`).
+    if let Some(parent) = out.parent().filter(|p| !p.as_os_str().is_empty())
+        && let Err(e) = std::fs::create_dir_all(parent)
+    {
+        let mut d = Diag::error("rnnc::io", format!("cannot make the output folder `{}`: {e}", parent.display()))
+            .help("choose an `out` prefix in a folder you can write to");
+        if let (None, Some(s)) = (&args.out, spec.spans.get("out")) {
+            d = d.label(*s, "the outputs go here");
+        }
+        report.diags.push(d);
+        return Exit::Failed;
+    }
     // The start networks: --networks, else the spec's `networks`; checked against the units later.
     let start_path = args.networks.clone().or_else(|| spec.networks.as_ref().map(|n| dir.join(n)));
     let spec_name = args.spec.display().to_string();

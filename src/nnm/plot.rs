@@ -156,7 +156,8 @@ mod tests {
             let s = steps_svg(&records, 20, "steps").unwrap();
             assert!(s.starts_with("<svg") && s.contains("completed steps"));
             let s = neurons_svg(&records, &["a", "b"], "neurons").unwrap();
-            assert!(s.starts_with("<svg") && s.contains(">a<"));
+            // plotters writes a text element's words on a line of their own.
+            assert!(s.starts_with("<svg") && s.contains("\na\n</text>"), "{s}");
         }
     }
 }

@@ -200,6 +200,7 @@ pub fn parse(map: &SourceMap, file: FileId) -> Result<Spec, Vec<Diag>> {
     spans.insert("trial_time".to_string(), c.span(raw.trial_time.span()));
     spans.insert("circuit".to_string(), c.span(raw.circuit.span()));
     spans.insert("robot".to_string(), c.span(raw.robot.span()));
+    spans.insert("out".to_string(), c.span(raw.out.span()));
     if let Some(n) = &raw.networks {
         spans.insert("networks".to_string(), c.span(n.span()));
     }

@@ -692,16 +692,7 @@ impl<'a, 'c, 'f> Walk<'a, 'c, 'f> {
                 }
                 _ => {
                     self.stats.random += 1;
-                    if let Ok(k) = std::env::var("NNM_PROBE") {
-                        let k: f64 = k.parse().unwrap_or(5.0);
-                        let goal = if role.target.lo.is_finite() && role.target.hi.is_finite() {
-                            0.5 * (role.target.lo + role.target.hi)
-                        } else if role.target.lo.is_finite() { role.target.lo + 0.5 } else { role.target.hi - 0.5 };
-                        let inc = (k * (goal - avg) * role.group.polarity() as f64).round() as i32;
-                        (if inc == 0 { direction * role.group.polarity() } else { inc }, None)
-                    } else {
-                        (self.random_increment(direction * role.group.polarity()), None)
-                    }
+                    (self.random_increment(direction * role.group.polarity()), None)
                 }
             };
             let b = &self.controllers[c].boundary;
@@ -922,15 +913,6 @@ impl TickHook for Walk<'_, '_, '_> {
             self.substep_start = t;
         }
         if self.ticks.is_multiple_of(TICKS_PER_REFRESH) {
-            if std::env::var("NNM_DEBUG").is_ok() {
-                let m = self.measures(r);
-                eprintln!(
-                    "t={t:.2} {} w={:.1} er={:.1} el={:.1} m={:?} roll={:.1} pitch={:.1} F=({:.1},{:.1})",
-                    self.substep.label(), self.angle[0], self.angle[1], self.angle[2],
-                    m.iter().map(|x| x.map(|v| (v * 10.0).round() / 10.0)).collect::<Vec<_>>(),
-                    roll.to_degrees(), pitch.to_degrees(), r[self.layout.force[0]], r[self.layout.force[1]]
-                );
-            }
             self.refresh_histories();
             if self.started {
                 self.refresh_controllers(t);
