@@ -39,7 +39,7 @@ pub enum Command {
         resume: bool,
     },
     /// Train the neuronal network model to balance the Bioloid's walk (seed 002; docs/nnm.md).
-    Nnm(Box<super::nnm::NnmArgs>),
+    Nnm(Box<NnmArgs>),
     /// Describe a simulated robot: its model, and with --ports every motor and sensor port.
     Robot {
         /// A built-in robot (hoap1, bioloid, biped12) or the path of a URDF file.
@@ -216,4 +216,39 @@ fn name_value(s: &str) -> Result<(String, f64), String> {
         return Err(format!("expected NAME=VALUE, got `{s}`"));
     }
     Ok((name.to_string(), number(value)?))
+}
+
+/// Options of `rnnc nnm`; each overrides the spec's key of the same name.
+#[derive(Debug, clap::Args)]
+pub struct NnmArgs {
+    /// The training spec (TOML; docs/nnm.md).
+    pub spec: PathBuf,
+    /// Continue from the checkpoint (same result as an uninterrupted run).
+    #[arg(long)]
+    pub resume: bool,
+    /// Seed of the random increments and the sensor noise.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// How increments are chosen: nnm, biased_random, random or none.
+    #[arg(long, value_parser = nnm_mode)]
+    pub mode: Option<crate::nnm::walk::Mode>,
+    /// Start from these networks (a `.networks.json` written by an earlier run).
+    #[arg(long, value_name = "FILE")]
+    pub networks: Option<PathBuf>,
+    /// Run the networks without changing them.
+    #[arg(long)]
+    pub no_learn: bool,
+    /// Trials allowed.
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
+    pub trials: Option<u64>,
+    /// Go on after the first trial that reaches the step goal, to the end of the budget.
+    #[arg(long)]
+    pub keep_going: bool,
+    /// Output prefix (relative to the current directory).
+    #[arg(long, value_name = "PREFIX")]
+    pub out: Option<PathBuf>,
+}
+
+fn nnm_mode(s: &str) -> Result<crate::nnm::walk::Mode, String> {
+    crate::nnm::spec::parse_mode(s).ok_or_else(|| format!("`{s}` is not a mode: use nnm, biased_random, random or none"))
 }

@@ -1,46 +1,12 @@
 //! `rnnc nnm SPEC [--resume] [...]`: the NNM training's front door (docs/nnm.md).
 
+use super::args::NnmArgs;
 use super::{Exit, Report, load_file};
 use crate::diag::Diag;
 use crate::nnm::file::Networks;
 use crate::nnm::{Trainer, dir_of, report as summary, spec};
 use std::io::{IsTerminal, Write};
-use std::path::{Path, PathBuf};
-
-/// Options of `rnnc nnm`; each overrides the spec's key of the same name.
-#[derive(Debug, clap::Args)]
-pub struct NnmArgs {
-    /// The training spec (TOML; docs/nnm.md).
-    pub spec: PathBuf,
-    /// Continue from the checkpoint (same result as an uninterrupted run).
-    #[arg(long)]
-    pub resume: bool,
-    /// Seed of the random increments and the sensor noise.
-    #[arg(long)]
-    pub seed: Option<u64>,
-    /// How increments are chosen: nnm, biased_random, random or none.
-    #[arg(long, value_parser = mode)]
-    pub mode: Option<crate::nnm::walk::Mode>,
-    /// Start from these networks (a `.networks.json` written by an earlier run).
-    #[arg(long, value_name = "FILE")]
-    pub networks: Option<PathBuf>,
-    /// Run the networks without changing them.
-    #[arg(long)]
-    pub no_learn: bool,
-    /// Trials allowed.
-    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
-    pub trials: Option<u64>,
-    /// Go on after the first trial that reaches the step goal, to the end of the budget.
-    #[arg(long)]
-    pub keep_going: bool,
-    /// Output prefix (relative to the current directory).
-    #[arg(long, value_name = "PREFIX")]
-    pub out: Option<PathBuf>,
-}
-
-fn mode(s: &str) -> Result<crate::nnm::walk::Mode, String> {
-    spec::parse_mode(s).ok_or_else(|| format!("`{s}` is not a mode: use nnm, biased_random, random or none"))
-}
+use std::path::Path;
 
 fn compile(report: &mut Report, file: crate::source::FileId, name: &str) -> Option<crate::ir::Circuit> {
     match crate::sema::compile(&mut report.map, file, Some(name)) {

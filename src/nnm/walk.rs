@@ -388,6 +388,37 @@ struct History {
     events: Vec<i64>,
 }
 
+/// Seed §3.2's feedback: every buffered moment's sensor neurons are linked to the motor neuron of
+/// the *net* change of the group angle from that moment to `now` (not the increment that was
+/// predicted then), and that link's weight moves by `fb`'s reward.
+fn learn_buffer(controller: &mut Controller, buffer: &[Entry], now: f64, fb: Feedback) {
+    for e in buffer {
+        let net = (now - e.angle).round() as i32;
+        controller.reinforce(&e.ctx, net, fb);
+    }
+}
+
+/// The feedback a role's target gives for `avg`, its measure's average (seed Table 6): a CoP on
+/// target earns +3, within `tolerance` of it +1, elsewhere nothing (no feedback at all); a leg put
+/// down (`swing_loaded`) earns +3 fully extended, +1 otherwise, and nothing while it is in the air.
+fn judge(role: &Role, avg: f64, tolerance: f64, swing_loaded: bool) -> Option<Feedback> {
+    if role.group == Group::Shift {
+        if role.target.contains(avg) {
+            Some(Feedback::OnTarget)
+        } else if role.target.near(avg, tolerance) {
+            Some(Feedback::WithinTolerance)
+        } else {
+            None
+        }
+    } else if !swing_loaded {
+        None
+    } else if role.target.contains(avg) {
+        Some(Feedback::OnTarget)
+    } else {
+        Some(Feedback::WithinTolerance)
+    }
+}
+
 /// The walk, one trial: plug into [`crate::robot::rollout::Rollout::run_with`].
 pub struct Walk<'a, 'c, 'f> {
     settings: &'a Settings,
@@ -566,10 +597,7 @@ impl<'a, 'c, 'f> Walk<'a, 'c, 'f> {
             Feedback::Fall => 2,
         }] += buffer.len() as u32;
         if self.settings.learn && self.settings.mode == Mode::Nnm {
-            for e in &buffer {
-                let net = (now - e.angle).round() as i32;
-                self.controllers[c].reinforce(&e.ctx, net, fb);
-            }
+            learn_buffer(&mut self.controllers[c], &buffer, now, fb);
             // A fall also counts against the predictions that were carried out: in a
             // deterministic simulation a move that leads to a fall would otherwise be chosen
             // again and again, its net-change sibling taking the penalty instead.
@@ -608,24 +636,8 @@ impl<'a, 'c, 'f> Walk<'a, 'c, 'f> {
         }
     }
 
-    /// The feedback a role's target gives for `avg`, its measure's average: a CoP on target
-    /// or within the tolerance; a leg put down (its foot loaded) nearly or not quite fully extended.
     fn judge(&self, role: &Role, avg: f64) -> Option<Feedback> {
-        if role.group == Group::Shift {
-            if role.target.contains(avg) {
-                Some(Feedback::OnTarget)
-            } else if role.target.near(avg, self.settings.tolerance) {
-                Some(Feedback::WithinTolerance)
-            } else {
-                None
-            }
-        } else if !self.swing_loaded {
-            None
-        } else if role.target.contains(avg) {
-            Some(Feedback::OnTarget)
-        } else {
-            Some(Feedback::WithinTolerance)
-        }
+        judge(role, avg, self.settings.tolerance, self.swing_loaded)
     }
 
     /// The 50 ms work of each active controller.
@@ -991,6 +1003,47 @@ mod tests {
         // A shift increment raises the CoP (to the left), an extension lowers the flexion.
         assert_eq!(Group::Shift.polarity(), 1);
         assert_eq!(Group::ExtendRight.polarity(), -1);
+    }
+
+    #[test]
+    fn feedback_links_each_moment_to_the_net_angle_change_since_then() {
+        use crate::nnm::controller::Boundary;
+        let mut c = Controller::new("t", Boundary::new(-99, 99, 10));
+        let at = |events: &[i64], angle: f64| Entry {
+            ctx: Context { events: events.to_vec(), tilt: 0, target: 0 },
+            angle,
+        };
+        // Moments at group angles 0, 10 and 25; the angle is 40 when the target is reached.
+        let buffer = [at(&[1], 0.0), at(&[2, 1], 10.0), at(&[3, 2, 1], 25.0)];
+        learn_buffer(&mut c, &buffer, 40.0, Feedback::OnTarget);
+        assert_eq!(c.weight(&buffer[0].ctx, 40), Some(3), "0 -> 40: +40");
+        assert_eq!(c.weight(&buffer[1].ctx, 30), Some(3), "10 -> 40: +30");
+        assert_eq!(c.weight(&buffer[2].ctx, 15), Some(3), "25 -> 40: +15");
+        assert_eq!(c.weight(&buffer[2].ctx, 40), None, "not the first moment's change");
+        // The next prediction from the newest moment is its net change.
+        assert_eq!(c.predict(&buffer[2].ctx, 0).map(|p| p.increment), Some(15));
+        // A fall moves the same links by -2; within tolerance by +1.
+        learn_buffer(&mut c, &buffer[2..], 40.0, Feedback::Fall);
+        assert_eq!(c.weight(&buffer[2].ctx, 15), Some(1));
+        learn_buffer(&mut c, &buffer[2..], 40.0, Feedback::WithinTolerance);
+        assert_eq!(c.weight(&buffer[2].ctx, 15), Some(2));
+    }
+
+    #[test]
+    fn feedback_comes_only_on_the_target_within_the_tolerance_or_a_leg_put_down() {
+        use SubStep::*;
+        let shift = roles(ShiftLeft, 8.0)[0];
+        assert_eq!((shift.target.lo, shift.target.hi), (1.0, 2.0));
+        assert_eq!(judge(&shift, 1.5, 0.5, false), Some(Feedback::OnTarget));
+        assert_eq!(judge(&shift, 2.0, 0.5, false), Some(Feedback::OnTarget));
+        assert_eq!(judge(&shift, 0.6, 0.5, false), Some(Feedback::WithinTolerance));
+        assert_eq!(judge(&shift, 2.4, 0.5, false), Some(Feedback::WithinTolerance));
+        assert_eq!(judge(&shift, 0.4, 0.5, false), None, "no feedback off target");
+        assert_eq!(judge(&shift, -1.5, 0.5, true), None);
+        let ext = roles(DownRight, 8.0)[0];
+        assert_eq!(judge(&ext, 3.0, 0.5, false), None, "no feedback while the foot is in the air");
+        assert_eq!(judge(&ext, 3.0, 0.5, true), Some(Feedback::OnTarget));
+        assert_eq!(judge(&ext, 12.0, 0.5, true), Some(Feedback::WithinTolerance));
     }
 
     #[test]
