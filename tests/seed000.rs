@@ -10,10 +10,10 @@ mod common;
 
 use common::{Csv, remove_temp, rnnc, write_temp};
 use rnnc::exec::{Interp, SeriesInputs};
+use rnnc::exec::{SimOptions, simulate};
 use rnnc::learn::data::gait::{self, JOINTS, N_JOINTS, Sequence};
 use rnnc::learn::data::seed000::{Arch, TABLE1, Weights, generate, names};
 use rnnc::learn::data::{baseline, series::Series};
-use rnnc::exec::{SimOptions, simulate};
 use rnnc::solve::Method;
 use rnnc::source::SourceMap;
 use std::path::Path;

@@ -48,7 +48,8 @@ pub fn run(args: &RunArgs, report: &mut Report) -> Exit {
     let dt = args.dt();
     // An adaptive run given neither --dt nor --sample prints about DEFAULT_ROWS rows (a
     // fixed-step run, one a step).
-    let sample = args.sample.or(args.dt_arg).unwrap_or(if adaptive { dt.max(args.duration / DEFAULT_ROWS) } else { dt });
+    let sample =
+        args.sample.or(args.dt_arg).unwrap_or(if adaptive { dt.max(args.duration / DEFAULT_ROWS) } else { dt });
     if let Err(e) = check_steps(method, args.duration, dt, sample) {
         report.diags.push(words::run_error(&e));
         return Exit::Usage;
@@ -60,7 +61,8 @@ pub fn run(args: &RunArgs, report: &mut Report) -> Exit {
     report.diags.extend(engine.note().map(words::note));
     report.diags.extend(words::stiffness(&circuit, method, dt, engine.stiffness(dt)));
     // An adaptive method not given --dt chooses its first step itself.
-    let opts = SimOptions { duration: args.duration, dt: if adaptive { args.dt_arg } else { Some(dt) }, sample, method };
+    let opts =
+        SimOptions { duration: args.duration, dt: if adaptive { args.dt_arg } else { Some(dt) }, sample, method };
     let mut out = match Output::open(args.out.as_deref()) {
         Ok(o) => o,
         Err(e) => {

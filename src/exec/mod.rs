@@ -9,8 +9,8 @@ mod inputs;
 mod interp;
 mod jacobian;
 pub mod jit;
-pub mod sim;
 mod program;
+pub mod sim;
 
 pub use engine::{BackendKind, Engine, EngineOptions, InputSource, MAX_STEPS, Note, RunError, check_steps};
 pub use inputs::{ConstInputs, Inputs, SeriesInputs};
