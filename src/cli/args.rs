@@ -250,5 +250,6 @@ pub struct NnmArgs {
 }
 
 fn nnm_mode(s: &str) -> Result<crate::nnm::walk::Mode, String> {
-    crate::nnm::spec::parse_mode(s).ok_or_else(|| format!("`{s}` is not a mode: use nnm, biased_random, random or none"))
+    crate::nnm::spec::parse_mode(s)
+        .ok_or_else(|| format!("`{s}` is not a mode: use nnm, biased_random, random or none"))
 }

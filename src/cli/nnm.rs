@@ -46,8 +46,9 @@ pub fn nnm(args: &NnmArgs, report: &mut Report) -> Exit {
     }
     let circuit_path = dir.join(&spec.circuit);
     if !circuit_path.exists() {
-        let mut d = Diag::error("rnnc::nnm_spec", format!("the circuit file `{}` does not exist", circuit_path.display()))
-            .help("paths in a spec are relative to the spec's own directory");
+        let mut d =
+            Diag::error("rnnc::nnm_spec", format!("the circuit file `{}` does not exist", circuit_path.display()))
+                .help("paths in a spec are relative to the spec's own directory");
         if let Some(s) = spec.spans.get("circuit") {
             d = d.label(*s, "named here");
         }
@@ -102,8 +103,11 @@ pub fn nnm(args: &NnmArgs, report: &mut Report) -> Exit {
     };
     if args.resume && !trainer.checkpoint_path().exists() {
         report.diags.push(
-            Diag::warning("rnnc::nnm", format!("no checkpoint `{}`: starting afresh", trainer.checkpoint_path().display()))
-                .help("--resume continues a training that was stopped; this one had not started"),
+            Diag::warning(
+                "rnnc::nnm",
+                format!("no checkpoint `{}`: starting afresh", trainer.checkpoint_path().display()),
+            )
+            .help("--resume continues a training that was stopped; this one had not started"),
         );
     }
     report.diags.extend(trainer.take_note().as_ref().map(super::words::note));

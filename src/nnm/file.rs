@@ -33,7 +33,14 @@ pub struct Units {
 impl Units {
     /// The units of these settings.
     pub fn of(s: &Settings) -> Units {
-        Units { increment_rad: COUNT, between_m: BETWEEN_UNIT, foot_m: FOOT_UNIT, cop_step: s.cop_step, flexion_step: s.flexion_step, history: s.history }
+        Units {
+            increment_rad: COUNT,
+            between_m: BETWEEN_UNIT,
+            foot_m: FOOT_UNIT,
+            cop_step: s.cop_step,
+            flexion_step: s.flexion_step,
+            history: s.history,
+        }
     }
 }
 
@@ -103,10 +110,7 @@ impl Networks {
         let n: Networks = serde_json::from_value(value).map_err(|e| bad(e.to_string()))?;
         let want = Units::of(settings);
         if n.units != want {
-            return Err(bad(format!(
-                "it was learned with units {:?}, this spec uses {:?}",
-                n.units, want
-            )));
+            return Err(bad(format!("it was learned with units {:?}, this spec uses {:?}", n.units, want)));
         }
         let names: Vec<&str> = n.controllers.iter().map(|c| c.name.as_str()).collect();
         if names != CONTROLLERS {

@@ -24,17 +24,17 @@ pub mod spec;
 pub mod walk;
 
 use crate::diag::Diag;
+use crate::exec::SimError;
 use crate::exec::{EngineOptions, Note};
 use crate::ir::{Bound, Circuit, Override};
 use crate::job::{cut_log, io_diag, write_atomic};
 use crate::robot::model::RobotModel;
 use crate::robot::rollout::Rollout;
+use crate::robot::run::LoopError;
 use crate::robot::run::LoopOptions;
 use crate::robot::settings::LoopSettings;
 use crate::robot::world::PhysicsOptions;
 use crate::source::Span;
-use crate::exec::SimError;
-use crate::robot::run::LoopError;
 use file::Networks;
 use serde::{Deserialize, Serialize};
 use spec::Spec;
@@ -171,7 +171,10 @@ impl<'c> Trainer<'c> {
                     names.sort_unstable();
                     diags.push(
                         Diag::error("rnnc::nnm_spec", format!("the preset circuit has no param `{name}`"))
-                            .label(spec.spans.get(&format!("preset.{name}")).copied().unwrap_or(span), "not a param of `preset`")
+                            .label(
+                                spec.spans.get(&format!("preset.{name}")).copied().unwrap_or(span),
+                                "not a param of `preset`",
+                            )
                             .help(format!("its params are: {}", names.join(", "))),
                     );
                 }
@@ -187,7 +190,10 @@ impl<'c> Trainer<'c> {
         }
         // The spec checked these settings; a failure here is the spec's trial_time after all.
         let (opts, physics_dt) = loop_settings(spec.trial_time, spec.noise, spec.seed).check().map_err(|e| {
-            vec![Diag::error("rnnc::nnm_spec", e.to_string()).label(spec.spans.get("trial_time").copied().unwrap_or(span), "here")]
+            vec![
+                Diag::error("rnnc::nnm_spec", e.to_string())
+                    .label(spec.spans.get("trial_time").copied().unwrap_or(span), "here"),
+            ]
         })?;
         let preset_bound = preset.bind(&overrides).map_err(|e| vec![e.to_diag(preset)])?;
         let param = |name: &str| preset.param(name).and_then(|p| preset_bound.params.get(p).copied());
@@ -287,8 +293,11 @@ impl<'c> Trainer<'c> {
         let seed = trial_seed(self.spec.seed, trial);
         let preset = preset::Preset::new(self.preset, &self.preset_bound, self.rollout.ports(), 1e-3, self.preset_span)
             .map_err(|d| d.into_iter().next().unwrap_or_else(|| Diag::error("rnnc::nnm_preset", "bad preset")))?;
-        let mut walk = Walk::new(&self.settings, &mut networks.controllers, preset, self.rollout.ports(), CONTROL_DT, seed)
-            .map_err(|e| Diag::error("rnnc::nnm", e).help("the walk needs the Bioloid's legs, feet pads and torso IMU"))?;
+        let mut walk =
+            Walk::new(&self.settings, &mut networks.controllers, preset, self.rollout.ports(), CONTROL_DT, seed)
+                .map_err(|e| {
+                    Diag::error("rnnc::nnm", e).help("the walk needs the Bioloid's legs, feet pads and torso IMU")
+                })?;
         walk.on_step = on_step;
         let opts = LoopOptions { seed, record, ..self.opts };
         let out = self.rollout.run_with(&self.crouch_bound, self.physics, &opts, Some(&mut walk));
@@ -355,8 +364,11 @@ impl<'c> Trainer<'c> {
             })?;
             if ck.networks.units != file::Units::of(&self.settings) {
                 return Err(vec![
-                    Diag::error("rnnc::nnm", format!("the checkpoint `{}` was made with other units", ckpt_path.display()))
-                        .help("resume with the spec it was made with, or delete it to start afresh"),
+                    Diag::error(
+                        "rnnc::nnm",
+                        format!("the checkpoint `{}` was made with other units", ckpt_path.display()),
+                    )
+                    .help("resume with the spec it was made with, or delete it to start afresh"),
                 ]);
             }
             cut_log(&log_path, ck.records.len() as u64).map_err(|d| vec![d])?;
@@ -420,7 +432,12 @@ impl<'c> Trainer<'c> {
                     warnings.push(
                         Diag::warning(
                             "rnnc::nnm",
-                            format!("the recorded re-run of trial {} took {} steps, not {}", trial + 1, rerun.steps, rec.steps),
+                            format!(
+                                "the recorded re-run of trial {} took {} steps, not {}",
+                                trial + 1,
+                                rerun.steps,
+                                rec.steps
+                            ),
                         )
                         .help("the replay shows the re-run; please report this, a trial should be deterministic"),
                     );

@@ -49,7 +49,11 @@ pub fn steps_svg(records: &[TrialRecord], goal: u32, title: &str) -> Result<Stri
             .draw()
             .map_err(err)?;
         let dots = records.iter().map(|r| Circle::new((r.trial as f64 + 1.0, r.steps as f64), 2, BLUE.filled()));
-        chart.draw_series(dots).map_err(err)?.label("steps of a trial").legend(|(x, y)| Circle::new((x + 10, y), 3, BLUE.filled()));
+        chart
+            .draw_series(dots)
+            .map_err(err)?
+            .label("steps of a trial")
+            .legend(|(x, y)| Circle::new((x + 10, y), 3, BLUE.filled()));
         let mean = running_mean(&steps);
         let line = records.iter().zip(&mean).map(|(r, m)| (r.trial as f64 + 1.0, *m));
         chart

@@ -171,7 +171,12 @@ pub fn parse(map: &SourceMap, file: FileId) -> Result<Spec, Vec<Diag>> {
     let mut c = Checker::new(file, "rnnc::nnm_spec");
     let trials = *raw.trials.get_ref();
     if !(1..=1_000_000).contains(&trials) {
-        c.err(raw.trials.span(), format!("trials must be 1 to 1000000, not {trials}"), "here", "the trial budget, e.g. 300");
+        c.err(
+            raw.trials.span(),
+            format!("trials must be 1 to 1000000, not {trials}"),
+            "here",
+            "the trial budget, e.g. 300",
+        );
     }
     let seed = *raw.seed.get_ref();
     if seed < 0 {
@@ -239,7 +244,12 @@ pub fn parse(map: &SourceMap, file: FileId) -> Result<Spec, Vec<Diag>> {
             ),
             Some(k) if !(x.is_finite() && x >= k.lo && x <= k.hi && (!k.whole || x.fract() == 0.0)) => c.err(
                 v.span(),
-                format!("{name} must be {} from {} to {}, not {x}", if k.whole { "a whole number" } else { "a number" }, k.lo, k.hi),
+                format!(
+                    "{name} must be {} from {} to {}, not {x}",
+                    if k.whole { "a whole number" } else { "a number" },
+                    k.lo,
+                    k.hi
+                ),
                 "here",
                 "docs/nnm.md gives each key's meaning and default",
             ),
@@ -304,7 +314,9 @@ mod tests {
 
     #[test]
     fn unknown_top_level_keys_and_bad_toml_are_diagnostics() {
-        for text in ["circuit = \"w\"\nout = \"o\"\ncolour = 1\n", "circuit = ", "[walk\n", "out = 3\ncircuit = \"c\"\n"] {
+        for text in
+            ["circuit = \"w\"\nout = \"o\"\ncolour = 1\n", "circuit = ", "[walk\n", "out = 3\ncircuit = \"c\"\n"]
+        {
             let mut map = SourceMap::new();
             let file = map.add("t.toml", text);
             let diags = parse(&map, file).unwrap_err();

@@ -582,7 +582,11 @@ impl<'a, 'c, 'f> Walk<'a, 'c, 'f> {
 
     fn context(&self, role: &Role) -> Context {
         let tilt = if role.group == Group::Shift { self.tilt() } else { 0 };
-        Context { events: self.histories[Self::measure_index(role.measure)].events.clone(), tilt, target: role.target.id }
+        Context {
+            events: self.histories[Self::measure_index(role.measure)].events.clone(),
+            tilt,
+            target: role.target.id,
+        }
     }
 
     /// Feedback for every buffered moment of controller `c`; the buffer is emptied.
@@ -713,7 +717,8 @@ impl<'a, 'c, 'f> Walk<'a, 'c, 'f> {
                 continue;
             }
             let from = self.angle[g];
-            self.runs[c].moving = Some(Move { from, to: from.round() + inc as f64, start: t, neuron, direction, cut: false });
+            self.runs[c].moving =
+                Some(Move { from, to: from.round() + inc as f64, start: t, neuron, direction, cut: false });
             self.runs[c].last = inc;
             if let Some(n) = neuron {
                 self.runs[c].issued.push(n);
@@ -930,7 +935,9 @@ impl TickHook for Walk<'_, '_, '_> {
                 self.refresh_controllers(t);
                 self.start_lift(t);
                 if self.substep_done(t) {
-                    if !self.substep.preset_driven() && !self.runs[roles(self.substep, s.full_extension)[0].controller].reached {
+                    if !self.substep.preset_driven()
+                        && !self.runs[roles(self.substep, s.full_extension)[0].controller].reached
+                    {
                         self.stats.timeouts += 1;
                     }
                     self.advance(t, r);
@@ -1009,10 +1016,8 @@ mod tests {
     fn feedback_links_each_moment_to_the_net_angle_change_since_then() {
         use crate::nnm::controller::Boundary;
         let mut c = Controller::new("t", Boundary::new(-99, 99, 10));
-        let at = |events: &[i64], angle: f64| Entry {
-            ctx: Context { events: events.to_vec(), tilt: 0, target: 0 },
-            angle,
-        };
+        let at =
+            |events: &[i64], angle: f64| Entry { ctx: Context { events: events.to_vec(), tilt: 0, target: 0 }, angle };
         // Moments at group angles 0, 10 and 25; the angle is 40 when the target is reached.
         let buffer = [at(&[1], 0.0), at(&[2, 1], 10.0), at(&[3, 2, 1], 25.0)];
         learn_buffer(&mut c, &buffer, 40.0, Feedback::OnTarget);
