@@ -618,7 +618,7 @@ impl<'a, 'c, 'f> Walk<'a, 'c, 'f> {
         let size = 1 + (self.rng.next_u64() % 99) as i32;
         match self.settings.mode {
             Mode::Random => {
-                if self.rng.next_u64() % 2 == 0 {
+                if self.rng.next_u64().is_multiple_of(2) {
                     size
                 } else {
                     -size
