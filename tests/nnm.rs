@@ -15,7 +15,8 @@ const CIRCUIT: &str = include_str!("../circuits/bioloid/walk.rnn");
 fn spec_text() -> String {
     let shipped = include_str!("../circuits/bioloid/walk.toml");
     shipped
-        .replace("trials = 300", "trials = 4\ntrial_time = 3.0\nstop_at_success = false")
+        .replace("trials = 300", "trials = 4\nstop_at_success = false")
+        .replace("trial_time = 300 ", "trial_time = 3.0 ")
         .replace("out = \"walk_nnm\"", "out = \"out/walk\"")
 }
 

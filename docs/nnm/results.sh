@@ -1,0 +1,87 @@
+#!/usr/bin/env bash
+# Reproduces the table of docs/nnm.md §6: for each seed, a training run of the shipped spec
+# (to the first 20-step walk or 300 trials), the two baselines with the same preset motion
+# (10 trials each of `--mode none` and `--mode random`), and the trained networks reloaded and
+# run once without learning. Then it prints the table.
+#
+#   cargo build --release
+#   docs/nnm/results.sh                 # seeds 1..5, one at a time, into /tmp/nnm-results
+#   SEEDS="1 2 3" JOBS=2 OUT=/tmp/r docs/nnm/results.sh
+#   TABLE_ONLY=1 docs/nnm/results.sh    # the table again from the logs already there
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+RNNC=${RNNC:-target/release/rnnc}
+SPEC=${SPEC:-circuits/bioloid/walk.toml}
+OUT=${OUT:-/tmp/nnm-results}
+SEEDS=${SEEDS:-"1 2 3 4 5"}
+JOBS=${JOBS:-1}
+BASELINE_TRIALS=${BASELINE_TRIALS:-10}
+mkdir -p "$OUT"
+
+one_seed() {
+    local s=$1 t0 t1
+    t0=$(date +%s.%N)
+    nice "$RNNC" nnm "$SPEC" --seed "$s" --out "$OUT/nnm_s$s" > "$OUT/nnm_s$s.txt"
+    t1=$(date +%s.%N)
+    echo "$t0 $t1" > "$OUT/nnm_s$s.time"
+    for m in none random; do
+        nice "$RNNC" nnm "$SPEC" --seed "$s" --mode "$m" --trials "$BASELINE_TRIALS" --keep-going \
+            --out "$OUT/${m}_s$s" > "$OUT/${m}_s$s.txt"
+    done
+    nice "$RNNC" nnm "$SPEC" --seed "$s" --networks "$OUT/nnm_s$s.networks.json" --no-learn --trials 1 \
+        --out "$OUT/reload_s$s" > "$OUT/reload_s$s.txt"
+}
+export -f one_seed
+export RNNC SPEC OUT BASELINE_TRIALS
+
+if [ -z "${TABLE_ONLY:-}" ]; then
+    printf '%s\n' $SEEDS | xargs -P "$JOBS" -I{} bash -c 'one_seed {}'
+fi
+
+python3 - "$OUT" $SEEDS <<'PY'
+import json, statistics, sys
+out, seeds = sys.argv[1], sys.argv[2:]
+def log(name):
+    try:
+        return [json.loads(l) for l in open(f"{out}/{name}.jsonl")]
+    except FileNotFoundError:
+        return []
+def mean(xs):
+    return sum(xs) / len(xs) if xs else float("nan")
+rows, firsts, walls, finals = [], [], [], []
+print("| seed | trials to first 20-step walk | steps/trial, learning (mean over the run) | last trial | baseline `none` (mean, max) | baseline `random` (mean, max) | reloaded, no learning | neurons at the end | wall time of the run |")
+print("|---|---|---|---|---|---|---|---|---|")
+for s in seeds:
+    nnm, none, rnd, rel = log(f"nnm_s{s}"), log(f"none_s{s}"), log(f"random_s{s}"), log(f"reload_s{s}")
+    if not nnm:
+        print(f"| {s} | (not run) |"); continue
+    first = next((r["trial"] + 1 for r in nnm if r["steps"] >= 20), None)
+    firsts.append(first)
+    try:
+        t0, t1 = map(float, open(f"{out}/nnm_s{s}.time").read().split())
+        wall = t1 - t0
+    except (FileNotFoundError, ValueError):
+        wall = float("nan")
+    walls.append(wall)
+    neurons = nnm[-1]["neurons"]
+    finals.append(neurons)
+    st = lambda rs: f"{mean([r['steps'] for r in rs]):.2f}, {max([r['steps'] for r in rs], default=0)}" if rs else "—"
+    print(f"| {s} | {first if first else 'none in ' + str(len(nnm))} | {mean([r['steps'] for r in nnm]):.2f} | {nnm[-1]['steps']} "
+          f"| {st(none)} | {st(rnd)} | {', '.join(str(r['steps']) + (' (fell)' if r['fell'] else '') for r in rel) or '—'} "
+          f"| {sum(neurons.values())} | {wall:.0f} s ({sum(r['wall_s'] for r in nnm):.0f} s in trials) |")
+ok = [f for f in firsts if f]
+if ok:
+    print(f"\ntrials to the first 20-step walk: median {statistics.median(ok)}, range {min(ok)}–{max(ok)} "
+          f"({len(ok)} of {len(firsts)} seeds reached it)")
+if finals:
+    print("\nneurons per controller at the end of each run:")
+    names = sorted(finals[0])
+    print("| seed | " + " | ".join(names) + " | all |")
+    print("|---|" + "---|" * (len(names) + 1))
+    for s, n in zip(seeds, finals):
+        print(f"| {s} | " + " | ".join(str(n[k]) for k in names) + f" | {sum(n.values())} |")
+    print("\nneurons (all controllers) after each trial:")
+    for s in seeds:
+        nnm = log(f"nnm_s{s}")
+        print(f"seed {s}: " + " ".join(str(sum(r["neurons"].values())) for r in nnm))
+PY
