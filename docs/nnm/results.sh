@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Reproduces the table of docs/nnm.md §6: for each seed, a training run of the shipped spec
-# (to the first 20-step walk or 300 trials), the two baselines with the same preset motion
-# (10 trials each of `--mode none` and `--mode random`), and the trained networks reloaded and
-# run once without learning. Then it prints the table.
+# (to the first 20-step walk or 300 trials), the baselines with the same preset motion (10
+# trials each of `--mode none`, `--mode random` and `--mode biased_random`, the NNM's own
+# exploration without learning), and the trained networks reloaded and run once without
+# learning. Then it prints the table. A seed whose logs are all there is not run again.
 #
 #   cargo build --release
 #   docs/nnm/results.sh                 # seeds 1..5, one at a time, into /tmp/nnm-results
@@ -20,16 +21,23 @@ mkdir -p "$OUT"
 
 one_seed() {
     local s=$1 t0 t1
-    t0=$(date +%s.%N)
-    nice "$RNNC" nnm "$SPEC" --seed "$s" --out "$OUT/nnm_s$s" > "$OUT/nnm_s$s.txt"
-    t1=$(date +%s.%N)
-    echo "$t0 $t1" > "$OUT/nnm_s$s.time"
-    for m in none random; do
+    if [ ! -e "$OUT/nnm_s$s.time" ]; then
+        t0=$(date +%s.%N)
+        nice "$RNNC" nnm "$SPEC" --seed "$s" --out "$OUT/nnm_s$s" > "$OUT/nnm_s$s.txt"
+        t1=$(date +%s.%N)
+        echo "$t0 $t1" > "$OUT/nnm_s$s.time"
+    fi
+    for m in none random biased_random; do
+        [ -e "$OUT/${m}_s$s.txt" ] && continue
         nice "$RNNC" nnm "$SPEC" --seed "$s" --mode "$m" --trials "$BASELINE_TRIALS" --keep-going \
-            --out "$OUT/${m}_s$s" > "$OUT/${m}_s$s.txt"
+            --out "$OUT/${m}_s$s" > "$OUT/${m}_s$s.txt.part"
+        mv "$OUT/${m}_s$s.txt.part" "$OUT/${m}_s$s.txt"
     done
-    nice "$RNNC" nnm "$SPEC" --seed "$s" --networks "$OUT/nnm_s$s.networks.json" --no-learn --trials 1 \
-        --out "$OUT/reload_s$s" > "$OUT/reload_s$s.txt"
+    if [ ! -e "$OUT/reload_s$s.txt" ]; then
+        nice "$RNNC" nnm "$SPEC" --seed "$s" --networks "$OUT/nnm_s$s.networks.json" --no-learn --trials 1 \
+            --out "$OUT/reload_s$s" > "$OUT/reload_s$s.txt.part"
+        mv "$OUT/reload_s$s.txt.part" "$OUT/reload_s$s.txt"
+    fi
 }
 export -f one_seed
 export RNNC SPEC OUT BASELINE_TRIALS
@@ -49,10 +57,11 @@ def log(name):
 def mean(xs):
     return sum(xs) / len(xs) if xs else float("nan")
 rows, firsts, walls, finals = [], [], [], []
-print("| seed | trials to first 20-step walk | steps/trial, learning (mean over the run) | last trial | baseline `none` (mean, max) | baseline `random` (mean, max) | reloaded, no learning | neurons at the end | wall time of the run |")
-print("|---|---|---|---|---|---|---|---|---|")
+print("| seed | trials to first 20-step walk | steps/trial, learning (mean over the run) | last trial | `none` (mean, max) | `random` (mean, max) | `biased_random` (mean, max) | reloaded, no learning | neurons at the end | wall time of the run |")
+print("|---|---|---|---|---|---|---|---|---|---|")
 for s in seeds:
     nnm, none, rnd, rel = log(f"nnm_s{s}"), log(f"none_s{s}"), log(f"random_s{s}"), log(f"reload_s{s}")
+    brnd = log(f"biased_random_s{s}")
     if not nnm:
         print(f"| {s} | (not run) |"); continue
     first = next((r["trial"] + 1 for r in nnm if r["steps"] >= 20), None)
@@ -67,7 +76,7 @@ for s in seeds:
     finals.append(neurons)
     st = lambda rs: f"{mean([r['steps'] for r in rs]):.2f}, {max([r['steps'] for r in rs], default=0)}" if rs else "—"
     print(f"| {s} | {first if first else 'none in ' + str(len(nnm))} | {mean([r['steps'] for r in nnm]):.2f} | {nnm[-1]['steps']} "
-          f"| {st(none)} | {st(rnd)} | {', '.join(str(r['steps']) + (' (fell)' if r['fell'] else '') for r in rel) or '—'} "
+          f"| {st(none)} | {st(rnd)} | {st(brnd)} | {', '.join(str(r['steps']) + (' (fell)' if r['fell'] else '') for r in rel) or '—'} "
           f"| {sum(neurons.values())} | {wall:.0f} s ({sum(r['wall_s'] for r in nnm):.0f} s in trials) |")
 ok = [f for f in firsts if f]
 if ok:
