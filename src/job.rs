@@ -1,4 +1,4 @@
-//! Pieces the long jobs (`rnnc np`, `rnnc nnm`) share: atomic output files as diagnostics, the
+//! Pieces the long jobs (`rnnc np`, `rnnc nnm`, `rnnc train`) share: atomic output files as diagnostics, the
 //! checks of a TOML spec with spans into it, and the JSONL log that a resumed job cuts back to
 //! its checkpoint.
 

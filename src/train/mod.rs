@@ -19,6 +19,7 @@ pub mod spec;
 
 use crate::diag::Diag;
 use crate::ir::{Circuit, format_number};
+use crate::job::{self, io_diag};
 use crate::learn::optim::{Adam, Dekf, Ekf, L2, Optimiser, Sgd, node_groups};
 use crate::learn::{Bptt, LearnError, Loss, Problem, Rtrl, Simulation, Truncated, Wrt};
 use crate::source::{FileId, SourceMap, Span};
@@ -154,16 +155,11 @@ pub struct Driver<'c> {
     stop_after: Option<u64>,
 }
 
-fn io_diag(path: &Path, e: impl std::fmt::Display) -> Diag {
-    Diag::error("rnnc::io", format!("cannot write `{}`: {e}", path.display()))
-        .help("check that the output folder exists and is writable")
-}
-
+/// [`crate::job::write_atomic`], a failure as a [`TrainError`].
 fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), TrainError> {
-    crate::atomic::write(path, bytes).map_err(|e| TrainError::Files(io_diag(path, e)))
+    job::write_atomic(path, bytes).map_err(TrainError::Files)
 }
 
-/// The whole `param NAME = VALUE;` statement around the param name at `start..end` of `text`.
 fn declaration(text: &str, start: usize, end: usize) -> Option<(usize, usize)> {
     let before = text.get(..start)?.trim_end();
     let kw = before.strip_suffix("param")?;
@@ -537,9 +533,7 @@ impl<'c> Driver<'c> {
                 ));
             }
             // The log may hold epochs after the checkpoint: they are run again.
-            let log = std::fs::read_to_string(&log_path).unwrap_or_default();
-            let kept: String = log.lines().take(ck.log_lines as usize).map(|l| format!("{l}\n")).collect();
-            write_atomic(&log_path, kept.as_bytes())?;
+            job::cut_log(&log_path, ck.log_lines).map_err(TrainError::Files)?;
             ck
         };
         let mut log = std::fs::OpenOptions::new()
