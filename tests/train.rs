@@ -392,3 +392,36 @@ fn every_seed000_spec_parses_and_names_its_rows_circuit() {
         }
     }
 }
+
+/// The worked example shipped in `circuits/train/` (docs/learn.md §14) is this file's circuit
+/// and data, and trains as the docs say. `RNNC_BLESS=1` rewrites the shipped circuit and CSVs.
+#[test]
+fn the_shipped_worked_example_is_this_tests_and_trains() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("circuits/train");
+    let mut want = vec![("tiny.rnn".to_string(), CIRCUIT.to_string())];
+    for (k, name) in ["a", "b", "c", "d"].iter().enumerate() {
+        want.push((format!("{name}.csv"), series(40, k as f64)));
+    }
+    want.push(("test.csv".to_string(), series(40, 0.5)));
+    let bless = std::env::var_os("RNNC_BLESS").is_some();
+    for (name, text) in &want {
+        let path = dir.join(name);
+        if bless {
+            std::fs::write(&path, text).expect("bless");
+        }
+        let got = std::fs::read_to_string(&path).unwrap_or_default();
+        assert!(&got == text, "{} differs from tests/train.rs's; rerun with RNNC_BLESS=1", path.display());
+    }
+    let out = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/train/tiny");
+    let _ = std::fs::remove_dir_all(&out);
+    let spec = dir.join("spec.toml");
+    let o = rnnc(&["train", spec.to_str().expect("utf-8 path")]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let trained = std::fs::read_to_string(out.join("trained.rnn")).expect("trained.rnn");
+    let value = |p: &str| -> f64 {
+        let line = trained.lines().find(|l| l.trim_start().starts_with(&format!("param {p} ="))).expect("param line");
+        line.split('=').nth(1).expect("value").trim().trim_end_matches(';').parse().expect("number")
+    };
+    // docs/learn.md: Adam reaches a = 0.79, w = 0.51 in 40 epochs (the data's 0.8 and 0.5).
+    assert!((value("a") - 0.8).abs() < 0.02 && (value("w") - 0.5).abs() < 0.02, "{trained}");
+}
