@@ -6,6 +6,7 @@
 
 pub mod atomic;
 pub mod bench_family;
+pub mod chart;
 pub mod cli;
 pub mod diag;
 pub mod exec;

@@ -102,13 +102,7 @@ pub fn nnm(args: &NnmArgs, report: &mut Report) -> Exit {
         },
     };
     if args.resume && !trainer.checkpoint_path().exists() {
-        report.diags.push(
-            Diag::warning(
-                "rnnc::nnm",
-                format!("no checkpoint `{}`: starting afresh", trainer.checkpoint_path().display()),
-            )
-            .help("--resume continues a training that was stopped; this one had not started"),
-        );
+        report.diags.push(super::words::no_checkpoint("rnnc::nnm", &trainer.checkpoint_path(), "training"));
     }
     report.diags.extend(trainer.take_note().as_ref().map(super::words::note));
     match trainer.run(args.resume, std::io::stderr().is_terminal()) {

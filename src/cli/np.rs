@@ -63,13 +63,7 @@ pub fn np(spec_path: &Path, resume: bool, report: &mut Report) -> Exit {
     };
     report.diags.extend(driver.note().map(super::words::note));
     if resume && !driver.checkpoint_path().exists() {
-        report.diags.push(
-            Diag::warning(
-                "rnnc::np",
-                format!("no checkpoint `{}`: starting afresh", driver.checkpoint_path().display()),
-            )
-            .help("--resume continues a search that was stopped; this one had not started"),
-        );
+        report.diags.push(super::words::no_checkpoint("rnnc::np", &driver.checkpoint_path(), "search"));
     }
     match driver.run(resume, std::io::stderr().is_terminal()) {
         Ok(Ended::Finished(results)) => {

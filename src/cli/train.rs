@@ -44,13 +44,7 @@ pub fn train(spec_path: &Path, resume: bool, stop_after: Option<u64>, report: &m
     };
     driver.set_stop_after(stop_after);
     if resume && !driver.checkpoint_path().exists() {
-        report.diags.push(
-            Diag::warning(
-                "rnnc::train",
-                format!("no checkpoint `{}`: starting afresh", driver.checkpoint_path().display()),
-            )
-            .help("--resume continues a training that was stopped; this one had not started"),
-        );
+        report.diags.push(super::words::no_checkpoint("rnnc::train", &driver.checkpoint_path(), "training"));
     }
     match driver.run(resume, std::io::stderr().is_terminal()) {
         Ok(Ended::Finished(summary)) => {

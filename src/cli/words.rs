@@ -117,3 +117,10 @@ pub fn learn_error(e: &crate::learn::LearnError, circuit: &Circuit) -> Diag {
     };
     d.help(help)
 }
+
+/// The warning for `--resume` when a long job (`np`, `train`, `nnm`) has no checkpoint yet:
+/// `job` names what was to be continued ("search", "training").
+pub fn no_checkpoint(code: &'static str, path: &std::path::Path, job: &str) -> Diag {
+    Diag::warning(code, format!("no checkpoint `{}`: starting afresh", path.display()))
+        .help(format!("--resume continues a {job} that was stopped; this one had not started"))
+}

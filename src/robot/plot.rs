@@ -8,6 +8,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::record::Recording;
+use crate::chart::{LIMIT, range, segments};
 
 /// Picture width (px).
 const WIDTH: u32 = 1000;
@@ -17,7 +18,6 @@ const PANEL_HEIGHT: u32 = 280;
 const LEGEND_WIDTH: u32 = 190;
 /// Values beyond this magnitude are drawn at it: nothing a robot measures gets near, and plotters'
 /// axis arithmetic overflows on ranges near `f64::MAX`.
-const LIMIT: f64 = 1e12;
 /// Legend row height (px).
 const ROW: i32 = 14;
 
@@ -101,7 +101,7 @@ fn draw_panel(
     (t0, t1): (f64, f64),
 ) -> Result<(), String> {
     let (chart_area, legend_area) = panel.split_horizontally(WIDTH - LEGEND_WIDTH);
-    let (y0, y1) = y_range(series);
+    let (y0, y1) = range(series.iter().flat_map(|s| s.points.iter()).filter_map(|&(t, v)| v.filter(|_| t.is_finite())));
     let mut chart = ChartBuilder::on(&chart_area)
         .caption(title, ("sans-serif", 16))
         .margin(8)
@@ -121,7 +121,7 @@ fn draw_panel(
     let has_data = series.iter().any(|s| s.points.iter().any(|(t, v)| t.is_finite() && v.is_some_and(f64::is_finite)));
     for (i, s) in series.iter().enumerate() {
         let color = Palette99::pick(i);
-        for seg in segments(&s.points) {
+        for seg in segments(s.points.iter().copied()) {
             chart.draw_series(LineSeries::new(seg, color.stroke_width(1))).map_err(err)?;
         }
     }
@@ -173,47 +173,6 @@ fn shorten(s: &str, n: usize) -> String {
         out.push('…');
         out
     }
-}
-
-/// The y range that shows every finite value with a little room; a flat or empty set still gets
-/// a non-empty range (plotters needs one).
-fn y_range(series: &[Series]) -> (f64, f64) {
-    let values =
-        series.iter().flat_map(|s| s.points.iter()).filter_map(|&(t, v)| v.filter(|v| t.is_finite() && v.is_finite()));
-    let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)));
-    // Only finite values got here, so lo > hi means there were none.
-    if lo > hi {
-        return (-1.0, 1.0);
-    }
-    let (lo, hi) = (lo.clamp(-LIMIT, LIMIT), hi.clamp(-LIMIT, LIMIT));
-    // A span that f64 can barely resolve counts as flat: plotters' ticks would not terminate.
-    if hi - lo > 1e-9 * lo.abs().max(hi.abs()) {
-        let pad = 0.06 * (hi - lo);
-        (lo - pad, hi + pad)
-    } else {
-        let pad = (0.1 * lo.abs()).max(0.1);
-        (lo - pad, lo + pad)
-    }
-}
-
-/// The runs of consecutive known points: a line is broken where a value is missing.
-fn segments(points: &[(f64, Option<f64>)]) -> Vec<Vec<(f64, f64)>> {
-    let mut out = Vec::new();
-    let mut cur = Vec::new();
-    for &(t, v) in points {
-        match v {
-            Some(v) if v.is_finite() && t.is_finite() => cur.push((t, v.clamp(-LIMIT, LIMIT))),
-            _ => {
-                if !cur.is_empty() {
-                    out.push(std::mem::take(&mut cur));
-                }
-            }
-        }
-    }
-    if !cur.is_empty() {
-        out.push(cur);
-    }
-    out
 }
 
 fn err(e: impl std::fmt::Display) -> String {

@@ -2,6 +2,7 @@
 //! on a log scale) and the fit (desired against predicted targets, row by row). The style is
 //! `robot::plot`'s: plotters' SVG back-end, text left to the viewer's fonts.
 
+use crate::chart::{range, segments};
 use plotters::prelude::*;
 
 /// Picture width (px).
@@ -24,40 +25,6 @@ pub struct Fit {
     pub desired: Vec<(f64, f64)>,
     /// `(row, predicted)`.
     pub predicted: Vec<(f64, Option<f64>)>,
-}
-
-/// A non-empty range around the finite values of `v`, padded.
-fn range(v: impl Iterator<Item = f64>) -> (f64, f64) {
-    let (lo, hi) =
-        v.filter(|x| x.is_finite()).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
-    if lo > hi {
-        return (-1.0, 1.0);
-    }
-    let (lo, hi) = (lo.clamp(-1e12, 1e12), hi.clamp(-1e12, 1e12));
-    if hi - lo > 1e-9 * lo.abs().max(hi.abs()) {
-        let pad = 0.06 * (hi - lo);
-        (lo - pad, hi + pad)
-    } else {
-        let pad = (0.1 * lo.abs()).max(0.1);
-        (lo - pad, lo + pad)
-    }
-}
-
-/// The runs of consecutive finite points.
-fn segments(points: impl Iterator<Item = (f64, Option<f64>)>) -> Vec<Vec<(f64, f64)>> {
-    let mut out = vec![Vec::new()];
-    for (x, y) in points {
-        match y.filter(|y| y.is_finite()) {
-            Some(y) => out.last_mut().map_or((), |s: &mut Vec<(f64, f64)>| s.push((x, y))),
-            None => {
-                if out.last().is_some_and(|s| !s.is_empty()) {
-                    out.push(Vec::new());
-                }
-            }
-        }
-    }
-    out.retain(|s| !s.is_empty());
-    out
 }
 
 /// The loss curves: log10 E of the training windows (and of the test windows) after each epoch,
