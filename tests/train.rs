@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::{Csv, rnnc};
+use common::{Csv, rnnc, unwrapped};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -185,7 +185,7 @@ fn a_run_stopped_and_resumed_equals_an_uninterrupted_one() {
     let cut = setup("cut", SPEC);
     let out = train(&cut, &["--stop-after", "5"]);
     assert_eq!(out.status.code(), Some(130), "{}", String::from_utf8_lossy(&out.stderr));
-    let err = String::from_utf8_lossy(&out.stderr);
+    let err = unwrapped(&out.stderr);
     assert!(err.contains("interrupted in epoch 3") && err.contains("--resume"), "{err}");
     let ck: serde_json::Value = serde_json::from_str(&read(&cut.join("out/checkpoint.json"))).expect("json");
     assert_eq!((ck["epoch"].as_u64(), ck["position"].as_u64()), (Some(2), Some(2)), "{ck}");
@@ -210,7 +210,7 @@ fn a_run_stopped_and_resumed_equals_an_uninterrupted_one() {
     std::fs::write(short.join("spec.toml"), SPEC.replace("lr = 0.1", "lr = 0.2")).expect("spec");
     let out = train(&short, &["--resume"]);
     assert_eq!(out.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("belongs to another"), "{out:?}");
+    assert!(unwrapped(&out.stderr).contains("belongs to another"), "{out:?}");
 
     // A damaged checkpoint is an error, not a panic.
     std::fs::write(short.join("spec.toml"), SPEC).expect("spec");
@@ -220,11 +220,11 @@ fn a_run_stopped_and_resumed_equals_an_uninterrupted_one() {
     std::fs::write(&ckpt, ck.to_string()).expect("checkpoint");
     let out = train(&short, &["--resume"]);
     assert_eq!(out.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("does not add up"), "{out:?}");
+    assert!(unwrapped(&out.stderr).contains("does not add up"), "{out:?}");
     std::fs::write(&ckpt, "{\"epoch\": ").expect("checkpoint");
     let out = train(&short, &["--resume"]);
     assert_eq!(out.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("is damaged"), "{out:?}");
+    assert!(unwrapped(&out.stderr).contains("is damaged"), "{out:?}");
 }
 
 #[test]

@@ -11,6 +11,15 @@ pub fn rnnc(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_rnnc")).args(args).output().expect("cannot start the rnnc binary")
 }
 
+/// A rendered diagnostic with miette's line wrapping undone: the gutter (`│`, `×`) and the
+/// indentation dropped and the lines joined by single spaces. A message that names a path
+/// wraps at a place that depends on the checkout's path, so tests match phrases in this form.
+pub fn unwrapped(stderr: &[u8]) -> String {
+    let text = String::from_utf8_lossy(stderr);
+    let words = text.split_whitespace().filter(|w| !matches!(*w, "│" | "×" | "╰─▶" | "├─▶"));
+    words.collect::<Vec<_>>().join(" ")
+}
+
 /// Runs `rnnc run ...` (`args` start with `run FILE`) once per back-end, the interpreter and
 /// the JIT, and checks they agree: the same exit status, and CSV values equal to 1e-12 relative
 /// (the JIT is bit-exact in practice; time-varying inputs may differ in the last bit). Returns
