@@ -89,13 +89,26 @@ impl BindError {
 impl Circuit {
     /// Evaluates params, delays and initial values, with `overrides` applied.
     pub fn bind(&self, overrides: &[Override]) -> Result<Bound, BindError> {
+        // The last override of each id wins; one pass, since a weights file gives one per param.
+        let mut given_param = vec![None; self.params.len()];
+        let mut given_init = vec![None; self.neurons.len()];
+        for o in overrides {
+            match *o {
+                Override::Param(id, v) => {
+                    if let Some(slot) = given_param.get_mut(id) {
+                        *slot = Some(v);
+                    }
+                }
+                Override::Init(id, v) => {
+                    if let Some(slot) = given_init.get_mut(id) {
+                        *slot = Some(v);
+                    }
+                }
+            }
+        }
         let mut params = vec![0.0; self.params.len()];
         for (i, p) in self.params.iter().enumerate() {
-            let given = overrides.iter().rev().find_map(|o| match o {
-                Override::Param(id, v) if *id == i => Some(*v),
-                _ => None,
-            });
-            let v = given.unwrap_or_else(|| self.exprs.eval(p.value, &[], &params));
+            let v = given_param[i].unwrap_or_else(|| self.exprs.eval(p.value, &[], &params));
             if !v.is_finite() {
                 return Err(BindError::ParamNotFinite { name: p.name.clone(), value: v });
             }
@@ -111,11 +124,7 @@ impl Circuit {
             if (n.role == Role::State) != (e > 0.0) {
                 return Err(BindError::DeadChanged { name: n.name.clone(), value: e });
             }
-            let given = overrides.iter().rev().find_map(|o| match o {
-                Override::Init(id, v) if *id == i => Some(*v),
-                _ => None,
-            });
-            let v = given.unwrap_or_else(|| self.exprs.eval(n.init, &[], &params));
+            let v = given_init[i].unwrap_or_else(|| self.exprs.eval(n.init, &[], &params));
             if !v.is_finite() {
                 return Err(BindError::InitNotFinite { name: n.name.clone(), value: v });
             }

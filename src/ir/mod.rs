@@ -78,6 +78,59 @@ pub struct Param {
     pub span: Span,
 }
 
+/// What the elements of an [`Array`] are.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ArrayKind {
+    /// Params (`param kernel[12, 400] = 0;`): [`Array::first`] is a [`ParamId`].
+    Param,
+    /// Neurons or ports (`var h[100](1);`, `input x[12];`): [`Array::first`] is a [`NeuronId`].
+    Neuron,
+}
+
+/// An array declared with a shape. Sema unrolls it into scalar params or neurons with
+/// consecutive ids in row-major order, named `name[i]` (one index) or `name[i][j]` (two or more:
+/// one bracket per index, so that no name holds a comma and every name is a CSV column).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Array {
+    /// Dotted name without indices (`lstm.kernel`).
+    pub name: String,
+    /// Params or neurons.
+    pub kind: ArrayKind,
+    /// The extent of every index, each at least 1.
+    pub shape: Vec<usize>,
+    /// The id of element `[0, 0, ...]`; element `[i, j]` of shape `[m, n]` is `first + i * n + j`.
+    pub first: usize,
+    /// The declaration's name.
+    pub span: Span,
+}
+
+impl Array {
+    /// The number of elements.
+    pub fn len(&self) -> usize {
+        self.shape.iter().product()
+    }
+
+    /// Whether it has no elements (never, for a checked circuit).
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The name of the element at row-major offset `k`: `x[3]`, `kernel[1][7]`.
+    pub fn element_name(&self, k: usize) -> String {
+        let mut idx = vec![0; self.shape.len()];
+        let mut rest = k;
+        for (d, &n) in self.shape.iter().enumerate().rev() {
+            idx[d] = rest % n.max(1);
+            rest /= n.max(1);
+        }
+        let mut out = self.name.clone();
+        for i in idx {
+            out.push_str(&format!("[{i}]"));
+        }
+        out
+    }
+}
+
 /// A checked, flattened circuit.
 #[derive(Clone, Debug, PartialEq, Default)]
 pub struct Circuit {
@@ -95,12 +148,19 @@ pub struct Circuit {
     /// [`Circuit::derive_drives`]. Empty until derived (every drive then counts as
     /// [`Drive::Relax`]).
     pub drives: Vec<Drive>,
+    /// The arrays among the params and neurons, in declaration order (instances' dotted).
+    pub arrays: Vec<Array>,
 }
 
 impl Circuit {
     /// The neuron with this dotted name.
     pub fn neuron(&self, name: &str) -> Option<NeuronId> {
         self.neurons.iter().position(|n| n.name == name)
+    }
+
+    /// The array with this dotted name (`lstm.kernel`).
+    pub fn array(&self, name: &str) -> Option<&Array> {
+        self.arrays.iter().find(|a| a.name == name)
     }
 
     /// The param with this dotted name.

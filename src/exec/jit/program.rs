@@ -125,5 +125,6 @@ fn as_circuit(p: &Program) -> Circuit {
         dead_order: p.temps.iter().map(|&(slot, _)| base + slot).collect(),
         // The outputs are read as right-hand sides, never integrated: no drives.
         drives: Vec::new(),
+        arrays: Vec::new(),
     }
 }
