@@ -22,9 +22,12 @@ macro_rules! std_files {
 /// Every stdlib file, sorted by name.
 pub const FILES: &[StdFile] = std_files![
     "delay",
+    "dense",
     "differentiator",
+    "gru",
     "integrator",
     "lag",
+    "lstm",
     "mathieu",
     "pd",
     "pid",

@@ -150,6 +150,9 @@ pub struct Circuit {
     pub drives: Vec<Drive>,
     /// The arrays among the params and neurons, in declaration order (instances' dotted).
     pub arrays: Vec<Array>,
+    /// Params that array sizes or indices read (directly or through instance arguments),
+    /// sorted: they shaped the unrolled circuit, so a run cannot give them other values.
+    pub fixed_params: Vec<ParamId>,
 }
 
 impl Circuit {

@@ -54,6 +54,8 @@ enum Entity {
     Param(ParamId),
     /// An instance: the index of its scope.
     Inst(usize),
+    /// An array of params or neurons: its index in [`ir::Circuit::arrays`].
+    Array(usize),
 }
 
 /// The names one circuit instance declares.
@@ -97,6 +99,15 @@ pub(super) struct Elab<'l, 'd> {
     sites: Vec<Span>,
     /// The same names as a set, so that the recursion check does not walk the stack.
     on_stack: std::collections::HashSet<String>,
+    /// Index variables bound now (of an array equation's target, of the sums around), innermost
+    /// last, with their current values.
+    index_env: Vec<(String, i64)>,
+    /// Params read by sizes and indices (see [`ir::Circuit::fixed_params`]), before the closure
+    /// over param values.
+    pub(super) fixed: Vec<ParamId>,
+    /// Whether unrolling has passed [`super::limits::MAX_NODES`] (reported once, then nothing
+    /// more is unrolled).
+    over_budget: bool,
 }
 
 impl<'l, 'd> Elab<'l, 'd> {
@@ -112,6 +123,9 @@ impl<'l, 'd> Elab<'l, 'd> {
             stack: Vec::new(),
             sites: Vec::new(),
             on_stack: std::collections::HashSet::new(),
+            index_env: Vec::new(),
+            fixed: Vec::new(),
+            over_budget: false,
         }
     }
 
@@ -155,10 +169,11 @@ impl<'l, 'd> Elab<'l, 'd> {
             })
             .collect();
         for item in &c.items {
-            if let Item::Param { name, value, .. } = item {
+            if let Item::Param { name, dims, value, .. } = item {
                 if !self.declare_check(scope_id, name) {
                     continue;
                 }
+                let shape = if dims.is_empty() { None } else { Some(self.shape(src, scope_id, dims, name)) };
                 let (v, value_span) = match args.get(&name.name) {
                     Some(v) => (*v, self.spans.get(*v)),
                     None => (
@@ -179,19 +194,35 @@ impl<'l, 'd> Elab<'l, 'd> {
                     );
                 }
                 let id = self.out.params.len();
-                self.out.params.push(ir::Param { name: format!("{prefix}{}", name.name), value: v, span: name.span });
-                self.param_values.push(value_now);
-                self.declare(scope_id, name, Entity::Param(id));
+                let full = format!("{prefix}{}", name.name);
+                match shape {
+                    None => {
+                        self.out.params.push(ir::Param { name: full, value: v, span: name.span });
+                        self.param_values.push(value_now);
+                        self.declare(scope_id, name, Entity::Param(id));
+                    }
+                    Some(shape) => {
+                        let array =
+                            ir::Array { name: full, kind: ir::ArrayKind::Param, shape, first: id, span: name.span };
+                        for k in 0..array.len() {
+                            self.out.params.push(ir::Param { name: array.element_name(k), value: v, span: name.span });
+                            self.param_values.push(value_now);
+                        }
+                        self.out.arrays.push(array);
+                        self.declare(scope_id, name, Entity::Array(self.out.arrays.len() - 1));
+                    }
+                }
             }
         }
         let no_later = HashMap::new();
         // Neurons and instances in source order: this is the CSV column order.
         for item in &c.items {
             match item {
-                Item::Neuron { decl, name, eps, init, .. } => {
+                Item::Neuron { decl, name, dims, eps, init, .. } => {
                     if !self.declare_check(scope_id, name) {
                         continue;
                     }
+                    let shape = if dims.is_empty() { None } else { Some(self.shape(src, scope_id, dims, name)) };
                     let eps_id = self.lower(src, scope_id, *eps, Ctx::Constant("delay eps"), &no_later);
                     let e = self.out.exprs.eval(eps_id, &[], &self.param_values);
                     let full = format!("{prefix}{}", name.name);
@@ -202,8 +233,8 @@ impl<'l, 'd> Elab<'l, 'd> {
                         );
                     }
                     let init_id = self.constant_or_zero(src, scope_id, *init, "initial value", name.span);
-                    let id = self.new_neuron(ir::Neuron {
-                        name: full,
+                    let make = |n: String| ir::Neuron {
+                        name: n,
                         role: if e > 0.0 { Role::State } else { Role::Dead },
                         output: *decl == NeuronDecl::Output,
                         eps: eps_id,
@@ -211,17 +242,19 @@ impl<'l, 'd> Elab<'l, 'd> {
                         rhs: None,
                         span: name.span,
                         eq_span: None,
-                    });
-                    self.declare(scope_id, name, Entity::Neuron(id));
+                    };
+                    let entity = self.declare_neurons(full, shape, name.span, make, false, scope_id);
+                    self.declare(scope_id, name, entity);
                 }
-                Item::Input { name, default, .. } => {
+                Item::Input { name, dims, default, .. } => {
                     if !self.declare_check(scope_id, name) {
                         continue;
                     }
+                    let shape = if dims.is_empty() { None } else { Some(self.shape(src, scope_id, dims, name)) };
                     let zero = self.push(Expr::Const(0.0), name.span);
                     let init_id = self.constant_or_zero(src, scope_id, *default, "input default", name.span);
-                    let id = self.new_neuron(ir::Neuron {
-                        name: format!("{prefix}{}", name.name),
+                    let make = |n: String| ir::Neuron {
+                        name: n,
                         role: Role::Input,
                         output: false,
                         eps: zero,
@@ -229,9 +262,10 @@ impl<'l, 'd> Elab<'l, 'd> {
                         rhs: None,
                         span: name.span,
                         eq_span: None,
-                    });
-                    self.scopes[scope_id].inputs.push(id);
-                    self.declare(scope_id, name, Entity::Neuron(id));
+                    };
+                    let entity =
+                        self.declare_neurons(format!("{prefix}{}", name.name), shape, name.span, make, true, scope_id);
+                    self.declare(scope_id, name, entity);
                 }
                 Item::Inst { name, circuit, args: inst_args, span } => {
                     if !self.declare_check(scope_id, name) {
@@ -261,23 +295,12 @@ impl<'l, 'd> Elab<'l, 'd> {
             }
         }
         for item in &c.items {
-            if let Item::Equation { target, rhs, .. } = item
-                && let Some(id) = self.equation_target(scope_id, target)
-            {
-                let r = self.lower(src, scope_id, *rhs, Ctx::Equation, &no_later);
-                let n = &mut self.out.neurons[id];
-                if let Some(first) = n.eq_span {
-                    self.errors.push(
-                        CheckError::DuplicateEquation { name: n.name.clone(), first, second: target.span }.to_diag(),
-                    );
-                } else {
-                    n.rhs = Some(r);
-                    n.eq_span = Some(target.span);
-                    self.two_way[id] = two_way;
-                    if n.role == Role::Input {
-                        // A driven input of an instance is a dead neuron of the parent.
-                        n.role = Role::Dead;
-                    }
+            if let Item::Equation { target, index, rhs, span } = item {
+                if !index.is_empty() {
+                    self.array_equation(src, scope_id, target, index, *rhs, *span, two_way);
+                } else if let Some(id) = self.equation_target(scope_id, target) {
+                    let r = self.lower(src, scope_id, *rhs, Ctx::Equation, &no_later);
+                    self.set_equation(id, r, target.span, two_way);
                 }
             }
         }
@@ -302,6 +325,481 @@ impl<'l, 'd> Elab<'l, 'd> {
             self.on_stack.remove(&name);
         }
         scope_id
+    }
+
+    /// Gives neuron `id` its equation `r`, or reports that it already has one.
+    fn set_equation(&mut self, id: NeuronId, r: ir::ExprId, target: Span, two_way: bool) {
+        let n = &mut self.out.neurons[id];
+        if let Some(first) = n.eq_span {
+            self.errors.push(CheckError::DuplicateEquation { name: n.name.clone(), first, second: target }.to_diag());
+        } else {
+            n.rhs = Some(r);
+            n.eq_span = Some(target);
+            self.two_way[id] = two_way;
+            if n.role == Role::Input {
+                // A driven input of an instance is a dead neuron of the parent.
+                n.role = Role::Dead;
+            }
+        }
+    }
+
+    /// Makes one neuron, or an array of them (`shape`), named `full`; inputs join the scope's
+    /// ports. Returns what the declared name stands for.
+    fn declare_neurons(
+        &mut self,
+        full: String,
+        shape: Option<Vec<usize>>,
+        span: Span,
+        make: impl Fn(String) -> ir::Neuron,
+        input: bool,
+        scope: usize,
+    ) -> Entity {
+        match shape {
+            None => {
+                let id = self.new_neuron(make(full));
+                if input {
+                    self.scopes[scope].inputs.push(id);
+                }
+                Entity::Neuron(id)
+            }
+            Some(shape) => {
+                let array =
+                    ir::Array { name: full, kind: ir::ArrayKind::Neuron, shape, first: self.out.neurons.len(), span };
+                for k in 0..array.len() {
+                    let id = self.new_neuron(make(array.element_name(k)));
+                    if input {
+                        self.scopes[scope].inputs.push(id);
+                    }
+                }
+                self.out.arrays.push(array);
+                Entity::Array(self.out.arrays.len() - 1)
+            }
+        }
+    }
+
+    /// The sizes of an array declaration; a size that is not a whole number >= 1 is reported
+    /// and taken as 1.
+    fn shape(&mut self, src: Src, scope: usize, dims: &[ast::ExprId], name: &ast::Ident) -> Vec<usize> {
+        let mut shape = Vec::with_capacity(dims.len());
+        for &d in dims {
+            let span = src.ast.span(d);
+            let size = match self.const_value(src, scope, d) {
+                Some(v) if v >= 1.0 && v.fract() == 0.0 && v <= super::limits::MAX_NODES as f64 => v as usize,
+                Some(v) => {
+                    self.errors.push(CheckError::BadSize { name: name.name.clone(), value: v, span }.to_diag());
+                    1
+                }
+                None => 1,
+            };
+            shape.push(size);
+        }
+        let elements = shape.iter().fold(1u128, |a, &n| a.saturating_mul(n as u128));
+        let limit = super::limits::MAX_NODES;
+        if elements > limit as u128 {
+            let span = match (dims.first(), dims.last()) {
+                (Some(&a), Some(&b)) => src.ast.span(a).to(src.ast.span(b)),
+                _ => name.span,
+            };
+            self.errors.push(CheckError::ArrayTooLarge { name: name.name.clone(), elements, limit, span }.to_diag());
+            return vec![1; shape.len()];
+        }
+        shape
+    }
+
+    /// The value of a constant expression of the AST over numbers, params and the index
+    /// variables bound now: a size or an index. Reports what makes it not constant (`None`).
+    fn const_value(&mut self, src: Src, scope: usize, id: ast::ExprId) -> Option<f64> {
+        let ast = src.ast;
+        let span = ast.span(id);
+        let not_constant = |this: &mut Self, name: String| {
+            this.errors.push(CheckError::NeuronInConstant { name, what: "index or size", span }.to_diag());
+            None
+        };
+        match &ast.expr(id).kind {
+            ExprKind::Num(v) => Some(*v),
+            ExprKind::Paren(a) => self.const_value(src, scope, *a),
+            ExprKind::Neg(a) => self.const_value(src, scope, *a).map(|v| -v),
+            ExprKind::Bin(op, a, b) => {
+                let a = self.const_value(src, scope, *a);
+                let b = self.const_value(src, scope, *b);
+                let (a, b) = (a?, b?);
+                Some(match op {
+                    BinOp::Add => a + b,
+                    BinOp::Sub => a - b,
+                    BinOp::Mul => a * b,
+                    BinOp::Div => a / b,
+                })
+            }
+            ExprKind::Name => {
+                let name = ast.text_of(src.text, id);
+                if let Some((_, v)) = self.index_env.iter().rev().find(|(n, _)| n == name) {
+                    return Some(*v as f64);
+                }
+                match self.resolve_name(scope, name, span)? {
+                    Entity::Param(p) => {
+                        self.fixed.push(p);
+                        self.param_values.get(p).copied()
+                    }
+                    _ => not_constant(self, name.to_string()),
+                }
+            }
+            ExprKind::Path(p) => match self.resolve(scope, p)? {
+                Entity::Param(id) => {
+                    self.fixed.push(id);
+                    self.param_values.get(id).copied()
+                }
+                _ => not_constant(self, p.dotted()),
+            },
+            ExprKind::Call(call) => {
+                let mut args = [0.0; 3];
+                let func = Func::from_name(&call.func.name).filter(|f| f.arity() == call.args.len());
+                for (k, &a) in call.args.iter().enumerate().take(3) {
+                    args[k] = self.const_value(src, scope, a)?;
+                }
+                match func {
+                    Some(f) => Some(f.apply(args)),
+                    None => not_constant(self, call.func.name.clone()),
+                }
+            }
+            ExprKind::Index(ix) => not_constant(self, ix.base.dotted()),
+        }
+    }
+
+    /// An index's value as a whole number, reported when it is not one.
+    fn index_value(&mut self, src: Src, scope: usize, id: ast::ExprId) -> Option<i64> {
+        let v = self.const_value(src, scope, id)?;
+        if v.fract() == 0.0 && v.abs() < 9.0e15 {
+            Some(v as i64)
+        } else {
+            self.errors.push(CheckError::BadIndex { value: v, span: src.ast.span(id) }.to_diag());
+            None
+        }
+    }
+
+    /// Row-major offset of element `index` of `array`, each index checked against its dimension.
+    fn offset(&mut self, src: Src, scope: usize, aid: usize, index: &[ast::ExprId], span: Span) -> Option<usize> {
+        let shape = self.out.arrays[aid].shape.clone();
+        if index.len() != shape.len() {
+            let name = self.out.arrays[aid].name.clone();
+            self.errors
+                .push(CheckError::WrongIndexCount { name, expected: shape.len(), found: index.len(), span }.to_diag());
+            return None;
+        }
+        let mut off = 0usize;
+        let mut ok = true;
+        for (dim, (&i, &n)) in index.iter().zip(&shape).enumerate() {
+            match self.index_value(src, scope, i) {
+                Some(v) if v >= 0 && (v as u64) < n as u64 => off = off * n + v as usize,
+                Some(v) => {
+                    let is = src.ast.span(i);
+                    let name = self.out.arrays[aid].name.clone();
+                    self.errors.push(
+                        CheckError::IndexOutOfRange {
+                            name,
+                            dim: dim + 1,
+                            value: v,
+                            last: n - 1,
+                            span: is,
+                            site: self.site(is),
+                        }
+                        .to_diag(),
+                    );
+                    ok = false;
+                }
+                None => ok = false,
+            }
+        }
+        ok.then_some(off)
+    }
+
+    /// Whether unrolling may go on; reports the limit once when it is passed.
+    fn budget(&mut self, span: Span) -> bool {
+        if self.over_budget {
+            return false;
+        }
+        if self.out.exprs.len() as u64 > super::limits::MAX_NODES {
+            self.over_budget = true;
+            self.errors.push(CheckError::UnrollTooLarge { limit: super::limits::MAX_NODES, span }.to_diag());
+            return false;
+        }
+        true
+    }
+
+    /// `h[i] := rhs;` (or `y[0] := ...`, `w[i, 2] := ...`): one equation per element that the
+    /// target's index variables reach, the rhs lowered with them bound.
+    #[allow(clippy::too_many_arguments)]
+    fn array_equation(
+        &mut self,
+        src: Src,
+        scope: usize,
+        target: &ast::Path,
+        index: &[ast::ExprId],
+        rhs: ast::ExprId,
+        span: Span,
+        two_way: bool,
+    ) {
+        let ast = src.ast;
+        let Some(aid) = self.target_array(scope, target) else { return };
+        let shape = self.out.arrays[aid].shape.clone();
+        if index.len() != shape.len() {
+            let name = self.out.arrays[aid].name.clone();
+            self.errors.push(
+                CheckError::WrongIndexCount { name, expected: shape.len(), found: index.len(), span: target.span }
+                    .to_diag(),
+            );
+            return;
+        }
+        // Each subscript is a fresh name (a binder that runs over its dimension) or a constant.
+        let mut binders: Vec<(usize, String)> = Vec::new();
+        for (dim, &i) in index.iter().enumerate() {
+            if matches!(ast.expr(i).kind, ExprKind::Name) {
+                let name = ast.text_of(src.text, i);
+                if !self.scopes[scope].names.contains_key(name) {
+                    if binders.iter().any(|(_, b)| b == name) {
+                        self.errors.push(
+                            CheckError::DuplicateIndexVar { name: name.to_string(), span: target.span }.to_diag(),
+                        );
+                        return;
+                    }
+                    binders.push((dim, name.to_string()));
+                }
+            }
+        }
+        let count: usize = binders.iter().map(|&(d, _)| shape[d]).product();
+        let no_later = HashMap::new();
+        let base = self.index_env.len();
+        self.index_env.extend(binders.iter().map(|(_, n)| (n.clone(), 0)));
+        for k in 0..count {
+            if !self.budget(span) {
+                break;
+            }
+            // The k-th combination of the binders' values, the last binder fastest.
+            let mut rest = k;
+            for (b, &(d, _)) in binders.iter().enumerate().rev() {
+                self.index_env[base + b].1 = (rest % shape[d]) as i64;
+                rest /= shape[d];
+            }
+            let Some(off) = self.offset(src, scope, aid, index, target.span) else { break };
+            let id = self.out.arrays[aid].first + off;
+            let r = self.lower(src, scope, rhs, Ctx::Equation, &no_later);
+            self.set_equation(id, r, target.span, two_way);
+        }
+        self.index_env.truncate(base);
+    }
+
+    /// The array of neurons an array equation defines, reporting why when it cannot be one.
+    fn target_array(&mut self, scope: usize, target: &ast::Path) -> Option<usize> {
+        let entity = if target.parts.len() == 1 {
+            match self.scopes[scope].names.get(&target.parts[0].name).copied() {
+                Some((e, _)) => e,
+                None => {
+                    let s = &self.scopes[scope];
+                    self.errors.push(
+                        CheckError::EquationForUndeclared {
+                            name: target.dotted(),
+                            span: target.span,
+                            suggestion: suggest_if_shown(self.errors, &target.parts[0].name, &s.order),
+                        }
+                        .to_diag(),
+                    );
+                    return None;
+                }
+            }
+        } else {
+            self.resolve(scope, target)?
+        };
+        let aid = match entity {
+            Entity::Array(aid) if self.out.arrays[aid].kind == ir::ArrayKind::Neuron => aid,
+            Entity::Array(aid) => {
+                let decl = self.out.arrays[aid].span;
+                self.errors
+                    .push(CheckError::EquationForParam { name: target.dotted(), span: target.span, decl }.to_diag());
+                return None;
+            }
+            _ => {
+                self.errors.push(CheckError::NotAnArray { name: target.dotted(), span: target.span }.to_diag());
+                return None;
+            }
+        };
+        let first = self.out.arrays[aid].first;
+        let owner = if target.parts.len() == 1 { Some(scope) } else { self.owner_scope(scope, target) }?;
+        let is_input = self.scopes[owner].inputs.contains(&first);
+        if target.parts.len() == 1 && is_input {
+            let decl = self.out.arrays[aid].span;
+            self.errors.push(CheckError::EquationForInput { name: target.dotted(), span: target.span, decl }.to_diag());
+            return None;
+        }
+        if target.parts.len() > 1 && !is_input {
+            let inst =
+                target.parts[..target.parts.len() - 1].iter().map(|p| p.name.as_str()).collect::<Vec<_>>().join(".");
+            self.errors.push(
+                CheckError::EquationForInstanceNeuron {
+                    path: target.dotted(),
+                    inst,
+                    span: target.span,
+                    inputs: Vec::new(),
+                }
+                .to_diag(),
+            );
+            return None;
+        }
+        Some(aid)
+    }
+
+    /// An array without its index: reported, standing in as 0.
+    fn unindexed(&mut self, aid: usize, span: Span) -> Expr {
+        let a = &self.out.arrays[aid];
+        let shape = a.shape.iter().map(|n| n.to_string()).collect::<Vec<_>>().join(", ");
+        let name = a.name.rsplit('.').next().unwrap_or(&a.name).to_string();
+        self.errors.push(CheckError::ArrayNotIndexed { name, shape, span }.to_diag());
+        Expr::Const(0.0)
+    }
+
+    /// `x[j]`, `lstm.kernel[j, H + i]`: the element's param or neuron.
+    fn element(&mut self, src: Src, scope: usize, ix: &ast::Index, span: Span, ctx: Ctx) -> Expr {
+        let entity = if ix.base.parts.len() == 1 {
+            let name = &ix.base.parts[0];
+            self.resolve_name(scope, &name.name, name.span)
+        } else {
+            self.resolve(scope, &ix.base)
+        };
+        let aid = match entity {
+            Some(Entity::Array(aid)) => aid,
+            Some(_) => {
+                self.errors.push(CheckError::NotAnArray { name: ix.base.dotted(), span }.to_diag());
+                return Expr::Const(0.0);
+            }
+            None => return Expr::Const(0.0),
+        };
+        let Some(off) = self.offset(src, scope, aid, &ix.index, span) else { return Expr::Const(0.0) };
+        let a = &self.out.arrays[aid];
+        let id = a.first + off;
+        match (a.kind, ctx) {
+            (ir::ArrayKind::Param, _) => Expr::Param(id),
+            (ir::ArrayKind::Neuron, Ctx::Equation) => Expr::Neuron(id),
+            (ir::ArrayKind::Neuron, Ctx::Constant(what)) => {
+                let name = self.out.neurons[id].name.clone();
+                self.errors.push(CheckError::NeuronInConstant { name, what, span }.to_diag());
+                Expr::Const(0.0)
+            }
+        }
+    }
+
+    /// `sum(j, body)` or `sum(j, N, body)`: the body lowered once per value of `j`, added up.
+    fn sum(
+        &mut self,
+        src: Src,
+        scope: usize,
+        call: &ast::Call,
+        span: Span,
+        ctx: Ctx,
+        later_params: &HashMap<&str, Span>,
+    ) -> ir::ExprId {
+        let ast = src.ast;
+        let zero = |this: &mut Self| this.push(Expr::Const(0.0), span);
+        let (var, count, body) = match call.args[..] {
+            [v, b] => (v, None, b),
+            [v, n, b] => (v, Some(n), b),
+            _ => {
+                self.errors.push(CheckError::BadSum { span }.to_diag());
+                return zero(self);
+            }
+        };
+        if !matches!(ast.expr(var).kind, ExprKind::Name) {
+            self.errors.push(CheckError::BadSum { span }.to_diag());
+            return zero(self);
+        }
+        let name = ast.text_of(src.text, var).to_string();
+        let n = match count {
+            Some(c) => match self.index_value(src, scope, c) {
+                Some(n) if n >= 0 => n as usize,
+                Some(n) => {
+                    self.errors.push(CheckError::BadIndex { value: n as f64, span: ast.span(c) }.to_diag());
+                    return zero(self);
+                }
+                None => return zero(self),
+            },
+            None => match self.sum_range(src, scope, &name, body, span) {
+                Some(n) => n,
+                None => return zero(self),
+            },
+        };
+        let mut acc: Option<ir::ExprId> = None;
+        self.index_env.push((name, 0));
+        let at = self.index_env.len() - 1;
+        for k in 0..n {
+            if !self.budget(span) {
+                break;
+            }
+            self.index_env[at].1 = k as i64;
+            let t = self.lower(src, scope, body, ctx, later_params);
+            acc = Some(match acc {
+                None => t,
+                Some(a) => self.push(Expr::Add(a, t), span),
+            });
+        }
+        self.index_env.truncate(at);
+        acc.unwrap_or_else(|| zero(self))
+    }
+
+    /// How far `var` runs in `body`: the size of every dimension it indexes alone there.
+    fn sum_range(&mut self, src: Src, scope: usize, var: &str, body: ast::ExprId, span: Span) -> Option<usize> {
+        let ast = src.ast;
+        let mut found: Vec<(usize, Span)> = Vec::new();
+        let mut stack = vec![body];
+        while let Some(id) = stack.pop() {
+            match &ast.expr(id).kind {
+                ExprKind::Num(_) | ExprKind::Name | ExprKind::Path(_) => {}
+                ExprKind::Neg(a) | ExprKind::Paren(a) => stack.push(*a),
+                ExprKind::Bin(_, a, b) => stack.extend([*a, *b]),
+                ExprKind::Call(c) => stack.extend(c.args.iter().copied()),
+                ExprKind::Index(ix) => {
+                    stack.extend(ix.index.iter().copied());
+                    let Some(aid) = self.quiet_array(scope, &ix.base) else { continue };
+                    for (dim, &i) in ix.index.iter().enumerate() {
+                        if matches!(ast.expr(i).kind, ExprKind::Name)
+                            && ast.text_of(src.text, i) == var
+                            && let Some(&n) = self.out.arrays[aid].shape.get(dim)
+                        {
+                            found.push((n, ast.span(i)));
+                        }
+                    }
+                }
+            }
+        }
+        let Some(&(n, _)) = found.first() else {
+            self.errors.push(CheckError::SumRangeUnknown { index: var.to_string(), span }.to_diag());
+            return None;
+        };
+        if found.iter().all(|&(m, _)| m == n) {
+            return Some(n);
+        }
+        let mut sizes: Vec<usize> = found.iter().map(|&(m, _)| m).collect();
+        sizes.sort_unstable();
+        sizes.dedup();
+        let mut uses = Vec::new();
+        for &s in &sizes {
+            if let Some(&(_, sp)) = found.iter().find(|&&(m, _)| m == s) {
+                uses.push(sp);
+            }
+        }
+        let sizes = sizes.iter().map(|s| s.to_string()).collect::<Vec<_>>().join(" and ");
+        self.errors.push(CheckError::SumRangeMismatch { index: var.to_string(), sizes, span, uses }.to_diag());
+        None
+    }
+
+    /// The array a path names, without reporting anything when it names none.
+    fn quiet_array(&self, scope: usize, path: &ast::Path) -> Option<usize> {
+        let mut cur = scope;
+        for (i, part) in path.parts.iter().enumerate() {
+            let (entity, _) = self.scopes[cur].names.get(&part.name).copied()?;
+            match entity {
+                Entity::Inst(child) if i + 1 < path.parts.len() => cur = child,
+                Entity::Array(aid) if i + 1 == path.parts.len() => return Some(aid),
+                _ => return None,
+            }
+        }
+        None
     }
 
     /// The outermost instantiation, when an error at `span` lies in another file than it.
@@ -473,9 +971,17 @@ impl<'l, 'd> Elab<'l, 'd> {
                     );
                     None
                 }
+                Entity::Array(aid) => {
+                    self.unindexed(aid, target.span);
+                    None
+                }
             };
         }
         let id = self.resolve(scope, target)?;
+        if let Entity::Array(aid) = id {
+            self.unindexed(aid, target.span);
+            return None;
+        }
         let Entity::Neuron(id) = id else {
             let inst =
                 target.parts[..target.parts.len() - 1].iter().map(|p| p.name.as_str()).collect::<Vec<_>>().join(".");
@@ -521,8 +1027,9 @@ impl<'l, 'd> Elab<'l, 'd> {
             Some(Entity::Neuron(id)) if self.out.neurons[id].output => 0,
             Some(Entity::Neuron(id)) if !scope.inputs.contains(&id) => 1,
             Some(Entity::Neuron(_)) => 2,
+            Some(Entity::Array(a)) if self.out.arrays[a].kind == ir::ArrayKind::Neuron => 1,
             Some(Entity::Inst(_)) => 3,
-            Some(Entity::Param(_)) | None => 4,
+            Some(Entity::Param(_)) | Some(Entity::Array(_)) | None => 4,
         };
         let mut members = scope.order.clone();
         members.sort_by_key(rank);
@@ -534,7 +1041,11 @@ impl<'l, 'd> Elab<'l, 'd> {
         let scope = &self.scopes[s];
         self.members_for_help(s)
             .into_iter()
-            .filter(|m| matches!(scope.names.get(m), Some((Entity::Neuron(_), _))))
+            .filter(|m| match scope.names.get(m) {
+                Some((Entity::Neuron(_), _)) => true,
+                Some((Entity::Array(a), _)) => self.out.arrays[*a].kind == ir::ArrayKind::Neuron,
+                _ => false,
+            })
             .collect()
     }
 
@@ -642,11 +1153,16 @@ impl<'l, 'd> Elab<'l, 'd> {
                     ExprKind::Paren(a) => steps.push(Step::Visit(*a)),
                     ExprKind::Neg(a) => steps.extend([Step::Build(id), Step::Visit(*a)]),
                     ExprKind::Bin(_, a, b) => steps.extend([Step::Build(id), Step::Visit(*b), Step::Visit(*a)]),
+                    // A sum binds its index: its body is lowered once per value (see `sum`).
+                    ExprKind::Call(call) if call.func.name == "sum" => {
+                        let r = self.sum(src, scope, call, ast.span(id), ctx, later_params);
+                        done.push(r);
+                    }
                     ExprKind::Call(call) => {
                         steps.push(Step::Build(id));
                         steps.extend(call.args.iter().rev().map(|a| Step::Visit(*a)));
                     }
-                    ExprKind::Num(_) | ExprKind::Name | ExprKind::Path(_) => {
+                    ExprKind::Num(_) | ExprKind::Name | ExprKind::Path(_) | ExprKind::Index(_) => {
                         let node = self.leaf(src, scope, id, ctx, later_params);
                         done.push(self.push(node, ast.span(id)));
                     }
@@ -711,7 +1227,9 @@ impl<'l, 'd> Elab<'l, 'd> {
                 }
             }
             // Leaves and parentheses are not built (see `lower`).
-            ExprKind::Num(_) | ExprKind::Name | ExprKind::Path(_) | ExprKind::Paren(_) => Expr::Const(0.0),
+            ExprKind::Num(_) | ExprKind::Name | ExprKind::Path(_) | ExprKind::Paren(_) | ExprKind::Index(_) => {
+                Expr::Const(0.0)
+            }
         }
     }
 
@@ -721,8 +1239,12 @@ impl<'l, 'd> Elab<'l, 'd> {
         let span = ast.span(id);
         let entity = match &ast.expr(id).kind {
             ExprKind::Num(v) => return Expr::Const(*v),
+            ExprKind::Index(ix) => return self.element(src, scope, ix, span, ctx),
             ExprKind::Name => {
                 let name = ast.text_of(src.text, id);
+                if let Some((_, v)) = self.index_env.iter().rev().find(|(n, _)| n == name) {
+                    return Expr::Const(*v as f64);
+                }
                 if !self.scopes[scope].names.contains_key(name)
                     && let Some(decl) = later_params.get(name)
                 {
@@ -759,6 +1281,7 @@ impl<'l, 'd> Elab<'l, 'd> {
                 );
                 Expr::Const(0.0)
             }
+            Some(Entity::Array(aid)) => self.unindexed(aid, span),
             None => Expr::Const(0.0),
         }
     }

@@ -283,6 +283,132 @@ pub enum CheckError {
         /// Where.
         span: Span,
     },
+    /// An array size that is not a whole number of at least 1.
+    #[error("the size of `{name}` must be a whole number of at least 1, but it is {value}")]
+    BadSize {
+        /// The array.
+        name: String,
+        /// The size's value.
+        value: f64,
+        /// The size expression.
+        span: Span,
+    },
+    /// An array whose elements exceed what the checker unrolls.
+    #[error("`{name}` would have {elements} elements; the limit is {limit}")]
+    ArrayTooLarge {
+        /// The array.
+        name: String,
+        /// Its element count.
+        elements: u128,
+        /// The limit.
+        limit: u64,
+        /// Its sizes.
+        span: Span,
+    },
+    /// Unrolled arrays and sums make more expression nodes than the checker elaborates.
+    #[error("the circuit's arrays and sums unroll to more than {limit} expression nodes")]
+    UnrollTooLarge {
+        /// The limit.
+        limit: u64,
+        /// The statement being unrolled when it was reached.
+        span: Span,
+    },
+    /// `x[...]` where `x` is not an array.
+    #[error("`{name}` is not an array, so it takes no index")]
+    NotAnArray {
+        /// The name.
+        name: String,
+        /// The indexed use.
+        span: Span,
+    },
+    /// An array used without its index.
+    #[error("`{name}` is an array of shape [{shape}]; use one element at a time")]
+    ArrayNotIndexed {
+        /// The array.
+        name: String,
+        /// Its shape, as written in a declaration.
+        shape: String,
+        /// The use.
+        span: Span,
+    },
+    /// An element named with too few or too many indices.
+    #[error("`{name}` has {expected} dimension(s), but {found} index(es) are given")]
+    WrongIndexCount {
+        /// The array.
+        name: String,
+        /// Its number of dimensions.
+        expected: usize,
+        /// The number of indices written.
+        found: usize,
+        /// The use.
+        span: Span,
+    },
+    /// An index that is not a whole number.
+    #[error("an index must be a whole number, but this one is {value}")]
+    BadIndex {
+        /// Its value.
+        value: f64,
+        /// The index expression.
+        span: Span,
+    },
+    /// An index outside its dimension.
+    #[error("index {value} is out of range for dimension {dim} of `{name}`, which runs 0 to {last}")]
+    IndexOutOfRange {
+        /// The array.
+        name: String,
+        /// The dimension (counted from 1).
+        dim: usize,
+        /// The index's value.
+        value: i64,
+        /// The dimension's last index.
+        last: usize,
+        /// The index expression.
+        span: Span,
+        /// The user's instantiation, when the error is in another file.
+        site: Option<Span>,
+    },
+    /// `sum(j, body)` whose range cannot be told from the body.
+    #[error("cannot tell how far `{index}` runs in this sum")]
+    SumRangeUnknown {
+        /// The index variable.
+        index: String,
+        /// The sum.
+        span: Span,
+    },
+    /// `sum(j, body)` where `j` indexes dimensions of different sizes.
+    #[error("`{index}` indexes dimensions of different sizes in this sum: {sizes}")]
+    SumRangeMismatch {
+        /// The index variable.
+        index: String,
+        /// The sizes found, as text.
+        sizes: String,
+        /// The sum.
+        span: Span,
+        /// One use with each size.
+        uses: Vec<Span>,
+    },
+    /// A malformed `sum(...)`.
+    #[error("`sum` takes an index variable and a body: `sum(j, w[j] * x[j])` or `sum(j, N, ...)`")]
+    BadSum {
+        /// The call.
+        span: Span,
+    },
+    /// Two index variables of one equation with the same name.
+    #[error("the index variable `{name}` is used twice in this target")]
+    DuplicateIndexVar {
+        /// The name.
+        name: String,
+        /// The target.
+        span: Span,
+    },
+    /// `--set P=V` for a param that array sizes or indices read.
+    #[error("`{name}` shapes the circuit's arrays, so it cannot be set at run time")]
+    FixedParam {
+        /// The param.
+        name: String,
+        /// Its declaration.
+        span: Span,
+    },
     /// A circuit that, with its instances expanded, is beyond what the checker elaborates.
     #[error("circuit `{circuit}` is too large to elaborate: {reason}")]
     TooLarge {
@@ -348,6 +474,54 @@ impl CheckError {
         let msg = self.to_string();
         use CheckError::*;
         match self {
+            FixedParam { span, .. } => Diag::error("rnnc::fixed_param", msg)
+                .label(*span, "declared here")
+                .help("sizes and indices are fixed when the circuit is checked: change the value in the file, or in the `inst` arguments that set it"),
+            BadSize { span, .. } => Diag::error("rnnc::bad_size", msg)
+                .label(*span, "not a whole number >= 1")
+                .help("sizes are constant expressions over numbers and params, e.g. `var h[H](1);` or `param w[IN, 4 * H] = 0;`"),
+            ArrayTooLarge { span, .. } => Diag::error("rnnc::array_too_large", msg)
+                .label(*span, "these sizes")
+                .help("every element becomes a scalar param or neuron; split the array or use smaller sizes"),
+            UnrollTooLarge { span, .. } => Diag::error("rnnc::unroll_too_large", msg)
+                .label(*span, "unrolling this statement passed the limit")
+                .help("use smaller arrays or fewer terms per sum"),
+            NotAnArray { span, .. } => Diag::error("rnnc::not_an_array", msg)
+                .label(*span, "indexed here")
+                .help("declare it with sizes to make it an array, e.g. `var h[4](1);`, or drop the index"),
+            ArrayNotIndexed { name, shape, span } => {
+                let idx = if shape.contains(',') { "i, j" } else { "i" };
+                Diag::error("rnnc::array_not_indexed", msg)
+                    .label(*span, "an array")
+                    .help(format!("index it, e.g. `{name}[{idx}]` in an equation `y[i] := ...;`, or sum over it: `sum(j, w[j] * {name}[j])`"))
+            }
+            WrongIndexCount { expected, span, .. } => Diag::error("rnnc::index_count", msg)
+                .label(*span, "indexed here")
+                .help(format!("give exactly {expected} index(es), separated by commas")),
+            BadIndex { span, .. } => Diag::error("rnnc::bad_index", msg)
+                .label(*span, "not a whole number")
+                .help("indices are integer expressions over numbers, params and index variables"),
+            IndexOutOfRange { span, site, .. } => with_site(
+                Diag::error("rnnc::index_out_of_range", msg).label(*span, "out of range"),
+                *site,
+            )
+            .help("indices count from 0; check the offsets (e.g. `H + i` for the second gate block)"),
+            SumRangeUnknown { index, span } => Diag::error("rnnc::sum_range", msg)
+                .label(*span, "this sum")
+                .help(format!("use `{index}` alone as an index of an array in the body (`w[{index}, i] * x[{index}]`), or give the count: `sum({index}, N, ...)`")),
+            SumRangeMismatch { index, span, uses, .. } => {
+                let mut d = Diag::error("rnnc::sum_range", msg).label(*span, "this sum");
+                for u in uses {
+                    d = d.label(*u, "indexed here");
+                }
+                d.help(format!("every array that `{index}` indexes alone must have the same size there; give the count to choose: `sum({index}, N, ...)`"))
+            }
+            BadSum { span } => Diag::error("rnnc::bad_sum", msg)
+                .label(*span, "this sum")
+                .help("the first argument is a new name for the index, e.g. `sum(j, kernel[j, i] * x[j])`"),
+            DuplicateIndexVar { span, .. } => Diag::error("rnnc::duplicate_index", msg)
+                .label(*span, "this target")
+                .help("give each dimension its own index variable, e.g. `w[i, j] := ...;`"),
             NoCircuit { span } => Diag::error("rnnc::no_circuit", msg)
                 .label(*span, "expected `circuit NAME { ... }`")
                 .help("define a circuit, e.g. `circuit sin { var y1(0.1) = 0.0; y1 := 1.0 * y1; }`"),

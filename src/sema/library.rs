@@ -173,6 +173,7 @@ fn subtree_sizes_of(ast: &Ast) -> Vec<u64> {
             ExprKind::Neg(a) | ExprKind::Paren(a) => size[*a as usize],
             ExprKind::Bin(_, a, b) => size[*a as usize].saturating_add(size[*b as usize]),
             ExprKind::Call(call) => call.args.iter().fold(0u64, |acc, a| acc.saturating_add(size[*a as usize])),
+            ExprKind::Index(ix) => ix.index.iter().fold(0u64, |acc, a| acc.saturating_add(size[*a as usize])),
         };
         size[i] = below.saturating_add(1);
     }

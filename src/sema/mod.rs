@@ -47,12 +47,30 @@ fn elaborate_into(lib: &Library, name: &str, diags: &mut Diags) -> ir::Circuit {
     if let Some((file, circ)) = lib.lookup(name) {
         e.circuit(file, circ, "", &HashMap::new());
     }
-    let (mut out, spans, two_way) = (e.out, e.spans, e.two_way);
+    let (mut out, spans, two_way, fixed) = (e.out, e.spans, e.two_way, e.fixed);
+    out.fixed_params = fixed_closure(&out, fixed);
     // The graph checks run even after other errors: names that failed to resolve stand in as
     // constants, so every loop and cable reported is real.
     out.dead_order = graph::dead_order(&out, diags);
     graph::two_way_cables(&out, &spans, &two_way, diags);
     out
+}
+
+/// `fixed` and every param their values read, sorted and each once.
+fn fixed_closure(c: &ir::Circuit, mut todo: Vec<ir::ParamId>) -> Vec<ir::ParamId> {
+    let mut seen = vec![false; c.params.len()];
+    while let Some(p) = todo.pop() {
+        if p >= seen.len() || seen[p] {
+            continue;
+        }
+        seen[p] = true;
+        for e in c.exprs.subtree(c.params[p].value) {
+            if let ir::Expr::Param(q) = c.exprs.get(e) {
+                todo.push(q);
+            }
+        }
+    }
+    (0..seen.len()).filter(|&p| seen[p]).collect()
 }
 
 /// Checks every circuit of a file. Returns all diagnostics (empty when the file is valid).
@@ -149,6 +167,10 @@ pub fn overrides(circuit: &ir::Circuit, sets: &[(String, f64)]) -> Result<Vec<Ov
     let mut errors = Vec::new();
     for (name, value) in sets {
         if let Some(p) = circuit.param(name) {
+            if circuit.fixed_params.binary_search(&p).is_ok() {
+                errors.push(CheckError::FixedParam { name: name.clone(), span: circuit.params[p].span }.to_diag());
+                continue;
+            }
             out.push(Override::Param(p, *value));
         } else if let Some(n) = circuit.neuron(name) {
             out.push(Override::Init(n, *value));

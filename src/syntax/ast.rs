@@ -81,6 +81,17 @@ pub enum ExprKind {
     Call(Box<Call>),
     /// A parenthesised expression, kept so that spans and pretty-printing follow the source.
     Paren(ExprId),
+    /// An element of an array, `x[j]` or `lstm.kernel[j, H + i]`. Boxed to keep nodes small.
+    Index(Box<Index>),
+}
+
+/// `base[index, ...]`: an element of an array of neurons or params.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Index {
+    /// The array.
+    pub base: Path,
+    /// One integer expression per dimension, over numbers, params and index variables.
+    pub index: Vec<ExprId>,
 }
 
 /// A call `func(args)`.
@@ -130,6 +141,8 @@ pub enum Item {
         decl: NeuronDecl,
         /// The neuron's name.
         name: Ident,
+        /// The sizes of an array of neurons (`var h[H](1);`); empty for one neuron.
+        dims: Vec<ExprId>,
         /// Its delay, a constant expression.
         eps: ExprId,
         /// Its initial value, a constant expression; 0 when omitted.
@@ -141,6 +154,8 @@ pub enum Item {
     Input {
         /// The port's name.
         name: Ident,
+        /// The sizes of an array of ports (`input x[12];`); empty for one port.
+        dims: Vec<ExprId>,
         /// Value used when nothing drives it.
         default: Option<ExprId>,
         /// The whole statement.
@@ -150,7 +165,9 @@ pub enum Item {
     Param {
         /// The param's name.
         name: Ident,
-        /// Its default, a constant expression.
+        /// The sizes of a param tensor (`param kernel[IN, 4 * H] = 0;`); empty for one param.
+        dims: Vec<ExprId>,
+        /// Its default, a constant expression (every element's, for a tensor).
         value: ExprId,
         /// The whole statement.
         span: Span,
@@ -170,6 +187,9 @@ pub enum Item {
     Equation {
         /// The neuron the equation defines.
         target: Path,
+        /// For an array target, one subscript per dimension: a fresh name (an index variable
+        /// that runs over the dimension) or a constant (`h[i] := ...;`, `y[0] := ...;`).
+        index: Vec<ExprId>,
         /// Its right-hand side.
         rhs: ExprId,
         /// The whole statement.
@@ -273,6 +293,7 @@ impl Ast {
                 ExprKind::Call(call) => {
                     call.args.iter().map(|a| depth[*a as usize]).max().unwrap_or(0).saturating_add(1)
                 }
+                ExprKind::Index(ix) => ix.index.iter().map(|a| depth[*a as usize]).max().unwrap_or(0).saturating_add(1),
             };
             depth[i] = d;
         }

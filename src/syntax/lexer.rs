@@ -49,6 +49,12 @@ pub enum Tok {
     /// `)`
     #[token(")")]
     RParen,
+    /// `[`
+    #[token("[")]
+    LBracket,
+    /// `]`
+    #[token("]")]
+    RBracket,
     /// `;`
     #[token(";")]
     Semi,
@@ -108,6 +114,8 @@ impl fmt::Display for Tok {
             Tok::RBrace => "`}`",
             Tok::LParen => "`(`",
             Tok::RParen => "`)`",
+            Tok::LBracket => "`[`",
+            Tok::RBracket => "`]`",
             Tok::Semi => "`;`",
             Tok::Comma => "`,`",
             Tok::Define => "`:=`",

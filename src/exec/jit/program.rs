@@ -126,5 +126,6 @@ fn as_circuit(p: &Program) -> Circuit {
         // The outputs are read as right-hand sides, never integrated: no drives.
         drives: Vec::new(),
         arrays: Vec::new(),
+        fixed_params: Vec::new(),
     }
 }
