@@ -1025,3 +1025,129 @@ fn long_line_is_clipped() {
     assert!(stderr.len() < 3000, "{} bytes:\n{stderr}", stderr.len());
     insta::assert_snapshot!(stderr);
 }
+
+// ---- Arrays ----
+
+diag!(
+    array_bad_size,
+    ["rnnc::bad_size", "array_bad_size.rnn:3:11"],
+    "circuit a {
+    param H = 2.5;
+    var h[H](1);
+    h[i] := 1;
+}
+"
+);
+
+diag!(
+    array_index_out_of_range,
+    ["rnnc::index_out_of_range", "runs 0 to 3", "array_index_out_of_range.rnn:4:15"],
+    "circuit a {
+    input x[4];
+    output y[4](0);
+    y[i] := x[i + 1];
+}
+"
+);
+
+diag!(
+    array_not_indexed,
+    ["rnnc::array_not_indexed", "sum(j, w[j] * x[j])"],
+    "circuit a {
+    input x[4];
+    output y(0);
+    y := x;
+}
+"
+);
+
+diag!(
+    array_wrong_index_count,
+    ["rnnc::index_count", "2 dimension(s), but 1"],
+    "circuit a {
+    param w[3, 4] = 1;
+    input x[4];
+    output y[3](0);
+    y[i] := sum(j, w[j] * x[j]);
+}
+"
+);
+
+diag!(
+    array_index_of_a_scalar,
+    ["rnnc::not_an_array"],
+    "circuit a {
+    input u;
+    output y[2](0);
+    y[i] := u[i];
+}
+"
+);
+
+diag!(
+    array_sum_range_mismatch,
+    ["rnnc::sum_range", "4 and 5"],
+    "circuit a {
+    param w[5] = 1;
+    input x[4];
+    output y(0);
+    y := sum(j, w[j] * x[j]);
+}
+"
+);
+
+diag!(
+    array_sum_range_unknown,
+    ["rnnc::sum_range", "sum(j, N, ...)"],
+    "circuit a {
+    input x[4];
+    output y(0);
+    y := sum(j, x[j + 1]);
+}
+"
+);
+
+diag!(
+    array_equation_for_every_element_twice,
+    ["rnnc::duplicate_equation", "y[0]"],
+    "circuit a {
+    input x[2];
+    output y[2](0);
+    y[0] := 1;
+    y[i] := x[i];
+}
+"
+);
+
+diag!(
+    array_index_reads_a_neuron,
+    ["rnnc::neuron_in_constant"],
+    "circuit a {
+    input x[2];
+    var k(0);
+    k := 1;
+    output y(0);
+    y := x[k];
+}
+"
+);
+
+diag!(
+    array_too_large,
+    ["rnnc::array_too_large"],
+    "circuit a {
+    var h[100000, 100000](1);
+}
+"
+);
+
+#[test]
+fn a_size_param_cannot_be_set_at_run_time() {
+    let dir = dir_for("a_size_param_cannot_be_set_at_run_time");
+    std::fs::write(dir.join("a.rnn"), "circuit a {\n    param N = 3;\n    input x[N];\n    output y(0);\n    y := sum(j, x[j]);\n}\n")
+        .expect("program");
+    let out = rnnc_in(&dir, &["run", "a.rnn", "--set", "N=4"]);
+    let stderr = failure(&out, "set N");
+    assert!(stderr.contains("rnnc::fixed_param") && stderr.contains("a.rnn:2:11"), "{stderr}");
+    insta::assert_snapshot!(stderr);
+}
