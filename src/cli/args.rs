@@ -21,6 +21,10 @@ pub enum Command {
         /// The `.rnn` files.
         #[arg(required = true)]
         files: Vec<PathBuf>,
+        /// Also print each file's parameter count (of its last circuit): the total, and each
+        /// param array with its shape.
+        #[arg(long)]
+        info: bool,
     },
     /// Simulate a circuit and print its neurons as CSV.
     #[command(allow_negative_numbers = true)]
@@ -44,6 +48,8 @@ pub enum Command {
     ///
     ///   circuit = "net.rnn"        * the circuit file (name = "..." picks one; default: the last)
     ///   out = "out"                  the output folder
+    ///   weights = "w.npz"            start values from a weights file (.npz, .npy,
+    ///                                .safetensors); `init` rules apply after it
     ///   seed = 0                     seeds the initialisers and the window order
     ///   integrator = "euler"         "euler" or "rk4": gradients of the fixed-step trajectory
     ///   dt = 1                     * the step: one data row per step
@@ -79,6 +85,7 @@ pub enum Command {
     ///
     /// The loss is seed 000's E = mean over the scored rows of 1/2 |S_d - S|^2. Written to `out`
     /// (atomically, after every epoch): trained.rnn (the circuit file with the learned values),
+    /// trained.npz when the circuit has param arrays (every one, Keras naming `lstm/kernel`),
     /// train.jsonl (one line per epoch: train and test E), checkpoint.json; at the end loss.svg
     /// and fit.svg. Ctrl-C stops between two updates and saves the checkpoint; --resume goes on.
     #[command(verbatim_doc_comment)]
@@ -160,6 +167,11 @@ pub struct RunArgs {
     /// Sample interval S: one CSV row at 0, S, 2S, ... (default: H).
     #[arg(long, value_parser = positive)]
     pub sample: Option<f64>,
+    /// Set params from a weights file: .npz (numpy.savez), .npy or .safetensors; an array
+    /// `lstm/kernel` sets the param array `lstm.kernel` (its shape exactly the declared one), a
+    /// scalar one a scalar param. --set values apply after it.
+    #[arg(long, value_name = "W.npz")]
+    pub weights: Option<PathBuf>,
     /// Set a param, or a neuron's initial value: NAME=VALUE (repeatable).
     #[arg(long = "set", value_name = "NAME=VALUE", value_parser = name_value)]
     pub sets: Vec<(String, f64)>,

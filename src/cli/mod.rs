@@ -128,7 +128,7 @@ pub fn main() -> ExitCode {
 /// Runs one command; its diagnostics are left in `report`.
 pub fn run_command(cmd: &Command, report: &mut Report) -> Exit {
     match cmd {
-        Command::Check { files } => Exit::from_ok(check::check(files, report)),
+        Command::Check { files, info } => Exit::from_ok(check::check(files, *info, report)),
         Command::Run(args) => run::run(args, report),
         Command::Np { spec, resume } => np::np(spec, *resume, report),
         Command::Train { spec, resume, stop_after } => train::train(spec, *resume, *stop_after, report),

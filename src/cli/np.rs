@@ -53,8 +53,18 @@ pub fn np(spec_path: &Path, resume: bool, report: &mut Report) -> Exit {
         );
         return Exit::Failed;
     }
+    let weights = match &spec.weights {
+        Some((w, span)) => match crate::weights::load(&circuit, &dir.join(w)) {
+            Ok(o) => o,
+            Err(d) => {
+                report.diags.extend(d.into_iter().map(|d| d.label(*span, "the weights file, named here")));
+                return Exit::Failed;
+            }
+        },
+        None => Vec::new(),
+    };
     let spec_name = spec_path.display().to_string();
-    let driver = match Driver::new(spec, &circuit, model, base_text, out_prefix) {
+    let driver = match Driver::new(spec, &circuit, model, base_text, out_prefix, weights) {
         Ok(d) => d,
         Err(d) => {
             report.diags.extend(d);

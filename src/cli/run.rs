@@ -8,7 +8,8 @@ use crate::exec::{Engine, EngineOptions, SimError, SimOptions, check_steps};
 use crate::ir::{Bound, Circuit, format_number};
 use std::io::Write;
 
-/// The circuit of `args.file`, compiled and bound with `--set`; `None` with diagnostics.
+/// The circuit of `args.file`, compiled and bound with `--weights`, then `--set`; `None` with
+/// diagnostics.
 fn prepare(args: &RunArgs, report: &mut Report) -> Option<(Circuit, Bound)> {
     let file = load_file(report, &args.file)?;
     let circuit = match crate::sema::compile(&mut report.map, file, args.circuit.as_deref()) {
@@ -18,8 +19,19 @@ fn prepare(args: &RunArgs, report: &mut Report) -> Option<(Circuit, Bound)> {
             return None;
         }
     };
-    let overrides = match crate::sema::overrides(&circuit, &args.sets) {
-        Ok(o) => o,
+    let mut overrides = match &args.weights {
+        Some(path) => match crate::weights::load(&circuit, path) {
+            Ok(o) => o,
+            Err(diags) => {
+                report.diags.extend(diags);
+                return None;
+            }
+        },
+        None => Vec::new(),
+    };
+    // The last override of a param wins: --set goes after the file.
+    match crate::sema::overrides(&circuit, &args.sets) {
+        Ok(o) => overrides.extend(o),
         Err(diags) => {
             report.diags.extend(diags);
             return None;

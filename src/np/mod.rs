@@ -141,6 +141,8 @@ pub struct Driver<'c> {
     threads: rayon::ThreadPool,
     /// Each order's physics (its own terrain, when it names one).
     order_physics: Vec<PhysicsOptions>,
+    /// The weights file's values (`weights` in the spec), applied before the searched ones.
+    weights: Vec<Override>,
 }
 
 /// The whole `param NAME = VALUE;` statement around the param name at `start..end` of `text`:
@@ -162,6 +164,7 @@ impl<'c> Driver<'c> {
         model: RobotModel,
         base_text: String,
         out_prefix: PathBuf,
+        weights: Vec<Override>,
     ) -> Result<Driver<'c>, Vec<Diag>> {
         let mut diags = Vec::new();
         for (o, order) in spec.orders.iter().enumerate() {
@@ -190,7 +193,7 @@ impl<'c> Driver<'c> {
                 }
             }
         }
-        let defaults = match circuit.bind(&[]) {
+        let defaults = match circuit.bind(&weights) {
             Ok(b) => b,
             Err(e) => {
                 diags.push(e.to_diag(circuit));
@@ -273,6 +276,7 @@ impl<'c> Driver<'c> {
             out_prefix,
             threads,
             order_physics,
+            weights,
         })
     }
 
@@ -300,8 +304,13 @@ impl<'c> Driver<'c> {
     /// The values bound; `None` when they cannot be (a param making an eps negative, say). Every
     /// name is a param: the spec's were checked, and a checkpoint's are checked on resume.
     fn bound(&self, values: &BTreeMap<String, f64>) -> Option<Bound> {
-        let overrides: Option<Vec<Override>> =
-            values.iter().map(|(n, v)| self.circuit.param(n).map(|p| Override::Param(p, *v))).collect();
+        let overrides: Option<Vec<Override>> = self
+            .weights
+            .iter()
+            .copied()
+            .map(Some)
+            .chain(values.iter().map(|(n, v)| self.circuit.param(n).map(|p| Override::Param(p, *v))))
+            .collect();
         self.circuit.bind(&overrides?).ok()
     }
 
@@ -402,7 +411,7 @@ impl<'c> Driver<'c> {
             ck
         } else {
             write_atomic(&log_path, b"").map_err(|d| vec![d])?;
-            let defaults = self.circuit.bind(&[]).ok();
+            let defaults = self.circuit.bind(&self.weights).ok();
             let values =
                 self.circuit.params.iter().filter(|p| !p.name.contains('.')).filter_map(|p| {
                     Some((p.name.clone(), *defaults.as_ref()?.params.get(self.circuit.param(&p.name)?)?))

@@ -66,6 +66,9 @@ pub struct Spec {
     pub base: String,
     /// The circuit to run (default: the file's last).
     pub circuit: Option<String>,
+    /// A weights file (relative to the spec's directory) giving params their values, with the
+    /// span of its name; the orders' own start values apply after it.
+    pub weights: Option<(String, Span)>,
     /// Robot name or URDF path.
     pub robot: String,
     /// The ground (`flat`, `stairs:..`, `slope:..` in the spec).
@@ -105,6 +108,7 @@ pub struct Spec {
 struct RawSpec {
     base: Spanned<String>,
     circuit: Option<String>,
+    weights: Option<Spanned<String>>,
     robot: Spanned<String>,
     #[serde(default = "flat")]
     terrain: Spanned<String>,
@@ -578,6 +582,10 @@ pub fn parse(map: &SourceMap, file: FileId) -> Result<Spec, Vec<Diag>> {
     Ok(Spec {
         base: raw.base.into_inner(),
         circuit: raw.circuit,
+        weights: raw.weights.map(|w| {
+            let span = c.span(w.span());
+            (w.into_inner(), span)
+        }),
         robot: raw.robot.into_inner(),
         terrain,
         duration,

@@ -69,6 +69,8 @@ pub enum Cmd {
     Set,
     /// `:unset [NAME...]`
     Unset,
+    /// `:weights [FILE|off]`
+    Weights,
     /// `:plot [NAME...]`
     Plot,
     /// `:csv PATH [NAME...]`
@@ -109,6 +111,12 @@ pub const COMMANDS: &[(&str, Cmd, &str, &str)] = &[
     ),
     ("set", Cmd::Set, ":set NAME=VALUE...", "set params or initial values; re-run without recompiling"),
     ("unset", Cmd::Unset, ":unset [NAME...]", "drop `:set` values (all, without a name)"),
+    (
+        "weights",
+        Cmd::Weights,
+        ":weights [FILE|off]",
+        "set params from a weights file (.npz, .npy, .safetensors), as `:set` does; `off` drops it",
+    ),
     ("plot", Cmd::Plot, ":plot [NAME...]", "plot the last result in the terminal"),
     ("csv", Cmd::Csv, ":csv PATH [NAME...]", "save the last result as CSV (all neurons, without names)"),
     ("info", Cmd::Info, ":info NAME", "a neuron's eps, init, equation, readers; a param's uses"),

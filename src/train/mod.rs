@@ -18,7 +18,7 @@ pub mod plot;
 pub mod spec;
 
 use crate::diag::Diag;
-use crate::ir::{Circuit, format_number};
+use crate::ir::{ArrayKind, Circuit, Override, format_number};
 use crate::job::{self, io_diag};
 use crate::learn::optim::{Adam, Dekf, Ekf, L2, Optimiser, Sgd, node_groups};
 use crate::learn::{Bptt, LearnError, Loss, Problem, Rtrl, Simulation, Truncated, Wrt};
@@ -150,6 +150,8 @@ pub struct Driver<'c> {
     fingerprint: String,
     /// Where each trained param's declaration is in the circuit file's text.
     decls: Vec<(usize, usize)>,
+    /// The weights file's values of the params that are not trained.
+    fixed: Vec<Override>,
     /// Stop (as Ctrl-C does) after this many updates of this run: the hook by which tests and
     /// `rnnc train --stop-after` cut a run at a chosen point.
     stop_after: Option<u64>,
@@ -269,8 +271,23 @@ impl<'c> Driver<'c> {
                 None
             }
         };
+        // The weights file's values come first; `init` rules replace them for trained params.
+        let mut weights_bytes = Vec::new();
+        let weights = match &spec.weights {
+            Some((w, span)) => {
+                let path = dir.join(w);
+                weights_bytes = std::fs::read(&path).unwrap_or_default();
+                crate::weights::load(circuit, &path).unwrap_or_else(|d| {
+                    diags.extend(d.into_iter().map(|d| d.label(*span, "the weights file, named here")));
+                    Vec::new()
+                })
+            }
+            None => Vec::new(),
+        };
         let Some(data) = data.filter(|_| diags.is_empty()) else { return Err(diags) };
-        let base = circuit.bind(&[]).map_err(|e| vec![e.to_diag(circuit)])?;
+        let base = circuit.bind(&weights).map_err(|e| vec![e.to_diag(circuit)])?;
+        let fixed: Vec<Override> =
+            weights.into_iter().filter(|o| !matches!(*o, Override::Param(p, _) if chosen[p])).collect();
         let mut rng = ChaCha8Rng::seed_from_u64(spec.seed);
         let theta0: Vec<f64> = trained
             .iter()
@@ -290,6 +307,7 @@ impl<'c> Driver<'c> {
         fp.extend_from_slice(spec.fingerprint_text.as_bytes());
         fp.extend_from_slice(circuit_text.as_bytes());
         fp.extend_from_slice(&data.bytes);
+        fp.extend_from_slice(&weights_bytes);
         let fingerprint = crate::learn::data::fetch::sha256_hex(&fp);
         let out_dir = dir.join(&spec.out);
         Ok(Driver {
@@ -303,6 +321,7 @@ impl<'c> Driver<'c> {
             out_dir,
             fingerprint,
             decls,
+            fixed,
             stop_after: None,
         })
     }
@@ -359,7 +378,7 @@ impl<'c> Driver<'c> {
             crate::learn::Spec {
                 method: self.spec.integrator,
                 h: self.spec.dt,
-                fixed: vec![],
+                fixed: self.fixed.clone(),
                 wrt: self.wrt.clone(),
                 targets: self.data.targets.clone(),
                 backend: self.spec.backend,
@@ -437,6 +456,24 @@ impl<'c> Driver<'c> {
             text.replace_range(a..b, &new);
         }
         format!("{header}{text}")
+    }
+
+    /// Writes `trained.rnn` and, when the circuit has param arrays, `trained.npz` (every param
+    /// array in Keras naming, f64: the trained values, the weights file's and the defaults);
+    /// the `.npz` written, if any.
+    fn write_trained(&self, theta: &[f64], header: &str) -> Result<Option<PathBuf>, TrainError> {
+        write_atomic(&self.out_dir.join("trained.rnn"), self.trained_source(theta, header).as_bytes())?;
+        if !self.circuit.arrays.iter().any(|a| a.kind == ArrayKind::Param) {
+            return Ok(None);
+        }
+        let path = self.out_dir.join("trained.npz");
+        let mut o = self.fixed.clone();
+        o.extend(self.wrt.iter().zip(theta).map(|(w, &v)| w.set(v)));
+        let bound = self.circuit.bind(&o).map_err(|e| TrainError::Files(e.to_diag(self.circuit)))?;
+        let bytes = crate::weights::write_npz(&crate::weights::trained(self.circuit, &bound.params))
+            .map_err(|e| TrainError::Files(io_diag(&path, e)))?;
+        write_atomic(&path, &bytes)?;
+        Ok(Some(path))
     }
 
     fn header(&self, epoch: usize, history: &[(f64, Option<f64>)]) -> String {
@@ -641,10 +678,7 @@ impl<'c> Driver<'c> {
             let _ = log.flush();
             let _ = log.sync_data();
             ck.log_lines += 1;
-            write_atomic(
-                &self.out_dir.join("trained.rnn"),
-                self.trained_source(&theta, &self.header(ck.epoch, &ck.history)).as_bytes(),
-            )?;
+            self.write_trained(&theta, &self.header(ck.epoch, &ck.history))?;
             self.save(&ck)?;
             if let Some(b) = &bar {
                 let test = e_test.map_or(String::new(), |t| format!(", test E {t:.3e}"));
@@ -661,7 +695,7 @@ impl<'c> Driver<'c> {
     fn finish(&self, runs: &mut Runs, ck: &Checkpoint) -> Result<Ended, TrainError> {
         let theta = &ck.theta;
         let trained = self.out_dir.join("trained.rnn");
-        write_atomic(&trained, self.trained_source(theta, &self.header(ck.epoch, &ck.history)).as_bytes())?;
+        let npz = self.write_trained(theta, &self.header(ck.epoch, &ck.history))?;
         let loss_svg = self.out_dir.join("loss.svg");
         let svg = plot::loss_svg(&ck.history).map_err(|e| TrainError::Files(io_diag(&loss_svg, e)))?;
         write_atomic(&loss_svg, svg.as_bytes())?;
@@ -713,7 +747,7 @@ impl<'c> Driver<'c> {
                 (!self.data.test.is_empty()).then(|| Self::persistence(&self.data.test)),
             ),
             rows: (rows(&self.data.train), rows(&self.data.test)),
-            files: vec![trained, self.out_dir.join("train.jsonl"), self.checkpoint_path(), loss_svg, fit_svg],
+            files: [trained].into_iter().chain(npz).chain([self.out_dir.join("train.jsonl"), self.checkpoint_path(), loss_svg, fit_svg]).collect(),
             theta: theta.clone(),
         }))
     }

@@ -104,6 +104,9 @@ pub struct Spec {
     pub name: Option<String>,
     /// The output folder (relative to the spec's directory).
     pub out: String,
+    /// A weights file (relative to the spec's directory) giving params their values before the
+    /// `init` rules apply, with the span of its name.
+    pub weights: Option<(String, Span)>,
     /// The seed of the initialiser and of the order of the windows.
     pub seed: u64,
     /// Euler or RK4.
@@ -155,6 +158,7 @@ struct RawSpec {
     name: Option<String>,
     #[serde(default = "out")]
     out: Spanned<String>,
+    weights: Option<Spanned<String>>,
     #[serde(default)]
     seed: u64,
     integrator: Option<Spanned<String>>,
@@ -702,6 +706,10 @@ pub fn parse(map: &SourceMap, file: FileId) -> Result<Spec, Vec<Diag>> {
         circuit: raw.circuit.into_inner(),
         name: raw.name,
         out: raw.out.into_inner(),
+        weights: raw.weights.map(|w| {
+            let span = c.span(w.span());
+            (w.into_inner(), span)
+        }),
         seed: raw.seed,
         integrator,
         dt,

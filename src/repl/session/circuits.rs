@@ -83,6 +83,7 @@ impl Session {
             (Some(i), false) => {
                 self.state.current = i;
                 self.sets.clear();
+                self.weights = None;
                 self.recheck_into(out);
                 self.describe(out, &[rest.to_string()]);
             }
@@ -92,6 +93,7 @@ impl Session {
                 self.state.current = self.state.circuits.len() - 1;
                 self.pristine = false;
                 self.sets.clear();
+                self.weights = None;
                 self.recheck_into(out);
                 out.say(format!("new empty circuit `{rest}`"));
             }

@@ -60,6 +60,8 @@ pub struct Session {
     jit_failed: bool,
     /// `:set` values, in order.
     sets: Vec<(String, f64)>,
+    /// The `:weights` file and its tensors, applied before the `:set` values.
+    weights: Option<(PathBuf, Vec<crate::weights::Tensor>)>,
     last_run: Option<RunSpec>,
     result: Option<Table>,
     /// The circuit changed after the result was made.
@@ -98,6 +100,7 @@ impl Session {
             jit_code: None,
             jit_failed: false,
             sets: Vec::new(),
+            weights: None,
             last_run: None,
             result: None,
             stale: false,
@@ -286,6 +289,7 @@ impl Session {
         }
         self.state.current = keep.and_then(|k| self.state.circuits.iter().position(|c| c.name() == k)).unwrap_or(last);
         self.sets.clear();
+        self.weights = None;
     }
 
     fn save_undo(&mut self) {
@@ -409,6 +413,7 @@ impl Session {
             },
             Cmd::Set => self.set(rest, &mut out),
             Cmd::Unset => self.unset(rest, &mut out),
+            Cmd::Weights => self.weights(rest, &mut out),
             Cmd::Plot => self.plot(rest, &mut out),
             Cmd::Csv => self.csv(rest, &mut out),
             Cmd::Info => self.info(rest, &mut out),

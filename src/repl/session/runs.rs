@@ -31,8 +31,21 @@ impl Session {
             self.emit(out, &Diag::warning("rnnc::repl", msg));
         }
         self.sets = keep;
-        let overrides = match sema::overrides(c, &self.sets) {
-            Ok(o) => o,
+        let mut overrides = match &self.weights {
+            Some((path, tensors)) => match crate::weights::overrides(c, tensors, &path.display().to_string()) {
+                Ok(o) => o,
+                Err(diags) => {
+                    for d in diags {
+                        let help = format!("{}; `:weights off` drops the file", d.help.as_deref().unwrap_or(""));
+                        self.emit(out, &Diag { help: Some(help.trim_start_matches("; ").to_string()), ..d });
+                    }
+                    return None;
+                }
+            },
+            None => Vec::new(),
+        };
+        match sema::overrides(c, &self.sets) {
+            Ok(o) => overrides.extend(o),
             Err(diags) => {
                 for d in diags {
                     self.emit(out, &d);
@@ -201,6 +214,57 @@ impl Session {
         }
         let note: Vec<String> = pairs.iter().map(|(n, v)| format!("{n} = {}", short(*v))).collect();
         let note = note.join(", ");
+        match self.last_run {
+            Some(spec) => self.run(spec, Some(note), out),
+            None => out.say(format!("set {note}; `:run T` simulates")),
+        }
+    }
+
+    /// `:weights FILE` reads a weights file and sets the params it names (before the `:set`
+    /// values), running the last `:run` again; `:weights` says which file is in effect;
+    /// `:weights off` drops it.
+    pub(super) fn weights(&mut self, rest: &str, out: &mut Output) {
+        let rest = rest.trim();
+        if rest.is_empty() {
+            match &self.weights {
+                Some((p, t)) => out.say(format!("weights from `{}` ({} arrays)", p.display(), t.len())),
+                None => out.say("no weights file (`:weights FILE` sets params from one)"),
+            }
+            return;
+        }
+        if rest == "off" {
+            return match self.weights.take() {
+                Some((p, _)) => out.say(format!("dropped the weights from `{}`", p.display())),
+                None => self.usage(out, "no weights file is in effect", "`:weights FILE` sets params from one"),
+            };
+        }
+        let path = PathBuf::from(rest);
+        let tensors = match crate::weights::read(&path) {
+            Ok(t) => t,
+            Err(e) => return self.emit(out, &e.to_diag()),
+        };
+        let Some(c) = &self.circuit else { return self.no_circuit(out) };
+        let values = match crate::weights::overrides(c, &tensors, rest) {
+            Ok(o) => o.len(),
+            Err(diags) => {
+                for d in diags {
+                    self.emit(out, &d);
+                }
+                return;
+            }
+        };
+        let arrays = tensors.len();
+        let old = self.weights.replace((path, tensors));
+        let mut check = Output::new();
+        let bound = self.bind(&mut check);
+        let failed = check.status == Status::Failed || bound.is_none();
+        out.merge(check);
+        if failed {
+            self.weights = old;
+            out.status = Status::Failed;
+            return;
+        }
+        let note = format!("{values} values from `{rest}` ({arrays} arrays)");
         match self.last_run {
             Some(spec) => self.run(spec, Some(note), out),
             None => out.say(format!("set {note}; `:run T` simulates")),

@@ -1,0 +1,123 @@
+//! Weights files: numpy-made fixtures (tests/weights/, written by
+//! scripts/make_weight_fixtures.py) read as numpy wrote them, `rnnc run --weights` changing a
+//! run as the file says, `rnnc check --info`, and bad files as diagnostics with exit code 1.
+
+mod common;
+
+use common::{Csv, assert_success, rnnc, unwrapped, write_temp};
+use rnnc::weights::{Tensor, WeightsError, read, write_npz};
+use std::path::{Path, PathBuf};
+
+fn fixture(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/weights").join(name)
+}
+
+fn find<'a>(ts: &'a [Tensor], name: &str) -> &'a Tensor {
+    ts.iter().find(|t| t.name == name).unwrap_or_else(|| panic!("no `{name}` in {ts:?}"))
+}
+
+#[test]
+fn numpy_savez_and_savez_compressed_read() {
+    let ts = read(&fixture("scalars.npz")).unwrap();
+    assert_eq!(ts.len(), 2);
+    assert_eq!((find(&ts, "gain").shape.as_slice(), find(&ts, "gain").data.as_slice()), (&[][..], &[2.5][..]));
+    assert_eq!(find(&ts, "osc/bias").shape, [1]);
+    assert_eq!(find(&ts, "osc/bias").data, [0.25]);
+    let ts = read(&fixture("dtypes.npz")).unwrap();
+    for name in ["f8", "f4"] {
+        assert_eq!(find(&ts, name).data, [1.5, -2.0], "{name}");
+    }
+    for name in ["i8", "i4"] {
+        assert_eq!(find(&ts, name).data, [7.0, -3.0], "{name}");
+    }
+    let k = find(&ts, "lstm/kernel");
+    assert_eq!((k.shape.as_slice(), k.data.as_slice()), (&[2, 3][..], &[0.0, 1.0, 2.0, 3.0, 4.0, 5.0][..]));
+}
+
+#[test]
+fn fortran_order_npy_is_row_major_and_big_endian_is_refused() {
+    let ts = read(&fixture("fortran.npy")).unwrap();
+    assert_eq!(ts, vec![Tensor { name: "fortran".into(), shape: vec![2, 3], data: vec![0.0, 1.0, 2.0, 3.0, 4.0, 5.0] }]);
+    let e = read(&fixture("big_endian.npy")).unwrap_err();
+    assert!(matches!(e, WeightsError::Npy { .. }), "{e:?}");
+    let d = e.to_diag();
+    assert!(d.message.contains("big-endian") && d.message.contains("big_endian.npy"), "{}", d.message);
+    assert!(d.help.unwrap().contains("astype"));
+}
+
+#[test]
+fn safetensors_read() {
+    let ts = read(&fixture("lstm.safetensors")).unwrap();
+    assert_eq!(ts.iter().map(|t| t.name.as_str()).collect::<Vec<_>>(), ["lstm/kernel", "lstm/bias"]);
+    assert_eq!(ts[0].data, [0.0, 1.0, 2.0, 3.0, 4.0, 5.0]);
+    assert_eq!(ts[1].data, [0.5, -0.5, 1.0]);
+}
+
+/// Two scalar params, one of an instance: `gain` and `osc.bias`; `y` holds `gain + osc.bias`.
+const CIRCUIT: &str = "circuit leak {\n    param bias = 0;\n    output out(0) = 0;\n    out := bias;\n}\n\n\
+circuit main {\n    param gain = 1;\n    inst osc = leak();\n    output y(0) = 0;\n    y := gain + osc.out;\n}\n";
+
+fn last_y(out: &std::process::Output) -> f64 {
+    let csv = Csv::parse(&String::from_utf8_lossy(&out.stdout));
+    *csv.col("y").last().expect("rows")
+}
+
+#[test]
+fn run_with_weights_sets_the_params_and_set_goes_after() {
+    let rnn = write_temp("w.rnn", CIRCUIT);
+    let file = rnn.to_str().unwrap();
+    let base = rnnc(&["run", file, "--duration", "0.01"]);
+    assert_success(&base, "run without weights");
+    assert_eq!(last_y(&base), 1.0);
+    let w = fixture("scalars.npz");
+    let with = rnnc(&["run", file, "--duration", "0.01", "--weights", w.to_str().unwrap()]);
+    assert_success(&with, "run --weights");
+    assert_eq!(last_y(&with), 2.75);
+    let set = rnnc(&["run", file, "--duration", "0.01", "--weights", w.to_str().unwrap(), "--set", "gain=10"]);
+    assert_success(&set, "run --weights --set");
+    assert_eq!(last_y(&set), 10.25);
+    // A file written by rnnc itself binds the same way.
+    let own = rnn.with_file_name("own.npz");
+    let bytes = write_npz(&[Tensor { name: "gain".into(), shape: vec![1], data: vec![-4.0] }]).unwrap();
+    std::fs::write(&own, bytes).unwrap();
+    let out = rnnc(&["run", file, "--duration", "0.01", "--weights", own.to_str().unwrap()]);
+    assert_success(&out, "run --weights own.npz");
+    assert_eq!(last_y(&out), -4.0);
+}
+
+#[test]
+fn bad_weights_files_fail_with_a_diagnostic_not_a_panic() {
+    let rnn = write_temp("w.rnn", CIRCUIT);
+    let file = rnn.to_str().unwrap();
+    let dir = rnn.parent().unwrap();
+    let good = std::fs::read(fixture("scalars.npz")).unwrap();
+    let cases: Vec<(&str, Vec<u8>, &str)> = vec![
+        ("cut.npz", good[..good.len() / 2].to_vec(), "is not a readable .npz (zip) archive"),
+        ("text.npz", b"hello".to_vec(), "is not a readable .npz (zip) archive"),
+        ("garbage.bin", vec![7; 40], "is not a weights file"),
+        ("big_endian.npy", std::fs::read(fixture("big_endian.npy")).unwrap(), "big-endian"),
+        ("dtypes.npz", std::fs::read(fixture("dtypes.npz")).unwrap(), "names nothing in circuit `main`"),
+    ];
+    for (name, bytes, phrase) in cases {
+        let path = dir.join(name);
+        std::fs::write(&path, bytes).unwrap();
+        let out = rnnc(&["run", file, "--duration", "0.01", "--weights", path.to_str().unwrap()]);
+        let stderr = unwrapped(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{name}: {stderr}");
+        assert!(stderr.contains("rnnc::weights") && stderr.contains(phrase), "{name}: {stderr}");
+        assert!(!stderr.contains("panicked"), "{name}: {stderr}");
+        assert!(out.stdout.is_empty(), "{name}: no CSV on failure");
+    }
+    let out = rnnc(&["run", file, "--weights", dir.join("missing.npz").to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(unwrapped(&out.stderr).contains("cannot read the weights file"));
+}
+
+#[test]
+fn check_info_counts_the_params() {
+    let rnn = write_temp("w.rnn", CIRCUIT);
+    let out = rnnc(&["check", rnn.to_str().unwrap(), "--info"]);
+    assert_success(&out, "check --info");
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.ends_with("w.rnn: circuit `main`: 2 params\n"), "{text}");
+}
