@@ -1025,3 +1025,40 @@ fn long_line_is_clipped() {
     assert!(stderr.len() < 3000, "{} bytes:\n{stderr}", stderr.len());
     insta::assert_snapshot!(stderr);
 }
+
+/// `rnnc run NAME.rnn --weights w.npz` with the weights file of `tensors`; stderr (exit code 1).
+fn run_weights(name: &str, src: &str, tensors: &[rnnc::weights::Tensor]) -> String {
+    let dir = dir_for(name);
+    let file = format!("{name}.rnn");
+    std::fs::write(dir.join(&file), src).expect("cannot write the test program");
+    std::fs::write(dir.join("w.npz"), rnnc::weights::write_npz(tensors).expect("npz")).expect("cannot write w.npz");
+    failure(&rnnc_in(&dir, &["run", &file, "--weights", "w.npz"]), name)
+}
+
+#[test]
+fn weights_shape_mismatch() {
+    let src = "circuit a {
+    param gain = 2;
+    var x(0.1) = 0;
+    x := gain;
+}
+";
+    let t = rnnc::weights::Tensor { name: "gain".into(), shape: vec![2, 3], data: vec![0.0; 6] };
+    let stderr = run_weights("weights_shape_mismatch", src, &[t]);
+    assert!(stderr.contains("rnnc::weights") && stderr.contains("declared here, a scalar"), "{stderr}");
+    insta::assert_snapshot!(stderr);
+}
+
+#[test]
+fn weights_unknown_name() {
+    let src = "circuit a {
+    param gain = 2;
+    var x(0.1) = 0;
+    x := gain;
+}
+";
+    let t = rnnc::weights::Tensor { name: "gian".into(), shape: vec![], data: vec![1.0] };
+    let stderr = run_weights("weights_unknown_name", src, &[t]);
+    assert!(stderr.contains("did you mean `gain`?"), "{stderr}");
+    insta::assert_snapshot!(stderr);
+}

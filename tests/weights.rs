@@ -121,3 +121,33 @@ fn check_info_counts_the_params() {
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(text.ends_with("w.rnn: circuit `main`: 2 params\n"), "{text}");
 }
+
+/// A param array's shape mismatch as the user sees it, on a circuit built by hand (sema does not
+/// declare arrays yet): the label on the declaration, the PyTorch hint.
+#[test]
+fn array_shape_mismatch_snapshot() {
+    use rnnc::ir::{Array, ArrayKind, Circuit, Expr, Param};
+    use rnnc::source::{SourceMap, Span};
+    let text = "circuit net {\n    param kernel[12, 4] = 0;\n    param bias[4] = 0;\n}\n";
+    let mut map = SourceMap::new();
+    let file = map.add("net.rnn", text.to_string());
+    let at = |s: &str| {
+        let start = text.find(s).unwrap();
+        Span::new(file, start, start + s.len())
+    };
+    let mut c = Circuit { name: "net".into(), ..Circuit::default() };
+    let zero = c.exprs.push(Expr::Const(0.0));
+    for (name, shape, span) in [("kernel", vec![12, 4], at("kernel")), ("bias", vec![4], at("bias"))] {
+        let a = Array { name: name.into(), kind: ArrayKind::Param, shape, first: c.params.len(), span };
+        for k in 0..a.len() {
+            c.params.push(Param { name: a.element_name(k), value: zero, span });
+        }
+        c.arrays.push(a);
+    }
+    let t = Tensor { name: "kernel".into(), shape: vec![4, 12], data: vec![0.0; 48] };
+    let diags = rnnc::weights::overrides(&c, &[t], "w.npz").unwrap_err();
+    assert_eq!(diags.len(), 1);
+    let text = rnnc::diag::render(&diags[0], &map, false);
+    assert!(text.contains("declared [12, 4] here") && text.contains("PyTorch"), "{text}");
+    insta::assert_snapshot!(text);
+}
