@@ -244,6 +244,38 @@ fn session_api_results_and_prompt() {
 }
 
 #[test]
+fn session_weights_set_params_like_set_and_rerun() {
+    use rnnc::weights::{Tensor, write_npz};
+    let path = write_temp("w.npz", "");
+    let t = Tensor { name: "gain".into(), shape: vec![1], data: vec![3.0] };
+    std::fs::write(&path, write_npz(&[t]).unwrap()).unwrap();
+    let mut s = Session::new(false);
+    for l in ["param gain = 1;", "var y(0) = 0;", "y := gain;", ":run 0"] {
+        let out = s.eval_line(l);
+        assert_eq!(out.status, Status::Ok, "{l}: {}", out.diags);
+    }
+    let out = s.eval_line(&format!(":weights {}", path.display()));
+    assert_eq!(out.status, Status::Ok, "{}", out.diags);
+    assert!(out.text.contains("y = 3"), "{}", out.text);
+    assert!(s.eval_line(":weights").text.contains("weights from"));
+    // `:set` applies after the file.
+    assert!(s.eval_line(":set gain=5").text.contains("y = 5"));
+    s.eval_line(":unset");
+    assert!(s.eval_line(":weights off").text.contains("dropped"));
+    assert!(s.eval_line(":run 0").text.contains("y = 1"));
+    // A file that does not fit is refused, and the session keeps going.
+    let bad = Tensor { name: "gian".into(), shape: vec![], data: vec![1.0] };
+    std::fs::write(&path, write_npz(&[bad]).unwrap()).unwrap();
+    let out = s.eval_line(&format!(":weights {}", path.display()));
+    assert_eq!(out.status, Status::Failed);
+    assert!(out.diags.contains("did you mean `gain`?"), "{}", out.diags);
+    let out = s.eval_line(":weights /nonexistent/w.npz");
+    assert_eq!(out.status, Status::Failed);
+    assert!(out.diags.contains("cannot read the weights file"), "{}", out.diags);
+    remove_temp(&path);
+}
+
+#[test]
 fn session_redefining_keeps_the_order_and_marks_results_stale() {
     let mut s = Session::new(false);
     for l in ["var a(1) = 1;", "var b(1) = 2;", ":run 0", "var a(1) = 3;", ":plot"] {

@@ -425,3 +425,49 @@ fn the_shipped_worked_example_is_this_tests_and_trains() {
     // docs/learn.md: Adam reaches a = 0.79, w = 0.51 in 40 epochs (the data's 0.8 and 0.5).
     assert!((value("a") - 0.8).abs() < 0.02 && (value("w") - 0.5).abs() < 0.02, "{trained}");
 }
+
+/// `weights = "w.npz"`: the file's values start the trained params (an `init` rule still wins)
+/// and hold the others; the same as writing them into the circuit and `init`.
+#[test]
+fn a_weights_file_gives_start_values_and_fixed_params() {
+    use rnnc::weights::{Tensor, write_npz};
+    let scalar = |name: &str, v: f64| Tensor { name: name.into(), shape: vec![], data: vec![v] };
+    let base = SPEC.replace("epochs = 12", "epochs = 2");
+    let with = |name: &str, params: &str, init: &str, weights: Option<&[Tensor]>, circuit: Option<&str>| {
+        let mut spec = base.replace("params = [\"a\", \"w\"]", params).replace("init = { w = { uniform = 0.2 } }", init);
+        if weights.is_some() {
+            spec = format!("weights = \"w.npz\"\n{spec}");
+        }
+        let dir = setup(name, &spec);
+        if let Some(ts) = weights {
+            std::fs::write(dir.join("w.npz"), write_npz(ts).unwrap()).unwrap();
+        }
+        if let Some(c) = circuit {
+            std::fs::write(dir.join("tiny.rnn"), c).unwrap();
+        }
+        let out = train(&dir, &[]);
+        assert!(out.status.success(), "{name}: {}", String::from_utf8_lossy(&out.stderr));
+        read(&dir.join("out/train.jsonl"))
+    };
+    let both = "params = [\"a\", \"w\"]";
+    let reference = with("weights_ref", both, "init = { a = 0.7, w = 0.3 }", None, None);
+    let file = [scalar("a", 0.7), scalar("w", 0.3)];
+    assert_eq!(with("weights_start", both, "", Some(&file), None), reference, "start values from the file");
+    let other = [scalar("a", 0.7), scalar("w", 9.0)];
+    assert_eq!(with("weights_init_wins", both, "init = { w = 0.3 }", Some(&other), None), reference, "init wins");
+    // `w` not trained: the file's value holds it, as the circuit's own value would.
+    let only_a = "params = [\"a\"]";
+    let fixed = CIRCUIT.replace("param w = 0.1;", "param w = 0.3;");
+    let held = with("weights_held_ref", only_a, "init = { a = 0.7 }", None, Some(&fixed));
+    assert_eq!(with("weights_held", only_a, "", Some(&file), None), held, "a fixed param from the file");
+    // No param arrays: no trained.npz.
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("train/weights_held/out");
+    assert!(dir.join("trained.rnn").exists() && !dir.join("trained.npz").exists());
+    // A bad file is a diagnostic that points at the spec's `weights`.
+    let spec = format!("weights = \"nope.npz\"\n{base}");
+    let dir = setup("weights_missing", &spec);
+    let out = train(&dir, &[]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = unwrapped(&out.stderr);
+    assert!(err.contains("cannot read the weights file") && err.contains("the weights file, named here"), "{err}");
+}
