@@ -434,7 +434,8 @@ fn a_weights_file_gives_start_values_and_fixed_params() {
     let scalar = |name: &str, v: f64| Tensor { name: name.into(), shape: vec![], data: vec![v] };
     let base = SPEC.replace("epochs = 12", "epochs = 2");
     let with = |name: &str, params: &str, init: &str, weights: Option<&[Tensor]>, circuit: Option<&str>| {
-        let mut spec = base.replace("params = [\"a\", \"w\"]", params).replace("init = { w = { uniform = 0.2 } }", init);
+        let mut spec =
+            base.replace("params = [\"a\", \"w\"]", params).replace("init = { w = { uniform = 0.2 } }", init);
         if weights.is_some() {
             spec = format!("weights = \"w.npz\"\n{spec}");
         }

@@ -37,7 +37,10 @@ fn numpy_savez_and_savez_compressed_read() {
 #[test]
 fn fortran_order_npy_is_row_major_and_big_endian_is_refused() {
     let ts = read(&fixture("fortran.npy")).unwrap();
-    assert_eq!(ts, vec![Tensor { name: "fortran".into(), shape: vec![2, 3], data: vec![0.0, 1.0, 2.0, 3.0, 4.0, 5.0] }]);
+    assert_eq!(
+        ts,
+        vec![Tensor { name: "fortran".into(), shape: vec![2, 3], data: vec![0.0, 1.0, 2.0, 3.0, 4.0, 5.0] }]
+    );
     let e = read(&fixture("big_endian.npy")).unwrap_err();
     assert!(matches!(e, WeightsError::Npy { .. }), "{e:?}");
     let d = e.to_diag();

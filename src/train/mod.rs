@@ -747,7 +747,11 @@ impl<'c> Driver<'c> {
                 (!self.data.test.is_empty()).then(|| Self::persistence(&self.data.test)),
             ),
             rows: (rows(&self.data.train), rows(&self.data.test)),
-            files: [trained].into_iter().chain(npz).chain([self.out_dir.join("train.jsonl"), self.checkpoint_path(), loss_svg, fit_svg]).collect(),
+            files: [trained]
+                .into_iter()
+                .chain(npz)
+                .chain([self.out_dir.join("train.jsonl"), self.checkpoint_path(), loss_svg, fit_svg])
+                .collect(),
             theta: theta.clone(),
         }))
     }
