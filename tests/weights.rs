@@ -154,3 +154,28 @@ fn array_shape_mismatch_snapshot() {
     assert!(text.contains("declared [12, 4] here") && text.contains("PyTorch"), "{text}");
     insta::assert_snapshot!(text);
 }
+
+/// numpy reads what rnnc writes (`trained.npz`): names with `/`, shapes, f64 values. Skipped,
+/// with a note, where python3 has no numpy.
+#[test]
+fn numpy_loads_the_npz_rnnc_writes() {
+    let has_numpy =
+        std::process::Command::new("python3").args(["-c", "import numpy"]).output().is_ok_and(|o| o.status.success());
+    if !has_numpy {
+        eprintln!("skipped: python3 with numpy is not available");
+        return;
+    }
+    let path = write_temp("trained.npz", "");
+    let ts = [
+        Tensor { name: "lstm/kernel".into(), shape: vec![2, 3], data: vec![0.5, 1.0, 1.5, 2.0, 2.5, 3.0] },
+        Tensor { name: "gain".into(), shape: vec![], data: vec![-0.125] },
+    ];
+    std::fs::write(&path, write_npz(&ts).unwrap()).unwrap();
+    let script = "import sys, numpy as np\nz = np.load(sys.argv[1])\nfor k in z.files:\n    a = z[k]\n    print(k, a.dtype, a.shape, a.ravel().tolist())\n";
+    let out = std::process::Command::new("python3").args(["-c", script, path.to_str().unwrap()]).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(
+        String::from_utf8_lossy(&out.stdout),
+        "lstm/kernel float64 (2, 3) [0.5, 1.0, 1.5, 2.0, 2.5, 3.0]\ngain float64 () [-0.125]\n"
+    );
+}

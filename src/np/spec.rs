@@ -631,6 +631,19 @@ mod fuzz {
     }
 
     #[test]
+    fn weights_names_a_file_with_its_span() {
+        let text = format!("weights = \"w.npz\"\n{}", SPECS[0]);
+        let mut map = SourceMap::new();
+        let file = map.add("walk.toml", text.as_str());
+        let spec = parse(&map, file).expect("valid");
+        let (name, span) = spec.weights.expect("weights");
+        assert_eq!((name.as_str(), &text[span.start..span.end]), ("w.npz", "\"w.npz\""));
+        let plain = map.add("walk.toml", SPECS[0]);
+        let spec = parse(&map, plain).expect("valid");
+        assert_eq!(spec.weights, None);
+    }
+
+    #[test]
     fn the_committed_specs_parse() {
         for text in SPECS {
             let mut map = SourceMap::new();
