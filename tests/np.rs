@@ -169,6 +169,9 @@ fn bad_specs_get_diagnostics_that_point_into_the_spec() {
     assert!(e.contains("repeats must be 1 to 100, not 0") && e.contains("bad.toml:17:"), "{e}");
     let e = spec_error(&SPEC.replace("budget = 7", "budget = 7\nnoise = -1"));
     assert!(e.contains("noise must be 0 or more, not -1") && e.contains("bad.toml:17:"), "{e}");
+    let e = spec_error(&SPEC.replace("seed = 3", "seed = 3\nweights = \"nope.npz\""));
+    let e = common::unwrapped(e.as_bytes());
+    assert!(e.contains("cannot read the weights file") && e.contains("the weights file, named here"), "{e}");
 }
 
 #[test]
