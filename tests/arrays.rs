@@ -98,7 +98,8 @@ struct Fixture {
 
 impl Fixture {
     fn read(kind: &str) -> Fixture {
-        let text = std::fs::read_to_string(manifest(&format!("tests/fixtures/seed001/{kind}_io.csv"))).expect("fixture");
+        let text =
+            std::fs::read_to_string(manifest(&format!("tests/fixtures/seed001/{kind}_io.csv"))).expect("fixture");
         Fixture { csv: Csv::parse(&text) }
     }
 }
@@ -183,4 +184,10 @@ fn trainable_params(path: &str) -> usize {
 fn seed_001s_models_have_the_papers_parameter_counts() {
     assert_eq!(trainable_params("circuits/seed001/lstm.rnn"), 46_412);
     assert_eq!(trainable_params("circuits/seed001/gru.rnn"), 35_412);
+    let out = rnnc(&["check", "--info", &manifest("circuits/seed001/lstm.rnn"), &manifest("circuits/seed001/gru.rnn")]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let info = String::from_utf8_lossy(&out.stdout);
+    assert!(info.contains("`seed001_lstm`: 46,412 params (and 5 size params)"), "{info}");
+    assert!(info.contains("`seed001_gru`: 35,412 params (and 5 size params)"), "{info}");
+    assert!(info.contains("lstm.recurrent_kernel  [100, 400]     40,000"), "{info}");
 }

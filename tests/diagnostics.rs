@@ -1068,7 +1068,7 @@ diag!(
     param w[3, 4] = 1;
     input x[4];
     output y[3](0);
-    y[i] := sum(j, w[j] * x[j]);
+    y[i] := sum(j, 4, w[j] * x[j]);
 }
 "
 );
@@ -1144,11 +1144,16 @@ diag!(
 #[test]
 fn a_size_param_cannot_be_set_at_run_time() {
     let dir = dir_for("a_size_param_cannot_be_set_at_run_time");
-    std::fs::write(dir.join("a.rnn"), "circuit a {\n    param N = 3;\n    input x[N];\n    output y(0);\n    y := sum(j, x[j]);\n}\n")
-        .expect("program");
+    std::fs::write(
+        dir.join("a.rnn"),
+        "circuit a {\n    param N = 3;\n    input x[N];\n    output y(0);\n    y := sum(j, x[j]);\n}\n",
+    )
+    .expect("program");
     let out = rnnc_in(&dir, &["run", "a.rnn", "--set", "N=4"]);
     let stderr = failure(&out, "set N");
     assert!(stderr.contains("rnnc::fixed_param") && stderr.contains("a.rnn:2:11"), "{stderr}");
+    insta::assert_snapshot!(stderr);
+}
 
 /// `rnnc run NAME.rnn --weights w.npz` with the weights file of `tensors`; stderr (exit code 1).
 fn run_weights(name: &str, src: &str, tensors: &[rnnc::weights::Tensor]) -> String {

@@ -6,8 +6,12 @@ use crate::ir::{ArrayKind, Circuit};
 /// How many params a circuit has.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ParamCount {
-    /// Every scalar param (array elements included).
+    /// Every scalar param (array elements included), the size params excepted: the number a
+    /// framework reports for the same model.
     pub total: usize,
+    /// Params that set array sizes or indices ([`Circuit::fixed_params`]): not counted in
+    /// `total`, since no run or training can change them.
+    pub sizes: usize,
     /// Each param array: its dotted name, shape and element count, in declaration order.
     pub arrays: Vec<(String, Vec<usize>, usize)>,
 }
@@ -21,7 +25,12 @@ impl ParamCount {
     /// The table `rnnc check --info` prints: the total, then a line per array and one for the
     /// scalar params.
     pub fn table(&self, circuit: &str) -> String {
-        let mut out = format!("circuit `{circuit}`: {} params\n", thousands(self.total));
+        let sizes = match self.sizes {
+            0 => String::new(),
+            1 => " (and 1 size param)".to_string(),
+            n => format!(" (and {n} size params)"),
+        };
+        let mut out = format!("circuit `{circuit}`: {} params{sizes}\n", thousands(self.total));
         let shapes: Vec<String> = self.arrays.iter().map(|a| shape_text(&a.1)).collect();
         let w_name = self.arrays.iter().map(|a| a.0.len()).chain([9]).max().unwrap_or(9);
         let w_shape = shapes.iter().map(String::len).max().unwrap_or(0);
@@ -55,8 +64,10 @@ pub fn thousands(n: usize) -> String {
 
 /// The circuit's params, counted.
 pub fn count(circuit: &Circuit) -> ParamCount {
+    let sizes = circuit.fixed_params.len().min(circuit.params.len());
     ParamCount {
-        total: circuit.params.len(),
+        total: circuit.params.len() - sizes,
+        sizes,
         arrays: circuit
             .arrays
             .iter()
