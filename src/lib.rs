@@ -28,3 +28,4 @@ pub mod stdlib;
 pub mod suggest;
 pub mod syntax;
 pub mod train;
+pub mod walk;

@@ -95,6 +95,10 @@ pub enum Command {
     },
     /// Train the neuronal network model to balance the Bioloid's walk (seed 002; docs/nnm.md).
     Nnm(Box<NnmArgs>),
+    /// Seed 001's analytic walk generator: drive biped12 with it (--robot), or write the seed's
+    /// data set of 864 sequences (--data DIR). See docs/walk.md.
+    #[command(allow_negative_numbers = true)]
+    Walk(Box<WalkArgs>),
     /// Describe a simulated robot: its model, and with --ports every motor and sensor port.
     Robot {
         /// A built-in robot (hoap1, bioloid, biped12) or the path of a URDF file.
@@ -307,4 +311,52 @@ pub struct NnmArgs {
 fn nnm_mode(s: &str) -> Result<crate::nnm::walk::Mode, String> {
     crate::nnm::spec::parse_mode(s)
         .ok_or_else(|| format!("`{s}` is not a mode: use nnm, biased_random, random or none"))
+}
+
+/// Options of `rnnc walk`.
+#[derive(Debug, clap::Args)]
+#[command(group(clap::ArgGroup::new("what").required(true).args(["robot", "data"])))]
+pub struct WalkArgs {
+    /// Drive this robot with the generator as its servo goals: biped12 (or a URDF with
+    /// biped12's leg joints); prints the gait metrics.
+    #[arg(long, value_name = "NAME|URDF")]
+    pub robot: Option<String>,
+    /// Write the Walk1–3 grid (864 sequences of 64 × 12) into DIR/train/, DIR/test/ and
+    /// DIR/index.csv.
+    #[arg(long, value_name = "DIR")]
+    pub data: Option<PathBuf>,
+    /// Seed of the data set's train/test shuffle.
+    #[arg(long, requires = "data", default_value_t = 0)]
+    pub seed: u64,
+    /// Set a walk parameter (Table I, e.g. stride=90, lift_push=0.4): NAME=VALUE (repeatable).
+    #[arg(long = "set", value_name = "NAME=VALUE", value_parser = name_value, requires = "robot")]
+    pub sets: Vec<(String, f64)>,
+    /// Simulated time (s).
+    #[arg(long, requires = "robot", default_value_t = 20.0, value_parser = non_negative)]
+    pub duration: f64,
+    /// The ground: flat, stairs:RISE:TREAD (m) or slope:DEG.
+    #[arg(long, requires = "robot", value_parser = terrain, default_value = "flat")]
+    pub terrain: crate::robot::terrain::Terrain,
+    /// Foot–ground friction coefficient.
+    #[arg(long, requires = "robot", default_value_t = 0.9, value_parser = non_negative)]
+    pub friction: f64,
+    /// Physics solver iterations per step; default: the robot file's, else 4.
+    #[arg(long, requires = "robot", value_parser = clap::value_parser!(u32).range(1..=64))]
+    pub solver_iterations: Option<u32>,
+    /// Give every servo this armature (kg·m², docs/robots.md §4 and §9) instead of the robot
+    /// file's: a change to the robot model, not a walk parameter (docs/walk.md §6).
+    #[arg(long, requires = "robot", value_name = "KG_M2", value_parser = non_negative)]
+    pub armature: Option<f64>,
+    /// Write the trajectory as CSV (base pose, every joint's angle and goal, every sensor).
+    #[arg(long, requires = "robot", value_name = "OUT.csv")]
+    pub csv: Option<PathBuf>,
+    /// Write the gait metrics as JSON here.
+    #[arg(long, requires = "robot", value_name = "PATH")]
+    pub metrics: Option<PathBuf>,
+    /// Plot joint angles, CoP and torso tilt as SVG.
+    #[arg(long, requires = "robot", value_name = "OUT.svg", value_parser = extension(&["svg"]))]
+    pub plot: Option<PathBuf>,
+    /// Write a self-contained HTML page that replays the walk in 3D.
+    #[arg(long, requires = "robot", value_name = "OUT.html", value_parser = extension(&["html", "htm"]))]
+    pub replay: Option<PathBuf>,
 }

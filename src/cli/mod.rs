@@ -1,4 +1,4 @@
-//! The command line: `rnnc check`, `run`, `graph`, `repl`, `robot`, `np`, `train`.
+//! The command line: `rnnc check`, `run`, `graph`, `repl`, `robot`, `np`, `train`, `nnm`, `walk`.
 //!
 //! Exit codes: 0 success, 1 an error in the user's program or files, 2 a usage error (clap's, and
 //! options that clap cannot check alone, such as rates that do not divide), 130 after Ctrl-C
@@ -14,6 +14,7 @@ mod output;
 mod robot;
 mod run;
 mod train;
+mod walk;
 mod words;
 
 use crate::diag::{Diag, render};
@@ -133,6 +134,7 @@ pub fn run_command(cmd: &Command, report: &mut Report) -> Exit {
         Command::Np { spec, resume } => np::np(spec, *resume, report),
         Command::Train { spec, resume, stop_after } => train::train(spec, *resume, *stop_after, report),
         Command::Nnm(args) => nnm::nnm(args, report),
+        Command::Walk(args) => walk::walk(args, report),
         Command::Robot { robot, ports } => Exit::from_ok(robot::describe(robot, *ports, report)),
         Command::Graph { file, circuit } => Exit::from_ok(graph::graph(file, circuit.as_deref(), report)),
         Command::Repl { file } => Exit::from_ok(crate::repl::run(file.as_deref())),

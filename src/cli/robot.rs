@@ -75,7 +75,7 @@ fn io_diag(path: &Path, e: std::io::Error) -> Diag {
 }
 
 /// Writes `text` to `path` atomically.
-fn write_atomic(path: &Path, text: &[u8]) -> Result<(), Diag> {
+pub(crate) fn write_atomic(path: &Path, text: &[u8]) -> Result<(), Diag> {
     crate::atomic::write(path, text).map_err(|e| io_diag(path, e))
 }
 
