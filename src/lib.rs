@@ -28,4 +28,5 @@ pub mod stdlib;
 pub mod suggest;
 pub mod syntax;
 pub mod train;
+pub mod walk;
 pub mod weights;
