@@ -472,3 +472,50 @@ fn a_weights_file_gives_start_values_and_fixed_params() {
     let err = unwrapped(&out.stderr);
     assert!(err.contains("cannot read the weights file") && err.contains("the weights file, named here"), "{err}");
 }
+
+/// Seed 001's spec (circuits/seed001/*.toml) cut down: `units` units, the Walk1 sequences
+/// `walk1_00?` of a fresh `rnnc walk --data`, a few epochs.
+fn small_cell_spec(kind: &str, dir: &Path, epochs: usize) -> String {
+    let shipped = read(&Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("circuits/seed001/{kind}.toml")));
+    let data = dir.join("data");
+    let mut spec = String::new();
+    for line in shipped.lines() {
+        let line = match line.split(" = ").next() {
+            Some("out") => "out = \"out\"".to_string(),
+            Some("epochs") => format!("epochs = {epochs}"),
+            Some("csv") => format!("csv = \"{}/train/walk1_00*.csv\"", data.display()),
+            Some("test_csv") => format!("test_csv = \"{}/test/walk1_0*.csv\"", data.display()),
+            Some("lr") => "lr = 0.01".to_string(),
+            _ => line.to_string(),
+        };
+        spec.push_str(&line);
+        spec.push('\n');
+    }
+    spec
+}
+
+#[test]
+fn small_gated_cells_learn_the_walkers_next_step() {
+    for kind in ["lstm", "gru"] {
+        let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("train").join(format!("cell_{kind}"));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).expect("scratch dir");
+        let made = rnnc(&["walk", "--data", dir.join("data").to_str().expect("utf-8")]);
+        assert!(made.status.success(), "{}", String::from_utf8_lossy(&made.stderr));
+        let model = read(&Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("circuits/seed001/{kind}.rnn")));
+        std::fs::write(dir.join(format!("{kind}.rnn")), model.replace("param H = 100;", "param H = 6;")).expect("model");
+        std::fs::write(dir.join("spec.toml"), small_cell_spec(kind, &dir, 6)).expect("spec");
+        let out = train(&dir, &[]);
+        assert!(out.status.success(), "{kind}: {}", String::from_utf8_lossy(&out.stderr));
+        let lines = log(&dir);
+        let first = lines.first().and_then(|l| l["train"].as_f64()).expect("a first loss");
+        let last = lines.last().and_then(|l| l["train"].as_f64()).expect("a last loss");
+        let test = lines.last().and_then(|l| l["test"].as_f64()).expect("a test loss");
+        assert!(last < 0.2 * first, "{kind}: the loss fell only from {first} to {last}");
+        assert!(test.is_finite() && test < first, "{kind}: test loss {test} (start {first})");
+        // The trained weights come out as a weights file that `rnnc run` takes back.
+        let npz = dir.join("out/trained.npz");
+        let check = rnnc(&["run", dir.join(format!("{kind}.rnn")).to_str().expect("utf-8"), "--weights", npz.to_str().expect("utf-8"), "--method", "euler", "--dt", "1", "--duration", "3"]);
+        assert!(check.status.success(), "{kind}: {}", String::from_utf8_lossy(&check.stderr));
+    }
+}

@@ -101,6 +101,40 @@ fn read_csv(
     Ok(Table { label: name.to_string(), names: s.names, rows: s.rows })
 }
 
+/// A file name of the spec, or, when its last part has a `*` (`train/*.csv`), the files of
+/// that folder it matches, sorted by name. A pattern that matches nothing is an error.
+fn expand(dir: &Path, name: &str, span: Span) -> Result<Vec<String>, Diag> {
+    let (folder, pattern) = match name.rsplit_once('/') {
+        Some((f, p)) => (Some(f), p),
+        None => (None, name),
+    };
+    if !pattern.contains('*') {
+        return Ok(vec![name.to_string()]);
+    }
+    let path = folder.map_or(dir.to_path_buf(), |f| dir.join(f));
+    let entries = std::fs::read_dir(&path).map_err(|e| {
+        err(span, format!("cannot list `{}`: {e}", path.display()), "paths in a spec are relative to the spec's own directory")
+    })?;
+    let mut names: Vec<String> = entries
+        .filter_map(|e| e.ok())
+        .filter_map(|e| e.file_name().to_str().map(str::to_string))
+        .filter(|f| super::spec::matches(pattern, f))
+        .map(|f| match folder {
+            Some(d) => format!("{d}/{f}"),
+            None => f,
+        })
+        .collect();
+    names.sort();
+    if names.is_empty() {
+        return Err(err(
+            span,
+            format!("`{name}` matches no file in `{}`", path.display()),
+            "check the folder, or make the data first (e.g. `rnnc walk --data DIR`)",
+        ));
+    }
+    Ok(names)
+}
+
 /// Cuts `rows` of `table` into windows.
 fn windows(
     table: &Table,
@@ -111,7 +145,9 @@ fn windows(
     spec: &Spec,
     out: &mut Vec<Window>,
 ) {
-    let len = spec.window.unwrap_or(to - from).max(1);
+    // Step k reads row k's inputs and is scored on row k + shift's targets.
+    let to = to.min(table.rows.len().saturating_sub(spec.shift));
+    let len = spec.window.unwrap_or(to.saturating_sub(from)).max(1);
     let mut a = from;
     while a < to {
         let b = (a + len).min(to);
@@ -122,7 +158,8 @@ fn windows(
             }
             // Widths always agree: the rows are built from the columns' count.
             let inputs = InputRows::new(cols_in.len(), values).unwrap_or_default();
-            let desired = table.rows[a..b].iter().map(|r| cols_out.iter().map(|&c| r[c]).collect()).collect();
+            let rows_out = &table.rows[a + spec.shift..b + spec.shift];
+            let desired = rows_out.iter().map(|r| cols_out.iter().map(|&c| r[c]).collect()).collect();
             out.push(Window {
                 label: format!("{} rows {}..{}", table.label, a + 1, b),
                 inputs,
@@ -152,7 +189,15 @@ pub fn load(spec: &Spec, circuit: &Circuit, map: &mut SourceMap, dir: &Path) -> 
         }
         Source::Csv { train, test, test_fraction } => {
             let mut read = |list: &[(String, Span)]| -> Vec<Table> {
-                list.iter()
+                let mut files = Vec::new();
+                for (name, span) in list {
+                    match expand(dir, name, *span) {
+                        Ok(names) => files.extend(names.into_iter().map(|n| (n, *span))),
+                        Err(d) => diags.push(d),
+                    }
+                }
+                files
+                    .iter()
                     .filter_map(|(name, span)| match read_csv(map, dir, name, *span, spec.dt, &mut bytes) {
                         Ok(t) => Some(t),
                         Err(d) => {

@@ -148,8 +148,9 @@ pub struct Driver<'c> {
     data: Data,
     out_dir: PathBuf,
     fingerprint: String,
-    /// Where each trained param's declaration is in the circuit file's text.
-    decls: Vec<(usize, usize)>,
+    /// Where each trained param's declaration is in the circuit file's text (`None` for an
+    /// array's element, whose value goes to trained.npz).
+    decls: Vec<Option<(usize, usize)>>,
     /// The weights file's values of the params that are not trained.
     fixed: Vec<Override>,
     /// Stop (as Ctrl-C does) after this many updates of this run: the hook by which tests and
@@ -186,14 +187,36 @@ impl<'c> Driver<'c> {
     ) -> Result<Driver<'c>, Vec<Diag>> {
         let mut diags = Vec::new();
         let circuit_text = map.get(circuit_file).text.to_string();
-        // Trainable params: the circuit's own (undotted) params that a name or pattern matches.
-        let own: Vec<usize> = (0..circuit.params.len()).filter(|&p| !circuit.params[p].name.contains('.')).collect();
+        // Trainable params: the circuit's own (undotted) scalar params, whose trained values are
+        // written back into its file, and the elements of every param array, instances' too,
+        // which go to trained.npz; never the params that fix sizes. A pattern matches a param's
+        // name, or an array's name for all its elements (`lstm.kernel`, `lstm.*`).
+        let mut element_of: Vec<Option<usize>> = vec![None; circuit.params.len()];
+        for (a, arr) in circuit.arrays.iter().enumerate() {
+            if arr.kind == ArrayKind::Param {
+                for p in arr.first..(arr.first + arr.len()).min(circuit.params.len()) {
+                    element_of[p] = Some(a);
+                }
+            }
+        }
+        let own: Vec<usize> = (0..circuit.params.len())
+            .filter(|&p| element_of[p].is_some() || !circuit.params[p].name.contains('.'))
+            .filter(|p| circuit.fixed_params.binary_search(p).is_err())
+            .collect();
+        let matches = |pat: &str, p: usize| {
+            spec::matches(pat, &circuit.params[p].name)
+                || element_of[p].is_some_and(|a| spec::matches(pat, &circuit.arrays[a].name))
+        };
         let mut chosen = vec![false; circuit.params.len()];
         for (pat, span) in &spec.trainable {
-            let hits: Vec<usize> =
-                own.iter().copied().filter(|&p| spec::matches(pat, &circuit.params[p].name)).collect();
+            let hits: Vec<usize> = own.iter().copied().filter(|&p| matches(pat, p)).collect();
             if hits.is_empty() {
-                let mut names: Vec<&str> = own.iter().map(|&p| circuit.params[p].name.as_str()).collect();
+                let mut names: Vec<&str> = own
+                    .iter()
+                    .filter(|&&p| element_of[p].is_none())
+                    .map(|&p| circuit.params[p].name.as_str())
+                    .chain(circuit.arrays.iter().filter(|a| a.kind == ArrayKind::Param).map(|a| a.name.as_str()))
+                    .collect();
                 names.sort_unstable();
                 let what = if spec::is_pattern(pat) { "matches no param" } else { "is not a param" };
                 let mut help = format!("the circuit's own params are: {}", names.join(", "));
@@ -214,11 +237,15 @@ impl<'c> Driver<'c> {
         let mut decls = Vec::new();
         for &p in &trained {
             let prm = &circuit.params[p];
+            if element_of[p].is_some() {
+                decls.push(None);
+                continue;
+            }
             match (prm.span.file == circuit_file)
                 .then(|| declaration(&circuit_text, prm.span.start, prm.span.end))
                 .flatten()
             {
-                Some(d) => decls.push(d),
+                Some(d) => decls.push(Some(d)),
                 None => diags.push(
                     Diag::error(
                         CODE,
@@ -234,7 +261,7 @@ impl<'c> Driver<'c> {
         let mut rules: Vec<Option<Init>> = vec![None; trained.len()];
         for rule in &spec.init {
             let hits: Vec<usize> = (0..trained.len())
-                .filter(|&i| spec::matches(&rule.pattern, &circuit.params[trained[i]].name))
+                .filter(|&i| matches(&rule.pattern, trained[i]))
                 .collect();
             if hits.is_empty() {
                 diags.push(
@@ -246,9 +273,11 @@ impl<'c> Driver<'c> {
         }
         for (i, &p) in trained.iter().enumerate() {
             let name = &circuit.params[p].name;
-            let exact = spec.init.iter().find(|r| &r.pattern == name);
+            // An array's name is exact for its elements.
+            let array = element_of[p].map(|a| circuit.arrays[a].name.as_str());
+            let exact = spec.init.iter().find(|r| &r.pattern == name || Some(r.pattern.as_str()) == array);
             let patterns: Vec<_> =
-                spec.init.iter().filter(|r| spec::is_pattern(&r.pattern) && spec::matches(&r.pattern, name)).collect();
+                spec.init.iter().filter(|r| spec::is_pattern(&r.pattern) && matches(&r.pattern, p)).collect();
             rules[i] = match (exact, patterns.as_slice()) {
                 (Some(r), _) => Some(r.init),
                 (None, [r]) => Some(r.init),
@@ -448,7 +477,9 @@ impl<'c> Driver<'c> {
             .iter()
             .zip(&self.wrt)
             .zip(theta)
-            .map(|((&(a, b), w), &v)| (a, b, format!("param {} = {};", w.name(self.circuit), format_number(v))))
+            .filter_map(|((d, w), &v)| {
+                d.map(|(a, b)| (a, b, format!("param {} = {};", w.name(self.circuit), format_number(v))))
+            })
             .collect();
         edits.sort_by_key(|e| std::cmp::Reverse(e.0));
         let mut text = self.circuit_text.clone();

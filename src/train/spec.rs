@@ -141,6 +141,9 @@ pub struct Spec {
     pub window: Option<usize>,
     /// Rows at the start of each window that are not scored.
     pub warmup: usize,
+    /// Rows between an input and its target: step k is fed row k's inputs and scored on row
+    /// k + shift's targets (1 for next-step prediction; 0, the default, for the same row).
+    pub shift: usize,
     /// Target columns drawn in the fit plot (default: all).
     pub plot: Vec<String>,
     /// Spans of keys for later checks: `circuit`, `out`, `inputs`, `targets`, `data`, `epochs`,
@@ -231,6 +234,7 @@ struct RawData {
     targets: Spanned<BTreeMap<String, Spanned<String>>>,
     window: Option<Spanned<i64>>,
     warmup: Option<Spanned<i64>>,
+    shift: Option<Spanned<i64>>,
 }
 
 #[derive(Deserialize)]
@@ -661,6 +665,8 @@ pub fn parse(map: &SourceMap, file: FileId) -> Result<Spec, Vec<Diag>> {
         );
     }
     let window = d.window.as_ref().map(|w| c.count(w, "window", 2, 100_000_000, "the rows per window, e.g. 50"));
+    let shift =
+        d.shift.as_ref().map_or(0, |w| c.count(w, "shift", 0, 1_000_000, "rows from an input to its target, e.g. 1"));
     let warmup = d
         .warmup
         .as_ref()
@@ -727,6 +733,7 @@ pub fn parse(map: &SourceMap, file: FileId) -> Result<Spec, Vec<Diag>> {
         targets,
         window,
         warmup,
+        shift,
         plot,
         spans,
         fingerprint_text,
