@@ -68,11 +68,13 @@ pub enum Command {
     ///            for ekf and dekf (node-decoupled), one update per scored row
     ///   [trainable]
     ///   params = ["w", "c_*"]      * names or patterns (* any run, ? one character) of the
-    ///                                circuit's own params
+    ///                                circuit's own params, or of param arrays, instances' too
+    ///                                (`lstm.kernel`, "lstm.*": every element)
     ///   init = { w = 0.5, "c_*" = { uniform = 0.1 }, "d_*" = { normal = 0.05 } }
     ///                                starting values (default: the file's); drawn from `seed`
     ///   [data]
-    ///   csv = ["a.csv", "b.csv"]     CSV series `t,NAME,...`, one sequence per file, rows dt apart
+    ///   csv = ["a.csv", "b.csv"]     CSV series `t,NAME,...`, one sequence per file, rows dt apart;
+    ///                                a `*` in a file name takes every match (`train/*.csv`)
     ///   test_csv = "test.csv"        the test sequences (or test_fraction = 0.25 of each file's
     ///                                last rows)
     ///   gait = "seed000"             instead of csv: seed 000's gait split (8 + 1 tests,
@@ -82,6 +84,8 @@ pub enum Command {
     ///   window = 50                  rows per window (default: each sequence whole); every
     ///                                window starts from the circuit's initial state
     ///   warmup = 2                   rows at the start of each window that are not scored
+    ///   shift = 1                    step k reads row k's inputs, is scored on row k + shift's
+    ///                                targets (1: next-step prediction; default 0)
     ///
     /// The loss is seed 000's E = mean over the scored rows of 1/2 |S_d - S|^2. Written to `out`
     /// (atomically, after every epoch): trained.rnn (the circuit file with the learned values),
