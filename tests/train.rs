@@ -503,7 +503,8 @@ fn small_gated_cells_learn_the_walkers_next_step() {
         let made = rnnc(&["walk", "--data", dir.join("data").to_str().expect("utf-8")]);
         assert!(made.status.success(), "{}", String::from_utf8_lossy(&made.stderr));
         let model = read(&Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("circuits/seed001/{kind}.rnn")));
-        std::fs::write(dir.join(format!("{kind}.rnn")), model.replace("param H = 100;", "param H = 6;")).expect("model");
+        std::fs::write(dir.join(format!("{kind}.rnn")), model.replace("param H = 100;", "param H = 6;"))
+            .expect("model");
         std::fs::write(dir.join("spec.toml"), small_cell_spec(kind, &dir, 6)).expect("spec");
         let out = train(&dir, &[]);
         assert!(out.status.success(), "{kind}: {}", String::from_utf8_lossy(&out.stderr));
@@ -515,7 +516,18 @@ fn small_gated_cells_learn_the_walkers_next_step() {
         assert!(test.is_finite() && test < first, "{kind}: test loss {test} (start {first})");
         // The trained weights come out as a weights file that `rnnc run` takes back.
         let npz = dir.join("out/trained.npz");
-        let check = rnnc(&["run", dir.join(format!("{kind}.rnn")).to_str().expect("utf-8"), "--weights", npz.to_str().expect("utf-8"), "--method", "euler", "--dt", "1", "--duration", "3"]);
+        let check = rnnc(&[
+            "run",
+            dir.join(format!("{kind}.rnn")).to_str().expect("utf-8"),
+            "--weights",
+            npz.to_str().expect("utf-8"),
+            "--method",
+            "euler",
+            "--dt",
+            "1",
+            "--duration",
+            "3",
+        ]);
         assert!(check.status.success(), "{kind}: {}", String::from_utf8_lossy(&check.stderr));
     }
 }

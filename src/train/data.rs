@@ -113,7 +113,11 @@ fn expand(dir: &Path, name: &str, span: Span) -> Result<Vec<String>, Diag> {
     }
     let path = folder.map_or(dir.to_path_buf(), |f| dir.join(f));
     let entries = std::fs::read_dir(&path).map_err(|e| {
-        err(span, format!("cannot list `{}`: {e}", path.display()), "paths in a spec are relative to the spec's own directory")
+        err(
+            span,
+            format!("cannot list `{}`: {e}", path.display()),
+            "paths in a spec are relative to the spec's own directory",
+        )
     })?;
     let mut names: Vec<String> = entries
         .filter_map(|e| e.ok())

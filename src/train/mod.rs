@@ -194,8 +194,9 @@ impl<'c> Driver<'c> {
         let mut element_of: Vec<Option<usize>> = vec![None; circuit.params.len()];
         for (a, arr) in circuit.arrays.iter().enumerate() {
             if arr.kind == ArrayKind::Param {
-                for p in arr.first..(arr.first + arr.len()).min(circuit.params.len()) {
-                    element_of[p] = Some(a);
+                let end = (arr.first + arr.len()).min(element_of.len());
+                for slot in element_of.get_mut(arr.first..end).into_iter().flatten() {
+                    *slot = Some(a);
                 }
             }
         }
@@ -260,9 +261,7 @@ impl<'c> Driver<'c> {
         let wrt: Vec<Wrt> = trained.iter().map(|&p| Wrt::Param(p)).collect();
         let mut rules: Vec<Option<Init>> = vec![None; trained.len()];
         for rule in &spec.init {
-            let hits: Vec<usize> = (0..trained.len())
-                .filter(|&i| matches(&rule.pattern, trained[i]))
-                .collect();
+            let hits: Vec<usize> = (0..trained.len()).filter(|&i| matches(&rule.pattern, trained[i])).collect();
             if hits.is_empty() {
                 diags.push(
                     Diag::error(CODE, format!("`{}` in [trainable.init] names no trained param", rule.pattern))
