@@ -323,7 +323,8 @@ fn run_cell(c: &mut Criterion, records: &mut Records, cell: Cell) {
             let mut total = Duration::ZERO;
             for _ in 0..iters {
                 let start = Instant::now();
-                let jit = black_box(Jit::new(&circuit, &bound, Box::new(ConstInputs(x.clone()))).expect("the JIT compiles"));
+                let jit =
+                    black_box(Jit::new(&circuit, &bound, Box::new(ConstInputs(x.clone()))).expect("the JIT compiles"));
                 total += start.elapsed();
                 drop(jit);
             }

@@ -223,8 +223,10 @@ fn the_step_program_is_the_solvers_step_bit_for_bit() {
 /// lags' initial values are trained through the circuit's inputs too) from an input of the
 /// harness.
 fn harness(name: &str, source: &str) -> String {
-    let ports: Vec<&str> =
-        source.lines().filter_map(|l| l.trim().strip_prefix("input ").and_then(|r| r.strip_suffix(';'))).collect();
+    // Every input port, array elements one by one (`x[0]`, `x[1]`, ...).
+    let alone = compile(source);
+    let names: Vec<String> = alone.inputs().iter().map(|&n| alone.neurons[n].name.clone()).collect();
+    let ports: Vec<&str> = names.iter().map(String::as_str).collect();
     let mut s = String::from("circuit harness {\n");
     for (j, port) in ports.iter().enumerate() {
         s += &format!(" input u{j};\n var a{j}(0.3) = {};\n a{j} := u{j};\n", 0.2 - 0.15 * j as f64);

@@ -74,7 +74,14 @@ fn every_stdlib_file_is_embedded_documented_checks_and_runs_alone() {
         let path = dir.join(format!("{}.rnn", f.name));
         let path = path.to_str().unwrap();
         assert!(f.source.starts_with(&format!("// {}:", f.name)), "{} lacks its doc header", f.name);
-        assert!(!f.source.contains("@two_way"), "{} must obey the one-way cable rule", f.name);
+        // The gated cells multiply the states their gates are computed from: feedback by design.
+        let gated = ["lstm", "gru"].contains(&f.name);
+        assert_eq!(
+            f.source.contains("@two_way"),
+            gated,
+            "{}: only the gated cells opt out of the one-way rule",
+            f.name
+        );
         assert_success(&rnnc(&["check", path]), &format!("rnnc check {path}"));
         let out = rnnc(&["run", path, "--duration", "0.1", "--dt", "1e-3"]);
         assert_success(&out, &format!("rnnc run {path}"));
