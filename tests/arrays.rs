@@ -170,14 +170,13 @@ fn the_stdlib_gru_agrees_with_keras_on_every_step() {
     agrees_with_keras("gru", &["h"]);
 }
 
-/// The params of a shipped circuit that a weights file can set: every param but those that
-/// fix sizes.
+/// The weights of a shipped circuit: the elements of its param arrays.
 fn trainable_params(path: &str) -> usize {
     let mut map = rnnc::source::SourceMap::new();
     let text = std::fs::read_to_string(manifest(path)).expect("circuit");
     let id = map.add(path, text);
     let c = rnnc::sema::compile(&mut map, id, None).unwrap_or_else(|_| panic!("{path} checks"));
-    c.params.len() - c.fixed_params.len()
+    c.arrays.iter().filter(|a| a.kind == rnnc::ir::ArrayKind::Param).map(|a| a.len()).sum()
 }
 
 #[test]
@@ -187,7 +186,12 @@ fn seed_001s_models_have_the_papers_parameter_counts() {
     let out = rnnc(&["check", "--info", &manifest("circuits/seed001/lstm.rnn"), &manifest("circuits/seed001/gru.rnn")]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let info = String::from_utf8_lossy(&out.stdout);
-    assert!(info.contains("`seed001_lstm`: 46,412 params (and 5 size params)"), "{info}");
-    assert!(info.contains("`seed001_gru`: 35,412 params (and 5 size params)"), "{info}");
+    assert!(info.contains("`seed001_lstm`: 46,412 params in arrays, 1 scalar param (and 5 size params)"), "{info}");
+    assert!(info.contains("`seed001_gru`: 35,412 params in arrays, 1 scalar param (and 5 size params)"), "{info}");
     assert!(info.contains("lstm.recurrent_kernel  [100, 400]     40,000"), "{info}");
+    // The free-running robot models have the same weights, so trained.npz fits them.
+    for kind in ["lstm", "gru"] {
+        let robot = format!("circuits/seed001/{kind}_robot.rnn");
+        assert_eq!(trainable_params(&robot), trainable_params(&format!("circuits/seed001/{kind}.rnn")), "{robot}");
+    }
 }

@@ -30,7 +30,18 @@ impl ParamCount {
             1 => " (and 1 size param)".to_string(),
             n => format!(" (and {n} size params)"),
         };
-        let mut out = format!("circuit `{circuit}`: {} params{sizes}\n", thousands(self.total));
+        let in_arrays: usize = self.arrays.iter().map(|a| a.2).sum();
+        // A framework's count is the weights: with arrays, say how many of the params are theirs.
+        let mut out = if self.arrays.is_empty() {
+            format!("circuit `{circuit}`: {} params{sizes}\n", thousands(self.total))
+        } else {
+            let rest = match self.total.saturating_sub(in_arrays) {
+                0 => String::new(),
+                1 => ", 1 scalar param".to_string(),
+                n => format!(", {} scalar params", thousands(n)),
+            };
+            format!("circuit `{circuit}`: {} params in arrays{rest}{sizes}\n", thousands(in_arrays))
+        };
         let shapes: Vec<String> = self.arrays.iter().map(|a| shape_text(&a.1)).collect();
         let w_name = self.arrays.iter().map(|a| a.0.len()).chain([9]).max().unwrap_or(9);
         let w_shape = shapes.iter().map(String::len).max().unwrap_or(0);
@@ -96,7 +107,7 @@ mod tests {
         assert_eq!(n.total, 46_412);
         assert_eq!(n.scalars(), 0);
         let table = n.table("net");
-        assert!(table.starts_with("circuit `net`: 46,412 params\n"), "{table}");
+        assert!(table.starts_with("circuit `net`: 46,412 params in arrays\n"), "{table}");
         assert!(table.contains("lstm.recurrent_kernel  [100, 400]     40,000"), "{table}");
     }
 
