@@ -181,6 +181,8 @@ fn bad_robot_options_are_usage_errors_or_diagnostics() {
         vec!["run", f, "--robot", "biped12", "--replay", "r.html", "--replay-fps", "0"],
         vec!["run", f, "--robot", "biped12", "--replay", "r.html", "--replay-fps", "61"],
         vec!["run", f, "--robot", "biped12", "--replay-fps", "10"],
+        vec!["run", f, "--robot", "biped12", "--armature", "-0.001"],
+        vec!["run", f, "--armature", "0.001"],
     ] {
         let out = rnnc(&args);
         assert_eq!(out.status.code(), Some(2), "{args:?}: {}", text(&out.stderr));
@@ -206,6 +208,16 @@ fn bad_robot_options_are_usage_errors_or_diagnostics() {
         let e = text(&out.stderr);
         assert!(e.contains(needle) && e.contains("help"), "{args:?}: {e}");
     }
+}
+
+#[test]
+fn armature_changes_the_robot_that_a_circuit_runs() {
+    // The servos' armature is inertia the physics adds to each link: the same stand, other motion.
+    let base = ["run", "circuits/biped12/stand.rnn", "--robot", "biped12", "--duration", "0.3", "--sample", "0.1"];
+    let plain = rnnc(&base);
+    let heavy = rnnc(&[&base[..], &["--armature", "0.01"]].concat());
+    assert!(plain.status.success() && heavy.status.success(), "{}", text(&heavy.stderr));
+    assert_ne!(plain.stdout, heavy.stdout, "--armature made no difference");
 }
 
 #[test]

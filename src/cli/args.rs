@@ -209,6 +209,10 @@ pub struct RunArgs {
     /// robot file's `<rnnc:physics>`, else 4.
     #[arg(long, requires = "robot", value_parser = clap::value_parser!(u32).range(1..=64))]
     pub solver_iterations: Option<u32>,
+    /// Give every servo this armature (kg·m², docs/robots.md §4 and §9) instead of the robot
+    /// file's: a change to the robot model (biped12 needs 0.001 to carry a walk, docs/walk.md §6).
+    #[arg(long, requires = "robot", value_name = "KG_M2", value_parser = non_negative)]
+    pub armature: Option<f64>,
     /// Foot–ground friction coefficient.
     #[arg(long, requires = "robot", default_value_t = 0.9, value_parser = non_negative)]
     pub friction: f64,

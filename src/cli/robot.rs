@@ -127,7 +127,12 @@ pub fn trajectory_csv(rec: &Recording, root: usize, sample: Option<f64>) -> Stri
 /// `rnnc run FILE --robot ...`: the circuit is compiled and bound; this runs it on the robot.
 pub fn run(args: &RunArgs, circuit: &Circuit, bound: &Bound, report: &mut Report) -> Exit {
     let Some(spec) = args.robot.as_deref() else { return Exit::Failed };
-    let Some(model) = load_model(report, spec) else { return Exit::Failed };
+    let Some(mut model) = load_model(report, spec) else { return Exit::Failed };
+    if let Some(a) = args.armature {
+        for j in &mut model.joints {
+            j.servo.armature = a;
+        }
+    }
     let settings = LoopSettings {
         duration: args.duration,
         control_rate: args.control_rate,
