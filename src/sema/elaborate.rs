@@ -593,15 +593,7 @@ impl<'l, 'd> Elab<'l, 'd> {
             match self.scopes[scope].names.get(&target.parts[0].name).copied() {
                 Some((e, _)) => e,
                 None => {
-                    let s = &self.scopes[scope];
-                    self.errors.push(
-                        CheckError::EquationForUndeclared {
-                            name: target.dotted(),
-                            span: target.span,
-                            suggestion: suggest_if_shown(self.errors, &target.parts[0].name, &s.order),
-                        }
-                        .to_diag(),
-                    );
+                    self.undeclared_target(scope, target);
                     return None;
                 }
             }
@@ -630,17 +622,7 @@ impl<'l, 'd> Elab<'l, 'd> {
             return None;
         }
         if target.parts.len() > 1 && !is_input {
-            let inst =
-                target.parts[..target.parts.len() - 1].iter().map(|p| p.name.as_str()).collect::<Vec<_>>().join(".");
-            self.errors.push(
-                CheckError::EquationForInstanceNeuron {
-                    path: target.dotted(),
-                    inst,
-                    span: target.span,
-                    inputs: Vec::new(),
-                }
-                .to_diag(),
-            );
+            self.not_an_input(target, Vec::new());
             return None;
         }
         Some(aid)
@@ -934,15 +916,7 @@ impl<'l, 'd> Elab<'l, 'd> {
     fn equation_target(&mut self, scope: usize, target: &ast::Path) -> Option<NeuronId> {
         let first = &target.parts[0];
         let Some((entity, decl)) = self.scopes[scope].names.get(&first.name).copied() else {
-            let s = &self.scopes[scope];
-            self.errors.push(
-                CheckError::EquationForUndeclared {
-                    name: target.dotted(),
-                    span: target.span,
-                    suggestion: suggest_if_shown(self.errors, &first.name, &s.order),
-                }
-                .to_diag(),
-            );
+            self.undeclared_target(scope, target);
             return None;
         };
         if target.parts.len() == 1 {
@@ -983,17 +957,7 @@ impl<'l, 'd> Elab<'l, 'd> {
             return None;
         }
         let Entity::Neuron(id) = id else {
-            let inst =
-                target.parts[..target.parts.len() - 1].iter().map(|p| p.name.as_str()).collect::<Vec<_>>().join(".");
-            self.errors.push(
-                CheckError::EquationForInstanceNeuron {
-                    path: target.dotted(),
-                    inst,
-                    span: target.span,
-                    inputs: Vec::new(),
-                }
-                .to_diag(),
-            );
+            self.not_an_input(target, Vec::new());
             return None;
         };
         // The owner scope is the one reached by all but the last part.
@@ -1001,8 +965,6 @@ impl<'l, 'd> Elab<'l, 'd> {
         if self.scopes[owner].inputs.contains(&id) {
             Some(id)
         } else {
-            let inst =
-                target.parts[..target.parts.len() - 1].iter().map(|p| p.name.as_str()).collect::<Vec<_>>().join(".");
             let inputs = self.scopes[owner]
                 .inputs
                 .iter()
@@ -1011,12 +973,27 @@ impl<'l, 'd> Elab<'l, 'd> {
                     n.rsplit('.').next().unwrap_or(n).to_string()
                 })
                 .collect();
-            self.errors.push(
-                CheckError::EquationForInstanceNeuron { path: target.dotted(), inst, span: target.span, inputs }
-                    .to_diag(),
-            );
+            self.not_an_input(target, inputs);
             None
         }
+    }
+
+    /// Reports an equation whose target's first name nothing in `scope` declares.
+    fn undeclared_target(&mut self, scope: usize, target: &ast::Path) {
+        let first = &target.parts[0].name;
+        let suggestion = suggest_if_shown(self.errors, first, &self.scopes[scope].order);
+        self.errors
+            .push(CheckError::EquationForUndeclared { name: target.dotted(), span: target.span, suggestion }.to_diag());
+    }
+
+    /// Reports an equation for `inst.member` where the member is no input of the instance;
+    /// `inputs` are the instance's inputs, for the help (empty when not worth listing).
+    fn not_an_input(&mut self, target: &ast::Path, inputs: Vec<String>) {
+        let parts = &target.parts[..target.parts.len().saturating_sub(1)];
+        let inst = parts.iter().map(|p| p.name.as_str()).collect::<Vec<_>>().join(".");
+        self.errors.push(
+            CheckError::EquationForInstanceNeuron { path: target.dotted(), inst, span: target.span, inputs }.to_diag(),
+        );
     }
 
     /// The members of scope `s` for a help text: outputs, other neurons, inputs, instances,
