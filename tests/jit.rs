@@ -586,6 +586,147 @@ proptest! {
     }
 }
 
+/// A dead neuron's equation built around long linear sums (which the JIT's CSR shape sums from
+/// tables), as `±w * x` terms over `leaves`, with the forms around them that must stay code:
+/// a sum under a builtin, a sum after a non-linear first term, two sums in one expression, a
+/// sum times another.
+fn long_sum(leaves: Vec<String>) -> impl Strategy<Value = String> {
+    let coef = proptest::sample::select(vec!["0.3", "-1.25", "p", "q", "(p * q)", "(-p)", "(2 + q)"]);
+    let term = (coef, proptest::sample::select(leaves.clone()), 0..4u8).prop_map(|(c, x, form)| match form {
+        0 => format!("{c} * {x}"),
+        1 => format!("{x} * {c}"),
+        2 => format!("-{x}"),
+        _ => x,
+    });
+    let sum = |len: std::ops::Range<usize>| {
+        proptest::collection::vec((term.clone(), any::<bool>()), len).prop_map(|ts| {
+            let mut s = String::new();
+            for (k, (t, minus)) in ts.iter().enumerate() {
+                match (k, minus) {
+                    (0, _) => s += t,
+                    (_, true) => s += &format!(" - {t}"),
+                    (_, false) => s += &format!(" + {t}"),
+                }
+            }
+            s
+        })
+    };
+    let leaf = proptest::sample::select(leaves);
+    (sum(1..24), sum(1..12), leaf, 0..7u8).prop_map(|(a, b, x, form)| match form {
+        0 => a,
+        1 => format!("tanh({a})"),
+        2 => format!("sin({x}) + ({a})"),
+        6 => format!("sin({x}) + {a}"),
+        3 => format!("{a} + sin({x}) + {b}"),
+        4 => format!("sigmoid(p + ({a}) + ({b}))"),
+        _ => format!("({a}) * tanh({b})"),
+    })
+}
+
+/// A circuit whose dead neurons are long sums over states, the input and earlier dead neurons
+/// (so the sums come in several segments), and whose states read them.
+fn long_sums_circuit() -> impl Strategy<Value = String> {
+    (1usize..5, 1usize..7).prop_flat_map(|(ns, nd)| {
+        let eps = proptest::collection::vec(proptest::sample::select(vec!["0.1", "0.5", "1"]), ns);
+        let init = proptest::collection::vec(-10i32..10, ns);
+        let base: Vec<String> = (0..ns).map(|i| format!("s{i}")).chain(["u".into()]).collect();
+        let dead: Vec<_> = (0..nd)
+            .map(|j| long_sum(base.iter().cloned().chain((0..j).map(|k| format!("d{k}"))).collect()).boxed())
+            .collect();
+        let all: Vec<String> = base.iter().cloned().chain((0..nd).map(|k| format!("d{k}"))).collect();
+        let rhs = proptest::collection::vec(long_sum(all), ns);
+        (eps, init, dead, rhs).prop_map(move |(eps, init, dead, rhs)| {
+            let mut s = String::from("@two_way\ncircuit sums {\n param p = 0.7;\n param q = p * 2 - 3;\n input u;\n");
+            for j in 0..dead.len() {
+                s += &format!(" var d{j}(0);\n");
+            }
+            for i in 0..eps.len() {
+                s += &format!(" var s{i}({}) = {};\n", eps[i], init[i] as f64 / 5.0);
+            }
+            for (j, e) in dead.iter().enumerate() {
+                s += &format!(" d{j} := {e};\n");
+            }
+            for (i, e) in rhs.iter().enumerate() {
+                // Bounded, so long runs stay finite and comparable.
+                s += &format!(" s{i} := tanh({e});\n");
+            }
+            s + "}\n"
+        })
+    })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
+
+    /// The CSR shape sums dead neurons' long sums from tables; they must give the interpreter's
+    /// bits, in every neuron, through rebinding too.
+    #[test]
+    fn dead_neurons_long_sums_agree_bit_for_bit(src in long_sums_circuit(), u in -2.0f64..2.0, p in -1.0f64..1.0) {
+        let c = compile(&src);
+        let b = c.bind(&[]).unwrap();
+        let b2 = c.bind(&[Override::Param(c.param("p").unwrap(), p)]).unwrap();
+        for (method, dt) in [(Method::Euler, 0.01), (Method::Euler, 0.1), (Method::Rk4, 0.01)] {
+            let opts = SimOptions { duration: 0.5, dt: Some(dt), sample: 0.05, method };
+            let inputs = || Box::new(ConstInputs(vec![u])) as Box<dyn Inputs + Send>;
+            let mut jit = jit_shaped(&c, &b, inputs(), Shape::Csr);
+            for bound in [&b, &b2] {
+                let ti = trace(&c, &mut Interp::new(&c, bound, inputs()), &opts);
+                jit.rebind(bound);
+                let tj = trace(&c, &mut jit, &opts);
+                prop_assert_eq!(bits(&ti), bits(&tj), "{:?}\n{}", method, src);
+                let ts = trace(&c, &mut Staged(jit_shaped(&c, bound, inputs(), Shape::Csr)), &opts);
+                prop_assert_eq!(bits(&ti), bits(&ts), "staged {:?}\n{}", method, src);
+            }
+        }
+    }
+}
+
+/// The stdlib's gated cells and dense layer in the CSR shape, where their gates' sums are table
+/// rows summed eight at a time: bit for bit the interpreter, with random weights, through
+/// rebinding to other weights.
+#[test]
+fn gated_cells_table_rows_agree_bit_for_bit() {
+    let src = "circuit cells {
+        input x[12];
+        inst lstm = lstm(IN = 12, H = 17);
+        inst gru = gru(IN = 12, H = 9);
+        inst dense = dense(IN = 17, OUT = 10);
+        lstm.x[j] := x[j];
+        gru.x[j] := x[j];
+        dense.x[j] := lstm.h[j];
+        output y[10](0);
+        y[m] := dense.y[m] + gru.h[0];
+    }";
+    let c = compile(src);
+    let mut seed = 0x2545_f491_4f6c_dd1du64;
+    let mut weights = |scale: f64| -> Vec<Override> {
+        let mut out = Vec::new();
+        for a in c.arrays.iter().filter(|a| a.kind == rnnc::ir::ArrayKind::Param) {
+            for k in 0..a.len() {
+                seed ^= seed << 13;
+                seed ^= seed >> 7;
+                seed ^= seed << 17;
+                let u = (seed >> 11) as f64 / (1u64 << 53) as f64;
+                out.push(Override::Param(a.first + k, scale * (2.0 * u - 1.0)));
+            }
+        }
+        out
+    };
+    let (b1, b2) = (c.bind(&weights(0.3)).unwrap(), c.bind(&weights(0.6)).unwrap());
+    let inputs = series_inputs(&c);
+    let opts = SimOptions { duration: 20.0, dt: Some(1.0), sample: 1.0, method: Method::Euler };
+    let mut jit = jit_shaped(&c, &b1, inputs(), Shape::Csr);
+    // The gates' and the dense layer's sums are rows: 4 * 17 * (12 + 17) + 3 * 9 * (12 + 9) + 17 * 10.
+    assert!(jit.stats().csr_entries >= 4 * 17 * 29 + 3 * 9 * 21 + 170, "{:?}", jit.stats());
+    for b in [&b1, &b2] {
+        jit.rebind(b);
+        let want = trace(&c, &mut Interp::new(&c, b, inputs()), &opts);
+        let got = trace(&c, &mut jit, &opts);
+        assert_eq!(bits(&want), bits(&got));
+        assert!(want.as_ref().unwrap().iter().any(|(_, v)| v.iter().any(|x| x.abs() > 1e-3)));
+    }
+}
+
 // ---- fused steps and code shapes ---------------------------------------------------------------
 
 /// A back-end with its fused steps hidden, so the stepper drives it stage by stage.

@@ -254,6 +254,27 @@ fn every_stdlib_circuit_matches_finite_differences() {
     }
 }
 
+/// Sums of at least 8 terms (which the JIT's programs sum from tables, as it does the gated
+/// cells' gates) in dead neurons and in states, forward and in the adjoint.
+#[test]
+fn long_sums_match_finite_differences_and_the_jit_bit_for_bit() {
+    let c = compile(
+        "@two_way
+        circuit wide {
+            param w[8, 8] = 0.1;
+            param b[8] = -0.05;
+            input x[8];
+            var a[8](0);
+            var s[8](0.5) = 0.2;
+            a[n] := tanh(b[n] + sum(j, w[j, n] * x[j]) + sum(j, w[n, j] * s[j]));
+            s[n] := sum(j, w[j, n] * a[j]) - sum(j, 0.3 * a[j] * s[j]);
+        }",
+    );
+    for method in [Method::Rk4, Method::Euler] {
+        check_gradient(&c, method, 0.05, 40, "wide");
+    }
+}
+
 /// Source of a random circuit: states (some with a param as their delay), dead neurons reading
 /// states, earlier dead neurons, held neurons, the input and params, products of neurons
 /// (cables) and smooth builtins.

@@ -215,6 +215,11 @@ fn extract(fwd: &Program, a: Arena, n_fwd: usize, seeds: usize, temps: &[ExprId]
     let env_base = seeds;
     let tape_base = env_base + fwd.inputs;
     let temp_base = tape_base + tape.len();
+    let shared = shared_nodes(&a, &reached, temps, outputs, |id| matches!(role(id), Role::Copy));
+    let shared_slot: HashMap<ExprId, usize> =
+        shared.iter().enumerate().map(|(i, &id)| (id, temp_base + temps.len() + i)).collect();
+    // A shared node's own expression, computed into its slot (`map` gives its users the slot).
+    let mut shared_expr: HashMap<ExprId, ExprId> = HashMap::new();
     let mut b = Arena::default();
     let mut map: HashMap<ExprId, ExprId> = HashMap::new();
     for &id in &reached {
@@ -244,17 +249,86 @@ fn extract(fwd: &Program, a: Arena, n_fwd: usize, seeds: usize, temps: &[ExprId]
                 }
             }
         };
-        map.insert(id, b.push(new));
+        let node = b.push(new);
+        match shared_slot.get(&id) {
+            Some(&k) => {
+                shared_expr.insert(id, node);
+                map.insert(id, b.push(Expr::Neuron(k)));
+            }
+            None => {
+                map.insert(id, node);
+            }
+        }
     }
+    // Each shared node is computed just before the first temp (or the outputs) that reads it,
+    // after the shared nodes it reads itself (lower ids: operands come first).
+    let is_copy = |id: ExprId| matches!(role(id), Role::Copy);
+    let mut placed: std::collections::HashSet<ExprId> = std::collections::HashSet::new();
+    let mut program_temps = Vec::with_capacity(temps.len() + shared.len());
+    let mut place = |roots: &[ExprId], program_temps: &mut Vec<(usize, ExprId)>| {
+        let mut found = Vec::new();
+        let mut stack: Vec<ExprId> = roots.to_vec();
+        while let Some(id) = stack.pop() {
+            if !is_copy(id) || !placed.insert(id) {
+                continue;
+            }
+            if shared_slot.contains_key(&id) {
+                found.push(id);
+            }
+            stack.extend(a.operands(id));
+        }
+        found.sort_unstable();
+        for id in found {
+            program_temps.push((shared_slot[&id], shared_expr[&id]));
+        }
+    };
+    for (t, e) in temps.iter().enumerate() {
+        place(std::slice::from_ref(e), &mut program_temps);
+        program_temps.push((temp_base + t, map[e]));
+    }
+    place(outputs, &mut program_temps);
     let program = Program {
         exprs: b,
         inputs: temp_base,
-        slots: temp_base + temps.len(),
-        temps: temps.iter().enumerate().map(|(t, e)| (temp_base + t, map[e])).collect(),
+        slots: temp_base + temps.len() + shared.len(),
+        temps: program_temps,
         outputs: outputs.iter().map(|e| map[e]).collect(),
         params: fwd.params,
     };
     Derived { program, seeds, tape }
+}
+
+/// The interior nodes (among `reached`, those `copied` into the derived program) that more than
+/// one node or root reads: computed once into a slot of their own rather than once in every
+/// chunk of code that reads them (a root among them is then a copy of that slot). A gate's adjoint, which every weight
+/// of the gate's row multiplies, is one: recomputed, it costs more than the weights' products.
+fn shared_nodes(
+    a: &Arena,
+    reached: &BTreeSet<ExprId>,
+    temps: &[ExprId],
+    outputs: &[ExprId],
+    copied: impl Fn(ExprId) -> bool,
+) -> Vec<ExprId> {
+    let mut uses: HashMap<ExprId, u32> = HashMap::new();
+    for &id in reached.iter().filter(|&&id| copied(id)) {
+        for op in a.operands(id) {
+            *uses.entry(op).or_default() += 1;
+        }
+    }
+    for r in temps.iter().chain(outputs) {
+        *uses.entry(*r).or_default() += 1;
+    }
+    let mut out: Vec<ExprId> = reached
+        .iter()
+        .copied()
+        .filter(|&id| {
+            copied(id)
+                && !matches!(a.get(id), Expr::Const(_) | Expr::Param(_) | Expr::Neuron(_))
+                && uses.get(&id).is_some_and(|&n| n >= 2)
+        })
+        .collect();
+    out.sort_unstable();
+    out
 }
 
 /// `fwd` with the values of `tape` as extra outputs after its own. A node's value becomes a temp

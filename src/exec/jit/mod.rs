@@ -29,9 +29,12 @@
 //! - **Csr** (large circuits): each drive's (and, for unit delays, each right-hand side's)
 //!   leading run of `weight * neuron` terms is a row of CSR tables (weights, `u32` slots, row
 //!   starts), summed in the tree's own order by a tight Rust loop that also does the stage's
-//!   RK4/Euler arithmetic in the same pass, into double-buffered stage states; only the
-//!   non-linear remainders and the dead neurons are compiled (`linear.rs` explains why the sums
-//!   are bit-exact).
+//!   RK4/Euler arithmetic in the same pass, into double-buffered stage states. A dead neuron's
+//!   long sums (at least 8 such terms, `plan::MIN_ROW_TERMS`, anywhere in its equation: a gate's
+//!   `W x + U h`) are table rows too, summed into slots of their own before the code that reads
+//!   them (`dead.rs`); only the rest of each equation is compiled (`linear.rs` explains why the
+//!   sums are bit-exact). So a layer's weights are data, not code: compile time and code size
+//!   do not grow with them.
 //!
 //! Inputs: before a fused step the Rust side reads the input source at the stage times `t`,
 //! `t + h/2` and `t + h`. The stage-by-stage RK4 evaluates its last stage at the grid time the
@@ -40,6 +43,7 @@
 //! below 1e-12 relative); with constant inputs or none the two are identical.
 
 mod codegen;
+mod dead;
 mod emit;
 mod fused;
 mod linear;
@@ -51,6 +55,7 @@ use crate::ir::{Arena, Bound, Circuit, NeuronId};
 use crate::solve::{Method, Rhs};
 use codegen::ChunkFn;
 use cranelift_jit::JITModule;
+use dead::DeadSums;
 use fused::{Aux, FusedFn};
 use std::mem::ManuallyDrop;
 
@@ -158,6 +163,8 @@ pub struct Jit<'c> {
     /// called.
     module: ManuallyDrop<JITModule>,
     dead: Vec<ChunkFn>,
+    /// The dead neurons' table rows, and how they interleave with `dead`.
+    dead_sums: DeadSums,
     out: Vec<ChunkFn>,
     drive: Vec<ChunkFn>,
     /// The fused Euler and RK4 steps of the straight shape.
@@ -196,7 +203,8 @@ pub struct JitStats {
     /// Straight-line instructions over all chunks (before cranelift's optimisations; the fused
     /// steps are not counted).
     pub instructions: usize,
-    /// Entries of the CSR tables, right-hand sides and drives together (0 in the straight shape).
+    /// Entries of the CSR tables, right-hand sides, drives and dead neurons' rows together (0 in
+    /// the straight shape).
     pub csr_entries: usize,
 }
 
@@ -230,20 +238,21 @@ impl<'c> Jit<'c> {
         } else {
             Shape::Csr
         });
-        let plan = plan::Plan::new(circuit, options.chunk_limit, shape)?;
+        let mut plan = plan::Plan::new(circuit, options.chunk_limit, shape, plan::Purpose::Circuit)?;
         let states = circuit.states();
         let circuit_inputs = circuit.inputs();
         let mut aux_layout = Aux { states: states.len(), inputs: circuit_inputs.len(), consts: 0 };
-        let folded;
+        let folded = plan::fold(circuit)?;
         let fused_spec = match shape {
             Shape::Straight => {
-                folded = plan::fold(circuit)?;
                 let f = fused::Fused::new(circuit, &folded, &plan.layout, aux_layout);
                 aux_layout = f.aux;
                 Some(f)
             }
             Shape::Csr => None,
         };
+        let rows = std::mem::take(&mut plan.dead_rows);
+        let mut dead_sums = DeadSums::new(rows, &circuit.exprs, &folded, plan.values_len, plan.dead.len())?;
         let compiled = codegen::compile(&plan, fused_spec.as_ref())?;
         debug_assert_eq!(plan.out_len, states.len());
         debug_assert_eq!(plan.params_len, bound.params.len());
@@ -253,16 +262,17 @@ impl<'c> Jit<'c> {
             values[plan.layout[n] as usize] = v;
         }
         let chunks = plan.dead.iter().chain(&plan.out);
+        dead_sums.reweigh(&bound.params);
         let mut stats = JitStats {
             functions: chunks.clone().count() + if compiled.fused.is_some() { 2 } else { 0 },
             instructions: chunks.map(Vec::len).sum(),
-            csr_entries: 0,
+            csr_entries: dead_sums.entries(),
         };
         let csr = match (plan.csr, plan.csr_drive) {
             (Some(t), Some(d)) => {
-                stats.csr_entries = t.cols.len() + d.cols.len();
+                stats.csr_entries += t.cols.len() + d.cols.len();
                 let n = states.len();
-                let pure_stage = plan.dead.is_empty() && circuit_inputs.is_empty();
+                let pure_stage = plan.dead.is_empty() && dead_sums.is_empty() && circuit_inputs.is_empty();
                 let (t, t_src) = tables(t, n, values.len(), pure_stage)?;
                 let (d, d_src) = tables(d, n, values.len(), pure_stage)?;
                 let mut c = Csr {
@@ -285,6 +295,7 @@ impl<'c> Jit<'c> {
         let mut jit = Jit {
             module: ManuallyDrop::new(compiled.module),
             dead: compiled.dead,
+            dead_sums,
             out: compiled.out,
             drive: compiled.drive,
             fused: compiled.fused,
@@ -338,6 +349,7 @@ impl<'c> Jit<'c> {
             self.values[self.layout[n] as usize] = v;
         }
         self.init.copy_from_slice(&bound.init);
+        self.dead_sums.reweigh(&bound.params);
         if let Some(c) = &mut self.csr {
             c.values2.copy_from_slice(&self.values);
             c.reweigh(&bound.params);
@@ -372,7 +384,7 @@ impl<'c> Jit<'c> {
             self.source.at(t, &mut self.input_values);
             put_inputs(&mut self.values, &self.layout, &self.inputs, &self.input_values);
         }
-        run(&self.dead, &mut self.values, &self.params, &mut []);
+        self.dead_sums.run(&self.dead, &mut self.values, &self.params);
     }
 
     /// The straight shape's fused step.
@@ -434,7 +446,7 @@ impl<'c> Jit<'c> {
         let alpha = &self.aux[self.aux_layout.alpha(0)..][..n];
         let ins = (&self.layout[..], &self.inputs[..], &self.input_values[..]);
         if unit_any {
-            let code = (&self.dead[..], &self.out[..], &self.params[..]);
+            let code = ((&self.dead_sums, &self.dead[..]), &self.out[..], &self.params[..]);
             let rhs = &mut c.rhs;
             stage(&c.t, &mut self.values, &mut c.rem, code, ins, |lo, r, _| rhs[lo..][..r.len()].copy_from_slice(r));
             if unit_all {
@@ -443,7 +455,7 @@ impl<'c> Jit<'c> {
             }
         }
         // Where no alpha is 1, `c.rhs` is stale and never read.
-        let code = (&self.dead[..], &self.drive[..], &self.params[..]);
+        let code = ((&self.dead_sums, &self.dead[..]), &self.drive[..], &self.params[..]);
         let rhs = &c.rhs;
         stage(&c.d, &mut self.values, &mut c.rem, code, ins, |lo, r, _| {
             let m = r.len();
@@ -459,7 +471,7 @@ impl<'c> Jit<'c> {
         let half = 0.5 * h;
         let tmid = t + half;
         let sixth = h / 6.0;
-        let code = (&self.dead[..], &self.drive[..], &self.params[..]);
+        let code = ((&self.dead_sums, &self.dead[..]), &self.drive[..], &self.params[..]);
         let eps = &self.state_eps[..];
         let Some(c) = &mut self.csr else { return };
         let tables = &c.d;
@@ -537,7 +549,7 @@ impl<'c> Jit<'c> {
                     self.source.at(t, &mut self.input_values);
                 }
                 let tables = if drive { &c.d } else { &c.t };
-                let code = (&self.dead[..], &chunks[..], &self.params[..]);
+                let code = ((&self.dead_sums, &self.dead[..]), &chunks[..], &self.params[..]);
                 let ins = (&self.layout[..], &self.inputs[..], &self.input_values[..]);
                 stage(tables, &mut self.values, &mut c.rem, code, ins, |lo, r, _| {
                     out[lo..][..r.len()].copy_from_slice(r)
@@ -624,12 +636,12 @@ fn stage(
     t: &Tables,
     v: &mut [f64],
     r: &mut [f64],
-    (dead, out, params): (&[ChunkFn], &[ChunkFn], &[f64]),
+    ((rows, dead), out, params): ((&DeadSums, &[ChunkFn]), &[ChunkFn], &[f64]),
     (layout, inputs, input_values): (&[u32], &[NeuronId], &[f64]),
     mut fin: impl FnMut(usize, &[f64], &[f64]),
 ) {
     put_inputs(v, layout, inputs, input_values);
-    run(dead, v, params, &mut []);
+    rows.run(dead, v, params);
     let n = t.row_start.len() - 1;
     if t.impure.is_empty() {
         let mut lo = 0;

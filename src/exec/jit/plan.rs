@@ -13,7 +13,12 @@
 
 use super::{JitError, linear};
 use crate::ir::{Circuit, Drive, Expr, ExprId, Func, NeuronId, Role};
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
+use std::ops::Range;
+
+/// A dead neuron's sum of at least this many `weight * neuron` terms becomes a table row
+/// ([`DeadRows`]) rather than code: below it the row's loop costs more than the code it saves.
+pub(crate) const MIN_ROW_TERMS: usize = 8;
 
 /// Index of an earlier instruction of the same chunk (its value).
 pub(crate) type Local = u32;
@@ -56,6 +61,20 @@ pub enum Shape {
     Csr,
 }
 
+/// What a plan is for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Purpose {
+    /// A circuit's evaluation: right-hand sides and drives; dead neurons' long sums as table
+    /// rows in the CSR shape (the straight shape is for small circuits, whose dead neurons the
+    /// fused step computes inline anyway).
+    Circuit,
+    /// A straight-line program (`program.rs`): its outputs are the state neurons' right-hand
+    /// sides, never integrated (no drives); long sums are table rows, and outputs that are a
+    /// product of two slots (a weight's gradient: a gate's adjoint times an input) are entries
+    /// of [`Plan::products`] rather than code.
+    Program,
+}
+
 /// The code of one circuit.
 #[derive(Clone, Debug)]
 pub(crate) struct Plan {
@@ -80,6 +99,46 @@ pub(crate) struct Plan {
     pub params_len: usize,
     /// Length of the `out` buffer (the number of state neurons).
     pub out_len: usize,
+    /// The dead neurons' long sums as table rows, and the order of rows and `dead` chunks.
+    pub dead_rows: DeadRows,
+    /// `out[k] = values[a] * values[b]` for each `(k, a, b)`, computed after `dead` and
+    /// independent of `out`'s chunks (which write other slots); [`Purpose::Program`] only.
+    pub products: Vec<(u32, u32, u32)>,
+}
+
+/// The long linear sums inside dead neurons' equations, each a row summed like a CSR row
+/// (`linear.rs`: the same bits as the expression) into a slot of its own after the neurons, where
+/// the dead neurons' code reads it. Gated cells' gates are such sums: as code, every weight is
+/// an instruction, so compile time and code size grow with the weights; as rows they are data.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct DeadRows {
+    /// Row r is `row_start[r]..row_start[r + 1]`.
+    pub row_start: Vec<u32>,
+    /// The `values` slot each entry reads.
+    pub cols: Vec<u32>,
+    /// Each entry's weight.
+    pub weights: Vec<linear::Weight>,
+    /// The `values` slot each row's sum goes to.
+    pub dest: Vec<u32>,
+    /// The dead neurons' work in order: each segment's rows, then its chunks of `Plan::dead`. A
+    /// new segment begins where a row reads a dead neuron that the previous one computes.
+    pub segments: Vec<Segment>,
+}
+
+/// One step of the dead neurons' work (see [`DeadRows::segments`]).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub(crate) struct Segment {
+    /// Rows of [`DeadRows`] to sum first.
+    pub rows: Range<usize>,
+    /// Then these chunks of `Plan::dead`.
+    pub chunks: Range<usize>,
+}
+
+impl DeadRows {
+    /// Number of rows.
+    pub(crate) fn len(&self) -> usize {
+        self.dest.len()
+    }
 }
 
 /// The linear parts of the state neurons' right-hand sides, row by row.
@@ -114,23 +173,70 @@ pub(crate) fn layout(circuit: &Circuit) -> Result<Vec<u32>, JitError> {
 }
 
 impl Plan {
-    /// Plans `circuit` in `shape` with chunks of about `limit` instructions (at least 1).
-    pub(crate) fn new(circuit: &Circuit, limit: usize, shape: Shape) -> Result<Plan, JitError> {
+    /// Plans `circuit` in `shape` for `purpose` with chunks of about `limit` instructions (at
+    /// least 1).
+    pub(crate) fn new(circuit: &Circuit, limit: usize, shape: Shape, purpose: Purpose) -> Result<Plan, JitError> {
         let folded = fold(circuit)?;
         let n_neurons = circuit.neurons.len();
         let layout = layout(circuit)?;
+        let program = purpose == Purpose::Program;
+        let dead_rows = program || shape == Shape::Csr;
+        // In a program, the outputs' long sums are rows too (a gradient's sums over a layer),
+        // summed in a last segment after every temp.
+        let states = circuit.states();
+        let jobs: Vec<NeuronId> = match purpose {
+            Purpose::Program => circuit.dead_order.iter().chain(&states).copied().collect(),
+            Purpose::Circuit => circuit.dead_order.clone(),
+        };
+        let found = if dead_rows { find_rows(circuit, &folded, &jobs)? } else { Vec::new() };
         let mut p = Planner::new(circuit, &folded, &layout, limit.max(1));
+        let mut rows = DeadRows { row_start: vec![0], ..DeadRows::default() };
+        for (_, here) in &found {
+            for (node, terms) in here {
+                let k = slot(n_neurons + rows.len())?;
+                p.rows.insert(*node, k);
+                rows.dest.push(k);
+                for t in terms {
+                    rows.cols.push(layout[t.neuron]);
+                    rows.weights.push(t.weight);
+                }
+                rows.row_start.push(slot(rows.cols.len())?);
+            }
+        }
+        p.temp_base = n_neurons + rows.len();
+        let mut by_neuron: HashMap<NeuronId, &[(ExprId, Vec<linear::Term>)]> = HashMap::new();
+        for (d, here) in &found {
+            by_neuron.insert(*d, here);
+        }
+        // The dead neurons computed by the current segment's code so far.
+        let mut computed: HashSet<NeuronId> = HashSet::new();
+        let (mut next_row, mut seg_rows, mut seg_chunks) = (0, 0, 0);
         for &d in &circuit.dead_order {
             let Some(n) = circuit.neurons.get(d) else {
                 return Err(JitError::InvalidCircuit(format!("dead_order names neuron {d}, which does not exist")));
             };
-            if let Some(r) = n.rhs {
-                p.task(r, Dest::Value(d), None, None)?;
+            let Some(r) = n.rhs else { continue };
+            if let Some(here) = by_neuron.get(&d) {
+                let reads_segment = here.iter().flat_map(|(_, ts)| ts).any(|t| computed.contains(&t.neuron));
+                if reads_segment {
+                    p.cut();
+                    rows.segments.push(Segment { rows: seg_rows..next_row, chunks: seg_chunks..p.chunks.len() });
+                    (seg_rows, seg_chunks) = (next_row, p.chunks.len());
+                    computed.clear();
+                }
+                next_row += here.len();
             }
+            p.task(r, Dest::Value(d), None, None)?;
+            computed.insert(d);
         }
         let dead = p.finish();
-        let states = circuit.states();
+        rows.segments.push(Segment { rows: seg_rows..next_row, chunks: seg_chunks..dead.len() });
+        if next_row < rows.len() {
+            // The outputs' rows, read only by the outputs' code.
+            rows.segments.push(Segment { rows: next_row..rows.len(), chunks: dead.len()..dead.len() });
+        }
         let (mut csr, mut csr_drive) = (None, None);
+        let mut products = Vec::new();
         let free = match shape {
             Shape::Straight => Vec::new(),
             Shape::Csr => linear::neuron_free(&circuit.exprs),
@@ -139,6 +245,9 @@ impl Plan {
             Shape::Straight => {
                 for (i, &s) in states.iter().enumerate() {
                     match circuit.neurons[s].rhs {
+                        Some(r) if program && let Some((x, y)) = product(circuit, &folded, r)? => {
+                            products.push((slot(i)?, layout[x], layout[y]));
+                        }
                         Some(r) => p.task(r, Dest::Out(slot(i)?), None, None)?,
                         None => {
                             let v = p.neuron(s)?;
@@ -151,6 +260,7 @@ impl Plan {
         }
         let out = p.finish();
         match shape {
+            Shape::Straight if program => {}
             Shape::Straight => {
                 for (i, &s) in states.iter().enumerate() {
                     let k = slot(i)?;
@@ -168,7 +278,7 @@ impl Plan {
             Shape::Csr => csr_drive = Some(csr_rows(&mut p, circuit, &free, &layout, &states, Rows::Drive)?),
         }
         let drive = p.finish();
-        let values_len = n_neurons + p.max_temps;
+        let values_len = p.temp_base + p.max_temps;
         let params_len = circuit.params.len();
         // Offsets are i32 immediates in the generated code.
         for len in [values_len, params_len, states.len()] {
@@ -176,7 +286,19 @@ impl Plan {
                 return Err(JitError::TooLarge(len));
             }
         }
-        Ok(Plan { dead, out, drive, layout, csr, csr_drive, values_len, params_len, out_len: states.len() })
+        Ok(Plan {
+            dead,
+            out,
+            drive,
+            layout,
+            csr,
+            csr_drive,
+            values_len,
+            params_len,
+            out_len: states.len(),
+            dead_rows: rows,
+            products,
+        })
     }
 }
 
@@ -233,6 +355,99 @@ fn csr_rows(
         }
     }
     Ok(t)
+}
+
+/// The long sums (at least [`MIN_ROW_TERMS`] linear terms) in the equations of the neurons
+/// `jobs`, in that order: for each neuron, the nodes whose values become rows, with their terms. A node shared by
+/// several equations is a row once, listed with the first.
+///
+/// Each `+`/`-` spine is walked once: the sum it starts with is the only candidate on it (a node
+/// lower on the same spine starts with the same terms and has fewer), and the operands off the
+/// spine are searched in turn, so the search is linear in the expressions' size.
+#[allow(clippy::type_complexity)]
+fn find_rows(
+    circuit: &Circuit,
+    folded: &[Option<f64>],
+    jobs: &[NeuronId],
+) -> Result<Vec<(NeuronId, Vec<(ExprId, Vec<linear::Term>)>)>, JitError> {
+    let exprs = &circuit.exprs;
+    let free = linear::neuron_free(exprs);
+    let mut seen: HashSet<ExprId> = HashSet::new();
+    let mut registered: HashSet<ExprId> = HashSet::new();
+    let mut out = Vec::new();
+    for &d in jobs {
+        let Some(root) = circuit.neurons.get(d).and_then(|n| n.rhs) else { continue };
+        let mut here = Vec::new();
+        let mut stack = vec![root];
+        while let Some(id) = stack.pop() {
+            if id as usize >= exprs.len() {
+                return Err(JitError::InvalidCircuit(format!("expression {id} does not exist")));
+            }
+            if folded[id as usize].is_some() || !seen.insert(id) {
+                continue;
+            }
+            if !matches!(exprs.get(id), Expr::Add(..) | Expr::Sub(..)) {
+                stack.extend(exprs.operands(id));
+                continue;
+            }
+            let split = linear::split(exprs, &free, id);
+            // The node the row stands for: the prefix's own spine node.
+            let row = match split.remainder {
+                _ if split.terms.len() < MIN_ROW_TERMS => None,
+                None => Some(id),
+                Some(rest) => rest.prefix,
+            };
+            if let Some(node) = row
+                && registered.insert(node)
+            {
+                for t in &split.terms {
+                    if t.neuron >= circuit.neurons.len() {
+                        return Err(JitError::InvalidCircuit(format!(
+                            "an expression reads neuron {}, which does not exist",
+                            t.neuron
+                        )));
+                    }
+                }
+                seen.insert(node);
+                here.push((node, split.terms));
+            }
+            // Down the spine to the row (or to its first operand that is no `+`/`-`), searching
+            // the operands off it.
+            let mut node = id;
+            loop {
+                match exprs.get(node) {
+                    Expr::Add(a, b) | Expr::Sub(a, b) if Some(node) != row => {
+                        seen.insert(node);
+                        stack.push(b);
+                        node = a;
+                    }
+                    _ => break,
+                }
+            }
+            if Some(node) != row {
+                stack.push(node);
+            }
+        }
+        if !here.is_empty() {
+            out.push((d, here));
+        }
+    }
+    Ok(out)
+}
+
+/// `root` as `x * y` of two neurons, if it is that.
+fn product(circuit: &Circuit, folded: &[Option<f64>], root: ExprId) -> Result<Option<(NeuronId, NeuronId)>, JitError> {
+    let exprs = &circuit.exprs;
+    let neuron = |id: ExprId| match exprs.get(id) {
+        Expr::Neuron(n) if folded[id as usize].is_none() => Some(n),
+        _ => None,
+    };
+    let Expr::Mul(a, b) = exprs.get(root) else { return Ok(None) };
+    let (Some(x), Some(y)) = (neuron(a), neuron(b)) else { return Ok(None) };
+    if x.max(y) >= circuit.neurons.len() {
+        return Err(JitError::InvalidCircuit(format!("an expression reads neuron {}, which does not exist", x.max(y))));
+    }
+    Ok(Some((x, y)))
 }
 
 /// A buffer index as an instruction operand.
@@ -297,6 +512,12 @@ struct Planner<'a> {
     /// Whether an interior node was computed since the chunk began (so a split makes progress).
     progress: bool,
     max_temps: usize,
+    /// Nodes whose value a dead row leaves in a `values` slot: leaves for the code.
+    rows: HashMap<ExprId, u32>,
+    /// Row values loaded in the current chunk.
+    row_loads: HashMap<ExprId, Local>,
+    /// The first temp slot (after the neurons and the rows' slots).
+    temp_base: usize,
 }
 
 impl<'a> Planner<'a> {
@@ -313,6 +534,9 @@ impl<'a> Planner<'a> {
             params: HashMap::new(),
             progress: false,
             max_temps: 0,
+            rows: HashMap::new(),
+            row_loads: HashMap::new(),
+            temp_base: circuit.neurons.len(),
         }
     }
 
@@ -329,6 +553,7 @@ impl<'a> Planner<'a> {
         self.memo.clear();
         self.neurons.clear();
         self.params.clear();
+        self.row_loads.clear();
         self.progress = false;
     }
 
@@ -339,7 +564,9 @@ impl<'a> Planner<'a> {
     }
 
     fn is_leaf(&self, id: ExprId) -> bool {
-        self.folded[id as usize].is_some() || matches!(self.circuit.exprs.get(id), Expr::Neuron(_) | Expr::Param(_))
+        self.folded[id as usize].is_some()
+            || matches!(self.circuit.exprs.get(id), Expr::Neuron(_) | Expr::Param(_))
+            || self.rows.contains_key(&id)
     }
 
     /// The value of neuron `n`, loaded once per chunk.
@@ -361,6 +588,14 @@ impl<'a> Planner<'a> {
         if let Some(c) = self.folded[id as usize] {
             // Constants are immediates: cheaper to repeat than to share.
             return Ok(self.push(Inst::Const(c)));
+        }
+        if let Some(&k) = self.rows.get(&id) {
+            if let Some(&l) = self.row_loads.get(&id) {
+                return Ok(l);
+            }
+            let l = self.push(Inst::Load(k));
+            self.row_loads.insert(id, l);
+            return Ok(l);
         }
         match self.circuit.exprs.get(id) {
             Expr::Neuron(n) => self.neuron(n),
@@ -407,7 +642,7 @@ impl<'a> Planner<'a> {
             .collect();
         live.sort_unstable();
         live.dedup();
-        let base = self.circuit.neurons.len();
+        let base = self.temp_base;
         slot(base + live.len())?;
         for (j, &id) in live.iter().enumerate() {
             let v = self.memo[&id];

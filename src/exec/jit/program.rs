@@ -4,13 +4,14 @@
 //! output (its right-hand side the output's expression), then one neuron per slot, the temps
 //! being dead neurons in evaluation order and the inputs dead neurons without equations. The
 //! planner lays state neurons out first, so slot `k` lives at `values[outputs + k]`. The code is
-//! the straight-line shape's chunks (no fused step): the temps' chunks run first, then the
-//! outputs' chunks write the output buffer. Like the circuit JIT, it computes exactly what the
+//! the straight-line shape's chunks (no fused step, no drives): the temps' table rows and
+//! chunks run first, then the outputs' chunks and products write the output buffer. Like the circuit JIT, it computes exactly what the
 //! interpreter computes, operation for operation.
 
 use super::codegen::{self, ChunkFn};
-use super::plan::{Plan, Shape};
-use super::{CHUNK, JitError, run};
+use super::dead::DeadSums;
+use super::plan::{Plan, Purpose, Shape};
+use super::{CHUNK, JitError, plan, run};
 use crate::exec::program::Program;
 use crate::ir::{Arena, Circuit, Expr, ExprId, Neuron, Param, Role};
 use cranelift_jit::JITModule;
@@ -21,6 +22,12 @@ pub struct CompiledProgram {
     /// Owns the code behind `temps` and `outs`; freed on drop, after which they are never called.
     module: ManuallyDrop<JITModule>,
     temps: Vec<ChunkFn>,
+    /// The temps' table rows, ordered with `temps`.
+    sums: DeadSums,
+    /// Outputs that are products of two slots: `(out, a, b)` (checked against the buffers).
+    products: Vec<(u32, u32, u32)>,
+    /// Whether the params changed since the rows' weights were computed.
+    stale: bool,
     outs: Vec<ChunkFn>,
     /// The outputs' (unused) slots, the program's slots from `base`, then the planner's temps.
     values: Vec<f64>,
@@ -34,15 +41,35 @@ impl CompiledProgram {
     /// Compiles `program` (which should have passed [`Program::validate`]). Params start at 0.
     pub fn new(program: &Program) -> Result<Self, JitError> {
         let circuit = as_circuit(program);
-        let plan = Plan::new(&circuit, CHUNK, Shape::Straight)?;
+        let mut plan = Plan::new(&circuit, CHUNK, Shape::Straight, Purpose::Program)?;
         let base = program.outputs.len();
         // The layout puts the output neurons first, then the slots in order.
         if plan.layout.iter().enumerate().any(|(n, &s)| s as usize != n) {
             return Err(JitError::InvalidCircuit("unexpected slot layout".into()));
         }
+        let folded = plan::fold(&circuit)?;
+        let sums = DeadSums::new(
+            std::mem::take(&mut plan.dead_rows),
+            &circuit.exprs,
+            &folded,
+            plan.values_len,
+            plan.dead.len(),
+        )?;
+        // The products are indexed without bounds checks: check them once.
+        let products = std::mem::take(&mut plan.products);
+        let fits = |k: u32, len: usize| (k as usize) < len;
+        if !products
+            .iter()
+            .all(|&(o, a, b)| fits(o, plan.out_len) && fits(a, plan.values_len) && fits(b, plan.values_len))
+        {
+            return Err(JitError::InvalidCircuit("a product reads or writes outside the buffers".into()));
+        }
         let compiled = codegen::compile(&plan, None)?;
         Ok(CompiledProgram {
+            products,
             module: ManuallyDrop::new(compiled.module),
+            sums,
+            stale: true,
             temps: compiled.dead,
             outs: compiled.out,
             values: vec![0.0; plan.values_len],
@@ -60,6 +87,7 @@ impl CompiledProgram {
 
     /// The params buffer.
     pub fn params_mut(&mut self) -> &mut [f64] {
+        self.stale = true;
         &mut self.params
     }
 
@@ -70,8 +98,21 @@ impl CompiledProgram {
 
     /// Computes the temps and the outputs.
     pub fn run(&mut self) {
-        run(&self.temps, &mut self.values, &self.params, &mut []);
+        if self.stale {
+            self.sums.reweigh(&self.params);
+            self.stale = false;
+        }
+        self.sums.run(&self.temps, &mut self.values, &self.params);
         run(&self.outs, &mut self.values, &self.params, &mut self.out);
+        let (values, out) = (&self.values[..], &mut self.out[..]);
+        for &(o, a, b) in &self.products {
+            // SAFETY: `new` checked every index against `out_len` and `values_len`, the buffers'
+            // lengths (fixed at construction).
+            unsafe {
+                *out.get_unchecked_mut(o as usize) =
+                    values.get_unchecked(a as usize) * values.get_unchecked(b as usize);
+            }
+        }
     }
 
     /// The outputs of the last run.

@@ -1,0 +1,232 @@
+//! Running the dead neurons: their table rows ([`plan::DeadRows`]) and their compiled chunks, in
+//! the plan's order of segments.
+
+use super::codegen::ChunkFn;
+use super::{JitError, plan, run};
+use crate::ir::{Arena, Expr};
+use std::collections::HashMap;
+use std::ops::Range;
+
+/// Where a row entry's weight comes from, resolved once so that re-weighing is a plain loop.
+#[derive(Clone, Copy, Debug)]
+enum Source {
+    /// `±1`.
+    One,
+    /// A constant (a constant subtree, folded as the interpreter computes it).
+    Const(f64),
+    /// `params[k]`.
+    Param(usize),
+    /// Any other neuron-free expression, evaluated as the interpreter would.
+    Expr(u32),
+}
+
+/// Rows summed side by side in a [`Group`].
+const LANES: usize = 8;
+
+/// [`LANES`] rows of one segment that read the same slots in the same order (a layer's rows:
+/// every gate reads the same inputs): each slot is loaded once for all of them, and their sums,
+/// each in its own order, are independent lanes the compiler vectorises. Each lane's additions
+/// are its row's, in order, so the bits are the scalar loop's.
+#[derive(Clone, Copy, Debug)]
+struct Group {
+    /// The shared slots are `cols[first..first + len]`.
+    first: usize,
+    len: usize,
+    /// The weights, interleaved: entry k of lane l at `wide[at + k * LANES + l]`.
+    at: usize,
+    /// The rows, by lane.
+    rows: [u32; LANES],
+}
+
+/// One segment: rows summed one by one, groups, then the chunks.
+#[derive(Clone, Debug)]
+struct Seg {
+    single: Vec<u32>,
+    groups: Range<usize>,
+    chunks: Range<usize>,
+}
+
+/// The dead neurons' rows, runnable, and the segments that order them with the chunks.
+pub(crate) struct DeadSums {
+    row_start: Vec<u32>,
+    cols: Vec<u32>,
+    dest: Vec<u32>,
+    weights: Vec<f64>,
+    sources: Vec<(Source, bool)>,
+    segments: Vec<Seg>,
+    groups: Vec<Group>,
+    /// The groups' weights (see [`Group::at`]).
+    wide: Vec<f64>,
+    exprs: Arena,
+    /// One more than the largest slot the rows read or write.
+    min_len: usize,
+}
+
+impl DeadSums {
+    /// Checks `rows` against buffers of `values_len` slots and `n_chunks` dead chunks (the sums
+    /// index without bounds checks) and resolves the weights' sources.
+    pub(crate) fn new(
+        rows: plan::DeadRows,
+        exprs: &Arena,
+        folded: &[Option<f64>],
+        values_len: usize,
+        n_chunks: usize,
+    ) -> Result<DeadSums, JitError> {
+        let n = rows.dest.len();
+        let ok = rows.row_start.len() == n + 1
+            && rows.row_start.windows(2).all(|w| w[0] <= w[1])
+            && rows.row_start.last().is_some_and(|&e| e as usize == rows.cols.len())
+            && rows.weights.len() == rows.cols.len()
+            && rows.cols.iter().chain(&rows.dest).all(|&c| (c as usize) < values_len)
+            && rows.segments.iter().all(|s| s.rows.start <= s.rows.end && s.rows.end <= n)
+            && rows.segments.iter().all(|s| s.chunks.start <= s.chunks.end && s.chunks.end <= n_chunks);
+        if !ok {
+            return Err(JitError::InvalidCircuit("inconsistent dead-neuron rows".into()));
+        }
+        let sources = rows
+            .weights
+            .iter()
+            .map(|w| {
+                let src = match w.coef {
+                    None => Source::One,
+                    Some(c) => match (folded.get(c as usize).copied().flatten(), exprs.get(c)) {
+                        (Some(v), _) => Source::Const(v),
+                        (None, Expr::Param(p)) => Source::Param(p),
+                        (None, _) => Source::Expr(c),
+                    },
+                };
+                (src, w.negate)
+            })
+            .collect();
+        let needs_exprs = rows.weights.iter().any(|w| w.coef.is_some());
+        let (mut segments, mut groups, mut wide_len) = (Vec::new(), Vec::new(), 0);
+        for s in &rows.segments {
+            // Rows by the slots they read, in order of first appearance.
+            let mut by_cols: HashMap<&[u32], Vec<u32>> = HashMap::new();
+            let mut order: Vec<&[u32]> = Vec::new();
+            for r in s.rows.clone() {
+                let c = &rows.cols[rows.row_start[r] as usize..rows.row_start[r + 1] as usize];
+                by_cols
+                    .entry(c)
+                    .or_insert_with(|| {
+                        order.push(c);
+                        Vec::new()
+                    })
+                    .push(r as u32);
+            }
+            let (mut single, g0) = (Vec::new(), groups.len());
+            for c in order {
+                let rs = &by_cols[c];
+                let mut lanes = rs.chunks_exact(LANES);
+                for lane in lanes.by_ref() {
+                    let mut g = Group {
+                        first: rows.row_start[lane[0] as usize] as usize,
+                        len: c.len(),
+                        at: wide_len,
+                        rows: [0; LANES],
+                    };
+                    g.rows.copy_from_slice(lane);
+                    wide_len += c.len() * LANES;
+                    groups.push(g);
+                }
+                single.extend_from_slice(lanes.remainder());
+            }
+            single.sort_unstable();
+            segments.push(Seg { single, groups: g0..groups.len(), chunks: s.chunks.clone() });
+        }
+        let min_len = rows.cols.iter().chain(&rows.dest).map(|&c| c as usize + 1).max().unwrap_or(0);
+        Ok(DeadSums {
+            min_len,
+            weights: vec![0.0; rows.cols.len()],
+            row_start: rows.row_start,
+            cols: rows.cols,
+            dest: rows.dest,
+            sources,
+            segments,
+            groups,
+            wide: vec![0.0; wide_len],
+            exprs: if needs_exprs { exprs.clone() } else { Arena::default() },
+        })
+    }
+
+    /// Whether there is no row.
+    pub(crate) fn is_empty(&self) -> bool {
+        self.dest.is_empty()
+    }
+
+    /// Number of row entries.
+    pub(crate) fn entries(&self) -> usize {
+        self.cols.len()
+    }
+
+    /// Evaluates every weight under `params`, as the interpreter evaluates the expressions.
+    pub(crate) fn reweigh(&mut self, params: &[f64]) {
+        for (w, &(src, negate)) in self.weights.iter_mut().zip(&self.sources) {
+            let v = match src {
+                Source::One => 1.0,
+                Source::Const(c) => c,
+                Source::Param(p) => params.get(p).copied().unwrap_or(f64::NAN),
+                Source::Expr(e) => self.exprs.eval(e, &[], params),
+            };
+            *w = if negate { -v } else { v };
+        }
+        for g in &self.groups {
+            for (l, &r) in g.rows.iter().enumerate() {
+                let a = self.row_start[r as usize] as usize;
+                for k in 0..g.len {
+                    self.wide[g.at + k * LANES + l] = self.weights[a + k];
+                }
+            }
+        }
+    }
+
+    /// Computes the dead neurons into `values`: each segment's rows, then its chunks.
+    pub(crate) fn run(&self, chunks: &[ChunkFn], values: &mut [f64], params: &[f64]) {
+        assert!(values.len() >= self.min_len, "values buffer too short");
+        for s in &self.segments {
+            self.sums(&s.single, values);
+            for g in &self.groups[s.groups.clone()] {
+                self.group(g, values);
+            }
+            run(&chunks[s.chunks.clone()], values, params, &mut []);
+        }
+    }
+
+    /// `values[dest[r]]` = row r's sum, `-0.0 + w_a * v_a + ...` in entry order (the
+    /// expression's own order: `linear.rs`), for the rows `rows`. `values` has `min_len` slots.
+    #[inline]
+    fn sums(&self, rows: &[u32], values: &mut [f64]) {
+        for &r in rows {
+            let r = r as usize;
+            // SAFETY: `new` checked that `row_start` ascends to `cols.len()` (== `weights.len()`)
+            // and that the cols and dests are below `min_len` (<= `values.len()`, asserted by
+            // `run`); `r` is a row of a segment, below `dest.len()` by the segments' check.
+            unsafe {
+                let (a, b) = (*self.row_start.get_unchecked(r) as usize, *self.row_start.get_unchecked(r + 1) as usize);
+                let mut acc = -0.0;
+                for j in a..b {
+                    acc += self.weights.get_unchecked(j) * values.get_unchecked(*self.cols.get_unchecked(j) as usize);
+                }
+                *values.get_unchecked_mut(*self.dest.get_unchecked(r) as usize) = acc;
+            }
+        }
+    }
+
+    /// The sums of group `g`'s rows, lane by lane (see [`Group`]). `values` has `min_len` slots.
+    #[inline]
+    fn group(&self, g: &Group, values: &mut [f64]) {
+        let mut acc = [-0.0f64; LANES];
+        let cols = &self.cols[g.first..g.first + g.len];
+        let wide = &self.wide[g.at..g.at + g.len * LANES];
+        for (&c, w) in cols.iter().zip(wide.chunks_exact(LANES)) {
+            // SAFETY: every col is below `min_len` (<= `values.len()`, asserted by `run`).
+            let x = unsafe { *values.get_unchecked(c as usize) };
+            for (a, &w) in acc.iter_mut().zip(w) {
+                *a += w * x;
+            }
+        }
+        for (&r, &a) in g.rows.iter().zip(&acc) {
+            values[self.dest[r as usize] as usize] = a;
+        }
+    }
+}
