@@ -168,6 +168,12 @@ impl Chain {
             .unwrap_or_default()
     }
 
+    /// Whether [`Chain::jacobian`] is the same at every bind: no followed default or initial
+    /// value depends on the trained values through an expression.
+    pub fn is_fixed(&self) -> bool {
+        self.param_parts.is_empty() && self.init_parts.is_empty()
+    }
+
     /// `d value / d theta` at `bound`.
     pub fn jacobian(&self, c: &Circuit, bound: &Bound) -> Jacobian {
         let mut j = Jacobian { params: vec![Vec::new(); c.params.len()], init: vec![Vec::new(); c.neurons.len()] };

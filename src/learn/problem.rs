@@ -35,6 +35,9 @@ pub struct Problem<'c> {
     layout: Layout,
     base: Bound,
     step: Program,
+    /// The Jacobian of the bound values by theta when no bind changes it (no default or initial
+    /// value reads a trained value: the usual case), made once rather than at every gradient.
+    fixed_jacobian: Option<Jacobian>,
 }
 
 impl<'c> Problem<'c> {
@@ -70,7 +73,8 @@ impl<'c> Problem<'c> {
             &layout,
             &StepSpec { method, h: spec.h, targets: &spec.targets, eps_varies: &eps_varies },
         );
-        Ok(Problem { circuit, spec, method, chain, layout, base, step })
+        let fixed_jacobian = chain.is_fixed().then(|| chain.jacobian(circuit, &base));
+        Ok(Problem { circuit, spec, method, chain, layout, base, step, fixed_jacobian })
     }
 
     /// The circuit.
@@ -128,8 +132,11 @@ impl<'c> Problem<'c> {
     }
 
     /// `d value / d theta` at `bound`.
-    pub(crate) fn jacobian(&self, bound: &Bound) -> Jacobian {
-        self.chain.jacobian(self.circuit, bound)
+    pub(crate) fn jacobian(&self, bound: &Bound) -> std::borrow::Cow<'_, Jacobian> {
+        match &self.fixed_jacobian {
+            Some(j) => std::borrow::Cow::Borrowed(j),
+            None => std::borrow::Cow::Owned(self.chain.jacobian(self.circuit, bound)),
+        }
     }
 
     /// The initial state in `bound`.

@@ -81,7 +81,7 @@ impl<'p, 'c> Rtrl<'p, 'c> {
         let held = p.held(&bound);
         self.fwd.bind(&bound, &held);
         self.tan.bind(&bound, &held);
-        self.jac = p.jacobian(&bound);
+        self.jac = p.jacobian(&bound).into_owned();
         for s in &mut self.seeds {
             s.clear();
         }

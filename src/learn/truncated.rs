@@ -79,7 +79,7 @@ impl<'p, 'c> Truncated<'p, 'c> {
         let held = p.held(&bound);
         self.fwd.bind(&bound, &held);
         self.adj.bind(&bound, &held);
-        self.jac = p.jacobian(&bound);
+        self.jac = p.jacobian(&bound).into_owned();
         Ok(bound)
     }
 

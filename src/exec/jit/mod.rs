@@ -48,6 +48,7 @@ mod emit;
 mod fused;
 mod linear;
 mod plan;
+mod products;
 mod program;
 
 use super::{Backend, Inputs};

@@ -11,6 +11,7 @@
 use super::codegen::{self, ChunkFn};
 use super::dead::DeadSums;
 use super::plan::{Plan, Purpose, Shape};
+use super::products::Products;
 use super::{CHUNK, JitError, plan, run};
 use crate::exec::program::Program;
 use crate::ir::{Arena, Circuit, Expr, ExprId, Neuron, Param, Role};
@@ -24,8 +25,8 @@ pub struct CompiledProgram {
     temps: Vec<ChunkFn>,
     /// The temps' table rows, ordered with `temps`.
     sums: DeadSums,
-    /// Outputs that are products of two slots: `(out, a, b)` (checked against the buffers).
-    products: Vec<(u32, u32, u32)>,
+    /// Outputs that are products of two slots.
+    products: Products,
     /// Whether the params changed since the rows' weights were computed.
     stale: bool,
     outs: Vec<ChunkFn>,
@@ -55,15 +56,7 @@ impl CompiledProgram {
             plan.values_len,
             plan.dead.len(),
         )?;
-        // The products are indexed without bounds checks: check them once.
-        let products = std::mem::take(&mut plan.products);
-        let fits = |k: u32, len: usize| (k as usize) < len;
-        if !products
-            .iter()
-            .all(|&(o, a, b)| fits(o, plan.out_len) && fits(a, plan.values_len) && fits(b, plan.values_len))
-        {
-            return Err(JitError::InvalidCircuit("a product reads or writes outside the buffers".into()));
-        }
+        let products = Products::new(std::mem::take(&mut plan.products), plan.out_len, plan.values_len)?;
         let compiled = codegen::compile(&plan, None)?;
         Ok(CompiledProgram {
             products,
@@ -104,15 +97,7 @@ impl CompiledProgram {
         }
         self.sums.run(&self.temps, &mut self.values, &self.params);
         run(&self.outs, &mut self.values, &self.params, &mut self.out);
-        let (values, out) = (&self.values[..], &mut self.out[..]);
-        for &(o, a, b) in &self.products {
-            // SAFETY: `new` checked every index against `out_len` and `values_len`, the buffers'
-            // lengths (fixed at construction).
-            unsafe {
-                *out.get_unchecked_mut(o as usize) =
-                    values.get_unchecked(a as usize) * values.get_unchecked(b as usize);
-            }
-        }
+        self.products.run(&self.values, &mut self.out);
     }
 
     /// The outputs of the last run.
