@@ -92,6 +92,7 @@ fn synthetic(extra: usize, seconds: f64, hz: f64) -> Recording {
                 // No pad is loaded for a quarter of each cycle: the CoP goes missing.
                 cop: if (t % 1.0) < 0.75 { Some([0.2 * t + 0.03, 0.01 * w.cos()]) } else { None },
                 torso_rpy: [0.05 * w.sin(), 0.1 * w.cos(), 0.0],
+                ..Frame::default()
             }
         })
         .collect();
@@ -113,6 +114,7 @@ fn synthetic(extra: usize, seconds: f64, hz: f64) -> Recording {
         joints: vec!["hip".into(), "knee".into()],
         sensors: vec![],
         frames,
+        ..Recording::default()
     }
 }
 

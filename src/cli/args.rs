@@ -232,9 +232,23 @@ pub struct RunArgs {
     /// long run smaller.
     #[arg(long, requires = "replay", value_name = "FPS", default_value_t = 60, value_parser = clap::value_parser!(u32).range(1..=60))]
     pub replay_fps: u32,
-    /// Plot joint angles, CoP and torso tilt as SVG.
+    /// Plot the run as SVG: joints by limb (goal and measured), the feet's contact phases and
+    /// forces, the CoP in the stance foot with its sole, base height and speed, torso roll and
+    /// pitch, and the probed neurons.
     #[arg(long, requires = "robot", value_name = "PATH.svg", value_parser = extension(&["svg"]))]
     pub plot: Option<PathBuf>,
+    /// Write the run as an MCAP file for Foxglove and ROS 2 tools: joint states, IMU, foot forces,
+    /// CoP, base pose, /tf, the probed neurons and the robot's URDF (docs/robots.md §8).
+    #[arg(long, requires = "robot", value_name = "PATH.mcap", value_parser = extension(&["mcap"]))]
+    pub mcap: Option<PathBuf>,
+    /// Record this neuron at every control tick, in --out, --plot, --replay and --mcap
+    /// (repeatable). A glob: `*` any characters, `?` one (`--probe 'reflex.*'` takes an
+    /// instance's members); brackets are literal (`x[3]`).
+    #[arg(long = "probe", value_name = "NAME", requires = "robot")]
+    pub probes: Vec<String>,
+    /// Record every neuron of the circuit (as --probe '*').
+    #[arg(long, requires = "robot")]
+    pub probe_all: bool,
 }
 
 /// The step of fixed-step methods when `--dt` is not given.

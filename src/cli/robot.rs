@@ -12,7 +12,7 @@ use crate::robot::rollout::Rollout;
 use crate::robot::run::{LoopError, Outcome};
 use crate::robot::settings::LoopSettings;
 use crate::robot::world::{DEFAULT_SOLVER_ITERATIONS, PhysicsOptions};
-use crate::robot::{plot, replay, urdf};
+use crate::robot::{mcap_file, plot, probe, replay, urdf};
 use std::io::Write;
 use std::path::Path;
 
@@ -39,6 +39,31 @@ pub fn load_model(report: &mut Report, spec: &str) -> Option<RobotModel> {
             None
         }
     }
+}
+
+/// The URDF text of a robot [`load_model`] loaded: a built-in's, or the file's.
+fn urdf_text(spec: &str) -> String {
+    match urdf::builtin(spec) {
+        Some((_, text)) => text.to_string(),
+        // The file was read once already; should it have gone since, the MCAP lacks only the text.
+        None => std::fs::read_to_string(spec).unwrap_or_default(),
+    }
+}
+
+/// The diagnostic for a `--probe` that names no neuron.
+fn no_probe(e: &probe::NoMatch, circuit: &str) -> Diag {
+    let mut help = match &e.suggestion {
+        Some(s) => format!("did you mean `{s}`? "),
+        None => String::new(),
+    };
+    let more = if e.neurons > e.examples.len() { ", ..." } else { "" };
+    help.push_str(&format!(
+        "`rnnc check --info` lists the circuit's neurons (it has {}: {}{more}); instance members are dotted (`reflex.cop`), \
+         `*` matches any characters, `?` one, and `--probe-all` takes them all",
+        e.neurons,
+        e.examples.iter().map(|n| format!("`{n}`")).collect::<Vec<_>>().join(", ")
+    ));
+    Diag::error("rnnc::probe", format!("--probe `{}` matches no neuron of circuit `{circuit}`", e.pattern)).help(help)
 }
 
 /// `rnnc robot NAME [--ports]`.
@@ -89,7 +114,14 @@ pub fn trajectory_csv(rec: &Recording, root: usize, sample: Option<f64>) -> Stri
         s.push(',');
         s.push_str(name);
     }
-    s.push_str(",cop_world_x,cop_world_y\n");
+    s.push_str(",cop_world_x,cop_world_y");
+    // Probes are prefixed: an output named after a joint, or an input after a sensor, would
+    // otherwise repeat a column's name.
+    for name in &rec.probes {
+        s.push_str(",probe:");
+        s.push_str(name);
+    }
+    s.push('\n');
     // A frame is written at each sample time it reaches (the frames are the control ticks).
     let end = rec.frames.last().map_or(0.0, |f| f.t);
     let mut times = sample.map(|step| sample_times(end, step).peekable());
@@ -117,9 +149,17 @@ pub fn trajectory_csv(rec: &Recording, root: usize, sample: Option<f64>) -> Stri
             s.push_str(&format_number(*v));
         }
         match f.cop {
-            Some([x, y]) => s.push_str(&format!(",{},{}\n", format_number(x), format_number(y))),
-            None => s.push_str(",,\n"),
+            Some([x, y]) => s.push_str(&format!(",{},{}", format_number(x), format_number(y))),
+            None => s.push_str(",,"),
         }
+        for k in 0..rec.probes.len() {
+            s.push(',');
+            // A tick without the value (it cannot happen in a run) is an empty cell, not a shift.
+            if let Some(v) = f.probes.get(k) {
+                s.push_str(&format_number(*v));
+            }
+        }
+        s.push('\n');
     }
     s
 }
@@ -168,6 +208,13 @@ pub fn run(args: &RunArgs, circuit: &Circuit, bound: &Bound, report: &mut Report
         );
         return Exit::Usage;
     }
+    let probes = match probe::select(circuit, &args.probes, args.probe_all) {
+        Ok(p) => p,
+        Err(e) => {
+            report.diags.push(no_probe(&e, &circuit.name));
+            return Exit::Failed;
+        }
+    };
     let engine = EngineOptions::new(args.backend, opts.method);
     let mut rollout = match Rollout::with_inputs(circuit, bound, model, &engine, given.source, &given.named) {
         Ok(r) => r,
@@ -177,6 +224,7 @@ pub fn run(args: &RunArgs, circuit: &Circuit, bound: &Bound, report: &mut Report
         }
     };
     report.diags.extend(rollout.note().map(words::note));
+    rollout.set_probes(probes);
     if rollout.binding().outputs.is_empty() {
         report.diags.push(
             Diag::warning("rnnc::no_motors", format!("circuit `{}` drives none of {}'s motors", circuit.name, rollout.model().name))
@@ -199,7 +247,9 @@ pub fn run(args: &RunArgs, circuit: &Circuit, bound: &Bound, report: &mut Report
     };
     let root = rollout.model().root;
     let outcome = rollout.run(bound, physics, &opts);
-    let mut exit = if write_outputs(args, &outcome, root, report) { Exit::Ok } else { Exit::Failed };
+    let urdf = urdf_text(spec);
+    let mut exit =
+        if write_outputs(args, &outcome, root, (rollout.model(), &urdf), report) { Exit::Ok } else { Exit::Failed };
     let table = outcome.metrics.table();
     let _ = std::io::stdout().lock().write_all(table.as_bytes());
     let last = outcome.recording.frames.last().map_or(0.0, |f| f.t);
@@ -226,7 +276,7 @@ pub fn run(args: &RunArgs, circuit: &Circuit, bound: &Bound, report: &mut Report
 
 /// What a run that stopped early has written, for the message.
 fn written_list(args: &RunArgs) -> String {
-    let names: Vec<String> = [&args.out, &args.metrics, &args.replay, &args.plot]
+    let names: Vec<String> = [&args.out, &args.metrics, &args.replay, &args.plot, &args.mcap]
         .into_iter()
         .flatten()
         .map(|p| format!("`{}`", p.display()))
@@ -238,7 +288,13 @@ fn written_list(args: &RunArgs) -> String {
     }
 }
 
-fn write_outputs(args: &RunArgs, outcome: &Outcome, root: usize, report: &mut Report) -> bool {
+fn write_outputs(
+    args: &RunArgs,
+    outcome: &Outcome,
+    root: usize,
+    (model, urdf): (&RobotModel, &str),
+    report: &mut Report,
+) -> bool {
     let mut ok = true;
     let mut put = |path: &Path, text: Result<String, String>, report: &mut Report| match text {
         Ok(t) => {
@@ -258,12 +314,28 @@ fn write_outputs(args: &RunArgs, outcome: &Outcome, root: usize, report: &mut Re
     if let Some(p) = &args.metrics {
         put(p, Ok(outcome.metrics.to_json()), report);
     }
+    let title = format!("{} on {}", args.file.display(), outcome.recording.robot);
     if let Some(p) = &args.replay {
-        let title = format!("{} on {}", args.file.display(), outcome.recording.robot);
         put(p, Ok(replay::to_html_at(&outcome.recording, &title, f64::from(args.replay_fps))), report);
     }
     if let Some(p) = &args.plot {
-        put(p, plot::to_svg(&outcome.recording), report);
+        let opts = plot::Options { title: title.clone(), fall: outcome.metrics.time_to_fall_s };
+        put(p, plot::to_svg_with(&outcome.recording, &opts), report);
+    }
+    if let Some(p) = &args.mcap {
+        let src = mcap_file::Source { model, urdf, title: &title };
+        match mcap_file::to_mcap(&outcome.recording, &src) {
+            Ok(bytes) => {
+                if let Err(d) = write_atomic(p, &bytes) {
+                    report.diags.push(d);
+                    ok = false;
+                }
+            }
+            Err(e) => {
+                report.diags.push(Diag::error("rnnc::mcap", format!("cannot write `{}`: {e}", p.display())));
+                ok = false;
+            }
+        }
     }
     ok
 }

@@ -173,7 +173,11 @@ fn write_outputs(args: &WalkArgs, outcome: &Outcome, root: usize, report: &mut R
         put(p, Ok(replay::to_html_at(&outcome.recording, &title, 30.0)), report);
     }
     if let Some(p) = &args.plot {
-        put(p, plot::to_svg(&outcome.recording), report);
+        let opts = plot::Options {
+            title: format!("rnnc walk on {}", outcome.recording.robot),
+            fall: outcome.metrics.time_to_fall_s,
+        };
+        put(p, plot::to_svg_with(&outcome.recording, &opts), report);
     }
     ok
 }

@@ -8,12 +8,15 @@
 //! [`rollout`] packages all of that for the CLI, the benchmarks and the NP search.
 
 pub mod bind;
+pub mod limbs;
 pub mod math;
+pub mod mcap_file;
 pub mod metrics;
 pub mod model;
 pub mod percentile;
 pub mod plot;
 pub mod ports;
+pub mod probe;
 pub mod record;
 pub mod replay;
 pub mod rollout;

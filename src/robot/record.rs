@@ -24,8 +24,29 @@ pub struct LinkGeom {
     pub shapes: Vec<Shape>,
 }
 
+/// One foot: the pads that share a `foot` name, and the outline of its sole.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct FootGeom {
+    /// The pads' foot name (`l`, `r` on the shipped robots).
+    pub name: String,
+    /// The link the pads are on (the first pad's link, for a foot spread over several).
+    pub link: usize,
+    /// The sole's outline in that link's frame (x, y): the convex hull of the pads' contact faces,
+    /// anticlockwise.
+    pub sole: Vec<[f64; 2]>,
+}
+
+/// A limb's joints, for a plot panel of their own.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Limb {
+    /// What to call it: "left leg", "right arm", ...
+    pub name: String,
+    /// Indices into [`Recording::joints`].
+    pub joints: Vec<usize>,
+}
+
 /// The state of the run at one control tick.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct Frame {
     /// Time (s).
     pub t: f64,
@@ -40,8 +61,19 @@ pub struct Frame {
     pub sensors: Vec<f64>,
     /// Overall centre of pressure on the ground (world x, y), `None` when no pad is loaded.
     pub cop: Option<[f64; 2]>,
+    /// Height (world z) of the contact surface under the CoP: the force-weighted mean height of
+    /// the loaded pads' contact faces. `None` with the CoP.
+    pub cop_z: Option<f64>,
     /// Torso roll, pitch, yaw (rad).
     pub torso_rpy: [f64; 3],
+    /// Total normal force on each foot (N), in [`Recording::feet`] order.
+    pub foot_force: Vec<f64>,
+    /// Whether each foot touches the ground (one of its pads carries more than
+    /// [`crate::robot::sensors::CONTACT_FORCE`]), same order.
+    pub touching: Vec<bool>,
+    /// The probed neurons' values at this tick, in [`Recording::probes`] order: what the circuit
+    /// computed from this tick's readings (dead neurons) or had integrated until now.
+    pub probes: Vec<f64>,
 }
 
 /// A whole run.
@@ -57,6 +89,18 @@ pub struct Recording {
     pub joints: Vec<String>,
     /// Sensor port names.
     pub sensors: Vec<String>,
+    /// The root link's index (into [`Recording::links`] and [`Frame::links`]): the base.
+    pub root: usize,
+    /// The torso link's index: the first IMU's link, else the root.
+    pub torso: usize,
+    /// The robot's mass (kg).
+    pub mass: f64,
+    /// The feet, in [`crate::robot::model::RobotModel::feet`] order.
+    pub feet: Vec<FootGeom>,
+    /// The joints by limb: every joint in exactly one.
+    pub limbs: Vec<Limb>,
+    /// The probed neurons' names (dotted instance members as `reflex.cop`).
+    pub probes: Vec<String>,
     /// Frames in time order.
     pub frames: Vec<Frame>,
 }

@@ -251,6 +251,7 @@ mod tests {
             sensors: vec![],
             cop: None,
             torso_rpy: [0.0; 3],
+            ..Frame::default()
         }
     }
 

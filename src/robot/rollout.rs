@@ -4,6 +4,7 @@
 use super::bind::{Binding, bind};
 use super::model::RobotModel;
 use super::ports::Ports;
+use super::probe::Probes;
 use super::run::{LoopOptions, Outcome, TickHook, run_loop};
 use super::world::{PhysicsOptions, World};
 use crate::diag::Diag;
@@ -16,6 +17,7 @@ pub struct Rollout<'c> {
     ports: Ports,
     binding: Binding,
     engine: Engine<'c>,
+    probes: Probes,
 }
 
 impl<'c> Rollout<'c> {
@@ -43,7 +45,7 @@ impl<'c> Rollout<'c> {
         let ports = Ports::of(&model);
         let binding = bind(circuit, &ports, &model.name, given)?;
         let engine = Engine::new(circuit, bound, inputs, opts);
-        Ok(Rollout { model, ports, binding, engine })
+        Ok(Rollout { model, ports, binding, engine, probes: Probes::default() })
     }
 
     /// The robot.
@@ -59,6 +61,12 @@ impl<'c> Rollout<'c> {
     /// Which circuit ports drive and read which robot ports.
     pub fn binding(&self) -> &Binding {
         &self.binding
+    }
+
+    /// Records these neurons at every tick of the runs to come ([`crate::robot::probe::select`]
+    /// chooses them; none by default).
+    pub fn set_probes(&mut self, probes: Probes) {
+        self.probes = probes;
     }
 
     /// What the user should know about how the circuit runs (a JIT fallback).
@@ -86,6 +94,6 @@ impl<'c> Rollout<'c> {
     ) -> Outcome {
         self.engine.rebind(bound);
         let world = World::new(self.model.clone(), physics);
-        run_loop(&mut self.engine, &self.binding, &self.ports, world, opts, hook)
+        run_loop(&mut self.engine, &self.binding, &self.ports, world, opts, &self.probes, hook)
     }
 }

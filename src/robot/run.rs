@@ -9,6 +9,7 @@ use super::bind::Binding;
 use super::math::rpy_of;
 use super::metrics::{Accumulator, Metrics, MetricsConfig, Tick};
 use super::ports::Ports;
+use super::probe::Probes;
 use super::record::{Frame, LinkGeom, Recording};
 use super::sensors::{self, SensorReader};
 use super::world::{BlowUp, World};
@@ -91,14 +92,16 @@ fn tilt_of(r: &UnitQuaternion<f64>) -> f64 {
     up.z.clamp(-1.0, 1.0).acos()
 }
 
-/// Runs the circuit of `engine` on `world` as `binding` says; `hook`, if any, adjusts the goals
-/// every tick after the circuit. Ctrl-C ends the run at the next tick, with what was recorded.
+/// Runs the circuit of `engine` on `world` as `binding` says, recording the `probes` neurons at
+/// every tick; `hook`, if any, adjusts the goals every tick after the circuit. Ctrl-C ends the run
+/// at the next tick, with what was recorded.
 pub fn run_loop(
     engine: &mut Engine<'_>,
     binding: &Binding,
     ports: &Ports,
     mut world: World,
     opts: &LoopOptions,
+    probes: &Probes,
     mut hook: Option<&mut dyn TickHook>,
 ) -> Outcome {
     let model = world.model().clone();
@@ -127,6 +130,12 @@ pub fn run_loop(
         terrain: world.options().terrain.boxes(),
         joints: model.motors().map(|(_, j)| j.name.clone()).collect(),
         sensors: ports.sensors.iter().map(|p| p.name.clone()).collect(),
+        root: model.root,
+        torso,
+        mass: model.mass(),
+        feet: super::limbs::feet(&model),
+        limbs: super::limbs::limbs(&model),
+        probes: probes.names.clone(),
         frames: Vec::new(),
     };
 
@@ -186,7 +195,9 @@ pub fn run_loop(
         }
         world.set_goals(&goals);
         if opts.record {
-            recording.frames.push(frame(&world, t, torso, &readings));
+            let mut f = frame(&world, t, torso, &readings);
+            f.probes = probes.ids.iter().map(|&id| values.get(id).copied().unwrap_or(f64::NAN)).collect();
+            recording.frames.push(f);
         }
         if tick == n_ticks || hook_stop {
             break;
@@ -271,6 +282,10 @@ fn frame(world: &World, t: f64, torso: usize, readings: &[f64]) -> Frame {
         targets: world.goals(),
         sensors: readings.to_vec(),
         cop: c.cop,
+        cop_z: c.cop_z,
         torso_rpy: rpy_of(&world.link_pose(torso).rotation),
+        foot_force: c.foot_force,
+        touching: c.touching,
+        probes: Vec::new(),
     }
 }

@@ -31,6 +31,9 @@ pub struct Contact {
     pub foot_force: Vec<f64>,
     /// Overall centre of pressure, world x, y.
     pub cop: Option<[f64; 2]>,
+    /// World z of the contact surface under the CoP: the force-weighted mean height of the loaded
+    /// pads' contact faces (on a stair's tread, the tread's height). `None` with the CoP.
+    pub cop_z: Option<f64>,
     /// Whether each foot is in contact (has a loaded pad), same order.
     pub touching: Vec<bool>,
     /// World x, y of the sole outlines of the feet in contact (the corners of their pads' contact
@@ -53,7 +56,7 @@ pub fn contact_into(world: &World, c: &mut Contact) {
     c.touching.clear();
     c.touching.resize(world.n_feet(), false);
     c.support.clear();
-    let (mut fx, mut fy, mut total) = (0.0, 0.0, 0.0);
+    let (mut fx, mut fy, mut fz, mut total) = (0.0, 0.0, 0.0, 0.0);
     for (p, &force) in world.pad_forces().iter().enumerate() {
         let foot = world.pad_foot(p);
         if let Some(slot) = c.foot_force.get_mut(foot) {
@@ -63,6 +66,7 @@ pub fn contact_into(world: &World, c: &mut Contact) {
             let at = world.pad_position(p);
             fx += force * at.x;
             fy += force * at.y;
+            fz += force * at.z;
             total += force;
             if let Some(t) = c.touching.get_mut(foot) {
                 *t = true;
@@ -70,6 +74,7 @@ pub fn contact_into(world: &World, c: &mut Contact) {
         }
     }
     c.cop = (total > CONTACT_FORCE).then(|| [fx / total, fy / total]);
+    c.cop_z = (total > CONTACT_FORCE).then(|| fz / total);
     for (foot, &touching) in c.touching.iter().enumerate() {
         if touching {
             world.sole_outline_into(foot, &mut c.support);
