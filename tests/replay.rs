@@ -9,8 +9,8 @@ use std::time::{Duration, Instant};
 
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use rnnc::robot::model::{Geometry, Pose, Shape};
-use rnnc::robot::plot::to_svg;
-use rnnc::robot::record::{Frame, LinkGeom, Recording, TerrainBox};
+use rnnc::robot::plot::{Options, to_svg, to_svg_with};
+use rnnc::robot::record::{FootGeom, Frame, Limb, LinkGeom, Recording, TerrainBox};
 use rnnc::robot::replay::to_html;
 
 const HOSTILE: &str = "</script><script>alert(1)</script>";
@@ -116,6 +116,28 @@ fn synthetic(extra: usize, seconds: f64, hz: f64) -> Recording {
         frames,
         ..Recording::default()
     }
+}
+
+/// [`synthetic`] with what a robot run adds: two feet on the shin (the first touching for three
+/// quarters of each second, with the CoP; the second for the second half), a limb, three probed
+/// neurons, the mass, and the CoP on the step (z = 0.04 m) from 1.0 to 1.5 s.
+fn instrumented(seconds: f64, hz: f64) -> Recording {
+    let mut rec = synthetic(0, seconds, hz);
+    let sole = vec![[-0.05, -0.03], [0.05, -0.03], [0.05, 0.03], [-0.05, 0.03]];
+    rec.feet =
+        vec![FootGeom { name: "l".into(), link: 2, sole: sole.clone() }, FootGeom { name: "r".into(), link: 2, sole }];
+    rec.limbs = vec![Limb { name: "left leg".into(), joints: vec![0, 1] }];
+    rec.probes = vec!["reflex.cop".into(), "reflex.fix".into(), "osc.phase".into()];
+    rec.mass = 10.0;
+    for f in &mut rec.frames {
+        let (t, w) = (f.t, 2.0 * PI * f.t);
+        let touching = vec![(t % 1.0) < 0.75, (t % 1.0) >= 0.5];
+        f.foot_force = touching.iter().map(|&on| if on { 49.0 } else { 0.0 }).collect();
+        f.touching = touching;
+        f.cop_z = f.cop.map(|_| if (1.0..1.5).contains(&t) { 0.04 } else { 0.0 });
+        f.probes = vec![0.01 * w.sin(), -0.15 * w.sin(), w % (2.0 * PI)];
+    }
+    rec
 }
 
 /// Where this test's files go: cargo's per-target scratch directory, so nothing is left in /tmp.
@@ -435,9 +457,18 @@ fn svg_plot_has_a_line_per_series_and_labelled_axes() {
     // lines come in two pieces each.
     let lines = svg.matches("<polyline").count() + svg.matches("<path").count();
     assert!(lines >= 2 + 2 * 2 + 2, "{lines} lines");
-    for text in
-        ["time (s)", "angle (rad)", "position (m)", "angle (deg)", "hip", "knee", "CoP x", "CoP y", "roll", "pitch"]
-    {
+    for text in [
+        "time (s)",
+        "angle (rad)",
+        "position (cm)",
+        "angle (deg)",
+        "hip",
+        "knee",
+        "x (forward)",
+        "y (left)",
+        "roll",
+        "pitch",
+    ] {
         assert!(svg.contains(text), "missing {text:?}");
     }
 }
@@ -496,4 +527,127 @@ fn rnnc_run_writes_a_replay_of_hoap1_swaying_that_draws_in_a_browser() {
     assert!(drawn > 30, "only {drawn} shapes drawn");
     let frames: usize = body_attr(&dom, "data-frames").expect("frames").parse().expect("a number");
     assert!((170..=190).contains(&frames), "{frames} frames for 3 s at most 60 per second");
+}
+
+#[test]
+fn the_page_charts_probes_marks_contacts_and_puts_the_cop_on_the_step() {
+    let rec = instrumented(2.0, 100.0);
+    let html = to_html(&rec, "instrumented");
+    assert_no_remote_refs(&html);
+    assert!(html.contains("\"reflex.fix\"") && html.contains("\"copz\""), "the probes and CoP heights are embedded");
+    let Some(browser) = chromium() else { return };
+    // On the step (t = 1.2 s: the first foot only, the CoP at z = 0.04) and on the ground
+    // (t = 0.6 s: both feet), in the side view with the fixed and the chase camera.
+    for (t, copz, contacts, cam) in [("1.2", "0.0400", "1", "fixed"), ("0.6", "0.0000", "2", "chase")] {
+        let dir = scratch(&format!("instrumented-{t}"));
+        let page = dir.join("page.html");
+        std::fs::write(&page, &html).expect("write page");
+        let url = PathBuf::from(format!("{}#view=side&cam={cam}&t={t}", page.display()));
+        let dom = dump_dom(&browser, &url, &dir);
+        assert!(errors(&dom).is_empty(), "{}", errors(&dom));
+        // Rows: the feet's contacts, the torso, and one per probe.
+        assert_eq!(body_attr(&dom, "data-charts").as_deref(), Some("5"), "{}", page.display());
+        assert_eq!(body_attr(&dom, "data-cursor").as_deref(), Some(format!("{t}00").as_str()), "the cursor follows");
+        assert_eq!(body_attr(&dom, "data-copz").as_deref(), Some(copz), "the CoP marker's height at t = {t}");
+        assert_eq!(body_attr(&dom, "data-contacts").as_deref(), Some(contacts), "feet marked at t = {t}");
+        assert!(dom.contains("class=\"on\" title=\"") || dom.contains("data-cam"), "the camera buttons exist");
+    }
+}
+
+/// An HTML page around an SVG that measures every text of it in the browser: how many there are,
+/// which lie outside the picture (clipped), and which overlap another text.
+fn svg_probe_page(svg: &str) -> String {
+    format!(
+        "<!DOCTYPE html><html><body style=\"margin:0\"><div id=\"svg\">{svg}</div><script>\
+         var s = document.querySelector('#svg svg'), W = s.width.baseVal.value, H = s.height.baseVal.value;\
+         var texts = Array.prototype.slice.call(s.querySelectorAll('text')).filter(function (t) {{ return t.textContent.trim() !== ''; }});\
+         var boxes = texts.map(function (t) {{ var b = t.getBBox(); var m = t.getCTM(); \
+           var p = s.createSVGPoint(); p.x = b.x; p.y = b.y; var a = p.matrixTransform(m); p.x = b.x + b.width; p.y = b.y + b.height; var c = p.matrixTransform(m);\
+           return {{ x0: Math.min(a.x, c.x), y0: Math.min(a.y, c.y), x1: Math.max(a.x, c.x), y1: Math.max(a.y, c.y), t: t.textContent }}; }});\
+         var outside = boxes.filter(function (b) {{ return b.x0 < -0.5 || b.y0 < -0.5 || b.x1 > W + 0.5 || b.y1 > H + 0.5; }});\
+         var overlaps = [];\
+         for (var i = 0; i < boxes.length; i++) for (var j = i + 1; j < boxes.length; j++) {{\
+           var a = boxes[i], b = boxes[j];\
+           var ox = Math.min(a.x1, b.x1) - Math.max(a.x0, b.x0), oy = Math.min(a.y1, b.y1) - Math.max(a.y0, b.y0);\
+           if (ox > 1 && oy > 2) overlaps.push(a.t + ' / ' + b.t); }}\
+         document.body.dataset.texts = String(boxes.length);\
+         document.body.dataset.outside = outside.map(function (b) {{ return b.t; }}).join('|');\
+         document.body.dataset.overlaps = overlaps.join('|');\
+         document.body.dataset.width = String(W);\
+         </script></body></html>"
+    )
+}
+
+#[test]
+fn the_plot_has_every_panel_and_no_label_is_clipped_or_overlapping() {
+    // A 2 s stand and a 60 s walk (the detail window then shows its last 6 s before the fall).
+    for (seconds, fall) in [(2.0, None), (60.0, Some(41.0))] {
+        let rec = instrumented(seconds, 200.0);
+        let opts = Options { title: "circuits/x.rnn on stick".into(), fall };
+        let svg = to_svg_with(&rec, &opts).expect("a plot");
+        for panel in [
+            "Torso attitude",
+            "Base height",
+            "Forward speed",
+            "Gait diagram",
+            "Foot normal forces",
+            "CoP in the stance foot",
+            "CoP on the stance sole",
+            "Left leg: joint angles",
+            "Probed neurons (3 of 3)",
+            "reflex.cop",
+            "reflex.fix",
+            "osc.phase",
+            "left foot",
+            "right foot",
+            "time (s)",
+            "angle (deg)",
+            "angle (rad)",
+            "force (N)",
+            "speed (m/s)",
+            "height (m)",
+            "position (cm)",
+        ] {
+            assert!(svg.contains(panel), "{seconds} s: no {panel:?}");
+        }
+        if fall.is_some() {
+            assert!(
+                svg.contains("fell at 41.00 s") && svg.contains("t = 36.00"),
+                "the detail window ends a second after the fall"
+            );
+        }
+        let Some(browser) = chromium() else { return };
+        if fall.is_none() {
+            // The control experiment: the measuring page does see a clipped and an overlapping label.
+            let bad = "<svg width=\"300\" height=\"100\" xmlns=\"http://www.w3.org/2000/svg\">\
+                <text x=\"10\" y=\"40\" font-size=\"14\">first label</text><text x=\"20\" y=\"42\" font-size=\"14\">second</text>\
+                <text x=\"260\" y=\"80\" font-size=\"14\">cut off here</text></svg>";
+            let dir = scratch("svg-check-control");
+            let page = dir.join("page.html");
+            std::fs::write(&page, svg_probe_page(bad)).expect("write page");
+            let dom = dump_dom(&browser, &page, &dir);
+            assert_eq!(body_attr(&dom, "data-outside").as_deref(), Some("cut off here"), "{dom}");
+            assert_eq!(body_attr(&dom, "data-overlaps").as_deref(), Some("first label / second"), "{dom}");
+        }
+        let dir = scratch(&format!("svg-check-{seconds}"));
+        std::fs::write(dir.join("plot.svg"), &svg).expect("write svg");
+        let page = dir.join("page.html");
+        std::fs::write(&page, svg_probe_page(&svg)).expect("write page");
+        let dom = dump_dom(&browser, &page, &dir);
+        let texts: usize = body_attr(&dom, "data-texts").expect("the page measured").parse().expect("a number");
+        assert!(texts > 100, "{texts} texts");
+        assert_eq!(body_attr(&dom, "data-width").as_deref(), Some("1400"), "the full page width");
+        assert_eq!(
+            body_attr(&dom, "data-outside").as_deref(),
+            Some(""),
+            "{seconds} s: clipped labels ({})",
+            page.display()
+        );
+        assert_eq!(
+            body_attr(&dom, "data-overlaps").as_deref(),
+            Some(""),
+            "{seconds} s: overlapping labels ({})",
+            page.display()
+        );
+    }
 }

@@ -5,7 +5,7 @@
 //! Policy in the page forbids every load that is not inline, so a mistake shows up as an error
 //! rather than as a page that silently works only online.
 
-use serde_json::{Map, Value};
+use serde_json::{Map, Value, json};
 
 use super::model::{Geometry, Pose, Shape};
 use super::record::{Frame, Recording, TerrainBox};
@@ -28,18 +28,24 @@ const TIME_DECIMALS: i32 = 4;
 /// The replay of `rec` as a complete HTML document titled `title`.
 ///
 /// The page shows the robot's links and the terrain in a 3D view (drag to orbit, wheel to zoom) or
-/// orthographic side, front and top views, with a time slider, play/pause, playback speed, the
-/// centre of pressure and the torso's roll and pitch. At most [`MAX_FRAMES_PER_SECOND`] frames per
+/// orthographic side, front and top views, with a time slider, play/pause, playback speed, a
+/// camera that follows the robot (or turns with it, or stays put), the centre of pressure on the
+/// contact surface and the feet in contact. Under the slider, charts of the feet's contacts, the
+/// torso's roll and pitch and every probed neuron, with a cursor at the current time (a click
+/// there seeks). At most [`MAX_FRAMES_PER_SECOND`] frames per
 /// second of run time are embedded ([`to_html_at`] takes fewer). Any recording is accepted,
 /// including one without frames (the page then shows the terrain only); numbers that are not
 /// finite become gaps.
 ///
-/// The address can choose the view and moment: `page.html#view=side&t=1.5` (views `persp`,
-/// `side`, `front`, `top`), e.g. for a screenshot with `chromium --headless --screenshot`.
+/// The address can choose the view, camera and moment: `page.html#view=side&cam=fixed&t=1.5`
+/// (views `persp`, `side`, `front`, `top`; cameras `follow`, `chase`, `fixed`), e.g. for a
+/// screenshot with `chromium --headless --screenshot`.
 ///
 /// For tests, the page reports what it did: after the first picture `<body>` carries
-/// `data-drawn` (shapes drawn) and `data-frames` (frames embedded), and script errors are written
-/// into `<pre id="errors">`.
+/// `data-drawn` (shapes drawn) and `data-frames` (frames embedded), and after every picture
+/// `data-charts` (chart rows), `data-cursor` (the time under the charts' cursor, s), `data-copz`
+/// (the height the CoP marker is drawn at, m, or `none`) and `data-contacts` (feet marked in
+/// contact); script errors are written into `<pre id="errors">`.
 pub fn to_html(rec: &Recording, title: &str) -> String {
     to_html_at(rec, title, MAX_FRAMES_PER_SECOND)
 }
@@ -112,6 +118,31 @@ fn data_json(rec: &Recording, title: &str, fps: f64) -> Value {
     // Yaw is kept too: the HUD shows it, and it costs one number a frame.
     m.insert("rpy".into(), frames.iter().map(|f| nums(&f.torso_rpy)).collect());
     m.insert("cop".into(), frames.iter().map(|f| f.cop.map_or(Value::Null, |c| nums(&c))).collect());
+    // The height of the contact surface under the CoP: the marker sits on a stair's tread.
+    m.insert("copz".into(), frames.iter().map(|f| f.cop_z.map_or(Value::Null, num)).collect());
+    m.insert("feet".into(), rec.feet.iter().map(|f| json!({ "name": f.name, "link": f.link })).collect());
+    // Which feet touch, one bit per foot (foot k is bit k): one small number a frame.
+    m.insert(
+        "touch".into(),
+        frames
+            .iter()
+            .map(|f| {
+                let bits = f.touching.iter().take(52).enumerate().filter(|(_, t)| **t).map(|(k, _)| 1u64 << k);
+                Value::from(bits.sum::<u64>())
+            })
+            .collect(),
+    );
+    m.insert(
+        "probes".into(),
+        rec.probes
+            .iter()
+            .enumerate()
+            .map(|(k, name)| {
+                let v: Vec<Value> = frames.iter().map(|f| f.probes.get(k).map_or(Value::Null, |&v| num(v))).collect();
+                json!({ "name": name, "v": v })
+            })
+            .collect(),
+    );
     Value::Object(m)
 }
 

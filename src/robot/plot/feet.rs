@@ -28,6 +28,9 @@ pub fn foot_label(name: &str) -> String {
     }
 }
 
+/// The gait diagram's legend.
+pub const GAIT_NOTES: [&str; 2] = ["bar: foot in contact", "(a pad above 0.05 N)"];
+
 /// The gait diagram: one row per foot, a bar wherever it touches the ground.
 pub fn draw_gait(area: &Area, rec: &Recording, axis: Axis, legend_w: u32) -> Result<(), String> {
     let (w, _) = area.dim_in_pixel();
@@ -88,8 +91,8 @@ pub fn draw_gait(area: &Area, rec: &Recording, axis: Axis, legend_w: u32) -> Res
             .map_err(err)?;
     }
     let style = ("sans-serif", 15).into_font().color(&RGBColor(90, 90, 90));
-    legend_area.draw(&Text::new("bar: foot in contact", (4, 34), style.clone())).map_err(err)?;
-    legend_area.draw(&Text::new("(a pad above 0.05 N)", (4, 50), style)).map_err(err)?;
+    legend_area.draw(&Text::new(GAIT_NOTES[0], (4, 34), style.clone())).map_err(err)?;
+    legend_area.draw(&Text::new(GAIT_NOTES[1], (4, 51), style)).map_err(err)?;
     Ok(())
 }
 

@@ -61,20 +61,19 @@ pub fn to_svg_with(rec: &Recording, opts: &Options) -> Result<String, String> {
 
     let joints = joint_panels(rec);
     let probes = probe_panels(rec);
-    let mut legend_w = 150;
-    for p in joints.iter().chain(&probes) {
-        for l in &p.lines {
-            if let Some(n) = &l.name {
-                legend_w = legend_w.max(text_width(n) + 44);
-            }
-        }
-    }
-    let legend_w = legend_w.min(WIDTH / 3);
-
     let attitude = attitude_panel(rec);
     let forces = force_panel(rec);
     let cop = cop_panel(rec);
     let (height_panel, speed_panel) = base_panels(rec);
+    // The legend column fits the longest legend text of the page, so that no name is cut.
+    let mut legend_w = 150;
+    for p in joints.iter().chain([&attitude, &forces, &cop, &speed_panel]) {
+        let names = p.lines.iter().filter_map(|l| l.name.as_deref()).map(|n| text_width(n) + 44);
+        let notes = p.notes.iter().map(|n| text_width(n) + 12);
+        legend_w = names.chain(notes).fold(legend_w, u32::max);
+    }
+    legend_w = legend_w.max(text_width(feet::GAIT_NOTES[0]).max(text_width(feet::GAIT_NOTES[1])) + 12);
+    let legend_w = legend_w.min(WIDTH / 3);
     let gait_h = 110 + 34 * rec.feet.len().max(1) as u32;
     let strips = probes.len().div_ceil(2) as u32;
     let header = if zoomed || rec.probes.len() > MAX_PROBE_STRIPS { 64 } else { 44 };
