@@ -269,3 +269,90 @@ fn a_run_that_stops_early_still_writes_what_it_recorded() {
     let _ = std::fs::remove_file(&csv);
     remove_temp(&f);
 }
+
+/// The columns of a CSV by name, empty cells as `None`.
+fn columns(csv: &str) -> (Vec<String>, Vec<Vec<Option<f64>>>) {
+    let mut lines = csv.lines();
+    let header: Vec<String> = lines.next().expect("a header").split(',').map(str::to_string).collect();
+    let rows = lines.map(|l| l.split(',').map(|v| v.parse().ok()).collect()).collect();
+    (header, rows)
+}
+
+#[test]
+fn probes_record_the_circuits_neurons_at_every_tick() {
+    let dir = std::env::temp_dir().join(format!("rnnc_probe_cli_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let csv = dir.join("t.csv");
+    let out = rnnc(&[
+        "run",
+        "circuits/bioloid/reflex.rnn",
+        "--robot",
+        "bioloid",
+        "--duration",
+        "0.5",
+        "--probe",
+        "l_knee",
+        "--probe",
+        "reflex.*",
+        "--out",
+        csv.to_str().expect("utf-8"),
+    ]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let (header, rows) = columns(&std::fs::read_to_string(&csv).expect("csv"));
+    let probes: Vec<&str> = header.iter().filter(|h| h.starts_with("probe:")).map(String::as_str).collect();
+    // Declaration order, not the order asked for; the output `l_knee` is a column apart from the
+    // joint's own `l_knee` (its angle).
+    assert_eq!(probes, ["probe:reflex.cop_in", "probe:reflex.cop", "probe:reflex.fix", "probe:l_knee"]);
+    assert!(header.iter().any(|h| h == "l_knee"));
+    assert_eq!(rows.len(), 101, "every control tick of 0.5 s at 200 Hz");
+    let col = |name: &str| header.iter().position(|h| h == name).expect("a column");
+    let (cop_x, cop_in, cop, fix, knee) = (
+        col("cop_x"),
+        col("probe:reflex.cop_in"),
+        col("probe:reflex.cop"),
+        col("probe:reflex.fix"),
+        col("probe:l_knee"),
+    );
+    let mut moved = false;
+    for r in &rows {
+        let v = |k: usize| r[k].expect("a number");
+        // The reflex's input is the sensor as the circuit read it, and `fix` is dead: -k * cop in
+        // the same tick.
+        assert_eq!(v(cop_in), v(cop_x), "{r:?}");
+        assert!((v(fix) + 15.0 * v(cop)).abs() <= 1e-12 * v(fix).abs().max(1e-300), "{r:?}");
+        assert_eq!(v(knee), 0.5, "the knee's output is 2a");
+        moved |= v(cop) != 0.0;
+    }
+    assert!(moved, "the lagged CoP reading follows the sensor");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn probe_all_takes_every_neuron_and_a_probe_that_matches_nothing_is_a_diagnostic() {
+    let dir = std::env::temp_dir().join(format!("rnnc_probe_all_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let csv = dir.join("all.csv");
+    let base = ["run", "circuits/bioloid/reflex.rnn", "--robot", "bioloid", "--duration", "0.05"];
+    let out = rnnc(&[&base[..], &["--probe-all", "--out", csv.to_str().expect("utf-8")]].concat());
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let (header, _) = columns(&std::fs::read_to_string(&csv).expect("csv"));
+    // The input cop_x, the reflex's three neurons and the six outputs.
+    assert_eq!(header.iter().filter(|h| h.starts_with("probe:")).count(), 10, "{header:?}");
+    for (pattern, phrases) in [
+        ("nosuch", vec!["--probe `nosuch` matches no neuron of circuit `reflex_stand`", "`reflex.fix`"]),
+        ("reflex.fx", vec!["did you mean `reflex.fix`?"]),
+        ("zz*", vec!["--probe `zz*` matches no neuron", "`*` matches any characters"]),
+    ] {
+        let out = rnnc(&[&base[..], &["--probe", pattern, "--out", csv.to_str().expect("utf-8")]].concat());
+        assert_eq!(out.status.code(), Some(1), "{pattern}: {}", text(&out.stderr));
+        let e = common::unwrapped(&out.stderr);
+        for phrase in phrases {
+            assert!(e.contains(phrase), "{pattern}: no {phrase:?} in {e}");
+        }
+        assert!(!e.contains("panicked"), "{e}");
+    }
+    // Without a robot there is nothing to probe: a usage error.
+    let out = rnnc(&["run", "circuits/bioloid/reflex.rnn", "--probe", "x"]);
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
+    let _ = std::fs::remove_dir_all(&dir);
+}

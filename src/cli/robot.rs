@@ -58,8 +58,8 @@ fn no_probe(e: &probe::NoMatch, circuit: &str) -> Diag {
     };
     let more = if e.neurons > e.examples.len() { ", ..." } else { "" };
     help.push_str(&format!(
-        "`rnnc check --info` lists the circuit's neurons (it has {}: {}{more}); instance members are dotted (`reflex.cop`), \
-         `*` matches any characters, `?` one, and `--probe-all` takes them all",
+        "the circuit has {} neurons ({}{more}); instance members are dotted (`reflex.cop`), `*` matches any \
+         characters and `?` one, and `--probe-all` takes them all",
         e.neurons,
         e.examples.iter().map(|n| format!("`{n}`")).collect::<Vec<_>>().join(", ")
     ));
