@@ -154,3 +154,21 @@ fn hoap1_stands_on_one_foot() {
     // Once the left leg has folded (from 3 s, through a 0.3 s lag).
     figure("the left foot carries 0 N", max(&r.column_from("l_force", 4.5)), 0.0, 0.0);
 }
+
+#[test]
+fn the_bioloids_ankle_reflex_falls_and_its_probes_show_why() {
+    let r = documented(
+        "rnnc run circuits/bioloid/reflex.rnn --robot bioloid --duration 6 --probe reflex.fix --probe reflex.cop",
+    );
+    assert_eq!(r.metrics["fell"], true, "{}", r.metrics);
+    let fall = r.num("time_to_fall_s");
+    figure("falls backwards at 4.1 s", fall, 4.1, 0.05);
+    let (fix, cop) = (r.column("probe:reflex.fix"), r.column("probe:reflex.cop"));
+    // `fix` is dead: -k * cop at every tick, k = 15.
+    assert!(fix.iter().zip(&cop).all(|(f, c)| (f + 15.0 * c).abs() <= 1e-12 * f.abs().max(1e-300)));
+    let t = r.column("t");
+    let before: Vec<f64> = fix.iter().zip(&t).filter(|(_, t)| **t <= fall).map(|(f, _)| *f).collect();
+    figure("`reflex.fix` reaching −1.27 rad", min(&before), -1.27, 0.01);
+    let r = documented("rnnc run circuits/bioloid/reflex.rnn --robot bioloid --duration 6 --set reflex_k=4");
+    upright(&r);
+}

@@ -63,6 +63,37 @@ pub fn thin(points: &[(f64, Option<f64>)], (t0, t1): (f64, f64)) -> Vec<(f64, Op
     out
 }
 
+/// Half the window of the trend drawn over a long run's whole-run panels (s): a few gait cycles,
+/// so that a walk's sway averages out and its drift shows.
+pub const TREND_HALF_WINDOW: f64 = 1.0;
+
+/// The centred moving mean of `points` over ±`half` seconds (gaps left out of the sums; a point
+/// with no finite value in its window is a gap). Linear in the number of points.
+pub fn moving_mean(points: &[(f64, Option<f64>)], half: f64) -> Vec<(f64, Option<f64>)> {
+    let val = |k: usize| points[k].1.filter(|v| v.is_finite());
+    let (mut lo, mut hi) = (0usize, 0usize);
+    let (mut sum, mut n) = (0.0, 0usize);
+    let mut out = Vec::with_capacity(points.len());
+    for &(t, _) in points {
+        while hi < points.len() && points[hi].0 <= t + half {
+            if let Some(v) = val(hi) {
+                sum += v;
+                n += 1;
+            }
+            hi += 1;
+        }
+        while lo < hi && points[lo].0 < t - half {
+            if let Some(v) = val(lo) {
+                sum -= v;
+                n -= 1;
+            }
+            lo += 1;
+        }
+        out.push((t, (n > 0).then(|| sum / n as f64)));
+    }
+    out
+}
+
 /// The finite time span of the frames, if it is one plotters can draw.
 pub fn span(frames: &[Frame]) -> Option<(f64, f64)> {
     let times = frames.iter().map(|f| f.t).filter(|t| t.is_finite());
@@ -174,6 +205,18 @@ mod tests {
         let rec = Recording { frames, ..Recording::default() };
         let s = forward_speed(&rec);
         assert!(s.points.iter().all(|(_, v)| v.is_some_and(|v| (v - 0.1).abs() < 1e-9)), "{:?}", &s.points[..3]);
+    }
+
+    #[test]
+    fn the_trend_is_the_mean_of_its_window() {
+        let pts: Vec<(f64, Option<f64>)> =
+            (0..101).map(|i| (i as f64 * 0.1, Some(if i % 2 == 0 { 1.0 } else { 3.0 }))).collect();
+        let m = moving_mean(&pts, 0.55);
+        // Eleven points around the middle: six of one value and five of the other.
+        let mid = m[50].1.expect("a value");
+        assert!((mid - (6.0 + 15.0) / 11.0).abs() < 1e-12, "{mid}");
+        let with_gap: Vec<(f64, Option<f64>)> = vec![(0.0, None), (1.0, Some(2.0)), (5.0, None)];
+        assert_eq!(moving_mean(&with_gap, 0.5), vec![(0.0, None), (1.0, Some(2.0)), (5.0, None)]);
     }
 
     #[test]

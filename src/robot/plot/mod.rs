@@ -61,13 +61,18 @@ pub fn to_svg_with(rec: &Recording, opts: &Options) -> Result<String, String> {
 
     let joints = joint_panels(rec);
     let probes = probe_panels(rec);
-    let attitude = attitude_panel(rec);
+    let mut attitude = attitude_panel(rec);
     let forces = force_panel(rec);
     let cop = cop_panel(rec);
-    let (height_panel, speed_panel) = base_panels(rec);
+    let (mut height_panel, mut speed_panel) = base_panels(rec);
+    if zoomed {
+        for p in [&mut attitude, &mut height_panel, &mut speed_panel] {
+            add_trends(p);
+        }
+    }
     // The legend column fits the longest legend text of the page, so that no name is cut.
     let mut legend_w = 150;
-    for p in joints.iter().chain([&attitude, &forces, &cop, &speed_panel]) {
+    for p in joints.iter().chain([&attitude, &forces, &cop, &height_panel, &speed_panel]) {
         let names = p.lines.iter().filter_map(|l| l.name.as_deref()).map(|n| text_width(n) + 44);
         let notes = p.notes.iter().map(|n| text_width(n) + 12);
         legend_w = names.chain(notes).fold(legend_w, u32::max);
@@ -97,7 +102,7 @@ pub fn to_svg_with(rec: &Recording, opts: &Options) -> Result<String, String> {
         panel::draw(&a, &attitude, overview, legend_w)?;
         let (a, rest) = rest.split_vertically(PANEL);
         let (left, right) = a.split_horizontally(WIDTH / 2);
-        panel::draw(&left, &height_panel, overview, 10)?;
+        panel::draw(&left, &height_panel, overview, legend_w)?;
         panel::draw(&right, &speed_panel, overview, legend_w)?;
         let (a, rest) = rest.split_vertically(gait_h);
         feet::draw_gait(&a, rec, close, legend_w)?;
@@ -157,7 +162,27 @@ fn draw_header(
 }
 
 fn line(name: impl Into<String>, s: &Series, color: RGBColor) -> Line {
-    Line { name: Some(name.into()), points: s.points.clone(), color, dashed: false }
+    Line { name: Some(name.into()), points: s.points.clone(), color, dashed: false, bold: false }
+}
+
+/// Adds to a whole-run panel of a long run, after each line, its trend (the moving mean over
+/// ±[`data::TREND_HALF_WINDOW`]) in a darker shade and bold: a walk's minute of sway is a band,
+/// and the trend is what drifts.
+fn add_trends(p: &mut TimePanel) {
+    let mut out = Vec::with_capacity(2 * p.lines.len());
+    for l in p.lines.drain(..) {
+        let RGBColor(r, g, b) = l.color;
+        let trend = Line {
+            name: l.name.as_ref().map(|n| format!("{n}, {:.0} s mean", 2.0 * data::TREND_HALF_WINDOW)),
+            points: data::moving_mean(&l.points, data::TREND_HALF_WINDOW),
+            color: RGBColor(r / 2, g / 2, b / 2),
+            dashed: false,
+            bold: true,
+        };
+        out.push(Line { color: RGBColor(r / 2 + 128, g / 2 + 128, b / 2 + 128), ..l });
+        out.push(trend);
+    }
+    p.lines = out;
 }
 
 /// A colour for line `i` of a panel, from a palette that tells 20 apart.
@@ -180,11 +205,11 @@ fn color(i: usize) -> RGBColor {
 
 fn attitude_panel(rec: &Recording) -> TimePanel {
     let roll = Series::of("roll", &rec.frames, |f| Some(f.torso_rpy[0].to_degrees()));
-    let pitch = Series::of("pitch (+: leaning forward)", &rec.frames, |f| Some(f.torso_rpy[1].to_degrees()));
+    let pitch = Series::of("pitch (+: forward)", &rec.frames, |f| Some(f.torso_rpy[1].to_degrees()));
     TimePanel {
         title: "Torso attitude".into(),
         y_desc: "angle (deg)".into(),
-        lines: vec![line("roll (+: leaning right)", &roll, color(0)), line(pitch.name.clone(), &pitch, color(1))],
+        lines: vec![line("roll (+: right)", &roll, color(0)), line(pitch.name.clone(), &pitch, color(1))],
         notes: vec![],
         empty_note: String::new(),
     }
@@ -195,7 +220,7 @@ fn base_panels(rec: &Recording) -> (TimePanel, TimePanel) {
     let height = TimePanel {
         title: "Base height (root link, world z)".into(),
         y_desc: "height (m)".into(),
-        lines: vec![Line { name: None, ..line("", &z, color(2)) }],
+        lines: vec![line("root link z", &z, color(2))],
         notes: vec![],
         empty_note: "no base pose recorded".into(),
     };

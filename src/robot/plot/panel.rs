@@ -26,6 +26,8 @@ pub struct Line {
     pub color: RGBColor,
     /// Drawn dashed (goals, reference lines).
     pub dashed: bool,
+    /// Drawn bold (a trend over a band of fast oscillation).
+    pub bold: bool,
 }
 
 /// A time-series panel.
@@ -87,7 +89,7 @@ pub fn draw(area: &Area, p: &TimePanel, axis: Axis, legend_w: u32) -> Result<(),
         .x_desc("time (s)")
         .y_desc(p.y_desc.as_str())
         // About one label every 36 px: plotters' default of 10 crowds a short strip.
-        .y_labels((h.saturating_sub(CHROME) / 36).clamp(2, 10) as usize)
+        .y_labels((h.saturating_sub(CHROME) / 36).clamp(3, 10) as usize)
         .label_style(("sans-serif", 15))
         .axis_desc_style(("sans-serif", 16))
         .light_line_style(RGBColor(238, 238, 238))
@@ -105,7 +107,8 @@ pub fn draw(area: &Area, p: &TimePanel, axis: Axis, legend_w: u32) -> Result<(),
                 let style = line.color.stroke_width(1);
                 chart.draw_series(DashedLineSeries::new(seg, 5, 4, style)).map_err(err)?;
             } else {
-                chart.draw_series(LineSeries::new(seg, line.color.stroke_width(1))).map_err(err)?;
+                let width = if line.bold { 3 } else { 1 };
+                chart.draw_series(LineSeries::new(seg, line.color.stroke_width(width))).map_err(err)?;
             }
         }
     }
