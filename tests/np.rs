@@ -343,3 +343,35 @@ fn the_ga_comparison_spent_the_np_budget_and_its_circuit_does_what_docs_np_md_re
     assert!(r.rise_m > 0.02, "the GA's circuit rose by {} m", r.rise_m);
     assert!(r.m["distance_m"].as_f64().is_some_and(|d| (1.0..2.2).contains(&d)), "{}", r.m);
 }
+
+#[test]
+fn a_search_draws_each_orders_final_rollout_when_asked() {
+    let dir = setup("pictures");
+    let spec = SPEC
+        .replace("out = \"grown\"", "out = \"grown\"\npictures = true\nprobes = [\"pitch*\"]")
+        .replace("budget = 7", "budget = 2")
+        .replace("budget = 6", "budget = 2");
+    std::fs::write(dir.join("spec.toml"), &spec).expect("spec");
+    let out = rnnc(&["np", dir.join("spec.toml").to_str().expect("utf-8")]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    for order in ["first", "second"] {
+        let svg = read(&dir.join(format!("grown_{order}.svg")));
+        for text in
+            [format!("order `{order}`"), "Gait diagram".into(), "Probed neurons (1 of 1)".into(), "pitch_cost".into()]
+        {
+            assert!(svg.contains(&text), "{order}: no {text:?} in the plot");
+        }
+        let html = read(&dir.join(format!("grown_{order}.html")));
+        assert!(html.contains("\"probes\":[{\"name\":\"pitch_cost\""), "{order}: the replay charts the probe");
+        // 1 s at 30 frames a second, both ends: the whole rollout the table measured.
+        let times = html.split("\"t\":[").nth(1).and_then(|r| r.split(']').next()).expect("a t array");
+        assert_eq!(times.split(',').count(), 31, "{order}");
+    }
+    let e = spec_error(&SPEC.replace("out = \"grown\"", "out = \"grown\"\nprobes = [\"pitch_cots\"]"));
+    assert!(
+        e.contains("probe `pitch_cots` matches no neuron")
+            && e.contains("did you mean `pitch_cost`")
+            && e.contains("bad.toml:9:"),
+        "{e}"
+    );
+}

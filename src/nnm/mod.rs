@@ -12,8 +12,9 @@
 //!
 //! Files (prefix `out`): `<out>.jsonl` (one line per trial), `<out>.checkpoint.json`,
 //! `<out>.networks.json` (the learned networks), `<out>_steps.svg`, `<out>_neurons.svg`, and
-//! `<out>_walk.html`, the replay of the first trial that reached the step goal. All are
-//! written atomically.
+//! `<out>_walk.html` and `<out>_walk.svg`, the replay and the plot (as `rnnc run --robot
+//! --replay --plot` draws them) of the first trial that reached the step goal. All are written
+//! atomically.
 
 pub mod controller;
 pub mod file;
@@ -274,6 +275,10 @@ impl<'c> Trainer<'c> {
     pub fn replay_path(&self) -> PathBuf {
         self.path("_walk.html")
     }
+    /// The plot of that walk.
+    pub fn walk_plot_path(&self) -> PathBuf {
+        self.path("_walk.svg")
+    }
 
     /// Fresh networks for this spec.
     pub fn fresh_networks(&self) -> Networks {
@@ -446,6 +451,11 @@ impl<'c> Trainer<'c> {
                     let title = format!("rnnc nnm: trial {}, {} steps", trial + 1, rerun.steps);
                     let html = crate::robot::replay::to_html_at(&r, &title, 30.0);
                     write_atomic(&self.replay_path(), html.as_bytes()).map_err(|d| vec![d])?;
+                    // A trial's record counts steps and keeps no gait metrics: no fall to mark.
+                    let opts = crate::robot::plot::Options { title, fall: None };
+                    if let Ok(svg) = crate::robot::plot::to_svg_with(&r, &opts) {
+                        write_atomic(&self.walk_plot_path(), svg.as_bytes()).map_err(|d| vec![d])?;
+                    }
                 }
             }
             ck.records.push(rec);

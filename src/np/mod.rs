@@ -128,6 +128,8 @@ struct Trial {
 /// Everything fixed during a search.
 pub struct Driver<'c> {
     spec: Spec,
+    /// The neurons the pictures record.
+    probes: crate::robot::probe::Probes,
     circuit: &'c Circuit,
     pool: Pool<'c>,
     note: Option<Note>,
@@ -193,6 +195,21 @@ impl<'c> Driver<'c> {
                 }
             }
         }
+        let probes = match crate::robot::probe::select(circuit, &spec.probes, false) {
+            Ok(p) => p,
+            Err(e) => {
+                let mut d = Diag::error("rnnc::np_spec", format!("probe `{}` matches no neuron of the circuit", e.pattern))
+                    .help(match &e.suggestion {
+                        Some(s) => format!("did you mean `{s}`? (`*` matches any characters, `?` one)"),
+                        None => "give neuron names as the CSV of `rnnc run` does (`reflex.cop`), or globs: `*` matches any characters, `?` one".into(),
+                    });
+                if let Some(span) = spec.spans.get("probes") {
+                    d = d.label(*span, "in this list");
+                }
+                diags.push(d);
+                crate::robot::probe::Probes::default()
+            }
+        };
         let defaults = match circuit.bind(&weights) {
             Ok(b) => b,
             Err(e) => {
@@ -277,6 +294,7 @@ impl<'c> Driver<'c> {
             threads,
             order_physics,
             weights,
+            probes,
         })
     }
 
@@ -550,6 +568,9 @@ impl<'c> Driver<'c> {
                 crate::ir::format_number(state.cost.unwrap_or(f64::NAN))
             );
             write_atomic(&file, self.grown_source(&ck.values, &header).as_bytes()).map_err(|d| vec![d])?;
+            if self.spec.pictures {
+                self.pictures(&ck.values, o).map_err(|d| vec![d])?;
+            }
             ck.done.push(OrderResult {
                 name: order.name.clone(),
                 params: order.params.iter().map(|p| (p.clone(), ck.values[p])).collect(),
@@ -567,6 +588,36 @@ impl<'c> Driver<'c> {
             self.save(&ck).map_err(|d| vec![d])?;
         }
         Ok(Ended::Finished(ck.done))
+    }
+
+    /// The pictures of an order's final point: its first rollout (the seed of the table's final
+    /// trial) recorded with the spec's probes, as `<out>_<order>.svg` and `<out>_<order>.html`.
+    fn pictures(&self, values: &BTreeMap<String, f64>, order: usize) -> Result<(), Diag> {
+        let o = &self.spec.orders[order];
+        let Some(bound) = self.bound(values) else { return Ok(()) };
+        let physics = self.order_physics.get(order).copied().unwrap_or(self.physics);
+        let opts = LoopOptions {
+            seed: self.spec.seed.wrapping_add(u64::MAX),
+            duration: o.duration.unwrap_or(self.spec.duration),
+            noise: o.noise.unwrap_or(self.spec.noise),
+            record: true,
+            // The whole rollout, the fall and what follows it included, as the search judged it.
+            ..self.opts
+        };
+        let out = self.pool.with(|r| {
+            r.set_probes(self.probes.clone());
+            let out = r.run(&bound, physics, &opts);
+            r.set_probes(crate::robot::probe::Probes::default());
+            out
+        });
+        let Some(out) = out else { return Ok(()) };
+        let title = format!("rnnc np: {}, order `{}`", self.spec.base, o.name);
+        let plot_opts = crate::robot::plot::Options { title: title.clone(), fall: out.metrics.time_to_fall_s };
+        if let Ok(svg) = crate::robot::plot::to_svg_with(&out.recording, &plot_opts) {
+            write_atomic(&self.path(&format!("_{}.svg", o.name)), svg.as_bytes())?;
+        }
+        let html = crate::robot::replay::to_html_at(&out.recording, &title, 30.0);
+        write_atomic(&self.path(&format!("_{}.html", o.name)), html.as_bytes())
     }
 
     fn save(&self, ck: &Checkpoint) -> Result<(), Diag> {

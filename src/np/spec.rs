@@ -95,11 +95,16 @@ pub struct Spec {
     pub backend: crate::exec::BackendKind,
     /// The orders, in search order.
     pub orders: Vec<Order>,
+    /// Write the pictures of each order's final point (`<out>_<order>.svg` and `.html`: a
+    /// rollout recorded as `rnnc run --robot --plot --replay` would).
+    pub pictures: bool,
+    /// Neurons (names or globs, as `--probe`) recorded in those pictures.
+    pub probes: Vec<String>,
     /// Span of each order's `params` array, for later checks against the circuit.
     pub param_spans: Vec<Vec<Span>>,
     /// Span of each `neuron` advice's name, parallel to the orders' advice.
     pub neuron_spans: Vec<Vec<Option<Span>>>,
-    /// Span of `base`, `robot`, `terrain`, `control_rate`, `out`.
+    /// Span of `base`, `robot`, `terrain`, `control_rate`, `out` (and `probes` when given).
     pub spans: BTreeMap<&'static str, Span>,
 }
 
@@ -128,6 +133,9 @@ struct RawSpec {
     population: Spanned<i64>,
     integrator: Option<Spanned<String>>,
     backend: Option<Spanned<String>>,
+    #[serde(default)]
+    pictures: bool,
+    probes: Option<Spanned<Vec<String>>>,
     order: Vec<RawOrder>,
 }
 
@@ -579,6 +587,9 @@ pub fn parse(map: &SourceMap, file: FileId) -> Result<Spec, Vec<Diag>> {
     spans.insert("terrain", c.span(raw.terrain.span()));
     spans.insert("control_rate", c.span(raw.control_rate.span()));
     spans.insert("out", c.span(raw.out.span()));
+    if let Some(p) = &raw.probes {
+        spans.insert("probes", c.span(p.span()));
+    }
     Ok(Spec {
         base: raw.base.into_inner(),
         circuit: raw.circuit,
@@ -599,6 +610,8 @@ pub fn parse(map: &SourceMap, file: FileId) -> Result<Spec, Vec<Diag>> {
         integrator,
         backend,
         orders,
+        pictures: raw.pictures,
+        probes: raw.probes.map(|p| p.into_inner()).unwrap_or_default(),
         param_spans,
         neuron_spans,
         spans,
