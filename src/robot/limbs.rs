@@ -122,14 +122,14 @@ mod tests {
     #[test]
     fn the_builtins_split_into_legs_and_arms() {
         let m = model("hoap1");
-        let limbs = limbs(&m);
-        let names: Vec<&str> = limbs.iter().map(|l| l.name.as_str()).collect();
+        let hoap = limbs(&m);
+        let names: Vec<&str> = hoap.iter().map(|l| l.name.as_str()).collect();
         assert_eq!(names, ["left leg", "right leg", "left arm", "right arm"]);
         let joint = |k: usize| m.motors().nth(k).map(|(_, j)| j.name.clone()).unwrap_or_default();
-        assert_eq!(limbs[0].joints.len(), 6);
-        assert!(limbs[0].joints.iter().all(|&k| joint(k).starts_with("l_")), "{limbs:?}");
-        assert!(limbs[3].joints.iter().all(|&k| joint(k).starts_with("r_")), "{limbs:?}");
-        let mut all: Vec<usize> = limbs.iter().flat_map(|l| l.joints.clone()).collect();
+        assert_eq!(hoap[0].joints.len(), 6);
+        assert!(hoap[0].joints.iter().all(|&k| joint(k).starts_with("l_")), "{hoap:?}");
+        assert!(hoap[3].joints.iter().all(|&k| joint(k).starts_with("r_")), "{hoap:?}");
+        let mut all: Vec<usize> = hoap.iter().flat_map(|l| l.joints.clone()).collect();
         all.sort_unstable();
         assert_eq!(all, (0..20).collect::<Vec<_>>(), "every joint in exactly one limb");
         let names: Vec<String> = limbs(&model("biped12")).into_iter().map(|l| l.name).collect();

@@ -212,9 +212,9 @@ mod tests {
         let pts: Vec<(f64, Option<f64>)> =
             (0..101).map(|i| (i as f64 * 0.1, Some(if i % 2 == 0 { 1.0 } else { 3.0 }))).collect();
         let m = moving_mean(&pts, 0.55);
-        // Eleven points around the middle: six of one value and five of the other.
+        // Eleven points around t = 5 (4.5 to 5.5): five even ones (1) and six odd ones (3).
         let mid = m[50].1.expect("a value");
-        assert!((mid - (6.0 + 15.0) / 11.0).abs() < 1e-12, "{mid}");
+        assert!((mid - (5.0 + 18.0) / 11.0).abs() < 1e-12, "{mid}");
         let with_gap: Vec<(f64, Option<f64>)> = vec![(0.0, None), (1.0, Some(2.0)), (5.0, None)];
         assert_eq!(moving_mean(&with_gap, 0.5), vec![(0.0, None), (1.0, Some(2.0)), (5.0, None)]);
     }
