@@ -104,7 +104,8 @@ pub(crate) fn write_atomic(path: &Path, text: &[u8]) -> Result<(), Diag> {
     crate::atomic::write(path, text).map_err(|e| io_diag(path, e))
 }
 
-/// The trajectory as CSV: time, base pose, every joint's angle and target, every sensor.
+/// The trajectory as CSV: time, base pose, every joint's angle and target, every sensor, the world
+/// CoP, and every probed neuron (`probe:NAME`).
 pub fn trajectory_csv(rec: &Recording, root: usize, sample: Option<f64>) -> String {
     let mut s = String::from("t,base_x,base_y,base_z,base_qw,base_qx,base_qy,base_qz,torso_roll,torso_pitch,torso_yaw");
     for j in &rec.joints {

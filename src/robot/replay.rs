@@ -101,9 +101,9 @@ fn kept_frames(frames: &[Frame], fps: f64) -> Vec<usize> {
 
 /// Everything the page's script reads, as one JSON value.
 ///
-/// Frames are stored column-wise (`t`, `p`, `rpy`, `cop` arrays of the same length) and link poses
-/// flattened to 7 numbers per link, which keeps the file about half the size of one object per
-/// frame.
+/// Frames are stored column-wise (`t`, `p`, `rpy`, `cop`, `copz`, `touch` arrays of the same
+/// length, and a `v` array per probe) and link poses flattened to 7 numbers per link, which keeps
+/// the file about half the size of one object per frame.
 fn data_json(rec: &Recording, title: &str, fps: f64) -> Value {
     let kept = kept_frames(&rec.frames, fps);
     let frames: Vec<&Frame> = kept.iter().filter_map(|&i| rec.frames.get(i)).collect();
