@@ -20,6 +20,9 @@ struct Run {
 #[derive(Clone, Debug, Default)]
 pub(crate) struct Products {
     runs: Vec<Run>,
+    /// The buffer lengths the indices were checked against.
+    values_len: usize,
+    out_len: usize,
 }
 
 impl Products {
@@ -49,16 +52,22 @@ impl Products {
             }
             runs.push(Run { o, a, da: 0, b, db: 0, len: 1 });
         }
-        Ok(Products { runs })
+        Ok(Products { runs, values_len, out_len })
     }
 
-    /// Writes every product into `out`. `values` and `out` have the lengths `new` checked.
+    /// Writes every product into `out`.
+    ///
+    /// # Panics
+    ///
+    /// If `values` or `out` is shorter than the lengths `new` checked the indices against.
     pub(crate) fn run(&self, values: &[f64], out: &mut [f64]) {
+        assert!(values.len() >= self.values_len && out.len() >= self.out_len, "buffers too short");
         for r in &self.runs {
             let (mut a, mut b) = (r.a as isize, r.b as isize);
             for y in &mut out[r.o..r.o + r.len] {
-                // Within bounds: every index of a run is one of the triples `new` checked.
-                *y = values[a as usize] * values[b as usize];
+                // SAFETY: every index of a run is one of the triples `new` checked against
+                // `values_len` (asserted above).
+                *y = unsafe { values.get_unchecked(a as usize) * values.get_unchecked(b as usize) };
                 a += r.da;
                 b += r.db;
             }
