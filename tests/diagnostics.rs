@@ -1133,6 +1133,16 @@ diag!(
 );
 
 diag!(
+    array_empty_brackets,
+    ["rnnc::syntax::unexpected", "array_empty_brackets.rnn:2:11", "a single neuron has no brackets"],
+    "circuit a {
+    var h[](1);
+    h := 0;
+}
+"
+);
+
+diag!(
     array_too_large,
     ["rnnc::array_too_large"],
     "circuit a {

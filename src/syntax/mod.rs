@@ -152,6 +152,13 @@ impl SyntaxError {
                             expected_list(expected)
                         )
                     }
+                } else if found == "`]`" && expected.iter().any(|t| t == "num") {
+                    // `[]`: brackets with nothing between them.
+                    format!(
+                        "expected {}; an array's size or an element's index goes between the brackets \
+                         (`var h[3](1);`, `h[0] := 1;`), and a single neuron has no brackets",
+                        expected_list(expected)
+                    )
                 } else if expected.is_empty() {
                     "check the statement against docs/language.md".to_string()
                 } else {
