@@ -105,15 +105,16 @@ impl CircuitDef {
         }
     }
 
-    /// Removes the declaration and the equation of `name` and, for an instance, the equations
-    /// that drive its inputs. Returns the keys removed.
+    /// Removes the declaration and the equation of `name`, for an array the equations of its
+    /// elements, and, for an instance, the equations that drive its inputs. Returns the keys
+    /// removed.
     pub fn remove(&mut self, name: &str) -> Vec<Key> {
-        let prefix = format!("{name}.");
+        let (member, element) = (format!("{name}."), format!("{name}["));
         let mut removed = Vec::new();
         self.stmts.retain(|s| {
             let hit = match &s.key {
                 Key::Decl(n) => n == name,
-                Key::Eq(n) => n == name || n.starts_with(&prefix),
+                Key::Eq(n) => n == name || n.starts_with(&member) || n.starts_with(&element),
             };
             if hit {
                 removed.push(s.key.clone());
@@ -342,7 +343,7 @@ pub fn parse_input(map: &SourceMap, file: FileId) -> Result<Change, Vec<Diag>> {
         .map(|item| {
             let sp = item.span();
             Stmt {
-                key: key_of(item),
+                key: key_of(&parsed, &wrapped, item),
                 piece: Piece {
                     text: wrapped[sp.start..sp.end].to_string(),
                     origin: Some(Origin { file, offset: sp.start.saturating_sub(shift) }),
@@ -379,17 +380,33 @@ pub fn parse_blocks(file: FileId, text: &str) -> Result<Vec<CircuitDef>, Vec<Dia
         .map(|c: &ast::Circuit| CircuitDef {
             attrs: c.attrs.iter().map(|a| piece(a.span)).collect(),
             name: piece(c.name.span),
-            stmts: c.items.iter().map(|i| Stmt { key: key_of(i), piece: piece(i.span()) }).collect(),
+            stmts: c.items.iter().map(|i| Stmt { key: key_of(&parsed, text, i), piece: piece(i.span()) }).collect(),
         })
         .collect())
 }
 
-fn key_of(item: &Item) -> Key {
+/// What a statement defines. An indexed equation is keyed by its target and its indices, each
+/// index variable written `_` (`y[i] := ...` and `y[j] := ...` define the same elements, so the
+/// second replaces the first; `y[0] := ...` is another statement), and a constant index by its
+/// text without spaces.
+fn key_of(ast: &ast::Ast, text: &str, item: &Item) -> Key {
     match item {
         Item::Neuron { name, .. } | Item::Input { name, .. } | Item::Param { name, .. } | Item::Inst { name, .. } => {
             Key::Decl(name.name.clone())
         }
-        Item::Equation { target, .. } => Key::Eq(target.dotted()),
+        Item::Equation { target, index, .. } => {
+            let mut key = target.dotted();
+            for &i in index {
+                let part: String = match ast.expr(i).kind {
+                    ast::ExprKind::Name => "_".into(),
+                    _ => ast.text_of(text, i).chars().filter(|c| !c.is_whitespace()).collect(),
+                };
+                key.push('[');
+                key.push_str(&part);
+                key.push(']');
+            }
+            Key::Eq(key)
+        }
     }
 }
 
@@ -479,6 +496,24 @@ mod tests {
         assert_eq!((back.file, back.start, back.end), (f, 7, 8));
         let name = syn.text.find("main").expect("the name");
         assert_eq!(syn.map(Span::new(99, name, name + 4), &map), None);
+    }
+
+    #[test]
+    fn indexed_equations_are_keyed_by_their_elements() {
+        let mut map = SourceMap::new();
+        let mut c = CircuitDef::empty("main");
+        for text in ["var y[3](1);", "y[0] := 1;", "y[i] := 2;", "y[ 0 ] := 3;", "y[j] := 4;"] {
+            let f = typed(&mut map, text);
+            let Ok(Change::Stmts(s)) = parse_input(&map, f) else { panic!("not statements: {text}") };
+            c.upsert(s[0].clone());
+        }
+        // `y[0]` and the index-variable equation are two statements; each was replaced by the
+        // later one with the same elements.
+        let texts: Vec<&str> = c.stmts.iter().map(|s| s.piece.text.as_str()).collect();
+        assert_eq!(texts, ["var y[3](1);", "y[ 0 ] := 3;", "y[j] := 4;"]);
+        assert_eq!(c.stmts[2].key, Key::Eq("y[_]".into()));
+        assert_eq!(c.remove("y[0]"), vec![Key::Eq("y[0]".into())]);
+        assert_eq!(c.remove("y"), vec![Key::Decl("y".into()), Key::Eq("y[_]".into())]);
     }
 
     #[test]
