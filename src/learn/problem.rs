@@ -102,6 +102,23 @@ impl<'c> Problem<'c> {
         if theta.len() != self.spec.wrt.len() {
             return Err(LearnError::Theta { got: theta.len(), expected: self.spec.wrt.len() });
         }
+        if self.fixed_jacobian.is_some()
+            && !self.chain.eps_follows.contains(&true)
+            && theta.iter().all(|v| v.is_finite())
+        {
+            // No default, delay or initial value reads a trained value: the bind is the base
+            // bind with the trained values put in, which is what `Circuit::bind` would compute
+            // (the values are finite, so it would not refuse them either), without evaluating
+            // every expression again.
+            let mut b = self.base.clone();
+            for (w, &v) in self.spec.wrt.iter().zip(theta) {
+                match *w {
+                    Wrt::Param(p) => b.params[p] = v,
+                    Wrt::Init(n) => b.init[n] = v,
+                }
+            }
+            return Ok(b);
+        }
         let mut o = self.spec.fixed.clone();
         o.extend(self.spec.wrt.iter().zip(theta).map(|(w, &v)| w.set(v)));
         Ok(self.circuit.bind(&o)?)
