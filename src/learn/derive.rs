@@ -298,8 +298,14 @@ fn extract(fwd: &Program, a: Arena, n_fwd: usize, seeds: usize, temps: &[ExprId]
     Derived { program, seeds, tape }
 }
 
-/// The interior nodes (among `reached`, those `copied` into the derived program) that more than
-/// one node or root reads: computed once into a slot of their own rather than once in every
+/// A node read this many times or more is computed into a slot of its own (see
+/// [`shared_nodes`]). Fewer uses are left to the code's own sharing within a chunk: a slot's
+/// store and loads cost more than recomputing a node read twice (the benchmark family's linear
+/// adjoints slowed by a third when every node read twice had a slot).
+const MIN_SHARED_USES: u32 = 8;
+
+/// The interior nodes (among `reached`, those `copied` into the derived program) that at least
+/// [`MIN_SHARED_USES`] nodes or roots read: computed once into a slot of their own rather than once in every
 /// chunk of code that reads them (a root among them is then a copy of that slot). A gate's adjoint, which every weight
 /// of the gate's row multiplies, is one: recomputed, it costs more than the weights' products.
 fn shared_nodes(
@@ -324,7 +330,7 @@ fn shared_nodes(
         .filter(|&id| {
             copied(id)
                 && !matches!(a.get(id), Expr::Const(_) | Expr::Param(_) | Expr::Neuron(_))
-                && uses.get(&id).is_some_and(|&n| n >= 2)
+                && uses.get(&id).is_some_and(|&n| n >= MIN_SHARED_USES)
         })
         .collect();
     out.sort_unstable();
