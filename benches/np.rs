@@ -56,6 +56,7 @@ fn main() {
         seed: 1,
         stop_after_fall: Some(0.5),
         record: true,
+        interpolate_goals: false,
     };
     // Seconds per batch, by worker count.
     let mut records: BTreeMap<usize, Vec<f64>> = BTreeMap::new();

@@ -89,6 +89,7 @@ fn main() {
                 seed: 0,
                 stop_after_fall: None,
                 record: true,
+                interpolate_goals: false,
             };
             let physics = PhysicsOptions { solver_iterations: default, ..PhysicsOptions::default() };
             let rec = records.entry(("closed loop", name, default)).or_default();

@@ -12,6 +12,7 @@ pub mod diag;
 pub mod exec;
 #[cfg(test)]
 mod fuzz;
+pub mod glob;
 pub mod interrupt;
 pub mod ir;
 pub mod job;

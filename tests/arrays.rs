@@ -195,3 +195,60 @@ fn seed_001s_models_have_the_papers_parameter_counts() {
         assert_eq!(trainable_params(&robot), trainable_params(&format!("circuits/seed001/{kind}.rnn")), "{robot}");
     }
 }
+
+#[test]
+fn the_robot_circuits_hand_over_from_the_walker_to_the_free_running_cell() {
+    // Seed 001's robot circuits with 8 units and the Keras fixture's weights, without a robot:
+    // until the handover the goals are the walker's inputs exactly; from the tick nearest to it
+    // on, the goals are the cell's outputs, and the cell reads its own last goal.
+    for kind in ["lstm", "gru"] {
+        let text = std::fs::read_to_string(manifest(&format!("circuits/seed001/{kind}_robot.rnn"))).expect("model");
+        let model = write_temp(&format!("{kind}8_robot.rnn"), &text.replace("param H = 100;", "param H = 8;"));
+        let mut x = String::from("t");
+        for j in 0..12 {
+            x.push_str(&format!(",walker[{j}]"));
+        }
+        x.push('\n');
+        for k in 0..=50 {
+            x.push_str(&format!("{}", k as f64 * 0.06));
+            for j in 0..12 {
+                x.push_str(&format!(",{}", 0.3 * ((k as f64) * 0.4 + j as f64).sin()));
+            }
+            x.push('\n');
+        }
+        let inputs = write_temp(&format!("{kind}_walker.csv"), &x);
+        let out = run_both(&[
+            "run",
+            model.to_str().expect("utf-8"),
+            "--weights",
+            &manifest(&format!("tests/fixtures/seed001/{kind}_weights.npz")),
+            "--inputs",
+            inputs.to_str().expect("utf-8"),
+            "--set",
+            "handover=1.2",
+            "--method",
+            "euler",
+            "--dt",
+            "0.06",
+            "--duration",
+            "3",
+        ]);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let got = Csv::parse(&String::from_utf8_lossy(&out.stdout));
+        assert_eq!(got.rows.len(), 51);
+        let (goal, walker, y) = (got.index("r_knee"), got.index("walker[3]"), got.index("y[3]"));
+        let x3 = got.index(&format!("{kind}.x[3]"));
+        for n in 0..51 {
+            let r = &got.rows[n];
+            if n < 20 {
+                assert_eq!(r[goal], r[walker], "{kind} step {n}: the walker's goal");
+            } else {
+                assert_eq!(r[goal], r[y], "{kind} step {n}: the cell's goal");
+                assert!((r[goal] - r[walker]).abs() > 1e-6 || n > 40, "{kind} step {n}: not the walker's");
+            }
+            if n > 0 {
+                assert_eq!(r[x3], got.rows[n - 1][goal], "{kind} step {n}: the cell reads the last goal");
+            }
+        }
+    }
+}

@@ -63,6 +63,7 @@ fn run_on(src: &str, m: RobotModel, duration: f64, noise: f64, seed: u64) -> Out
         seed,
         stop_after_fall: None,
         record: true,
+        interpolate_goals: false,
     };
     rollout.run(&bound, p, &opts)
 }
@@ -505,6 +506,7 @@ fn a_tick_hook_moves_a_joint_and_can_end_the_run() {
         seed: 0,
         stop_after_fall: None,
         record: true,
+        interpolate_goals: false,
     };
     let mut hook = Bend { knee, ticks: 0, saw_readings: false };
     let out = rollout.run_with(&bound, p, &opts, Some(&mut hook));
@@ -514,4 +516,49 @@ fn a_tick_hook_moves_a_joint_and_can_end_the_run() {
     assert!(hook.saw_readings);
     assert_eq!(last.targets[knee], 0.5);
     assert!(last.angles[knee] > 0.2, "the knee bent toward the hook's goal: {}", last.angles[knee]);
+}
+
+#[test]
+fn interpolated_goals_move_linearly_over_the_tick_and_arrive_at_its_end() {
+    // biped12's right knee gets a step of 0.4 rad at the tick of t = 0.5 s; ticks are 0.5 s
+    // (500 physics steps) apart. Held, the servo sees the whole step at once; interpolated, it
+    // follows a ramp that reaches the new goal at t = 1 s, so the recorded goal lags by a tick.
+    let m = model("biped12");
+    let knee = Ports::of(&m).motors.iter().position(|p| p.name == "r_knee").expect("biped12 has r_knee");
+    let joint = m.joints.iter().position(|j| j.name == "r_knee").expect("a joint");
+    let k0 = m.initial.get(joint).copied().unwrap_or(0.0);
+    let src = format!(
+        "circuit knee {{ var clock(1) = 0; clock := clock + 1; output r_knee(0); r_knee := {k0:?} + 0.4 * step(clock - 0.25); }}"
+    );
+    let (circuit, bound) = compile(&src);
+    let run = |interpolate_goals: bool| {
+        let mut rollout = Rollout::new(&circuit, &bound, m.clone(), &EngineOptions::default()).expect("binds");
+        let opts = LoopOptions {
+            duration: 1.5,
+            control_dt: 0.5,
+            circuit_dt: 1e-3,
+            method: Method::Rk4,
+            noise: 0.0,
+            seed: 0,
+            stop_after_fall: None,
+            record: true,
+            interpolate_goals,
+        };
+        let out = rollout.run(&bound, physics(&m), &opts);
+        assert!(out.error.is_none(), "{:?}", out.error);
+        out
+    };
+    let (held, ramped) = (run(false), run(true));
+    let (hf, rf) = (&held.recording.frames, &ramped.recording.frames);
+    assert_eq!((hf.len(), rf.len()), (4, 4));
+    // Held: the goal is the tick's own. Interpolated: the goal the servo has reached, the last tick's.
+    assert_eq!((hf[1].targets[knee], hf[2].targets[knee]), (k0 + 0.4, k0 + 0.4));
+    assert_eq!((rf[1].targets[knee], rf[2].targets[knee]), (k0, k0 + 0.4));
+    for f in [hf, rf] {
+        assert!((f[3].angles[knee] - k0 - 0.4).abs() < 0.05, "the knee gets there: {}", f[3].angles[knee]);
+    }
+    // At t = 1 s the held servo has had half a second to get there; the ramping one has just
+    // been given its last goal, and lags it by its tracking error (0.906 and 0.878 rad when
+    // measured).
+    assert!(rf[2].angles[knee] < hf[2].angles[knee] - 0.01, "{} against {}", rf[2].angles[knee], hf[2].angles[knee]);
 }

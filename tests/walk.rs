@@ -220,3 +220,55 @@ fn biped12_walks_forward_under_the_generator_without_falling() {
     assert!(m.distance_m > 0.15, "only {} m forward in 8 s", m.distance_m);
     assert!(m.steps >= 3, "{} steps", m.steps);
 }
+
+#[test]
+fn walk_goals_are_the_servo_goals_the_walker_gives_its_robot() {
+    // `rnnc walk --goals` against the goals the walk's own hook set on a simulated biped12, at
+    // every gait sample of the settle and the ramp-up.
+    let path = std::env::temp_dir().join(format!("rnnc-walk-goals-{}.csv", std::process::id()));
+    let out = rnnc(&["walk", "--goals", path.to_str().unwrap(), "--duration", "3", "--set", "stride=80"]);
+    assert!(out.status.success(), "{}", unwrapped(&out.stderr));
+    let text = std::fs::read_to_string(&path).expect("the goals file");
+    let _ = std::fs::remove_file(&path);
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().expect("a header").split(',').collect();
+    assert_eq!(header.len(), 13);
+    assert_eq!(header[0], "t");
+    assert_eq!(header[1], "walker[0]");
+    assert_eq!(header[12], "walker[11]");
+    let rows: Vec<Vec<f64>> = lines.map(|l| l.split(',').map(|v| v.parse().expect("a number")).collect()).collect();
+    assert_eq!(rows.len(), 51, "3 s of 0.06 s samples, both ends included");
+
+    let model = biped12();
+    let mut p = Params::ROBOT;
+    p.set("stride", 80.0).expect("a Table I value");
+    let walker = Walker::new(&model, p).expect("biped12 walks");
+    let motors: Vec<String> = model.motors().map(|(_, j)| j.name.clone()).collect();
+    let mut map = SourceMap::new();
+    let circuit = drive::circuit(&mut map).expect("the empty circuit");
+    let settings = rnnc::robot::settings::LoopSettings { duration: 3.0, ..Default::default() };
+    let (opts, dt) = settings.check().unwrap();
+    let physics = rnnc::robot::world::PhysicsOptions { dt, ..Default::default() };
+    let run = drive::run(&circuit, model, &walker, physics, &opts).expect("runs");
+    let frames = &run.recording.frames;
+    let mut moved = 0.0f64;
+    for (k, row) in rows.iter().enumerate() {
+        // Control ticks are 5 ms apart: sample k is tick 12 k.
+        let f = &frames[12 * k];
+        assert!((f.t - row[0]).abs() < 1e-9, "sample {k} at {} s, tick at {} s", row[0], f.t);
+        for (j, name) in JOINTS.iter().enumerate() {
+            let m = motors.iter().position(|n| n == name).expect("a motor");
+            assert!(
+                (f.targets[m] - row[j + 1]).abs() < 1e-12,
+                "{name} at {} s: {} against {}",
+                f.t,
+                f.targets[m],
+                row[j + 1]
+            );
+            moved = moved.max((row[j + 1] - rows[0][j + 1]).abs());
+        }
+    }
+    assert!(moved > 0.1, "the goals move: {moved}");
+    // Without --robot, --goals is the only thing asked; with --data it is a usage error.
+    assert_eq!(rnnc(&["walk", "--goals", "x.csv", "--data", "y"]).status.code(), Some(2));
+}

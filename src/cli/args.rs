@@ -216,6 +216,11 @@ pub struct RunArgs {
     /// Foot–ground friction coefficient.
     #[arg(long, requires = "robot", default_value_t = 0.9, value_parser = non_negative)]
     pub friction: f64,
+    /// Move each servo goal linearly from one control tick's value to the next over the physics
+    /// steps between them, as a servo given a trajectory does, instead of holding it for the
+    /// tick (for a slow control rate, such as one gait sample per tick).
+    #[arg(long, requires = "robot")]
+    pub interpolate_goals: bool,
     /// Sensor noise, as a multiple of the documented standard deviations (0: exact readings).
     #[arg(long, requires = "robot", default_value_t = 0.0, value_parser = non_negative)]
     pub noise: f64,
@@ -349,7 +354,7 @@ fn nnm_mode(s: &str) -> Result<crate::nnm::walk::Mode, String> {
 
 /// Options of `rnnc walk`.
 #[derive(Debug, clap::Args)]
-#[command(group(clap::ArgGroup::new("what").required(true).args(["robot", "data"])))]
+#[command(group(clap::ArgGroup::new("what").required(true).multiple(true).args(["robot", "data", "goals"])))]
 pub struct WalkArgs {
     /// Drive this robot with the generator as its servo goals: biped12 (or a URDF with
     /// biped12's leg joints); prints the gait metrics.
@@ -357,16 +362,21 @@ pub struct WalkArgs {
     pub robot: Option<String>,
     /// Write the Walk1–3 grid (864 sequences of 64 × 12) into DIR/train/, DIR/test/ and
     /// DIR/index.csv.
-    #[arg(long, value_name = "DIR")]
+    #[arg(long, value_name = "DIR", conflicts_with = "robot")]
     pub data: Option<PathBuf>,
+    /// Write the generator's servo goals, one row per gait sample from t = 0 (the settle and the
+    /// ramp-up included) to --duration, as CSV `t,walker[0],…,walker[11]`: the `--inputs` of a
+    /// circuit that takes over from the walker (docs/seed001.md §5). Needs no physics.
+    #[arg(long, value_name = "OUT.csv", conflicts_with = "data")]
+    pub goals: Option<PathBuf>,
     /// Seed of the data set's train/test shuffle.
     #[arg(long, requires = "data", default_value_t = 0)]
     pub seed: u64,
     /// Set a walk parameter (Table I, e.g. stride=90, lift_push=0.4): NAME=VALUE (repeatable).
-    #[arg(long = "set", value_name = "NAME=VALUE", value_parser = name_value, requires = "robot")]
+    #[arg(long = "set", value_name = "NAME=VALUE", value_parser = name_value, conflicts_with = "data")]
     pub sets: Vec<(String, f64)>,
     /// Simulated time (s).
-    #[arg(long, requires = "robot", default_value_t = 20.0, value_parser = non_negative)]
+    #[arg(long, conflicts_with = "data", default_value_t = 20.0, value_parser = non_negative)]
     pub duration: f64,
     /// The ground: flat, stairs:RISE:TREAD (m) or slope:DEG.
     #[arg(long, requires = "robot", value_parser = terrain, default_value = "flat")]

@@ -182,6 +182,7 @@ pub fn run(args: &RunArgs, circuit: &Circuit, bound: &Bound, report: &mut Report
         method: args.method(),
         noise: args.noise,
         seed: args.seed,
+        interpolate_goals: args.interpolate_goals,
     };
     let (opts, physics_dt) = match settings.check() {
         Ok(o) => o,

@@ -19,11 +19,53 @@ use std::path::Path;
 
 /// Runs `rnnc walk`.
 pub fn walk(args: &WalkArgs, report: &mut Report) -> Exit {
-    match (&args.robot, &args.data) {
-        (_, Some(dir)) => data(dir, args.seed, report),
-        (Some(robot), None) => on_robot(robot, args, report),
-        // clap requires one of the two.
-        (None, None) => Exit::Usage,
+    match (&args.robot, &args.data, &args.goals) {
+        (_, Some(dir), _) => data(dir, args.seed, report),
+        (Some(robot), None, _) => on_robot(robot, args, report),
+        (None, None, Some(path)) => goals_only(path, args, report),
+        // clap requires one of the three.
+        (None, None, None) => Exit::Usage,
+    }
+}
+
+/// `rnnc walk --goals OUT.csv` without `--robot`: the timeline on biped12's legs, no physics.
+fn goals_only(path: &Path, args: &WalkArgs, report: &mut Report) -> Exit {
+    let Some(p) = parameters(args, report) else { return Exit::Failed };
+    let Some(model) = super::robot::load_model(report, "biped12") else { return Exit::Failed };
+    let Some(walker) = walker_for(&model, p, report) else { return Exit::Failed };
+    if write_goals(path, &walker, args.duration, report) { Exit::Ok } else { Exit::Failed }
+}
+
+/// The timeline's goals into `path` (atomically).
+fn write_goals(path: &Path, walker: &Walker, duration: f64, report: &mut Report) -> bool {
+    match super::robot::write_atomic(path, walker.timeline.goals_csv(duration).as_bytes()) {
+        Ok(()) => true,
+        Err(d) => {
+            report.diags.push(d);
+            false
+        }
+    }
+}
+
+/// The walker for `model`, or a diagnostic why it cannot walk.
+fn walker_for(model: &crate::robot::model::RobotModel, p: Params, report: &mut Report) -> Option<Walker> {
+    match Walker::new(model, p) {
+        Ok(w) => Some(w),
+        Err(SetupError::Robot(problems)) => {
+            let list = problems.join("; ");
+            report.diags.push(
+                Diag::error("rnnc::walk_robot", format!("the walk generator cannot drive {}: {list}", model.name))
+                    .help("the generator is made for biped12's legs (hip yaw, roll, pitch, knee, ankle pitch, roll per leg): use --robot biped12"),
+            );
+            None
+        }
+        Err(SetupError::Reach(e)) => {
+            report.diags.push(
+                Diag::error("rnnc::walk_reach", format!("the walk leaves the legs' reach: {e}"))
+                    .help("a shorter stride or a smaller sit keeps the feet within reach"),
+            );
+            None
+        }
     }
 }
 
@@ -60,24 +102,12 @@ fn on_robot(spec: &str, args: &WalkArgs, report: &mut Report) -> Exit {
             j.servo.armature = a;
         }
     }
-    let walker = match Walker::new(&model, p) {
-        Ok(w) => w,
-        Err(SetupError::Robot(problems)) => {
-            let list = problems.join("; ");
-            report.diags.push(
-                Diag::error("rnnc::walk_robot", format!("the walk generator cannot drive {}: {list}", model.name))
-                    .help("the generator is made for biped12's legs (hip yaw, roll, pitch, knee, ankle pitch, roll per leg): use --robot biped12"),
-            );
-            return Exit::Failed;
-        }
-        Err(SetupError::Reach(e)) => {
-            report.diags.push(
-                Diag::error("rnnc::walk_reach", format!("the walk leaves the legs' reach: {e}"))
-                    .help("a shorter stride or a smaller sit keeps the feet within reach"),
-            );
-            return Exit::Failed;
-        }
-    };
+    let Some(walker) = walker_for(&model, p, report) else { return Exit::Failed };
+    if let Some(path) = &args.goals
+        && !write_goals(path, &walker, args.duration, report)
+    {
+        return Exit::Failed;
+    }
     let settings = LoopSettings { duration: args.duration, ..LoopSettings::default() };
     let (opts, physics_dt) = match settings.check() {
         Ok(o) => o,

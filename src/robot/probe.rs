@@ -5,6 +5,7 @@
 //! instance's members too) and `?` (any one character); every other character is literal, so an
 //! array element `x[3]` is named as it is written.
 
+use crate::glob;
 use crate::ir::{Circuit, NeuronId};
 
 /// The neurons chosen, in declaration order, each once.
@@ -29,31 +30,6 @@ pub struct NoMatch {
     pub examples: Vec<String>,
 }
 
-/// Whether `name` matches the glob `pattern` (`*` and `?`; the rest literal).
-pub fn glob_match(pattern: &str, name: &str) -> bool {
-    let (p, n): (Vec<char>, Vec<char>) = (pattern.chars().collect(), name.chars().collect());
-    // The classic two-pointer match with one backtrack point: linear in practice, never
-    // exponential, whatever the pattern.
-    let (mut i, mut j) = (0, 0);
-    let mut star: Option<(usize, usize)> = None;
-    while j < n.len() {
-        if i < p.len() && (p[i] == '?' || (p[i] != '*' && p[i] == n[j])) {
-            i += 1;
-            j += 1;
-        } else if i < p.len() && p[i] == '*' {
-            star = Some((i, j));
-            i += 1;
-        } else if let Some((si, sj)) = star {
-            i = si + 1;
-            j = sj + 1;
-            star = Some((si, sj + 1));
-        } else {
-            return false;
-        }
-    }
-    p[i..].iter().all(|&c| c == '*')
-}
-
 /// The neurons of `circuit` that `patterns` name (every one with `all`). Each pattern must match
 /// at least one neuron; the first that does not is the error.
 pub fn select(circuit: &Circuit, patterns: &[String], all: bool) -> Result<Probes, NoMatch> {
@@ -61,13 +37,13 @@ pub fn select(circuit: &Circuit, patterns: &[String], all: bool) -> Result<Probe
     for pattern in patterns {
         let mut any = false;
         for (k, n) in circuit.neurons.iter().enumerate() {
-            if glob_match(pattern, &n.name) {
+            if glob::matches(pattern, &n.name) {
                 chosen[k] = true;
                 any = true;
             }
         }
         if !any {
-            let is_glob = pattern.contains(['*', '?']);
+            let is_glob = glob::is_pattern(pattern);
             let names = circuit.neurons.iter().map(|n| n.name.as_str());
             return Err(NoMatch {
                 pattern: pattern.clone(),
@@ -80,26 +56,4 @@ pub fn select(circuit: &Circuit, patterns: &[String], all: bool) -> Result<Probe
     let ids: Vec<NeuronId> = (0..circuit.neurons.len()).filter(|&k| chosen[k]).collect();
     let names = ids.iter().map(|&k| circuit.neurons[k].name.clone()).collect();
     Ok(Probes { ids, names })
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn globs_match_stars_and_single_characters_and_nothing_else() {
-        assert!(glob_match("reflex.*", "reflex.cop"));
-        assert!(glob_match("reflex.*", "reflex.inner.fix"));
-        assert!(!glob_match("reflex.*", "reflex"));
-        assert!(glob_match("*", ""));
-        assert!(glob_match("y?", "y1"));
-        assert!(!glob_match("y?", "y10"));
-        assert!(glob_match("*.y*", "osc.y1"));
-        assert!(glob_match("x[3]", "x[3]"), "brackets are literal");
-        assert!(!glob_match("x[3]", "x3"));
-        assert!(glob_match("a*b*c", "aXXbYYc"));
-        assert!(!glob_match("a*b*c", "aXXbYY"));
-        // No exponential backtracking on a hostile pattern.
-        assert!(!glob_match(&"*a".repeat(30), &"a".repeat(29)));
-    }
 }

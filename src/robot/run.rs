@@ -36,6 +36,9 @@ pub struct LoopOptions {
     pub stop_after_fall: Option<f64>,
     /// Record every control tick (false: only the metrics are kept).
     pub record: bool,
+    /// Move each goal linearly from the last tick's value to this tick's over the physics steps
+    /// between them, as a servo given a trajectory does (false: hold each tick's goal).
+    pub interpolate_goals: bool,
 }
 
 /// Why a run ended early.
@@ -119,6 +122,10 @@ pub fn run_loop(
     let mut y = engine.initial_state();
     let mut stepper = engine.stepper();
     let mut goals = world.goals();
+    // The goals the physics steps move away from (the last tick's, as computed) and the ones
+    // they pass through, with `interpolate_goals`.
+    let mut from = goals.clone();
+    let mut between = goals.clone();
 
     let mut recording = Recording {
         robot: model.name.clone(),
@@ -193,7 +200,9 @@ pub fn run_loop(
             let view = TickView { t, readings: &readings, fallen: fall_time.is_some() };
             hook_stop = !h.tick(&view, &mut goals);
         }
-        world.set_goals(&goals);
+        if !opts.interpolate_goals {
+            world.set_goals(&goals);
+        }
         if opts.record {
             let mut f = frame(&world, t, torso, &readings);
             f.probes = probes.ids.iter().map(|&id| values.get(id).copied().unwrap_or(f64::NAN)).collect();
@@ -212,7 +221,19 @@ pub fn run_loop(
             break;
         }
         // Act: physics to the next tick ...
-        for _ in 0..per_tick {
+        for s in 1..=per_tick {
+            if opts.interpolate_goals {
+                if s == per_tick {
+                    // The tick's own goals at the end, exactly.
+                    world.set_goals(&goals);
+                } else {
+                    let w = s as f64 / per_tick as f64;
+                    for k in 0..goals.len() {
+                        between[k] = from[k] + w * (goals[k] - from[k]);
+                    }
+                    world.set_goals(&between);
+                }
+            }
             if let Err(e) = world.step() {
                 error = Some(LoopError::BlowUp(e));
                 break;
@@ -236,6 +257,7 @@ pub fn run_loop(
         if error.is_some() {
             break;
         }
+        from.copy_from_slice(&goals);
         if fall_time.is_none() {
             fall_time = acc.finish().time_to_fall_s;
         }

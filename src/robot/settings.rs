@@ -25,6 +25,8 @@ pub struct LoopSettings {
     pub noise: f64,
     /// Seed of the sensor noise.
     pub seed: u64,
+    /// Move the goals linearly between ticks rather than hold them ([`LoopOptions`]).
+    pub interpolate_goals: bool,
 }
 
 impl Default for LoopSettings {
@@ -37,6 +39,7 @@ impl Default for LoopSettings {
             method: Method::Rk4,
             noise: 0.0,
             seed: 0,
+            interpolate_goals: false,
         }
     }
 }
@@ -122,6 +125,7 @@ impl LoopSettings {
             seed: self.seed,
             stop_after_fall: None,
             record: true,
+            interpolate_goals: self.interpolate_goals,
         };
         Ok((opts, 1.0 / self.physics_rate))
     }

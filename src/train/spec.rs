@@ -361,34 +361,7 @@ impl Checker {
     }
 }
 
-/// Whether `name` matches `pattern`: `*` any run of characters, `?` one, the rest literally.
-pub fn matches(pattern: &str, name: &str) -> bool {
-    let (p, n): (Vec<char>, Vec<char>) = (pattern.chars().collect(), name.chars().collect());
-    // Iterative wildcard matching with one backtrack point (the last `*`).
-    let (mut i, mut j) = (0, 0);
-    let mut star: Option<(usize, usize)> = None;
-    while j < n.len() {
-        if i < p.len() && (p[i] == '?' || p[i] == n[j]) {
-            i += 1;
-            j += 1;
-        } else if i < p.len() && p[i] == '*' {
-            star = Some((i, j));
-            i += 1;
-        } else if let Some((si, sj)) = star {
-            i = si + 1;
-            j = sj + 1;
-            star = Some((si, sj + 1));
-        } else {
-            return false;
-        }
-    }
-    p[i..].iter().all(|&c| c == '*')
-}
-
-/// Whether `s` has a wildcard.
-pub fn is_pattern(s: &str) -> bool {
-    s.contains(['*', '?'])
-}
+pub use crate::glob::{is_pattern, matches};
 
 /// Parses and checks a spec (the circuit- and data-dependent checks come later).
 pub fn parse(map: &SourceMap, file: FileId) -> Result<Spec, Vec<Diag>> {
@@ -738,27 +711,4 @@ pub fn parse(map: &SourceMap, file: FileId) -> Result<Spec, Vec<Diag>> {
         spans,
         fingerprint_text,
     })
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn patterns_match_as_globs() {
-        for (p, n, want) in [
-            ("c_*", "c_h1_r_hip", true),
-            ("c_*", "d_h1", false),
-            ("*", "", true),
-            ("a?c", "abc", true),
-            ("a?c", "ac", false),
-            ("*_h1*", "d_h1_h2", true),
-            ("w", "w", true),
-            ("w", "ww", false),
-            ("*a*b", "xaybzb", true),
-            ("*a*b", "xaybz", false),
-        ] {
-            assert_eq!(matches(p, n), want, "{p} {n}");
-        }
-    }
 }

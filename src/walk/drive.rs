@@ -15,7 +15,7 @@ use super::ik::{Leg, OutOfReach};
 use super::params::Params;
 use crate::diag::Diag;
 use crate::exec::{BackendKind, EngineOptions};
-use crate::ir::Circuit;
+use crate::ir::{Circuit, format_number};
 use crate::robot::model::RobotModel;
 use crate::robot::rollout::Rollout;
 use crate::robot::run::{LoopOptions, Outcome, TickHook, TickView};
@@ -97,6 +97,32 @@ impl Timeline {
             g[j] = a[j] + frac * (b[j] - a[j]);
         }
         g
+    }
+}
+
+impl Timeline {
+    /// The goals as a CSV time series, one row every `time_step` from t = 0 to `duration` (the
+    /// settle and the ramp-up included): header `t,walker[0],…,walker[11]` in [`JOINTS`] order,
+    /// ready as `rnnc run --inputs` for a circuit with `input walker[12]` (docs/seed001.md §5).
+    /// Numbers are written in their shortest form that reads back to the same `f64`.
+    pub fn goals_csv(&self, duration: f64) -> String {
+        let dt = self.params.time_step;
+        let rows = (duration / dt + 1e-9).floor().max(0.0) as usize;
+        let mut s = String::from("t");
+        for j in 0..JOINTS.len() {
+            s.push_str(&format!(",walker[{j}]"));
+        }
+        s.push('\n');
+        for k in 0..=rows {
+            let t = k as f64 * dt;
+            s.push_str(&format_number(t));
+            for v in self.goals(t) {
+                s.push(',');
+                s.push_str(&format_number(v));
+            }
+            s.push('\n');
+        }
+        s
     }
 }
 
