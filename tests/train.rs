@@ -531,3 +531,43 @@ fn small_gated_cells_learn_the_walkers_next_step() {
         assert!(check.status.success(), "{kind}: {}", String::from_utf8_lossy(&check.stderr));
     }
 }
+
+#[test]
+fn an_orthogonal_start_gives_a_recurrent_kernel_orthonormal_rows() {
+    // Keras starts an LSTM's or GRU's recurrent kernel (H, 3H) orthogonal. One epoch at a
+    // learning rate of 1e-12 leaves the start in trained.npz to within 1e-9.
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("train").join("orthogonal");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("scratch dir");
+    let made = rnnc(&["walk", "--data", dir.join("data").to_str().expect("utf-8")]);
+    assert!(made.status.success(), "{}", String::from_utf8_lossy(&made.stderr));
+    let model = read(&Path::new(env!("CARGO_MANIFEST_DIR")).join("circuits/seed001/gru.rnn"));
+    std::fs::write(dir.join("gru.rnn"), model.replace("param H = 100;", "param H = 5;")).expect("model");
+    let spec = small_cell_spec("gru", &dir, 1).replace("lr = 0.01", "lr = 1e-12");
+    let spec = spec.replace(
+        "\"gru.recurrent_kernel\" = { uniform = 0.122474 }",
+        "\"gru.recurrent_kernel\" = { orthogonal = 1.5 }",
+    );
+    assert!(spec.contains("orthogonal = 1.5"), "the shipped spec's init changed:\n{spec}");
+    std::fs::write(dir.join("spec.toml"), &spec).expect("spec");
+    let out = train(&dir, &[]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let tensors = rnnc::weights::read(&dir.join("out/trained.npz")).expect("trained.npz");
+    let k = tensors.iter().find(|t| t.name == "gru/recurrent_kernel").expect("the recurrent kernel");
+    assert_eq!(k.shape, vec![5, 15]);
+    for a in 0..5 {
+        for b in 0..5 {
+            let dot: f64 = (0..15).map(|j| k.data[a * 15 + j] * k.data[b * 15 + j]).sum();
+            let want = if a == b { 2.25 } else { 0.0 };
+            assert!((dot - want).abs() < 1e-6, "rows {a}, {b}: {dot}");
+        }
+    }
+    // Not a matrix: a diagnostic on the rule.
+    let bad = spec.replace("\"dense.bias\" = 0", "\"dense.bias\" = { orthogonal = 1.0 }");
+    assert!(bad != spec);
+    std::fs::write(dir.join("spec.toml"), bad).expect("spec");
+    let out = train(&dir, &[]);
+    assert_eq!(out.status.code(), Some(1));
+    let e = unwrapped(&out.stderr);
+    assert!(e.contains("cannot start orthogonal"), "{e}");
+}

@@ -14,6 +14,7 @@
 //! uninterrupted run gives, byte for byte.
 
 pub mod data;
+mod init;
 pub mod plot;
 pub mod spec;
 
@@ -29,6 +30,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 use spec::{CODE, Init, Method, Spec};
+use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -170,11 +172,6 @@ fn declaration(text: &str, start: usize, end: usize) -> Option<(usize, usize)> {
     Some((kw.len(), to))
 }
 
-/// A uniform number in [0, 1) from the top 53 bits of one draw.
-fn uniform(rng: &mut ChaCha8Rng) -> f64 {
-    (rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
-}
-
 impl<'c> Driver<'c> {
     /// Checks the spec against `circuit` (compiled from file `circuit_file` of `map`), loads the
     /// data (paths relative to `dir`) and draws the starting values.
@@ -277,9 +274,9 @@ impl<'c> Driver<'c> {
             let exact = spec.init.iter().find(|r| &r.pattern == name || Some(r.pattern.as_str()) == array);
             let patterns: Vec<_> =
                 spec.init.iter().filter(|r| spec::is_pattern(&r.pattern) && matches(&r.pattern, p)).collect();
-            rules[i] = match (exact, patterns.as_slice()) {
-                (Some(r), _) => Some(r.init),
-                (None, [r]) => Some(r.init),
+            let rule = match (exact, patterns.as_slice()) {
+                (Some(r), _) => Some(r),
+                (None, [r]) => Some(*r),
                 (None, []) => None,
                 (None, [a, b, ..]) => {
                     diags.push(
@@ -291,6 +288,18 @@ impl<'c> Driver<'c> {
                     None
                 }
             };
+            // An orthogonal start is a matrix: its params must be an array's elements.
+            if let Some(r) = rule
+                && matches!(r.init, Init::Orthogonal(_))
+                && element_of[p].is_none_or(|a| circuit.arrays[a].shape.len() < 2)
+            {
+                diags.push(
+                    Diag::error(CODE, format!("`{name}` cannot start orthogonal: it is not in a param array of 2 or more dimensions"))
+                        .label(r.span, "here")
+                        .help("give { orthogonal = GAIN } to a matrix such as `lstm.recurrent_kernel`, and { uniform = A } or { normal = SD } to the rest"),
+                );
+            }
+            rules[i] = rule.map(|r| r.init);
         }
         let data = match data::load(&spec, circuit, map, dir) {
             Ok(d) => Some(d),
@@ -317,20 +326,27 @@ impl<'c> Driver<'c> {
         let fixed: Vec<Override> =
             weights.into_iter().filter(|o| !matches!(*o, Override::Param(p, _) if chosen[p])).collect();
         let mut rng = ChaCha8Rng::seed_from_u64(spec.seed);
-        let theta0: Vec<f64> = trained
-            .iter()
-            .zip(&rules)
-            .map(|(&p, r)| match *r {
+        // Drawn in the order of the trained params; an orthogonal array is drawn whole at its
+        // first element.
+        let mut matrices: BTreeMap<usize, Vec<f64>> = BTreeMap::new();
+        let mut theta0 = Vec::with_capacity(trained.len());
+        for (&p, r) in trained.iter().zip(&rules) {
+            theta0.push(match *r {
                 None => base.params[p],
                 Some(Init::Value(v)) => v,
-                Some(Init::Uniform(a)) => a * (2.0 * uniform(&mut rng) - 1.0),
-                Some(Init::Normal(sd)) => {
-                    // Box–Muller from two draws (1 - u keeps the log finite).
-                    let (u1, u2) = (1.0 - uniform(&mut rng), uniform(&mut rng));
-                    sd * (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+                Some(Init::Uniform(a)) => a * (2.0 * init::uniform(&mut rng) - 1.0),
+                Some(Init::Normal(sd)) => init::normal(&mut rng, sd),
+                Some(Init::Orthogonal(gain)) => {
+                    // Checked above: p is an element of a param array of 2 or more dimensions.
+                    let a = element_of[p].unwrap_or_default();
+                    let arr = &circuit.arrays[a];
+                    let cols = arr.shape.last().copied().unwrap_or(1);
+                    let m =
+                        matrices.entry(a).or_insert_with(|| init::orthogonal(&mut rng, arr.len() / cols, cols, gain));
+                    m.get(p - arr.first).copied().unwrap_or(0.0)
                 }
-            })
-            .collect();
+            });
+        }
         let mut fp = Vec::new();
         fp.extend_from_slice(spec.fingerprint_text.as_bytes());
         fp.extend_from_slice(circuit_text.as_bytes());

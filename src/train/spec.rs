@@ -22,6 +22,9 @@ pub enum Init {
     Uniform(f64),
     /// Normal with mean 0 and this standard deviation, drawn from the spec's seed.
     Normal(f64),
+    /// A param array of 2 or more dimensions, as a matrix (the last index its columns) with
+    /// orthonormal rows or columns times this gain: Keras's `Orthogonal`.
+    Orthogonal(f64),
 }
 
 /// One entry of `[trainable.init]`: a name or pattern and how the values it matches start.
@@ -205,6 +208,7 @@ enum RawInit {
 struct RawDrawn {
     uniform: Option<f64>,
     normal: Option<f64>,
+    orthogonal: Option<f64>,
 }
 
 #[derive(Deserialize)]
@@ -524,20 +528,21 @@ pub fn parse(map: &SourceMap, file: FileId) -> Result<Spec, Vec<Diag>> {
     for (k, v) in &t.init {
         let value = match v.get_ref() {
             RawInit::Value(x) => Some(Init::Value(*x)),
-            RawInit::Drawn(RawDrawn { uniform: Some(a), normal: None }) => Some(Init::Uniform(*a)),
-            RawInit::Drawn(RawDrawn { uniform: None, normal: Some(s) }) => Some(Init::Normal(*s)),
+            RawInit::Drawn(RawDrawn { uniform: Some(a), normal: None, orthogonal: None }) => Some(Init::Uniform(*a)),
+            RawInit::Drawn(RawDrawn { uniform: None, normal: Some(s), orthogonal: None }) => Some(Init::Normal(*s)),
+            RawInit::Drawn(RawDrawn { uniform: None, normal: None, orthogonal: Some(g) }) => Some(Init::Orthogonal(*g)),
             RawInit::Drawn(_) => None,
         };
         let ok = match value {
             Some(Init::Value(x)) => x.is_finite(),
-            Some(Init::Uniform(a) | Init::Normal(a)) => a.is_finite() && a >= 0.0,
+            Some(Init::Uniform(a) | Init::Normal(a) | Init::Orthogonal(a)) => a.is_finite() && a >= 0.0,
             None => false,
         };
         if !ok {
             c.err(
                 v.span(),
                 format!("the starting value of `{k}` is not usable"),
-                "give a finite number, { uniform = A } (uniform in ±A) or { normal = SD } (mean 0), with A, SD ≥ 0",
+                "give a finite number, { uniform = A } (uniform in ±A), { normal = SD } (mean 0) or { orthogonal = GAIN } (a param array), with A, SD, GAIN ≥ 0",
             );
         }
         if let Some(init_value) = value {
