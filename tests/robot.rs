@@ -43,6 +43,22 @@ fn circuit_file(path: &str) -> String {
     std::fs::read_to_string(format!("{}/{path}", env!("CARGO_MANIFEST_DIR"))).expect("the example circuit")
 }
 
+/// The loop as `rnnc run --robot` sets it by default (200 Hz control, 1 ms circuit steps, RK4,
+/// exact sensors, every tick recorded), `duration` long.
+fn loop_options(duration: f64) -> LoopOptions {
+    LoopOptions {
+        duration,
+        control_dt: 0.005,
+        circuit_dt: 1e-3,
+        method: Method::Rk4,
+        noise: 0.0,
+        seed: 0,
+        stop_after_fall: None,
+        record: true,
+        interpolate_goals: false,
+    }
+}
+
 fn run(src: &str, robot: &str, duration: f64, noise: f64, seed: u64) -> Outcome {
     run_on(src, model(robot), duration, noise, seed)
 }
@@ -54,17 +70,7 @@ fn run_on(src: &str, m: RobotModel, duration: f64, noise: f64, seed: u64) -> Out
     let mut rollout = Rollout::new(&circuit, &bound, m, &EngineOptions::default())
         .unwrap_or_else(|d| panic!("binds to {robot}: {d:?}"));
     assert!(rollout.note().is_none(), "the JIT compiles it");
-    let opts = LoopOptions {
-        duration,
-        control_dt: 0.005,
-        circuit_dt: 1e-3,
-        method: Method::Rk4,
-        noise,
-        seed,
-        stop_after_fall: None,
-        record: true,
-        interpolate_goals: false,
-    };
+    let opts = LoopOptions { noise, seed, ..loop_options(duration) };
     rollout.run(&bound, p, &opts)
 }
 
@@ -497,17 +503,7 @@ fn a_tick_hook_moves_a_joint_and_can_end_the_run() {
     let (circuit, bound) = compile(&circuit_file("circuits/hoap1/stand.rnn"));
     let p = physics(&m);
     let mut rollout = Rollout::new(&circuit, &bound, m, &EngineOptions::default()).expect("binds");
-    let opts = LoopOptions {
-        duration: 2.0,
-        control_dt: 0.005,
-        circuit_dt: 1e-3,
-        method: Method::Rk4,
-        noise: 0.0,
-        seed: 0,
-        stop_after_fall: None,
-        record: true,
-        interpolate_goals: false,
-    };
+    let opts = loop_options(2.0);
     let mut hook = Bend { knee, ticks: 0, saw_readings: false };
     let out = rollout.run_with(&bound, p, &opts, Some(&mut hook));
     let last = out.recording.frames.last().expect("frames");
@@ -533,17 +529,7 @@ fn interpolated_goals_move_linearly_over_the_tick_and_arrive_at_its_end() {
     let (circuit, bound) = compile(&src);
     let run = |interpolate_goals: bool| {
         let mut rollout = Rollout::new(&circuit, &bound, m.clone(), &EngineOptions::default()).expect("binds");
-        let opts = LoopOptions {
-            duration: 1.5,
-            control_dt: 0.5,
-            circuit_dt: 1e-3,
-            method: Method::Rk4,
-            noise: 0.0,
-            seed: 0,
-            stop_after_fall: None,
-            record: true,
-            interpolate_goals,
-        };
+        let opts = LoopOptions { control_dt: 0.5, interpolate_goals, ..loop_options(1.5) };
         let out = rollout.run(&bound, physics(&m), &opts);
         assert!(out.error.is_none(), "{:?}", out.error);
         out
