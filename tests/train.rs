@@ -569,5 +569,9 @@ fn an_orthogonal_start_gives_a_recurrent_kernel_orthonormal_rows() {
     let out = train(&dir, &[]);
     assert_eq!(out.status.code(), Some(1));
     let e = unwrapped(&out.stderr);
-    assert!(e.contains("cannot start orthogonal"), "{e}");
+    assert_eq!(
+        e.matches("cannot start orthogonal").count(),
+        1,
+        "one diagnostic for the rule, not one per element: {e}"
+    );
 }

@@ -257,6 +257,7 @@ impl<'c> Driver<'c> {
         // Starting values: an exact name's rule wins over patterns; two patterns may not both apply.
         let wrt: Vec<Wrt> = trained.iter().map(|&p| Wrt::Param(p)).collect();
         let mut rules: Vec<Option<Init>> = vec![None; trained.len()];
+        let mut not_matrices: Vec<Span> = Vec::new();
         for rule in &spec.init {
             let hits: Vec<usize> = (0..trained.len()).filter(|&i| matches(&rule.pattern, trained[i])).collect();
             if hits.is_empty() {
@@ -288,13 +289,16 @@ impl<'c> Driver<'c> {
                     None
                 }
             };
-            // An orthogonal start is a matrix: its params must be an array's elements.
+            // An orthogonal start is a matrix: its params must be an array's elements. One
+            // diagnostic per rule, not one per element.
             if let Some(r) = rule
                 && matches!(r.init, Init::Orthogonal(_))
                 && element_of[p].is_none_or(|a| circuit.arrays[a].shape.len() < 2)
+                && !not_matrices.contains(&r.span)
             {
+                not_matrices.push(r.span);
                 diags.push(
-                    Diag::error(CODE, format!("`{name}` cannot start orthogonal: it is not in a param array of 2 or more dimensions"))
+                    Diag::error(CODE, format!("`{}` cannot start orthogonal: `{name}` is not in a param array of 2 or more dimensions", r.pattern))
                         .label(r.span, "here")
                         .help("give { orthogonal = GAIN } to a matrix such as `lstm.recurrent_kernel`, and { uniform = A } or { normal = SD } to the rest"),
                 );
