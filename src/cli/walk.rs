@@ -6,6 +6,7 @@ use super::{Exit, Report};
 use crate::diag::Diag;
 use crate::exec::SimError;
 use crate::ir::format_number;
+use crate::robot::model::RobotModel;
 use crate::robot::run::{LoopError, Outcome};
 use crate::robot::settings::LoopSettings;
 use crate::robot::world::{DEFAULT_SOLVER_ITERATIONS, PhysicsOptions};
@@ -48,7 +49,7 @@ fn write_goals(path: &Path, walker: &Walker, duration: f64, report: &mut Report)
 }
 
 /// The walker for `model`, or a diagnostic why it cannot walk.
-fn walker_for(model: &crate::robot::model::RobotModel, p: Params, report: &mut Report) -> Option<Walker> {
+fn walker_for(model: &RobotModel, p: Params, report: &mut Report) -> Option<Walker> {
     match Walker::new(model, p) {
         Ok(w) => Some(w),
         Err(SetupError::Robot(problems)) => {

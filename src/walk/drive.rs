@@ -98,9 +98,7 @@ impl Timeline {
         }
         g
     }
-}
 
-impl Timeline {
     /// The goals as a CSV time series, one row every `time_step` from t = 0 to `duration` (the
     /// settle and the ramp-up included): header `t,walker[0],…,walker[11]` in [`JOINTS`] order,
     /// ready as `rnnc run --inputs` for a circuit with `input walker[12]` (docs/seed001.md §5).
