@@ -189,6 +189,11 @@ pub struct RunArgs {
     /// Read input ports from a CSV time series (header `t,NAME,...`; linear between rows).
     #[arg(long = "inputs", value_name = "CSV")]
     pub inputs_csv: Option<PathBuf>,
+    /// Run one copy of the circuit per value of a param or initial value, N values from A to B
+    /// evenly, all advanced together: NAME=A:B:N. Repeated, every combination runs. The CSV
+    /// has one row per sample time and copy, the swept values after `t` (docs/language.md).
+    #[arg(long = "sweep", value_name = "NAME=A:B:N", value_parser = sweep, conflicts_with = "robot")]
+    pub sweeps: Vec<Sweep>,
     /// Write the CSV here instead of stdout (atomically: a temporary file, then a rename). With
     /// --robot: the whole trajectory (base pose, joint angles and targets, sensors).
     #[arg(long)]
@@ -305,6 +310,53 @@ fn positive(s: &str) -> Result<f64, String> {
 fn non_negative(s: &str) -> Result<f64, String> {
     let v = number(s)?;
     if v >= 0.0 { Ok(v) } else { Err(format!("must be 0 or more, got {s}")) }
+}
+
+/// One `--sweep NAME=A:B:N`: `n` values from `from` to `to`, evenly spaced.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Sweep {
+    /// The param or neuron swept.
+    pub name: String,
+    /// The first value.
+    pub from: f64,
+    /// The last value.
+    pub to: f64,
+    /// How many values (at least 1).
+    pub n: usize,
+}
+
+impl Sweep {
+    /// Value `k` of `0..n`: the ends exactly `from` and `to`, as numpy's `linspace` gives them.
+    pub fn value(&self, k: usize) -> f64 {
+        if self.n <= 1 || k == 0 {
+            self.from
+        } else if k + 1 == self.n {
+            self.to
+        } else {
+            self.from + (self.to - self.from) * (k as f64 / (self.n - 1) as f64)
+        }
+    }
+}
+
+/// Copies a sweep may run, at most: each is a bound circuit in memory.
+pub const MAX_SWEEP_COPIES: usize = 100_000;
+
+fn sweep(s: &str) -> Result<Sweep, String> {
+    let usage = || format!("expected NAME=A:B:N (N values from A to B), got `{s}`");
+    let (name, range) = s.split_once('=').ok_or_else(usage)?;
+    let name = name.trim();
+    let parts: Vec<&str> = range.split(':').collect();
+    let [a, b, n] = parts[..] else { return Err(usage()) };
+    if name.is_empty() {
+        return Err(usage());
+    }
+    let n: usize = n
+        .trim()
+        .parse()
+        .ok()
+        .filter(|&n| (1..=MAX_SWEEP_COPIES).contains(&n))
+        .ok_or_else(|| format!("N must be a whole number from 1 to {MAX_SWEEP_COPIES}, got `{n}`"))?;
+    Ok(Sweep { name: name.to_string(), from: number(a)?, to: number(b)?, n })
 }
 
 fn name_value(s: &str) -> Result<(String, f64), String> {

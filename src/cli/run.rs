@@ -1,16 +1,16 @@
 //! `rnnc run FILE ...`: compile, bind, simulate through the engine, write CSV.
 
-use super::args::RunArgs;
+use super::args::{MAX_SWEEP_COPIES, RunArgs};
 use super::output::Output;
 use super::{Exit, Report, inputs, load_file, words};
 use crate::diag::Diag;
-use crate::exec::{Engine, EngineOptions, SimError, SimOptions, check_steps};
-use crate::ir::{Bound, Circuit, format_number};
+use crate::exec::{Batch, Engine, EngineOptions, LaneError, SimError, SimOptions, check_steps};
+use crate::ir::{Bound, Circuit, Override, format_number};
 use std::io::Write;
 
-/// The circuit of `args.file`, compiled and bound with `--weights`, then `--set`; `None` with
-/// diagnostics.
-fn prepare(args: &RunArgs, report: &mut Report) -> Option<(Circuit, Bound)> {
+/// The circuit of `args.file`, compiled, and its overrides from `--weights`, then `--set`;
+/// `None` with diagnostics.
+fn prepare(args: &RunArgs, report: &mut Report) -> Option<(Circuit, Vec<Override>)> {
     let file = load_file(report, &args.file)?;
     let circuit = match crate::sema::compile(&mut report.map, file, args.circuit.as_deref()) {
         Ok(c) => c,
@@ -37,10 +37,15 @@ fn prepare(args: &RunArgs, report: &mut Report) -> Option<(Circuit, Bound)> {
             return None;
         }
     };
-    match circuit.bind(&overrides) {
-        Ok(b) => Some((circuit, b)),
+    Some((circuit, overrides))
+}
+
+/// `circuit` bound with `overrides`; `None` with a diagnostic.
+fn bind(circuit: &Circuit, overrides: &[Override], report: &mut Report) -> Option<Bound> {
+    match circuit.bind(overrides) {
+        Ok(b) => Some(b),
         Err(e) => {
-            report.diags.push(e.to_diag(&circuit));
+            report.diags.push(e.to_diag(circuit));
             None
         }
     }
@@ -51,10 +56,41 @@ const DEFAULT_ROWS: f64 = 1e4;
 
 /// Runs a circuit, alone or on a robot.
 pub fn run(args: &RunArgs, report: &mut Report) -> Exit {
-    let Some((circuit, bound)) = prepare(args, report) else { return Exit::Failed };
+    let Some((circuit, overrides)) = prepare(args, report) else { return Exit::Failed };
+    if !args.sweeps.is_empty() {
+        return run_sweep(args, &circuit, &overrides, report);
+    }
+    let Some(bound) = bind(&circuit, &overrides, report) else { return Exit::Failed };
     if args.robot.is_some() {
         return super::robot::run(args, &circuit, &bound, report);
     }
+    let Some(plan) = plan(args, report) else { return Exit::Usage };
+    let Some(given) = inputs::build(&circuit, &bound, &args.inputs, args.inputs_csv.as_deref(), report) else {
+        return Exit::Failed;
+    };
+    let mut engine = Engine::new(&circuit, &bound, given.source, &EngineOptions::new(args.backend, plan.method));
+    report.diags.extend(engine.note().map(words::note));
+    report.diags.extend(words::stiffness(&circuit, plan.method, plan.dt, engine.stiffness(plan.dt)));
+    let Some(mut out) = open(args, report) else { return Exit::Failed };
+    let mut rows = 0u64;
+    let result = write_header(&mut out, &circuit, &[]).map_err(SimError::Sink).and_then(|_| {
+        engine.simulate(&plan.opts, |t, values| {
+            rows += 1;
+            out.write_all(row(t, &[], values).as_bytes())
+        })
+    });
+    finish(args, out, rows, result.map(|_| ()), None, report)
+}
+
+/// How a run steps and samples.
+struct RunPlan {
+    method: crate::solve::Method,
+    dt: f64,
+    opts: SimOptions,
+}
+
+/// The run's method, step and samples; `None` (with a diagnostic) for a run too long to take.
+fn plan(args: &RunArgs, report: &mut Report) -> Option<RunPlan> {
     let method = args.method();
     let adaptive = method.is_adaptive();
     let dt = args.dt();
@@ -64,19 +100,18 @@ pub fn run(args: &RunArgs, report: &mut Report) -> Exit {
         args.sample.or(args.dt_arg).unwrap_or(if adaptive { dt.max(args.duration / DEFAULT_ROWS) } else { dt });
     if let Err(e) = check_steps(method, args.duration, dt, sample) {
         report.diags.push(words::run_error(&e));
-        return Exit::Usage;
+        return None;
     }
-    let Some(given) = inputs::build(&circuit, &bound, &args.inputs, args.inputs_csv.as_deref(), report) else {
-        return Exit::Failed;
-    };
-    let mut engine = Engine::new(&circuit, &bound, given.source, &EngineOptions::new(args.backend, method));
-    report.diags.extend(engine.note().map(words::note));
-    report.diags.extend(words::stiffness(&circuit, method, dt, engine.stiffness(dt)));
     // An adaptive method not given --dt chooses its first step itself.
     let opts =
         SimOptions { duration: args.duration, dt: if adaptive { args.dt_arg } else { Some(dt) }, sample, method };
-    let mut out = match Output::open(args.out.as_deref()) {
-        Ok(o) => o,
+    Some(RunPlan { method, dt, opts })
+}
+
+/// The CSV output `--out` names (stdout without it); `None` with a diagnostic.
+fn open(args: &RunArgs, report: &mut Report) -> Option<Output> {
+    match Output::open(args.out.as_deref()) {
+        Ok(o) => Some(o),
         Err(e) => {
             report.diags.push(
                 Diag::error(
@@ -85,25 +120,35 @@ pub fn run(args: &RunArgs, report: &mut Report) -> Exit {
                 )
                 .help("check that the directory exists and is writable"),
             );
-            return Exit::Failed;
+            None
         }
-    };
-    let mut rows = 0u64;
-    let result = write_header(&mut out, &circuit).map_err(SimError::Sink).and_then(|_| {
-        engine.simulate(&opts, |t, values| {
-            let mut line = String::with_capacity(16 * (values.len() + 1));
-            line.push_str(&format_number(t));
-            for v in values {
-                line.push(',');
-                line.push_str(&format_number(*v));
-            }
-            line.push('\n');
-            rows += 1;
-            out.write_all(line.as_bytes())
-        })
-    });
+    }
+}
+
+/// One CSV row: `t`, the `lead` numbers (a sweep's values), every neuron's value.
+fn row(t: f64, lead: &[f64], values: &[f64]) -> String {
+    let mut line = String::with_capacity(16 * (lead.len() + values.len() + 1));
+    line.push_str(&format_number(t));
+    for v in lead.iter().chain(values) {
+        line.push(',');
+        line.push_str(&format_number(*v));
+    }
+    line.push('\n');
+    line
+}
+
+/// Ends a run: the output kept or dropped by how the run ended, and its diagnostic. `copy`
+/// names the sweep copy an error happened in.
+fn finish(
+    args: &RunArgs,
+    out: Output,
+    rows: u64,
+    result: Result<(), SimError>,
+    copy: Option<String>,
+    report: &mut Report,
+) -> Exit {
     match result {
-        Ok(_) => match out.finish() {
+        Ok(()) => match out.finish() {
             Ok(()) => Exit::Ok,
             Err(e) => {
                 report.diags.push(words::sim_error(&SimError::Sink(e)));
@@ -129,17 +174,85 @@ pub fn run(args: &RunArgs, report: &mut Report) -> Exit {
         }
         Err(e) => {
             out.abandon();
-            report.diags.push(words::sim_error(&e));
+            let mut d = words::sim_error(&e);
+            if let Some(copy) = copy {
+                d.message = format!("{} (in the sweep's copy {copy})", d.message);
+            }
+            report.diags.push(d);
             Exit::Failed
         }
     }
 }
 
-fn write_header(out: &mut Output, circuit: &Circuit) -> std::io::Result<()> {
+/// `rnnc run --sweep`: one copy per combination of the swept values, all advanced together
+/// ([`Batch`]), one row per sample time and copy.
+fn run_sweep(args: &RunArgs, circuit: &Circuit, base: &[Override], report: &mut Report) -> Exit {
+    let copies = args.sweeps.iter().try_fold(1usize, |acc, s| acc.checked_mul(s.n)).filter(|&c| c <= MAX_SWEEP_COPIES);
+    let Some(copies) = copies else {
+        report.diags.push(
+            Diag::error("rnnc::sweep", format!("the sweeps make more than {MAX_SWEEP_COPIES} copies of the circuit"))
+                .help("sweep fewer values (the N of NAME=A:B:N), or fewer names at once"),
+        );
+        return Exit::Usage;
+    };
+    // Copy k's values: the first sweep varies slowest.
+    let values = |k: usize| -> Vec<(String, f64)> {
+        let mut rest = k;
+        let mut out: Vec<(String, f64)> = Vec::with_capacity(args.sweeps.len());
+        for s in args.sweeps.iter().rev() {
+            out.push((s.name.clone(), s.value(rest % s.n)));
+            rest /= s.n;
+        }
+        out.reverse();
+        out
+    };
+    let mut bounds = Vec::with_capacity(copies);
+    for k in 0..copies {
+        let mut overrides = base.to_vec();
+        match crate::sema::overrides(circuit, &values(k)) {
+            Ok(o) => overrides.extend(o),
+            Err(diags) => {
+                report.diags.extend(diags);
+                return Exit::Failed;
+            }
+        }
+        let Some(b) = bind(circuit, &overrides, report) else { return Exit::Failed };
+        bounds.push(b);
+    }
+    let Some(plan) = plan(args, report) else { return Exit::Usage };
+    let Some(given) = inputs::build(circuit, &bounds[0], &args.inputs, args.inputs_csv.as_deref(), report) else {
+        return Exit::Failed;
+    };
+    let mut batch = Batch::new(circuit, &bounds, &given.source, &EngineOptions::new(args.backend, plan.method));
+    report.diags.extend(batch.note().map(words::note));
+    // A swept initial value is a neuron's column too: its sweep column is `NAME(0)`.
+    let names: Vec<String> = args
+        .sweeps
+        .iter()
+        .map(|s| if circuit.param(&s.name).is_some() { s.name.clone() } else { format!("{}(0)", s.name) })
+        .collect();
+    let lead: Vec<Vec<f64>> = (0..copies).map(|k| values(k).into_iter().map(|(_, v)| v).collect()).collect();
+    let Some(mut out) = open(args, report) else { return Exit::Failed };
+    let mut rows = 0u64;
+    let result = write_header(&mut out, circuit, &names).map_err(|e| LaneError { lane: 0, error: SimError::Sink(e) });
+    let result = result.and_then(|_| {
+        batch.simulate(&plan.opts, |t, lane, v| {
+            rows += 1;
+            out.write_all(row(t, &lead[lane], v).as_bytes())
+        })
+    });
+    let copy = result.as_ref().err().map(|e| {
+        let v: Vec<String> = values(e.lane).iter().map(|(n, v)| format!("{n} = {}", format_number(*v))).collect();
+        format!("{}, {}", e.lane, v.join(", "))
+    });
+    finish(args, out, rows, result.map_err(|e| e.error), copy, report)
+}
+
+fn write_header(out: &mut Output, circuit: &Circuit, lead: &[String]) -> std::io::Result<()> {
     let mut header = String::from("t");
-    for n in &circuit.neurons {
+    for name in lead.iter().map(String::as_str).chain(circuit.neurons.iter().map(|n| n.name.as_str())) {
         header.push(',');
-        header.push_str(&n.name);
+        header.push_str(name);
     }
     header.push('\n');
     out.write_all(header.as_bytes())

@@ -198,6 +198,14 @@ impl<'c> Engine<'c> {
         }
     }
 
+    /// The JIT behind this engine, if it runs on one.
+    pub(crate) fn jit(&self) -> Option<&Jit<'static>> {
+        match &self.runner {
+            Runner::Jit(j) => Some(j),
+            Runner::Interp(_) => None,
+        }
+    }
+
     fn with_runner(
         circuit: &'c Circuit,
         bound: &Bound,

@@ -4,6 +4,7 @@
 //! A back-end turns a bound [`crate::ir::Circuit`] into something the integrators can call
 //! ([`solve::Rhs`]) and that can report every neuron's value ([`Backend::observe`]).
 
+mod batch;
 mod engine;
 mod inputs;
 mod interp;
@@ -12,6 +13,7 @@ pub mod jit;
 mod program;
 pub mod sim;
 
+pub use batch::{Batch, LaneError};
 pub use engine::{BackendKind, Engine, EngineOptions, InputSource, MAX_STEPS, Note, RunError, check_steps};
 pub use inputs::{ConstInputs, Inputs, SeriesInputs};
 pub use interp::Interp;

@@ -131,43 +131,46 @@ pub(crate) fn step_program(c: &Circuit, bound: &Bound, layout: &Layout, spec: &S
             })
             .collect(),
         StepMethod::Rk4 => {
-            // solve::rk4: half = 0.5 h, sixth = h / 6; k_s = drive(Y_s) / eps;
-            // Y2 = y + half k1, Y3 = y + half k2, Y4 = y + h k3;
-            // y' = y + sixth (k1 + 2 (k2 + k3) + k4).
+            // solve::rk4: c1 = (0.5 h) / eps, c3 = h / eps, c4 = (h / 6) / eps; d_s = drive(Y_s);
+            // Y2 = y + c1 d1, Y3 = y + c1 d2, Y4 = y + c3 d3;
+            // y' = y + c4 ((d1 + 2 (d2 + d3)) + d4).
+            use crate::ir::Expr::{Add, Div, Mul};
             let h = spec.h;
-            let (half, sixth) = (0.5 * h, h / 6.0);
-            let mut ks: Vec<Vec<ExprId>> = Vec::with_capacity(4);
-            let mut stage = first;
-            for (s, step) in [half, half, h].into_iter().chain([0.0]).enumerate() {
-                let k: Vec<ExprId> = (0..y.len())
-                    .map(|i| {
-                        let d = derivative(&mut b, stage.drive[i], eps[i]);
-                        b.temp(d)
+            let coefs: Vec<[ExprId; 3]> = (0..y.len())
+                .map(|i| {
+                    // Plain nodes, not temps: made of constants and params only, so the adjoint
+                    // needs no recorded forward value for them.
+                    [0.5 * h, h, h / 6.0].map(|num| {
+                        let c = b.konst(num);
+                        b.node(Div(c, eps[i]))
                     })
-                    .collect();
+                })
+                .collect();
+            let mut ds: Vec<Vec<ExprId>> = Vec::with_capacity(4);
+            let mut stage = first;
+            for s in 0..4 {
+                let d: Vec<ExprId> = (0..y.len()).map(|i| b.temp(stage.drive[i])).collect();
                 if s < 3 {
+                    let which = [0, 0, 1][s];
                     let cur: Vec<ExprId> = (0..y.len())
                         .map(|i| {
-                            let c = b.konst(step);
-                            let m = b.node(crate::ir::Expr::Mul(c, k[i]));
-                            let e = b.node(crate::ir::Expr::Add(y[i], m));
+                            let m = b.node(Mul(coefs[i][which], d[i]));
+                            let e = b.node(Add(y[i], m));
                             b.temp(e)
                         })
                         .collect();
                     stage = env.stage(&mut b, &cur, &unit);
                 }
-                ks.push(k);
+                ds.push(d);
             }
             (0..y.len())
                 .map(|i| {
-                    use crate::ir::Expr::{Add, Mul};
-                    let inner = b.node(Add(ks[1][i], ks[2][i]));
+                    let inner = b.node(Add(ds[1][i], ds[2][i]));
                     let two = b.konst(2.0);
                     let twice = b.node(Mul(two, inner));
-                    let a = b.node(Add(ks[0][i], twice));
-                    let all = b.node(Add(a, ks[3][i]));
-                    let sx = b.konst(sixth);
-                    let m = b.node(Mul(sx, all));
+                    let a = b.node(Add(ds[0][i], twice));
+                    let all = b.node(Add(a, ds[3][i]));
+                    let m = b.node(Mul(coefs[i][2], all));
                     b.node(Add(y[i], m))
                 })
                 .collect()
@@ -186,11 +189,6 @@ pub(crate) fn step_program(c: &Circuit, bound: &Bound, layout: &Layout, spec: &S
         b.output(v);
     }
     b.finish()
-}
-
-/// The stage derivative `k = drive / eps` (`solve::derivative`).
-fn derivative(b: &mut Builder, drive: ExprId, eps: ExprId) -> ExprId {
-    b.node(crate::ir::Expr::Div(drive, eps))
 }
 
 /// Euler's `y + alpha * drive` with `alpha = h / eps` (`solve::euler`).

@@ -26,6 +26,7 @@ use euler::Euler;
 pub use implicit::LinearStats;
 use implicit::Rodas4;
 use rk4::Rk4;
+pub use rk4::StepCoefs;
 
 /// What an integrator needs from a circuit: the state neurons' delays, right-hand sides and
 /// drives.
@@ -406,7 +407,7 @@ fn min_step(t: f64) -> f64 {
 ///
 /// Non-final steps use exactly `h` as their size (not a difference of grid times), so that
 /// `h == eps` stays an exact unit delay for Euler.
-fn fixed_grid<F>(t0: f64, t1: f64, h: f64, mut step: F) -> Result<(), SolveError>
+pub fn fixed_grid<F>(t0: f64, t1: f64, h: f64, mut step: F) -> Result<(), SolveError>
 where
     F: FnMut(f64, f64, f64) -> Result<(), SolveError>,
 {

@@ -1,17 +1,71 @@
 //! Classic 4-stage Runge–Kutta.
+//!
+//! The arithmetic is the contract every back-end follows bit for bit (the JIT's fused steps,
+//! `learn::step`'s differentiated step). With `half = 0.5 h` and `sixth = h / 6`, per state
+//! `i` the step constants are `c1 = half / eps`, `c3 = h / eps` and `c4 = sixth / eps` (one
+//! division each, made once per step size); with `d_s` the stage drives `rhs - V`:
+//!
+//! ```text
+//! Y2 = y + c1 d1    Y3 = y + c1 d2    Y4 = y + c3 d3
+//! y' = y + c4 ((d1 + 2 (d2 + d3)) + d4)
+//! ```
+//!
+//! That is RK4 on `V' = d / eps` with `h / eps` folded into the stage constants: no division in
+//! a step, and one multiplication less per stage, as a careful hand-written stepper does.
 
-use super::{Rhs, Stats, derivative};
+use super::{Rhs, Stats};
 
-/// Scratch for RK4: four stage derivatives and one trial state.
+/// Scratch for RK4: four stage drives, one trial state, and the step constants.
 #[derive(Clone, Debug)]
 pub(super) struct Rk4 {
-    k: [Vec<f64>; 4],
+    d: [Vec<f64>; 4],
     ytmp: Vec<f64>,
+    coefs: StepCoefs,
+}
+
+/// RK4's per-state step constants `c1`, `c3` and `c4`, for one step size and one eps vector.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct StepCoefs {
+    h: f64,
+    eps: Vec<f64>,
+    /// `(0.5 h) / eps`, per state.
+    pub c1: Vec<f64>,
+    /// `h / eps`, per state.
+    pub c3: Vec<f64>,
+    /// `(h / 6) / eps`, per state.
+    pub c4: Vec<f64>,
+}
+
+impl StepCoefs {
+    /// Makes the constants those of step `h` and `eps`, recomputing them only if either
+    /// changed since the last call (bits compared, so a NaN eps is recomputed every time).
+    pub fn update(&mut self, h: f64, eps: &[f64]) {
+        let same = self.h.to_bits() == h.to_bits()
+            && self.eps.len() == eps.len()
+            && self.eps.iter().zip(eps).all(|(a, b)| a.to_bits() == b.to_bits());
+        if !same {
+            self.fill(h, eps);
+        }
+    }
+
+    /// Computes the constants of step `h` and `eps`.
+    pub fn fill(&mut self, h: f64, eps: &[f64]) {
+        let (half, sixth) = (0.5 * h, h / 6.0);
+        self.h = h;
+        self.eps.clear();
+        self.eps.extend_from_slice(eps);
+        // Refilled in place: a sample grid that is not a multiple of the step alternates two
+        // step sizes, and that must not allocate per step.
+        for (v, num) in [(&mut self.c1, half), (&mut self.c3, h), (&mut self.c4, sixth)] {
+            v.clear();
+            v.extend(eps.iter().map(|&e| num / e));
+        }
+    }
 }
 
 impl Rk4 {
     pub(super) fn new(n: usize) -> Self {
-        Rk4 { k: std::array::from_fn(|_| vec![0.0; n]), ytmp: vec![0.0; n] }
+        Rk4 { d: std::array::from_fn(|_| vec![0.0; n]), ytmp: vec![0.0; n], coefs: StepCoefs::default() }
     }
 
     /// One step of size `hs` from `t`; `t_end` is the grid time the step lands on, used for
@@ -25,31 +79,32 @@ impl Rk4 {
         t_end: f64,
         stats: &mut Stats,
     ) {
-        let [k1, k2, k3, k4] = &mut self.k;
+        self.coefs.update(hs, sys.eps());
+        let StepCoefs { c1, c3, c4, .. } = &self.coefs;
+        let [d1, d2, d3, d4] = &mut self.d;
         let ytmp = &mut self.ytmp[..];
-        let half = 0.5 * hs;
-        let tmid = t + half;
+        let tmid = t + 0.5 * hs;
 
-        derivative(sys, t, y, k1, stats);
-        axpy(ytmp, y, half, k1);
-        derivative(sys, tmid, ytmp, k2, stats);
-        axpy(ytmp, y, half, k2);
-        derivative(sys, tmid, ytmp, k3, stats);
-        axpy(ytmp, y, hs, k3);
-        derivative(sys, t_end, ytmp, k4, stats);
+        sys.drive(t, y, d1);
+        axpy(ytmp, y, c1, d1);
+        sys.drive(tmid, ytmp, d2);
+        axpy(ytmp, y, c1, d2);
+        sys.drive(tmid, ytmp, d3);
+        axpy(ytmp, y, c3, d3);
+        sys.drive(t_end, ytmp, d4);
+        stats.rhs_evals += 4;
 
-        let sixth = hs / 6.0;
-        for ((((yi, &a), &b), &c), &d) in y.iter_mut().zip(&*k1).zip(&*k2).zip(&*k3).zip(&*k4) {
-            *yi += sixth * (a + 2.0 * (b + c) + d);
+        for (((((yi, &a), &b), &c), &d), &w) in y.iter_mut().zip(&*d1).zip(&*d2).zip(&*d3).zip(&*d4).zip(c4) {
+            *yi += w * ((a + 2.0 * (b + c)) + d);
         }
         stats.steps += 1;
     }
 }
 
-/// out = y + a * k.
-fn axpy(out: &mut [f64], y: &[f64], a: f64, k: &[f64]) {
-    for ((o, &yi), &ki) in out.iter_mut().zip(y).zip(k) {
-        *o = yi + a * ki;
+/// out = y + c * d, element by element.
+fn axpy(out: &mut [f64], y: &[f64], c: &[f64], d: &[f64]) {
+    for (((o, &yi), &ci), &di) in out.iter_mut().zip(y).zip(c).zip(d) {
+        *o = yi + ci * di;
     }
 }
 

@@ -43,34 +43,29 @@ pub(crate) struct Aux {
 }
 
 impl Aux {
-    /// `h`, `0.5 * h` and `h / 6`.
-    pub const H: usize = 0;
-    pub const HALF: usize = 1;
-    pub const SIXTH: usize = 2;
-
     /// Input `j`'s value at stage time `k` (0: `t`, 1: `t + h/2`, 2: `t + h`).
     pub fn input(self, k: usize, j: usize) -> usize {
-        3 + k * self.inputs + j
+        k * self.inputs + j
     }
 
-    /// State `i`'s eps (RK4).
-    pub fn eps(self, i: usize) -> usize {
-        3 + 3 * self.inputs + i
+    /// State `i`'s RK4 step constant `c` (0: `c1`, 1: `c3`, 2: `c4` of `solve::StepCoefs`).
+    pub fn rk4(self, c: usize, i: usize) -> usize {
+        3 * self.inputs + c * self.states + i
     }
 
     /// State `i`'s `alpha = h / eps` (Euler).
     pub fn alpha(self, i: usize) -> usize {
-        3 + 3 * self.inputs + self.states + i
+        3 * self.inputs + 3 * self.states + i
     }
 
     /// Constant `k` of the code.
     pub fn constant(self, k: usize) -> usize {
-        3 + 3 * self.inputs + 2 * self.states + k
+        3 * self.inputs + 4 * self.states + k
     }
 
     /// Length of the buffer.
     pub fn len(self) -> usize {
-        3 + 3 * self.inputs + 2 * self.states + self.consts
+        3 * self.inputs + 4 * self.states + self.consts
     }
 }
 
@@ -522,9 +517,8 @@ impl Fused<'_> {
                     }
                 }
                 _ => {
-                    let h = e.load(&mut b, types::F64, AUXP, Aux::H);
-                    let half = e.load(&mut b, types::F64, AUXP, Aux::HALF);
-                    let sixth = e.load(&mut b, types::F64, AUXP, Aux::SIXTH);
+                    // solve::rk4's arithmetic: stage drives d, `y + c * d` for the next stage's
+                    // state, the per-state constants `c1`, `c3`, `c4` from `aux`.
                     let two = b.ins().f64const(2.0);
                     let reads = [y_buf, a_buf, b_buf, a_buf];
                     let writes = [a_buf, b_buf, a_buf, y_buf];
@@ -536,11 +530,8 @@ impl Fused<'_> {
                         let time = [0, 1, 1, 2][stage];
                         e.begin_stage(&mut b, &cur, memory.then_some(reads[stage]), time, &states);
                         let mut next = Vec::with_capacity(n);
-                        let step = match stage {
-                            0 | 1 => half,
-                            2 => h,
-                            _ => sixth,
-                        };
+                        // c1 for stages 1 and 2, c3 for stage 3, c4 for the final sum.
+                        let coef = [0, 0, 1, 2][stage];
                         for (gi, &g) in groups.iter().enumerate() {
                             let yv = e.load(&mut b, g.ty(), Y, g.i);
                             let cv = match (memory, curv[gi]) {
@@ -548,15 +539,13 @@ impl Fused<'_> {
                                 (false, None) => yv,
                                 (true, _) => e.load(&mut b, g.ty(), reads[stage].ptr, reads[stage].base + g.i),
                             };
-                            let eps = e.load(&mut b, g.ty(), AUXP, self.aux.eps(g.i));
                             let d = e.drive(&mut b, g, time, &states, cv, None);
-                            let kv = b.ins().fdiv(d, eps);
-                            let stepv = g.splat(&mut b, step);
+                            let c = e.load(&mut b, g.ty(), AUXP, self.aux.rk4(coef, g.i));
                             match stage {
-                                0 if memory => e.store(&mut b, kv, acc_buf.ptr, acc_buf.base + g.i),
-                                0 => acc.push(kv),
-                                1 if memory => e.store(&mut b, kv, k2_buf.ptr, k2_buf.base + g.i),
-                                1 => k2.push(kv),
+                                0 if memory => e.store(&mut b, d, acc_buf.ptr, acc_buf.base + g.i),
+                                0 => acc.push(d),
+                                1 if memory => e.store(&mut b, d, k2_buf.ptr, k2_buf.base + g.i),
+                                1 => k2.push(d),
                                 _ => {
                                     let (a, k2v) = if memory {
                                         (
@@ -567,7 +556,7 @@ impl Fused<'_> {
                                         (acc[gi], k2[gi])
                                     };
                                     if stage == 2 {
-                                        let s = b.ins().fadd(k2v, kv);
+                                        let s = b.ins().fadd(k2v, d);
                                         let twov = g.splat(&mut b, two);
                                         let s2 = b.ins().fmul(twov, s);
                                         let a = b.ins().fadd(a, s2);
@@ -577,15 +566,15 @@ impl Fused<'_> {
                                             acc[gi] = a;
                                         }
                                     } else {
-                                        let s = b.ins().fadd(a, kv);
-                                        let m = b.ins().fmul(stepv, s);
+                                        let s = b.ins().fadd(a, d);
+                                        let m = b.ins().fmul(c, s);
                                         let nv = b.ins().fadd(yv, m);
                                         e.store(&mut b, nv, Y, g.i);
                                     }
                                 }
                             }
                             if stage < 3 {
-                                let m = b.ins().fmul(stepv, kv);
+                                let m = b.ins().fmul(c, d);
                                 let nv = b.ins().fadd(yv, m);
                                 if memory {
                                     e.store(&mut b, nv, writes[stage].ptr, writes[stage].base + g.i);

@@ -50,10 +50,11 @@ mod linear;
 mod plan;
 mod products;
 mod program;
+mod wide;
 
 use super::{Backend, Inputs};
 use crate::ir::{Arena, Bound, Circuit, NeuronId};
-use crate::solve::{Method, Rhs};
+use crate::solve::{Method, Rhs, StepCoefs};
 use codegen::ChunkFn;
 use cranelift_jit::JITModule;
 use dead::DeadSums;
@@ -62,6 +63,7 @@ use std::mem::ManuallyDrop;
 
 pub use plan::Shape;
 pub use program::CompiledProgram;
+pub(crate) use wide::Wide;
 
 /// Instructions per compiled function, at most (about: a chunk ends at the first node past it).
 pub const CHUNK: usize = 2000;
@@ -190,6 +192,10 @@ pub struct Jit<'c> {
     aux_layout: Aux,
     /// The step the Euler `alpha`s in `aux` were computed for.
     alpha_h: Option<f64>,
+    /// RK4's step constants (`solve::StepCoefs`), valid for the step `rk4_h` (copied into
+    /// `aux` for the straight shape).
+    rk4: StepCoefs,
+    rk4_h: Option<f64>,
     /// Whether some, and whether all, of those `alpha`s are 1 (unit delays).
     alpha_unit: (bool, bool),
     /// Number of compiled functions and instructions, for reports.
@@ -316,6 +322,8 @@ impl<'c> Jit<'c> {
             aux_layout,
             alpha_h: None,
             alpha_unit: (false, false),
+            rk4: StepCoefs::default(),
+            rk4_h: None,
             stats,
         };
         if let Some(f) = &fused_spec {
@@ -368,12 +376,10 @@ impl<'c> Jit<'c> {
         self.shape
     }
 
-    /// Copies the delays into `aux` and forgets the Euler `alpha`s.
+    /// Forgets the step constants made from the delays (Euler's `alpha`s, RK4's `c`s).
     fn load_eps(&mut self) {
-        for (i, &e) in self.state_eps.iter().enumerate() {
-            self.aux[self.aux_layout.eps(i)] = e;
-        }
         self.alpha_h = None;
+        self.rk4_h = None;
     }
 
     /// Loads state and inputs into `values` and computes the dead neurons.
@@ -391,9 +397,6 @@ impl<'c> Jit<'c> {
     /// The straight shape's fused step.
     fn fused_straight(&mut self, f: FusedFn, method: Method, t: f64, y: &mut [f64], h: f64) {
         let half = 0.5 * h;
-        self.aux[Aux::H] = h;
-        self.aux[Aux::HALF] = half;
-        self.aux[Aux::SIXTH] = h / 6.0;
         if !self.inputs.is_empty() {
             let times = [t, t + half, t + h];
             let stages = if method == Method::Euler { 1 } else { 3 };
@@ -406,6 +409,13 @@ impl<'c> Jit<'c> {
         }
         if method == Method::Euler {
             self.set_alpha(h);
+        } else if self.set_rk4(h) {
+            let c = &self.rk4;
+            for (k, v) in [&c.c1, &c.c3, &c.c4].into_iter().enumerate() {
+                for (i, &x) in v.iter().enumerate() {
+                    self.aux[self.aux_layout.rk4(k, i)] = x;
+                }
+            }
         }
         // SAFETY: `y` holds exactly the state vector (checked by the caller), `values`,
         // `params` and `aux` have the lengths the code was compiled for (fixed at construction);
@@ -427,6 +437,23 @@ impl<'c> Jit<'c> {
         }
         self.alpha_h = Some(h);
         self.alpha_unit = (any, all);
+    }
+
+    /// The drive tables (row starts, cols, weights) when they are the whole of every stage (the
+    /// CSR shape with `states_only` tables): what the lane kernel [`Wide`] runs.
+    fn pure_drive_tables(&self) -> Option<(&[u32], &[u32], &[f64])> {
+        let c = self.csr.as_ref()?;
+        c.d.states_only.then_some((&c.d.row_start[..], &c.d.cols[..], &c.d.weights[..]))
+    }
+
+    /// Makes RK4's step constants current for step `h`; true if they were recomputed.
+    fn set_rk4(&mut self, h: f64) -> bool {
+        if self.rk4_h.is_some_and(|a| a.to_bits() == h.to_bits()) {
+            return false;
+        }
+        self.rk4.fill(h, &self.state_eps);
+        self.rk4_h = Some(h);
+        true
     }
 
     /// Reads the inputs at `t` into `input_values`.
@@ -469,11 +496,10 @@ impl<'c> Jit<'c> {
     /// The CSR shape's fused RK4 step, the operations of `solve::rk4` in their order.
     fn csr_rk4(&mut self, t: f64, y: &mut [f64], h: f64) {
         let n = self.states.len();
-        let half = 0.5 * h;
-        let tmid = t + half;
-        let sixth = h / 6.0;
+        let tmid = t + 0.5 * h;
+        self.set_rk4(h);
         let code = ((&self.dead_sums, &self.dead[..]), &self.drive[..], &self.params[..]);
-        let eps = &self.state_eps[..];
+        let StepCoefs { c1, c3, c4, .. } = &self.rk4;
         let Some(c) = &mut self.csr else { return };
         let tables = &c.d;
         let (v0, v1) = (&mut self.values, &mut c.values2);
@@ -496,38 +522,34 @@ impl<'c> Jit<'c> {
         stage(tables, first, rem, code, (layout, inputs, input_values), |lo, d, cur| {
             let m = d.len();
             let out = acc[lo..][..m].iter_mut().zip(&mut v1[lo..][..m]);
-            for ((((acc, next), &d), &cur), &e) in out.zip(d).zip(cur).zip(&eps[lo..]) {
-                let k = d / e;
-                *acc = k;
-                *next = cur + half * k;
+            for ((((acc, next), &d), &cur), &c) in out.zip(d).zip(cur).zip(&c1[lo..]) {
+                *acc = d;
+                *next = cur + c * d;
             }
         });
         read(tmid, input_values);
         stage(tables, v1, rem, code, (layout, inputs, input_values), |lo, d, _| {
             let m = d.len();
             let out = k2[lo..][..m].iter_mut().zip(&mut v0[lo..][..m]);
-            for ((((k2, next), &d), &e), &y) in out.zip(d).zip(&eps[lo..]).zip(&y[lo..]) {
-                let k = d / e;
-                *k2 = k;
-                *next = y + half * k;
+            for ((((k2, next), &d), &c), &y) in out.zip(d).zip(&c1[lo..]).zip(&y[lo..]) {
+                *k2 = d;
+                *next = y + c * d;
             }
         });
         stage(tables, v0, rem, code, (layout, inputs, input_values), |lo, d, _| {
             let m = d.len();
             let out = acc[lo..][..m].iter_mut().zip(&mut v1[lo..][..m]);
-            let ins = d.iter().zip(&eps[lo..]).zip(&y[lo..]).zip(&k2[lo..]);
-            for ((acc, next), (((&d, &e), &y), &k2)) in out.zip(ins) {
-                let k = d / e;
-                *acc += 2.0 * (k2 + k);
-                *next = y + h * k;
+            let ins = d.iter().zip(&c3[lo..]).zip(&y[lo..]).zip(&k2[lo..]);
+            for ((acc, next), (((&d, &c), &y), &k2)) in out.zip(ins) {
+                *acc += 2.0 * (k2 + d);
+                *next = y + c * d;
             }
         });
         read(t + h, input_values);
         stage(tables, v1, rem, code, (layout, inputs, input_values), |lo, d, _| {
             let m = d.len();
-            for (((y, &d), &e), &acc) in y[lo..][..m].iter_mut().zip(d).zip(&eps[lo..]).zip(&acc[lo..]) {
-                let k = d / e;
-                *y += sixth * (acc + k);
+            for (((y, &d), &c), &acc) in y[lo..][..m].iter_mut().zip(d).zip(&c4[lo..]).zip(&acc[lo..]) {
+                *y += c * (acc + d);
             }
         });
     }

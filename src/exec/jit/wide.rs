@@ -1,0 +1,386 @@
+//! Many copies of one circuit stepped side by side ([`Wide`]): the lane kernel behind
+//! [`crate::exec::Batch`].
+//!
+//! It serves circuits whose every drive is a CSR row of `weight * state` terms with nothing else
+//! in a stage (no dead neurons, inputs or remainders: the CSR shape's `states_only` tables), which
+//! covers the linear circuits of sweeps and of the benchmark family. The copies share the rows'
+//! structure (one circuit) but not their numbers: each lane has its own weights (the params they
+//! come from may differ), delays and state.
+//!
+//! Lanes are laid out in groups of [`LANES`]: slot `i` of lane `l` in group `g` is
+//! `buf[(g * n + i) * LANES + l]`, so one row entry's weight and state are [`LANES`] adjacent
+//! numbers and the lane loop compiles to vector instructions (AVX2 where the CPU has it, chosen at run time). Each lane
+//! performs exactly the scalar CSR shape's operations in its order (the row sums from `-0.0` in
+//! entry order, then `solve::rk4`'s or `solve::euler`'s arithmetic), and IEEE arithmetic lane by
+//! lane is the scalar arithmetic: every lane's trajectory is bit for bit its single run's.
+
+use super::Jit;
+use crate::solve::{Method, StepCoefs};
+
+/// Lanes per group: two AVX2 registers of f64 (measured against 4 and 16 at 8 lanes, docs/performance.md).
+pub(crate) const LANES: usize = 8;
+
+/// The lane kernel's tables, coefficients and buffers.
+pub(crate) struct Wide {
+    /// States per lane.
+    n: usize,
+    /// Lanes in use (the last group is padded with copies of lane 0).
+    lanes: usize,
+    groups: usize,
+    row_start: Vec<u32>,
+    /// See [`Rows::uniform`].
+    uniform: Vec<u8>,
+    cols: Vec<u32>,
+    /// `[group][entry][lane]`, or `[entry]` when every lane has the same weights (`shared`:
+    /// a sweep of initial values, say), which keeps them in L1 for every group.
+    weights: Vec<f64>,
+    shared: bool,
+    /// `[group][state][lane]`: delays, and the step constants made from them.
+    eps: Vec<f64>,
+    rk4: StepCoefs,
+    rk4_h: Option<f64>,
+    alpha: Vec<f64>,
+    /// The step the `alpha`s are for, and whether one of them is 1 (a unit delay, which takes
+    /// the right-hand side rather than the drive: not this kernel's job).
+    alpha_h: Option<(f64, bool)>,
+    /// `[group][state][lane]`.
+    y: Vec<f64>,
+    /// One group's stage states, RK4's running sum, its `k2` and the row sums: `[state][lane]`.
+    v0: Vec<f64>,
+    v1: Vec<f64>,
+    acc: Vec<f64>,
+    k2: Vec<f64>,
+    r: Vec<f64>,
+    avx2: bool,
+}
+
+impl Wide {
+    /// The kernel for these lanes (each a CSR-shape JIT of one circuit, bound to its lane's
+    /// values), or `None` when their drives are not pure table rows or their tables differ.
+    pub(crate) fn new(lanes: &[&Jit<'_>]) -> Option<Wide> {
+        let first = lanes.first()?;
+        let (row_start, cols, first_w) = first.pure_drive_tables()?;
+        let n = first.states.len();
+        let nnz = cols.len();
+        let groups = lanes.len().div_ceil(LANES);
+        let mut weights = vec![0.0; groups * nnz * LANES];
+        let mut eps = vec![0.0; groups * n * LANES];
+        for g in 0..groups {
+            for l in 0..LANES {
+                // Padding lanes repeat lane 0: finite numbers that nobody reads.
+                let jit = lanes.get(g * LANES + l).unwrap_or(first);
+                let (rs, cs, w) = jit.pure_drive_tables()?;
+                if rs != row_start || cs != cols || jit.states.len() != n {
+                    return None;
+                }
+                for (j, &x) in w.iter().enumerate() {
+                    weights[(g * nnz + j) * LANES + l] = x;
+                }
+                for (i, &e) in jit.state_eps.iter().enumerate() {
+                    eps[(g * n + i) * LANES + l] = e;
+                }
+            }
+        }
+        // Bits compared: lanes share a table only if it is theirs exactly.
+        let shared = lanes.iter().all(|j| {
+            j.pure_drive_tables()
+                .is_some_and(|(_, _, w)| w.iter().zip(first_w).all(|(a, b)| a.to_bits() == b.to_bits()))
+        });
+        if shared {
+            weights = first_w.to_vec();
+        }
+        let ok = row_start.len() == n + 1
+            && row_start.windows(2).all(|w| w[0] <= w[1])
+            && row_start.last().is_some_and(|&e| e as usize == nnz)
+            && cols.iter().all(|&c| (c as usize) < n);
+        if !ok {
+            return None;
+        }
+        let uniform = row_start
+            .chunks(BLOCK)
+            .enumerate()
+            .map(|(b, _)| {
+                let lens = row_start[b * BLOCK..=((b + 1) * BLOCK).min(n)].windows(2).map(|w| w[1] - w[0]);
+                let mut lens = lens.peekable();
+                match lens.peek().copied() {
+                    Some(k @ 1..=8) if lens.all(|l| l == k) => k as u8,
+                    _ => 0,
+                }
+            })
+            .collect();
+        let buf = vec![0.0; n * LANES];
+        Some(Wide {
+            n,
+            lanes: lanes.len(),
+            groups,
+            row_start: row_start.to_vec(),
+            uniform,
+            shared,
+            cols: cols.to_vec(),
+            weights,
+            alpha: vec![0.0; eps.len()],
+            y: vec![0.0; eps.len()],
+            eps,
+            rk4: StepCoefs::default(),
+            rk4_h: None,
+            alpha_h: None,
+            v0: buf.clone(),
+            v1: buf.clone(),
+            acc: buf.clone(),
+            k2: buf.clone(),
+            r: buf,
+            avx2: avx2(),
+        })
+    }
+
+    /// Loads lane `l`'s state.
+    pub(crate) fn set_state(&mut self, l: usize, y: &[f64]) {
+        let (g, l) = (l / LANES, l % LANES);
+        for (i, &v) in y.iter().enumerate().take(self.n) {
+            self.y[(g * self.n + i) * LANES + l] = v;
+        }
+    }
+
+    /// Lane `l`'s state into `y`.
+    pub(crate) fn state(&self, l: usize, y: &mut [f64]) {
+        let (g, l) = (l / LANES, l % LANES);
+        for (i, v) in y.iter_mut().enumerate().take(self.n) {
+            *v = self.y[(g * self.n + i) * LANES + l];
+        }
+    }
+
+    /// Whether [`Wide::step`] can take an Euler step of `h` (no lane has a unit delay at `h`).
+    pub(crate) fn euler_ok(&mut self, h: f64) -> bool {
+        if self.alpha_h.is_none_or(|(a, _)| a.to_bits() != h.to_bits()) {
+            let mut unit = false;
+            for (a, &e) in self.alpha.iter_mut().zip(&self.eps) {
+                *a = h / e;
+                unit |= *a == 1.0;
+            }
+            self.alpha_h = Some((h, unit));
+        }
+        self.alpha_h.is_some_and(|(_, unit)| !unit)
+    }
+
+    /// One step of `method` (RK4, or Euler where [`Wide::euler_ok`]) of size `h` for every lane.
+    /// Returns the first lane and state index holding a non-finite value afterwards.
+    pub(crate) fn step(&mut self, method: Method, h: f64) -> Option<(usize, usize)> {
+        let rk4 = method == Method::Rk4;
+        if rk4 && self.rk4_h.is_none_or(|a| a.to_bits() != h.to_bits()) {
+            self.rk4.fill(h, &self.eps);
+            self.rk4_h = Some(h);
+        }
+        if !rk4 && !self.euler_ok(h) {
+            return None;
+        }
+        let (n, nnz) = (self.n, self.cols.len());
+        for g in 0..self.groups {
+            let s = g * n * LANES..(g + 1) * n * LANES;
+            let w = if self.shared { &self.weights[..] } else { &self.weights[g * nnz * LANES..(g + 1) * nnz * LANES] };
+            let t = Rows {
+                shared: self.shared,
+                row_start: &self.row_start,
+                uniform: &self.uniform,
+                cols: &self.cols,
+                weights: w,
+            };
+            let y = &mut self.y[s.clone()];
+            if rk4 {
+                let c = [&self.rk4.c1[s.clone()], &self.rk4.c3[s.clone()], &self.rk4.c4[s]];
+                let b = [&mut self.v0[..], &mut self.v1[..], &mut self.acc[..], &mut self.k2[..], &mut self.r[..]];
+                if self.avx2 {
+                    // SAFETY: the CPU has AVX2 (checked at construction).
+                    unsafe { rk4_avx2(&t, y, c, b) }
+                } else {
+                    rk4_group(&t, y, c, b)
+                }
+            } else if self.avx2 {
+                // SAFETY: as above.
+                unsafe { euler_avx2(&t, y, &self.alpha[s], &mut self.v0) }
+            } else {
+                euler_group(&t, y, &self.alpha[s], &mut self.v0)
+            }
+        }
+        self.first_non_finite()
+    }
+
+    fn first_non_finite(&self) -> Option<(usize, usize)> {
+        // `v * 0` is 0 for every finite v and NaN otherwise: sums that vectorise, lane by lane.
+        let mut sum = [0.0; LANES];
+        for c in self.y.chunks_exact(LANES) {
+            for l in 0..LANES {
+                sum[l] += c[l] * 0.0;
+            }
+        }
+        if sum.iter().all(|&s| s == 0.0) {
+            return None;
+        }
+        (0..self.lanes).find_map(|lane| {
+            let (g, l) = (lane / LANES, lane % LANES);
+            (0..self.n).find(|&i| !self.y[(g * self.n + i) * LANES + l].is_finite()).map(|i| (lane, i))
+        })
+    }
+}
+
+fn avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// One group's rows: `weights` is `[entry][lane]`, or `[entry]` if `shared`.
+struct Rows<'a> {
+    shared: bool,
+    row_start: &'a [u32],
+    /// Per block of [`BLOCK`] rows: the length all its rows have (up to 8), or 0.
+    uniform: &'a [u8],
+    cols: &'a [u32],
+    weights: &'a [f64],
+}
+
+/// Rows per block of a pass: a block's sums are used while they are in L1.
+const BLOCK: usize = 256;
+
+impl Rows<'_> {
+    /// Rows `lo..hi`'s sums into `r`, by code unrolled to their length `k` where they share one.
+    #[inline(always)]
+    fn block<const W: usize>(&self, k: u8, v: &[f64], r: &mut [f64], lo: usize, hi: usize) {
+        // Sparse circuits' rows mostly share one short length: a block whose rows all have it is
+        // summed by code unrolled to it (the same additions in the same order).
+        match k {
+            1 => self.rows::<1, W>(v, r, lo, hi),
+            2 => self.rows::<2, W>(v, r, lo, hi),
+            3 => self.rows::<3, W>(v, r, lo, hi),
+            4 => self.rows::<4, W>(v, r, lo, hi),
+            5 => self.rows::<5, W>(v, r, lo, hi),
+            6 => self.rows::<6, W>(v, r, lo, hi),
+            7 => self.rows::<7, W>(v, r, lo, hi),
+            8 => self.rows::<8, W>(v, r, lo, hi),
+            _ => self.rows::<0, W>(v, r, lo, hi),
+        }
+    }
+
+    /// Rows `lo..hi`'s sums into `r`; `K > 0`: every one of them has `K` entries. `W` is 1
+    /// when the lanes share their weights (one per entry), [`LANES`] when each has its own.
+    #[inline(always)]
+    fn rows<const K: usize, const W: usize>(&self, v: &[f64], r: &mut [f64], lo: usize, hi: usize) {
+        for i in lo..hi {
+            // SAFETY: `Wide::new` checked that `row_start` ascends to `cols.len()`, that every
+            // col is below `n` and that a block's `uniform` length is its rows' length; `v`, `r`
+            // and `weights` are long enough (asserted by `pass`).
+            unsafe {
+                let a = *self.row_start.get_unchecked(i) as usize;
+                let b = if K > 0 { a + K } else { *self.row_start.get_unchecked(i + 1) as usize };
+                let mut s = [-0.0; LANES];
+                for j in a..b {
+                    let c = *self.cols.get_unchecked(j) as usize;
+                    let w = self.weights.get_unchecked(j * W..(j + 1) * W);
+                    let x = v.get_unchecked(c * LANES..(c + 1) * LANES);
+                    for l in 0..LANES {
+                        s[l] += w[if W == 1 { 0 } else { l }] * x[l];
+                    }
+                }
+                r.get_unchecked_mut(i * LANES..(i + 1) * LANES).copy_from_slice(&s);
+            }
+        }
+    }
+
+    /// For each block of rows `lo..hi` in order: every lane's sum of each row into `r[lo..hi]`
+    /// (`-0.0 + w v + ...` over the row's entries in order: the scalar CSR sum), on the stage
+    /// state `v`; then `fin(lo * LANES..hi * LANES, r)` on those slots.
+    #[inline(always)]
+    fn pass(&self, v: &[f64], r: &mut [f64], mut fin: impl FnMut(std::ops::Range<usize>, &[f64])) {
+        let n = self.row_start.len() - 1;
+        let w = if self.shared { 1 } else { LANES };
+        assert!(v.len() >= n * LANES && r.len() >= n * LANES && self.weights.len() >= self.cols.len() * w);
+        let mut lo = 0;
+        while lo < n {
+            let hi = (lo + BLOCK).min(n);
+            // Sparse circuits' rows mostly share one short length: a block whose rows all have
+            // it is summed by code unrolled to it (the same additions in the same order).
+            let k = self.uniform.get(lo / BLOCK).copied().unwrap_or(0);
+            if self.shared {
+                self.block::<1>(k, v, r, lo, hi);
+            } else {
+                self.block::<LANES>(k, v, r, lo, hi);
+            }
+            let k = lo * LANES..hi * LANES;
+            fin(k.clone(), &r[k]);
+            lo = hi;
+        }
+    }
+}
+
+/// One group's scratch: two stage states, RK4's running sum, its `k2`, and the row sums.
+type Scratch<'a> = [&'a mut [f64]; 5];
+
+/// `solve::rk4` for one group, lane by lane.
+#[inline(always)]
+fn rk4_group(t: &Rows, y: &mut [f64], [c1, c3, c4]: [&[f64]; 3], [v0, v1, acc, k2, r]: Scratch) {
+    // Every loop below runs over whole blocks of `[state][lane]` slots, so it vectorises.
+    t.pass(y, r, |k, d| {
+        let (y, c) = (&y[k.clone()], &c1[k.clone()]);
+        for ((((a, next), &d), &y), &c) in acc[k.clone()].iter_mut().zip(&mut v1[k]).zip(d).zip(y).zip(c) {
+            *a = d;
+            *next = y + c * d;
+        }
+    });
+    t.pass(v1, r, |k, d| {
+        let (y, c) = (&y[k.clone()], &c1[k.clone()]);
+        for ((((k2, next), &d), &y), &c) in k2[k.clone()].iter_mut().zip(&mut v0[k]).zip(d).zip(y).zip(c) {
+            *k2 = d;
+            *next = y + c * d;
+        }
+    });
+    t.pass(v0, r, |k, d| {
+        let (y, c, k2) = (&y[k.clone()], &c3[k.clone()], &k2[k.clone()]);
+        for (((((a, next), &d), &y), &c), &k2) in acc[k.clone()].iter_mut().zip(&mut v1[k]).zip(d).zip(y).zip(c).zip(k2)
+        {
+            *a += 2.0 * (k2 + d);
+            *next = y + c * d;
+        }
+    });
+    t.pass(v1, r, |k, d| {
+        let (c, a) = (&c4[k.clone()], &acc[k.clone()]);
+        for (((y, &d), &c), &a) in y[k].iter_mut().zip(d).zip(c).zip(a) {
+            *y += c * (a + d);
+        }
+    });
+}
+
+/// `solve::euler`'s `y + alpha * drive` for one group (no unit delays), lane by lane. The
+/// sums read the state before the step, so the drives go to `d` first.
+#[inline(always)]
+fn euler_group(t: &Rows, y: &mut [f64], alpha: &[f64], d: &mut [f64]) {
+    t.pass(y, d, |_, _| {});
+    for ((y, &a), &d) in y.iter_mut().zip(alpha).zip(&*d) {
+        *y += a * d;
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn rk4_avx2(t: &Rows, y: &mut [f64], c: [&[f64]; 3], b: Scratch) {
+    rk4_group(t, y, c, b)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn euler_avx2(t: &Rows, y: &mut [f64], alpha: &[f64], d: &mut [f64]) {
+    euler_group(t, y, alpha, d)
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+unsafe fn rk4_avx2(t: &Rows, y: &mut [f64], c: [&[f64]; 3], b: Scratch) {
+    rk4_group(t, y, c, b)
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+unsafe fn euler_avx2(t: &Rows, y: &mut [f64], alpha: &[f64], d: &mut [f64]) {
+    euler_group(t, y, alpha, d)
+}
