@@ -88,8 +88,7 @@ fn assert_bitwise(lanes: &[Rows], c: &Circuit, b: &[Bound], opts: &EngineOptions
     }
 }
 
-/// Six lanes (a padded second group of four): different weights, delays through params would
-/// need params in eps, so the initial states differ too.
+/// Six lanes (one group of eight, two lanes idle): different weights and initial states.
 fn six_lanes(c: &Circuit) -> Vec<Bound> {
     binds(
         c,
@@ -116,6 +115,10 @@ fn lanes_run_side_by_side_and_match_their_single_runs_bit_for_bit() {
         let (wide, lanes) = batched(&c, &b, &opts, &sim);
         assert!(wide, "{method:?}: the circuit is pure table rows, so the lane kernel runs it");
         assert_bitwise(&lanes, &c, &b, &opts, &sim, &format!("{method:?}"));
+        // Three lanes: one narrow group of four, one lane idle.
+        let (wide, narrow) = batched(&c, &b[..3], &opts, &sim);
+        assert!(wide);
+        assert_bitwise(&narrow, &c, &b[..3], &opts, &sim, &format!("{method:?}, 3 lanes"));
         // And against the reference interpreter (the JIT's contract).
         let interp = EngineOptions::new(BackendKind::Interp, method);
         assert_bitwise(&lanes, &c, &b, &interp, &sim, &format!("{method:?} against the interpreter"));

@@ -225,6 +225,9 @@ fn run_sweep(args: &RunArgs, circuit: &Circuit, base: &[Override], report: &mut 
     };
     let mut batch = Batch::new(circuit, &bounds, &given.source, &EngineOptions::new(args.backend, plan.method));
     report.diags.extend(batch.note().map(words::note));
+    if let Some((_, n, s)) = batch.stiffness(plan.dt) {
+        report.diags.extend(words::stiffness(circuit, plan.method, plan.dt, Some((n, s))));
+    }
     // A swept initial value is a neuron's column too: its sweep column is `NAME(0)`.
     let names: Vec<String> = args
         .sweeps

@@ -13,7 +13,8 @@ use super::Backend;
 use super::engine::{BackendKind, Engine, EngineOptions, InputSource, Note};
 use super::jit::{JitOptions, Shape, Wide};
 use super::sim::{SimError, SimOptions, sample_times};
-use crate::ir::{Bound, Circuit};
+use crate::ir::{Bound, Circuit, NeuronId};
+use crate::solve::stability::Stiffness;
 use crate::solve::{Method, SolveError, Stepper, fixed_grid};
 
 /// Why a batch stopped: which lane, and what happened to it.
@@ -78,6 +79,12 @@ impl<'c> Batch<'c> {
     /// first lane: every lane is built alike.
     pub fn note(&self) -> Option<&Note> {
         self.engines.first().and_then(Engine::note)
+    }
+
+    /// The first lane whose method is a poor fit at step `dt` ([`Engine::stiffness`]), with
+    /// the neuron that makes it so.
+    pub fn stiffness(&self, dt: f64) -> Option<(usize, NeuronId, Stiffness)> {
+        self.engines.iter().enumerate().find_map(|(lane, e)| e.stiffness(dt).map(|(n, s)| (lane, n, s)))
     }
 
     /// Lane `lane`'s state.

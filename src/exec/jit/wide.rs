@@ -7,9 +7,9 @@
 //! structure (one circuit) but not their numbers: each lane has its own weights (the params they
 //! come from may differ), delays and state.
 //!
-//! Lanes are laid out in groups of [`LANES`]: slot `i` of lane `l` in group `g` is
-//! `buf[(g * n + i) * LANES + l]`, so one row entry's weight and state are [`LANES`] adjacent
-//! numbers and the lane loop compiles to vector instructions (AVX2 where the CPU has it, chosen at run time). Each lane
+//! Lanes are laid out in groups of `L` lanes ([`LANES`], or 4 for a batch of 4 copies or
+//! fewer): slot `i` of lane `l` in group `g` is `buf[(g * n + i) * L + l]`, so one row entry's
+//! weight and state are `L` adjacent numbers and the lane loop compiles to vector instructions (AVX2 where the CPU has it, chosen at run time). Each lane
 //! performs exactly the scalar CSR shape's operations in its order (the row sums from `-0.0` in
 //! entry order, then `solve::rk4`'s or `solve::euler`'s arithmetic), and IEEE arithmetic lane by
 //! lane is the scalar arithmetic: every lane's trajectory is bit for bit its single run's.
@@ -20,12 +20,17 @@ use crate::solve::{Method, StepCoefs};
 /// Lanes per group: two AVX2 registers of f64 (measured against 4 and 16 at 8 lanes, docs/performance.md).
 pub(crate) const LANES: usize = 8;
 
+/// The group width of a batch of 4 copies or fewer (8 would leave half the lanes idle).
+const NARROW: usize = 4;
+
 /// The lane kernel's tables, coefficients and buffers.
 pub(crate) struct Wide {
     /// States per lane.
     n: usize,
     /// Lanes in use (the last group is padded with copies of lane 0).
     lanes: usize,
+    /// Lanes per group: [`LANES`] or [`NARROW`].
+    width: usize,
     groups: usize,
     row_start: Vec<u32>,
     /// See [`Rows::uniform`].
@@ -62,22 +67,23 @@ impl Wide {
         let (row_start, cols, first_w) = first.pure_drive_tables()?;
         let n = first.states.len();
         let nnz = cols.len();
-        let groups = lanes.len().div_ceil(LANES);
-        let mut weights = vec![0.0; groups * nnz * LANES];
-        let mut eps = vec![0.0; groups * n * LANES];
+        let width = if lanes.len() <= NARROW { NARROW } else { LANES };
+        let groups = lanes.len().div_ceil(width);
+        let mut weights = vec![0.0; groups * nnz * width];
+        let mut eps = vec![0.0; groups * n * width];
         for g in 0..groups {
-            for l in 0..LANES {
+            for l in 0..width {
                 // Padding lanes repeat lane 0: finite numbers that nobody reads.
-                let jit = lanes.get(g * LANES + l).unwrap_or(first);
+                let jit = lanes.get(g * width + l).unwrap_or(first);
                 let (rs, cs, w) = jit.pure_drive_tables()?;
                 if rs != row_start || cs != cols || jit.states.len() != n {
                     return None;
                 }
                 for (j, &x) in w.iter().enumerate() {
-                    weights[(g * nnz + j) * LANES + l] = x;
+                    weights[(g * nnz + j) * width + l] = x;
                 }
                 for (i, &e) in jit.state_eps.iter().enumerate() {
-                    eps[(g * n + i) * LANES + l] = e;
+                    eps[(g * n + i) * width + l] = e;
                 }
             }
         }
@@ -108,10 +114,11 @@ impl Wide {
                 }
             })
             .collect();
-        let buf = vec![0.0; n * LANES];
+        let buf = vec![0.0; n * width];
         Some(Wide {
             n,
             lanes: lanes.len(),
+            width,
             groups,
             row_start: row_start.to_vec(),
             uniform,
@@ -135,17 +142,19 @@ impl Wide {
 
     /// Loads lane `l`'s state.
     pub(crate) fn set_state(&mut self, l: usize, y: &[f64]) {
-        let (g, l) = (l / LANES, l % LANES);
+        let w = self.width;
+        let (g, l) = (l / w, l % w);
         for (i, &v) in y.iter().enumerate().take(self.n) {
-            self.y[(g * self.n + i) * LANES + l] = v;
+            self.y[(g * self.n + i) * w + l] = v;
         }
     }
 
     /// Lane `l`'s state into `y`.
     pub(crate) fn state(&self, l: usize, y: &mut [f64]) {
-        let (g, l) = (l / LANES, l % LANES);
+        let w = self.width;
+        let (g, l) = (l / w, l % w);
         for (i, v) in y.iter_mut().enumerate().take(self.n) {
-            *v = self.y[(g * self.n + i) * LANES + l];
+            *v = self.y[(g * self.n + i) * w + l];
         }
     }
 
@@ -173,11 +182,20 @@ impl Wide {
         if !rk4 && !self.euler_ok(h) {
             return None;
         }
+        match self.width {
+            NARROW => self.groups_step::<NARROW>(rk4),
+            _ => self.groups_step::<LANES>(rk4),
+        }
+        self.first_non_finite()
+    }
+
+    /// [`Wide::step`]'s work for every group, `L` lanes a group.
+    fn groups_step<const L: usize>(&mut self, rk4: bool) {
         let (n, nnz) = (self.n, self.cols.len());
         for g in 0..self.groups {
-            let s = g * n * LANES..(g + 1) * n * LANES;
-            let w = if self.shared { &self.weights[..] } else { &self.weights[g * nnz * LANES..(g + 1) * nnz * LANES] };
-            let t = Rows {
+            let s = g * n * L..(g + 1) * n * L;
+            let w = if self.shared { &self.weights[..] } else { &self.weights[g * nnz * L..(g + 1) * nnz * L] };
+            let t = Rows::<L> {
                 shared: self.shared,
                 row_start: &self.row_start,
                 uniform: &self.uniform,
@@ -201,14 +219,13 @@ impl Wide {
                 euler_group(&t, y, &self.alpha[s], &mut self.v0)
             }
         }
-        self.first_non_finite()
     }
 
     fn first_non_finite(&self) -> Option<(usize, usize)> {
         // `v * 0` is 0 for every finite v and NaN otherwise: sums that vectorise, lane by lane.
-        let mut sum = [0.0; LANES];
-        for c in self.y.chunks_exact(LANES) {
-            for l in 0..LANES {
+        let mut sum = [0.0; NARROW];
+        for c in self.y.chunks_exact(NARROW) {
+            for l in 0..NARROW {
                 sum[l] += c[l] * 0.0;
             }
         }
@@ -216,8 +233,9 @@ impl Wide {
             return None;
         }
         (0..self.lanes).find_map(|lane| {
-            let (g, l) = (lane / LANES, lane % LANES);
-            (0..self.n).find(|&i| !self.y[(g * self.n + i) * LANES + l].is_finite()).map(|i| (lane, i))
+            let w = self.width;
+            let (g, l) = (lane / w, lane % w);
+            (0..self.n).find(|&i| !self.y[(g * self.n + i) * w + l].is_finite()).map(|i| (lane, i))
         })
     }
 }
@@ -233,8 +251,8 @@ fn avx2() -> bool {
     }
 }
 
-/// One group's rows: `weights` is `[entry][lane]`, or `[entry]` if `shared`.
-struct Rows<'a> {
+/// One group's rows, `L` lanes: `weights` is `[entry][lane]`, or `[entry]` if `shared`.
+struct Rows<'a, const L: usize> {
     shared: bool,
     row_start: &'a [u32],
     /// Per block of [`BLOCK`] rows: the length all its rows have (up to 8), or 0.
@@ -246,7 +264,7 @@ struct Rows<'a> {
 /// Rows per block of a pass: a block's sums are used while they are in L1.
 const BLOCK: usize = 256;
 
-impl Rows<'_> {
+impl<const L: usize> Rows<'_, L> {
     /// Rows `lo..hi`'s sums into `r`, by code unrolled to their length `k` where they share one.
     #[inline(always)]
     fn block<const W: usize>(&self, k: u8, v: &[f64], r: &mut [f64], lo: usize, hi: usize) {
@@ -266,7 +284,7 @@ impl Rows<'_> {
     }
 
     /// Rows `lo..hi`'s sums into `r`; `K > 0`: every one of them has `K` entries. `W` is 1
-    /// when the lanes share their weights (one per entry), [`LANES`] when each has its own.
+    /// when the lanes share their weights (one per entry), `L` when each has its own.
     #[inline(always)]
     fn rows<const K: usize, const W: usize>(&self, v: &[f64], r: &mut [f64], lo: usize, hi: usize) {
         for i in lo..hi {
@@ -276,40 +294,38 @@ impl Rows<'_> {
             unsafe {
                 let a = *self.row_start.get_unchecked(i) as usize;
                 let b = if K > 0 { a + K } else { *self.row_start.get_unchecked(i + 1) as usize };
-                let mut s = [-0.0; LANES];
+                let mut s = [-0.0; L];
                 for j in a..b {
                     let c = *self.cols.get_unchecked(j) as usize;
                     let w = self.weights.get_unchecked(j * W..(j + 1) * W);
-                    let x = v.get_unchecked(c * LANES..(c + 1) * LANES);
-                    for l in 0..LANES {
+                    let x = v.get_unchecked(c * L..(c + 1) * L);
+                    for l in 0..L {
                         s[l] += w[if W == 1 { 0 } else { l }] * x[l];
                     }
                 }
-                r.get_unchecked_mut(i * LANES..(i + 1) * LANES).copy_from_slice(&s);
+                r.get_unchecked_mut(i * L..(i + 1) * L).copy_from_slice(&s);
             }
         }
     }
 
     /// For each block of rows `lo..hi` in order: every lane's sum of each row into `r[lo..hi]`
     /// (`-0.0 + w v + ...` over the row's entries in order: the scalar CSR sum), on the stage
-    /// state `v`; then `fin(lo * LANES..hi * LANES, r)` on those slots.
+    /// state `v`; then `fin(lo * L..hi * L, r)` on those slots.
     #[inline(always)]
     fn pass(&self, v: &[f64], r: &mut [f64], mut fin: impl FnMut(std::ops::Range<usize>, &[f64])) {
         let n = self.row_start.len() - 1;
-        let w = if self.shared { 1 } else { LANES };
-        assert!(v.len() >= n * LANES && r.len() >= n * LANES && self.weights.len() >= self.cols.len() * w);
+        let w = if self.shared { 1 } else { L };
+        assert!(v.len() >= n * L && r.len() >= n * L && self.weights.len() >= self.cols.len() * w);
         let mut lo = 0;
         while lo < n {
             let hi = (lo + BLOCK).min(n);
-            // Sparse circuits' rows mostly share one short length: a block whose rows all have
-            // it is summed by code unrolled to it (the same additions in the same order).
             let k = self.uniform.get(lo / BLOCK).copied().unwrap_or(0);
             if self.shared {
                 self.block::<1>(k, v, r, lo, hi);
             } else {
-                self.block::<LANES>(k, v, r, lo, hi);
+                self.block::<L>(k, v, r, lo, hi);
             }
-            let k = lo * LANES..hi * LANES;
+            let k = lo * L..hi * L;
             fin(k.clone(), &r[k]);
             lo = hi;
         }
@@ -321,7 +337,7 @@ type Scratch<'a> = [&'a mut [f64]; 5];
 
 /// `solve::rk4` for one group, lane by lane.
 #[inline(always)]
-fn rk4_group(t: &Rows, y: &mut [f64], [c1, c3, c4]: [&[f64]; 3], [v0, v1, acc, k2, r]: Scratch) {
+fn rk4_group<const L: usize>(t: &Rows<L>, y: &mut [f64], [c1, c3, c4]: [&[f64]; 3], [v0, v1, acc, k2, r]: Scratch) {
     // Every loop below runs over whole blocks of `[state][lane]` slots, so it vectorises.
     t.pass(y, r, |k, d| {
         let (y, c) = (&y[k.clone()], &c1[k.clone()]);
@@ -356,7 +372,7 @@ fn rk4_group(t: &Rows, y: &mut [f64], [c1, c3, c4]: [&[f64]; 3], [v0, v1, acc, k
 /// `solve::euler`'s `y + alpha * drive` for one group (no unit delays), lane by lane. The
 /// sums read the state before the step, so the drives go to `d` first.
 #[inline(always)]
-fn euler_group(t: &Rows, y: &mut [f64], alpha: &[f64], d: &mut [f64]) {
+fn euler_group<const L: usize>(t: &Rows<L>, y: &mut [f64], alpha: &[f64], d: &mut [f64]) {
     t.pass(y, d, |_, _| {});
     for ((y, &a), &d) in y.iter_mut().zip(alpha).zip(&*d) {
         *y += a * d;
@@ -365,22 +381,22 @@ fn euler_group(t: &Rows, y: &mut [f64], alpha: &[f64], d: &mut [f64]) {
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn rk4_avx2(t: &Rows, y: &mut [f64], c: [&[f64]; 3], b: Scratch) {
+unsafe fn rk4_avx2<const L: usize>(t: &Rows<L>, y: &mut [f64], c: [&[f64]; 3], b: Scratch) {
     rk4_group(t, y, c, b)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn euler_avx2(t: &Rows, y: &mut [f64], alpha: &[f64], d: &mut [f64]) {
+unsafe fn euler_avx2<const L: usize>(t: &Rows<L>, y: &mut [f64], alpha: &[f64], d: &mut [f64]) {
     euler_group(t, y, alpha, d)
 }
 
 #[cfg(not(target_arch = "x86_64"))]
-unsafe fn rk4_avx2(t: &Rows, y: &mut [f64], c: [&[f64]; 3], b: Scratch) {
+unsafe fn rk4_avx2<const L: usize>(t: &Rows<L>, y: &mut [f64], c: [&[f64]; 3], b: Scratch) {
     rk4_group(t, y, c, b)
 }
 
 #[cfg(not(target_arch = "x86_64"))]
-unsafe fn euler_avx2(t: &Rows, y: &mut [f64], alpha: &[f64], d: &mut [f64]) {
+unsafe fn euler_avx2<const L: usize>(t: &Rows<L>, y: &mut [f64], alpha: &[f64], d: &mut [f64]) {
     euler_group(t, y, alpha, d)
 }
