@@ -1,6 +1,7 @@
 //! Speed of the simulated robots: physics steps per second and the real-time factor at 1 kHz,
 //! single-threaded, for each robot standing in its initial posture (the servos holding it), and
-//! for the closed loop with its `stand.rnn` circuit (JIT, 200 Hz control, sensors and metrics).
+//! for the closed loop with its `stand.rnn` circuit (JIT, 200 Hz control, sensors and metrics);
+//! for HOAP-1 also with PD servos (`ServoModel::Pd`) at 1 and 2 solver iterations.
 //!
 //! ```console
 //! $ cargo bench --bench robot
@@ -19,7 +20,7 @@ use rnnc::robot::model::RobotModel;
 use rnnc::robot::rollout::Rollout;
 use rnnc::robot::run::LoopOptions;
 use rnnc::robot::urdf;
-use rnnc::robot::world::{DEFAULT_SOLVER_ITERATIONS, PhysicsOptions, World};
+use rnnc::robot::world::{DEFAULT_SOLVER_ITERATIONS, PhysicsOptions, ServoModel, World};
 use rnnc::solve::Method;
 use rnnc::source::SourceMap;
 use std::collections::BTreeMap;
@@ -50,26 +51,35 @@ fn main() {
             let default = m.solver_iterations.unwrap_or(DEFAULT_SOLVER_ITERATIONS as usize);
             let mut iterations = vec![2, default];
             iterations.dedup();
-            for &it in &iterations {
-                let rec = records.entry(("physics", name, it)).or_default();
-                group.bench_function(BenchmarkId::new(format!("physics/{name}"), it), |b| {
-                    b.iter_custom(|iters| {
-                        let mut total = Duration::ZERO;
-                        for _ in 0..iters {
-                            let mut w = World::new(
-                                m.clone(),
-                                PhysicsOptions { solver_iterations: it, ..PhysicsOptions::default() },
-                            );
-                            let start = Instant::now();
-                            for _ in 0..STEPS {
-                                black_box(w.step()).expect("no blow-up");
+            let mut cases: Vec<(&'static str, ServoModel, usize)> =
+                iterations.iter().map(|&it| ("physics", ServoModel::Motor, it)).collect();
+            // PD servos (docs/robots.md §4) need the armature HOAP-1's file gives to be stable.
+            if name == "hoap1" {
+                cases.extend([("physics pd", ServoModel::Pd, 1), ("physics pd", ServoModel::Pd, 2)]);
+            }
+            for (what, servo, it) in cases {
+                let rec = records.entry((what, name, it)).or_default();
+                group.bench_function(
+                    BenchmarkId::new(format!("{}/{name}", what.replace("closed ", "").replace(' ', "-")), it),
+                    |b| {
+                        b.iter_custom(|iters| {
+                            let mut total = Duration::ZERO;
+                            for _ in 0..iters {
+                                let mut w = World::new(
+                                    m.clone(),
+                                    PhysicsOptions { solver_iterations: it, servo, ..PhysicsOptions::default() },
+                                );
+                                let start = Instant::now();
+                                for _ in 0..STEPS {
+                                    black_box(w.step()).expect("no blow-up");
+                                }
+                                total += start.elapsed();
                             }
-                            total += start.elapsed();
-                        }
-                        rec.push(total.as_secs_f64() / iters as f64);
-                        total
-                    })
-                });
+                            rec.push(total.as_secs_f64() / iters as f64);
+                            total
+                        })
+                    },
+                );
             }
             // The closed loop with the robot's stand circuit, at the robot's default iterations.
             let src = std::fs::read_to_string(format!("{}/circuits/{name}/stand.rnn", env!("CARGO_MANIFEST_DIR")))
@@ -91,31 +101,40 @@ fn main() {
                 record: true,
                 interpolate_goals: false,
             };
-            let physics = PhysicsOptions { solver_iterations: default, ..PhysicsOptions::default() };
-            let rec = records.entry(("closed loop", name, default)).or_default();
-            group.bench_function(BenchmarkId::new(format!("loop/{name}"), default), |b| {
-                b.iter_custom(|iters| {
-                    let mut total = Duration::ZERO;
-                    for _ in 0..iters {
-                        let start = Instant::now();
-                        let out = black_box(rollout.run(&bound, physics, &opts));
-                        total += start.elapsed();
-                        assert!(out.error.is_none());
-                    }
-                    rec.push(total.as_secs_f64() / iters as f64);
-                    total
-                })
-            });
+            let mut loops = vec![("closed loop", ServoModel::Motor, default)];
+            if name == "hoap1" {
+                loops.push(("closed loop pd", ServoModel::Pd, 1));
+            }
+            for (what, servo, it) in loops {
+                let physics = PhysicsOptions { solver_iterations: it, servo, ..PhysicsOptions::default() };
+                let rec = records.entry((what, name, it)).or_default();
+                group.bench_function(
+                    BenchmarkId::new(format!("{}/{name}", what.replace("closed ", "").replace(' ', "-")), it),
+                    |b| {
+                        b.iter_custom(|iters| {
+                            let mut total = Duration::ZERO;
+                            for _ in 0..iters {
+                                let start = Instant::now();
+                                let out = black_box(rollout.run(&bound, physics, &opts));
+                                total += start.elapsed();
+                                assert!(out.error.is_none());
+                            }
+                            rec.push(total.as_secs_f64() / iters as f64);
+                            total
+                        })
+                    },
+                );
+            }
         }
         group.finish();
     }
     c.final_summary();
     println!("\nrobot speed at 1 kHz physics, one core (median over samples; best in brackets)");
-    println!("{:<12} {:<8} {:>10} {:>16} {:>16}", "what", "robot", "iterations", "steps/s", "× real time");
+    println!("{:<15} {:<8} {:>10} {:>16} {:>16}", "what", "robot", "iterations", "steps/s", "× real time");
     for ((what, name, it), v) in &records {
         let (Some(m), Some(b)) = (median(v), best(v)) else { continue };
         println!(
-            "{:<12} {:<8} {:>10} {:>9.0} [{:>5.0}] {:>9.1} [{:>4.1}]",
+            "{:<15} {:<8} {:>10} {:>9.0} [{:>5.0}] {:>9.1} [{:>4.1}]",
             what,
             name,
             it,

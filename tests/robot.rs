@@ -14,7 +14,7 @@ use rnnc::robot::rollout::Rollout;
 use rnnc::robot::run::{LoopOptions, Outcome};
 use rnnc::robot::sensors::contact;
 use rnnc::robot::urdf;
-use rnnc::robot::world::{PhysicsOptions, World};
+use rnnc::robot::world::{PhysicsOptions, ServoModel, World};
 use rnnc::solve::Method;
 use rnnc::source::SourceMap;
 
@@ -64,8 +64,12 @@ fn run(src: &str, robot: &str, duration: f64, noise: f64, seed: u64) -> Outcome 
 }
 
 fn run_on(src: &str, m: RobotModel, duration: f64, noise: f64, seed: u64) -> Outcome {
-    let (circuit, bound) = compile(src);
     let p = physics(&m);
+    run_with(src, m, p, duration, noise, seed)
+}
+
+fn run_with(src: &str, m: RobotModel, p: PhysicsOptions, duration: f64, noise: f64, seed: u64) -> Outcome {
+    let (circuit, bound) = compile(src);
     let robot = m.name.clone();
     let mut rollout = Rollout::new(&circuit, &bound, m, &EngineOptions::default())
         .unwrap_or_else(|d| panic!("binds to {robot}: {d:?}"));
@@ -419,6 +423,44 @@ fn hoap1_stands_on_one_foot_and_the_other_leaves_the_ground() {
         let roll = f.torso_rpy[0].to_degrees();
         assert!((roll + 11.5).abs() < 0.5, "t = {}: the torso rolled {roll}°", f.t);
         assert!((8.0..10.0).contains(&f.sensors[l]), "t = {}: the lifted foot carries {} N", f.t, f.sensors[l]);
+    }
+}
+
+/// The standard deviation of the torso's pitch over a run (degrees): how much it rocks, apart
+/// from the steady lean that the pitch RMS also counts.
+fn pitch_sd_deg(out: &Outcome) -> f64 {
+    let p: Vec<f64> = out.recording.frames.iter().map(|f| f.torso_rpy[1].to_degrees()).collect();
+    let mean = p.iter().sum::<f64>() / p.len() as f64;
+    (p.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / p.len() as f64).sqrt()
+}
+
+#[test]
+fn hoap1_with_pd_servos_at_one_iteration_stands_as_steadily_and_holds_one_foot() {
+    // PD servos are as stiff as kp at any iteration count, so HOAP-1 can run at one (2.6× faster closed loop
+    // than at its default 4; docs/robots.md §9). Measured: stand.rnn's torso pitch RMS 0.259°
+    // (0.250° with motors at 4 iterations: the lean is 0.009° deeper) and its rocking, the
+    // pitch's standard deviation, 0.032° (0.035°); one_foot.rnn's stance hip 0.044 rad past its
+    // goal (0.046 with motors at 4, which are 17 % softer than kp).
+    let m = model("hoap1");
+    let pd = PhysicsOptions { solver_iterations: 1, servo: ServoModel::Pd, ..physics(&m) };
+    let stand = circuit_file("circuits/hoap1/stand.rnn");
+    let out = run_with(&stand, m.clone(), pd, 20.0, 0.0, 0);
+    assert!(out.error.is_none() && !out.metrics.fell, "{:?} {:?}", out.error, out.metrics);
+    let pitch = out.metrics.torso_pitch_rms_deg;
+    assert!((pitch - 0.259).abs() < 0.003, "pitch RMS {pitch}°");
+    assert!(out.metrics.torso_tilt_max_deg < 0.41, "tilt {}°", out.metrics.torso_tilt_max_deg);
+    let motor = run(&stand, "hoap1", 20.0, 0.0, 0);
+    let (sd_pd, sd_motor) = (pitch_sd_deg(&out), pitch_sd_deg(&motor));
+    assert!((sd_motor - 0.035).abs() < 0.002 && sd_pd < sd_motor - 0.002, "rocking {sd_pd}° vs {sd_motor}°");
+    let out = run_with(&circuit_file("circuits/hoap1/one_foot.rnn"), m, pd, 6.0, 0.0, 0);
+    assert!(out.error.is_none() && !out.metrics.fell, "{:?} {:?}", out.error, out.metrics);
+    let rec = &out.recording;
+    let l = rec.sensors.iter().position(|s| s == "l_force").expect("l_force");
+    let hip = rec.joints.iter().position(|j| j == "r_hip_roll").expect("r_hip_roll");
+    for f in rec.frames.iter().filter(|f| f.t > 4.5) {
+        assert!(f.sensors[l] < 0.5, "t = {}: the lifted foot carries {} N", f.t, f.sensors[l]);
+        let past = f.angles[hip] - f.targets[hip];
+        assert!((past - 0.044).abs() < 0.002, "t = {}: the stance hip is {past} rad past its goal", f.t);
     }
 }
 

@@ -214,6 +214,11 @@ pub struct RunArgs {
     /// robot file's `<rnnc:physics>`, else 4.
     #[arg(long, requires = "robot", value_parser = clap::value_parser!(u32).range(1..=64))]
     pub solver_iterations: Option<u32>,
+    /// How the servos make their torque: motor (rapier's joint motor, softer than kp at few
+    /// solver iterations) or pd (explicit PD torques, as stiff as kp at any); default: the robot
+    /// file's `<rnnc:physics servo>`, else motor (docs/robots.md §4).
+    #[arg(long, requires = "robot", value_parser = servo_model)]
+    pub servo: Option<crate::robot::model::ServoModel>,
     /// Give every servo this armature (kg·m², docs/robots.md §4 and §9) instead of the robot
     /// file's: a change to the robot model (biped12 needs 0.001 to carry a walk, docs/walk.md §6).
     #[arg(long, requires = "robot", value_name = "KG_M2", value_parser = non_negative)]
@@ -295,6 +300,10 @@ fn extension(exts: &'static [&'static str]) -> impl Fn(&str) -> Result<PathBuf, 
 
 fn terrain(s: &str) -> Result<crate::robot::terrain::Terrain, String> {
     crate::robot::terrain::Terrain::parse(s)
+}
+
+fn servo_model(s: &str) -> Result<crate::robot::model::ServoModel, String> {
+    s.parse()
 }
 
 fn number(s: &str) -> Result<f64, String> {
@@ -439,6 +448,10 @@ pub struct WalkArgs {
     /// Physics solver iterations per step; default: the robot file's, else 4.
     #[arg(long, requires = "robot", value_parser = clap::value_parser!(u32).range(1..=64))]
     pub solver_iterations: Option<u32>,
+    /// How the servos make their torque: motor or pd; default: the robot file's, else motor
+    /// (docs/robots.md §4).
+    #[arg(long, requires = "robot", value_parser = servo_model)]
+    pub servo: Option<crate::robot::model::ServoModel>,
     /// Give every servo this armature (kg·m², docs/robots.md §4 and §9) instead of the robot
     /// file's: a change to the robot model, not a walk parameter (docs/walk.md §6).
     #[arg(long, requires = "robot", value_name = "KG_M2", value_parser = non_negative)]

@@ -246,6 +246,7 @@ pub fn run(args: &RunArgs, circuit: &Circuit, bound: &Bound, report: &mut Report
         friction: args.friction,
         terrain: args.terrain,
         drop_height: 0.0,
+        servo: args.servo.or(rollout.model().servo).unwrap_or_default(),
     };
     let root = rollout.model().root;
     let outcome = rollout.run(bound, physics, &opts);

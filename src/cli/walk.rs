@@ -127,6 +127,7 @@ fn on_robot(spec: &str, args: &WalkArgs, report: &mut Report) -> Exit {
         friction: args.friction,
         terrain: args.terrain,
         drop_height: 0.0,
+        servo: args.servo.or(model.servo).unwrap_or_default(),
     };
     let circuit = match drive::circuit(&mut report.map) {
         Ok(c) => c,

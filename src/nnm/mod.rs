@@ -211,6 +211,7 @@ impl<'c> Trainer<'c> {
         let physics = PhysicsOptions {
             dt: physics_dt,
             solver_iterations: m.solver_iterations.unwrap_or(crate::robot::world::DEFAULT_SOLVER_ITERATIONS as usize),
+            servo: m.servo.unwrap_or_default(),
             ..PhysicsOptions::default()
         };
         let settings = Settings { lift, crouch: crouch_a, ..spec.settings.clone() };

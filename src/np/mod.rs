@@ -248,6 +248,7 @@ impl<'c> Driver<'c> {
             dt: physics_dt,
             solver_iterations: m.solver_iterations.unwrap_or(crate::robot::world::DEFAULT_SOLVER_ITERATIONS as usize),
             terrain: spec.terrain,
+            servo: m.servo.unwrap_or_default(),
             ..PhysicsOptions::default()
         };
         let sensor = |name: &str| ports.sensors.iter().position(|p| p.name == name);

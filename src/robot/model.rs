@@ -100,6 +100,40 @@ pub struct Servo {
     pub armature: f64,
 }
 
+/// How the physics makes a servo's torque (docs/robots.md §4).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ServoModel {
+    /// A rapier joint motor (ForceBased), solved with the joints: it is as stiff as kp only with
+    /// enough solver iterations (17 % softer at 4, 47 % at 2; docs/robots.md §9).
+    #[default]
+    Motor,
+    /// An explicit PD torque that rnnc computes from the joint's angle and rate before every
+    /// physics step and applies as equal and opposite torques on the joint's two links: it is
+    /// as stiff as kp whatever the solver iterations, so fewer of them can do.
+    Pd,
+}
+
+impl ServoModel {
+    /// The name `--servo` and `<rnnc:physics servo>` take.
+    pub fn name(self) -> &'static str {
+        match self {
+            ServoModel::Motor => "motor",
+            ServoModel::Pd => "pd",
+        }
+    }
+}
+
+impl std::str::FromStr for ServoModel {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "motor" => Ok(ServoModel::Motor),
+            "pd" => Ok(ServoModel::Pd),
+            _ => Err(format!("no servo model `{s}`: the models are motor and pd")),
+        }
+    }
+}
+
 /// A joint between two links.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Joint {
@@ -183,6 +217,8 @@ pub struct RobotModel {
     pub provenance: Provenance,
     /// Physics solver iterations this robot needs (`<rnnc:physics>`), when the default is not enough.
     pub solver_iterations: Option<usize>,
+    /// The servo model this robot asks for (`<rnnc:physics servo>`), if any.
+    pub servo: Option<ServoModel>,
 }
 
 impl RobotModel {

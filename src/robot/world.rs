@@ -3,9 +3,12 @@
 //!
 //! Choices (docs/robots.md explains them): impulse joints, not multibody ones, because they step
 //! 5–8× faster and hold a motor-driven humanoid at 1 kHz; ForceBased motors so that stiffness and
-//! damping are N·m/rad and N·m·s/rad, not mass-scaled; the robot collides only with the terrain.
+//! damping are N·m/rad and N·m·s/rad, not mass-scaled, or PD torques computed here, whose stiffness
+//! does not depend on the solver iterations ([`ServoModel`]); the robot collides only with the
+//! terrain.
 
 use super::metrics::convex_hull;
+pub use super::model::ServoModel;
 use super::model::{Geometry, JointKind, Pad, RobotModel, Shape};
 use super::terrain::Terrain;
 use nalgebra::{Isometry3, Point3, Quaternion, Translation3, Unit, UnitQuaternion, Vector3};
@@ -33,6 +36,8 @@ pub struct PhysicsOptions {
     pub terrain: Terrain,
     /// Extra height above the ground at which the robot is placed (m), e.g. 0.05 for a drop test.
     pub drop_height: f64,
+    /// How the servos make their torque.
+    pub servo: ServoModel,
 }
 
 impl Default for PhysicsOptions {
@@ -43,6 +48,7 @@ impl Default for PhysicsOptions {
             friction: 0.9,
             terrain: Terrain::Flat,
             drop_height: 0.0,
+            servo: ServoModel::Motor,
         }
     }
 }
@@ -104,6 +110,8 @@ pub struct World {
     imu_vel_mark: Vec<Vector3<f64>>,
     t_mark: f64,
     t: f64,
+    /// The PD servos' torque on every link in this step (world frame, N·m), by link.
+    link_torque: Vec<Vector3<f64>>,
 }
 
 fn f(v: f64) -> f32 {
@@ -267,6 +275,14 @@ impl World {
         pw.integration_parameters.num_solver_iterations = opts.solver_iterations.max(1);
         // The defaults are tuned for metre-sized objects: a 5 mm slop is large against a 2 cm sole.
         pw.integration_parameters.length_unit = 0.1;
+        // PD servos, the fast option, go without continuous collision detection: the links move
+        // at most a few m/s, under 5 mm a step at 1 kHz, and CCD's sweep tests cost 5 % of a
+        // HOAP-1 step. The motors keep it so that their figures stay: HOAP-1's walks on the flat
+        // and the stairs are bit-identical without it, but the Bioloid's chattering stand at 4
+        // iterations falls at 2.3 s instead of 2.9 (docs/robots.md §9).
+        if opts.servo == ServoModel::Pd {
+            pw.integration_parameters.max_ccd_substeps = 0;
+        }
 
         let ground = pw.bodies.insert(RigidBodyBuilder::fixed());
         for b in opts.terrain.boxes() {
@@ -367,16 +383,20 @@ impl World {
                 g = g.limits(JointAxis::AngX, [f(joint.lower), f(joint.upper)]);
             }
             let q0 = model.initial.get(j).copied().unwrap_or(0.0);
-            g = g
-                .motor_model(JointAxis::AngX, MotorModel::ForceBased)
-                .set_motor(JointAxis::AngX, f(q0), 0.0, f(joint.servo.kp), f(joint.servo.kd + joint.damping))
-                .motor_max_force(JointAxis::AngX, f(joint.effort));
+            // A PD servo's joint has no motor: its torque comes as link torques (`drive_pd`).
+            if opts.servo == ServoModel::Motor {
+                g = g
+                    .motor_model(JointAxis::AngX, MotorModel::ForceBased)
+                    .set_motor(JointAxis::AngX, f(q0), 0.0, f(joint.servo.kp), f(joint.servo.kd + joint.damping))
+                    .motor_max_force(JointAxis::AngX, f(joint.effort));
+            }
             let h = pw.impulse_joints.insert(b1, b2, g, true);
             motors.push((j, h));
             frames.push((frame1.rotation, frame2.rotation));
             servos.push(ServoState { goal: q0, setpoint: q0, applied: (f(q0), 0.0, f(joint.servo.kp)) });
         }
         let n_motors = motors.len();
+        let n_links = model.links.len();
         let n_imus = model.imus.len();
         let n_pads = model.pads.len();
         let feet = model.feet();
@@ -403,6 +423,7 @@ impl World {
             imu_vel_mark: vec![Vector3::zeros(); n_imus],
             t_mark: 0.0,
             t: 0.0,
+            link_torque: vec![Vector3::zeros(); n_links],
         };
         // At rest before the first step: the accelerometer reads +g.
         for i in 0..n_imus {
@@ -462,43 +483,25 @@ impl World {
 
     /// Advances one physics step.
     pub fn step(&mut self) -> Result<(), BlowUp> {
-        let dt = self.opts.dt;
-        for k in 0..self.motors.len() {
-            let (j, h) = self.motors[k];
-            let joint = &self.model.joints[j];
-            let angle = self.motor_angle(k);
-            let s = &mut self.servos[k];
-            // Speed limit: the set point slews towards the goal at most at the rated speed.
-            let max_step = joint.velocity * dt;
-            let delta = (s.goal - s.setpoint).clamp(-max_step, max_step);
-            s.setpoint += delta;
-            let kp = if (s.goal - angle).abs() < joint.servo.deadband { 0.0 } else { joint.servo.kp };
-            let applied = (f(s.setpoint), f(delta / dt), f(kp));
-            if applied != s.applied {
-                s.applied = applied;
-                if let Some(ij) = self.pw.impulse_joints.get_mut(h, false) {
-                    ij.data.set_motor(
-                        JointAxis::AngX,
-                        applied.0,
-                        applied.1,
-                        applied.2,
-                        f(joint.servo.kd + joint.damping),
-                    );
-                }
-            }
+        match self.opts.servo {
+            ServoModel::Motor => self.drive_motors(),
+            ServoModel::Pd => self.drive_pd(),
         }
         for i in 0..self.model.imus.len() {
             self.imu_vel_prev[i] = self.imu_velocity(i);
         }
         self.pw.step();
+        let dt = self.opts.dt;
         self.t += dt;
         self.check()?;
-        let substeps = self.pw.integration_parameters.num_solver_iterations as f64;
-        for (k, &(_, h)) in self.motors.iter().enumerate() {
-            let impulse =
-                self.pw.impulse_joints.get(h).map_or(0.0, |j| j.data.motors[JointAxis::AngX as usize].impulse);
-            // rapier writes back the impulse of the last substep: scale to the whole step.
-            self.torque[k] = impulse as f64 * substeps / dt;
+        if self.opts.servo == ServoModel::Motor {
+            let substeps = self.pw.integration_parameters.num_solver_iterations as f64;
+            for (k, &(_, h)) in self.motors.iter().enumerate() {
+                let impulse =
+                    self.pw.impulse_joints.get(h).map_or(0.0, |j| j.data.motors[JointAxis::AngX as usize].impulse);
+                // rapier writes back the impulse of the last substep: scale to the whole step.
+                self.torque[k] = impulse as f64 * substeps / dt;
+            }
         }
         for (p, &c) in self.pads.iter().enumerate() {
             self.pad_force[p] = self
@@ -519,6 +522,74 @@ impl World {
             };
         }
         Ok(())
+    }
+
+    /// Moves servo k's set point towards its goal, at most at the rated speed, and returns the
+    /// step it took (rad) and the stiffness to use (0 inside the dead band).
+    fn slew(&mut self, k: usize, angle: f64) -> (f64, f64) {
+        let joint = &self.model.joints[self.motors[k].0];
+        let s = &mut self.servos[k];
+        let max_step = joint.velocity * self.opts.dt;
+        let delta = (s.goal - s.setpoint).clamp(-max_step, max_step);
+        s.setpoint += delta;
+        let kp = if (s.goal - angle).abs() < joint.servo.deadband { 0.0 } else { joint.servo.kp };
+        (delta, kp)
+    }
+
+    /// rapier's motors: each is handed its set point when it changed (touching a joint costs
+    /// rapier a rebuild of its joint constraints).
+    fn drive_motors(&mut self) {
+        let dt = self.opts.dt;
+        for k in 0..self.motors.len() {
+            let angle = self.motor_angle(k);
+            let (delta, kp) = self.slew(k, angle);
+            let (j, h) = self.motors[k];
+            let joint = &self.model.joints[j];
+            let s = &mut self.servos[k];
+            let applied = (f(s.setpoint), f(delta / dt), f(kp));
+            if applied != s.applied {
+                s.applied = applied;
+                if let Some(ij) = self.pw.impulse_joints.get_mut(h, false) {
+                    ij.data.set_motor(
+                        JointAxis::AngX,
+                        applied.0,
+                        applied.1,
+                        applied.2,
+                        f(joint.servo.kd + joint.damping),
+                    );
+                }
+            }
+        }
+    }
+
+    /// PD servos: τ = kp (set point − angle) + kd (set-point rate − rate), capped at the effort
+    /// limit, from the state at the start of the step and held over it, as equal and opposite
+    /// torques about the joint axis on the child and the parent link. Explicit, so stable only
+    /// while kd·dt and kp·dt² are small against the inertia the joint moves (HOAP-1's armature
+    /// keeps kd·dt/I ≤ 0.6); its stiffness is kp exactly, whatever the solver iterations.
+    fn drive_pd(&mut self) {
+        let dt = self.opts.dt;
+        self.link_torque.iter_mut().for_each(|t| *t = Vector3::zeros());
+        for k in 0..self.motors.len() {
+            let angle = self.motor_angle(k);
+            let rate = self.motor_velocity(k);
+            let (delta, kp) = self.slew(k, angle);
+            let joint = &self.model.joints[self.motors[k].0];
+            let kd = joint.servo.kd + joint.damping;
+            let tau =
+                (kp * (self.servos[k].setpoint - angle) + kd * (delta / dt - rate)).clamp(-joint.effort, joint.effort);
+            self.torque[k] = tau;
+            let axis = self.link_pose(joint.child).rotation * Vector3::from(joint.axis);
+            self.link_torque[joint.child] += axis * tau;
+            self.link_torque[joint.parent] -= axis * tau;
+        }
+        // rapier keeps user torques from step to step: each link's is replaced, not added to.
+        for (l, &h) in self.bodies.iter().enumerate() {
+            if let Some(b) = self.pw.bodies.get_mut(h) {
+                b.reset_torques(false);
+                b.add_torque(vec(&self.link_torque[l]), false);
+            }
+        }
     }
 
     fn check(&self) -> Result<(), BlowUp> {
@@ -748,6 +819,7 @@ mod tests {
             initial: vec![0.0],
             provenance: Provenance::default(),
             solver_iterations: None,
+            servo: None,
         }
     }
 
@@ -820,5 +892,38 @@ mod tests {
             let ratio = (a - 1.0) / (gravity / 20.0);
             assert!((ratio - softer).abs() < 0.01, "{iterations} iterations: deflection {ratio} × torque/kp");
         }
+    }
+
+    #[test]
+    fn a_pd_servo_is_as_stiff_as_kp_at_any_iterations() {
+        // The held arm of the test above, with the torque computed by rnnc instead of rapier's
+        // motor: the deflection is torque / kp to 0.1 %, one iteration or eight.
+        for iterations in [1, 2, 4, 8] {
+            let opts =
+                PhysicsOptions { solver_iterations: iterations, servo: ServoModel::Pd, ..PhysicsOptions::default() };
+            let mut w = World::new(block(), opts);
+            w.set_goals(&[1.0]);
+            for _ in 0..2000 {
+                w.step().expect("no blow-up");
+            }
+            let a = w.motor_angle(0);
+            let gravity = 0.1 * 9.81 * 0.05 * a.sin();
+            let tau = w.motor_torque(0);
+            assert!((tau.abs() - gravity).abs() < 0.003 * gravity, "{iterations} iterations: {tau} vs {gravity}");
+            let ratio = (a - 1.0) / (gravity / 20.0);
+            assert!((ratio - 1.0).abs() < 0.001, "{iterations} iterations: deflection {ratio} × torque/kp");
+        }
+        // The goal's sign and the speed limit hold as for the motor: 0.5 rad in 0.1 s at 5 rad/s.
+        let opts = PhysicsOptions { servo: ServoModel::Pd, ..PhysicsOptions::default() };
+        let mut w = World::new(block(), opts);
+        w.set_goals(&[0.5]);
+        for _ in 0..50 {
+            w.step().expect("no blow-up");
+        }
+        assert!(w.motor_angle(0) < 0.26, "halfway at most after 50 ms: {}", w.motor_angle(0));
+        for _ in 0..950 {
+            w.step().expect("no blow-up");
+        }
+        assert!((w.motor_angle(0) - 0.5).abs() < 0.02, "angle {}", w.motor_angle(0));
     }
 }

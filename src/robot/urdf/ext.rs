@@ -7,7 +7,7 @@ use super::report::{Report, close_names, list, short};
 use super::weld::{Merged, default_servo, pad_in_body, pose_in};
 use super::xml::Reader;
 use super::{DEFAULT_KD_RATIO, code};
-use crate::robot::model::{Imu, Pad, Servo};
+use crate::robot::model::{Imu, Pad, Servo, ServoModel};
 use crate::source::Span;
 use roxmltree::Node;
 use std::collections::HashMap;
@@ -19,7 +19,7 @@ fn ext_attributes(element: &str) -> &'static [&'static str] {
         "imu" => &["name", "link"],
         "servo" => &["joint", "kp", "kd", "quantum", "deadband", "armature"],
         "initial" => &["joint", "angle"],
-        "physics" => &["solver_iterations"],
+        "physics" => &["solver_iterations", "servo"],
         _ => &[],
     }
 }
@@ -121,7 +121,11 @@ impl<'t> Reader<'t> {
             }
             "physics" => {
                 let help = "give a whole number of solver iterations from 1 to 64: solver_iterations=\"8\"";
-                if let Some(v) = self.req_num(n, "solver_iterations", help) {
+                let servo = n.attribute("servo");
+                // The iterations are optional once a servo model is named.
+                if (servo.is_none() || n.attribute("solver_iterations").is_some())
+                    && let Some(v) = self.req_num(n, "solver_iterations", help)
+                {
                     if v.fract() == 0.0 && (1.0..=64.0).contains(&v) {
                         ext.solver_iterations = Some(v as usize);
                     } else {
@@ -133,6 +137,22 @@ impl<'t> Reader<'t> {
                             "not a whole number in 1..=64",
                             help.to_string(),
                         );
+                    }
+                }
+                if let Some(name) = servo {
+                    match name.trim().parse::<ServoModel>() {
+                        Ok(m) => ext.servo = Some(m),
+                        Err(e) => {
+                            let span = self.attr_span(n, "servo");
+                            self.error(
+                                code::VALUE,
+                                span,
+                                e,
+                                "not a servo model",
+                                "give servo=\"motor\" (rapier's joint motor) or servo=\"pd\" (explicit PD torques)"
+                                    .to_string(),
+                            );
+                        }
                     }
                 }
             }

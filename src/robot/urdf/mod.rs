@@ -18,6 +18,8 @@
 //!   attributes override the `*` ones); every attribute is optional; `armature` (kg·m²) is the
 //!   geared rotor's inertia as the joint feels it;
 //! - `<rnnc:initial joint="NAME" angle=".."/>`: the joint angle of the initial posture;
+//! - `<rnnc:physics solver_iterations=".." servo="motor|pd"/>`: the solver iterations the robot
+//!   needs and its servo model (docs/robots.md §4), either or both;
 //! - `<rnnc:provenance>...</rnnc:provenance>`: where the figures came from.
 //!
 //! **Fixed joints are merged.** A link welded to its parent by a fixed joint becomes part of the
@@ -165,5 +167,6 @@ fn assemble(report: &mut Report, raw: RawRobot) -> Option<RobotModel> {
         initial: m.initial,
         provenance,
         solver_iterations: ext.solver_iterations,
+        servo: ext.servo,
     })
 }

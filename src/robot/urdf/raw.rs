@@ -104,4 +104,6 @@ pub(super) struct Ext<'a> {
     pub(super) provenance: Vec<String>,
     /// `<rnnc:physics solver_iterations>`, if given.
     pub(super) solver_iterations: Option<usize>,
+    /// `<rnnc:physics servo>`, if given.
+    pub(super) servo: Option<crate::robot::model::ServoModel>,
 }

@@ -167,6 +167,31 @@ fn joint_values_are_checked() {
     let (diag, marked) = the(&map, &d, code::VALUE);
     assert_eq!(marked, "angle=\"5\"");
     assert!(diag.help.as_deref().is_some_and(|h| h.contains("[-1, 1]")));
+
+    let (map, d) = errors(&with("</robot>", "<rnnc:physics servo=\"fast\"/></robot>"));
+    let (diag, marked) = the(&map, &d, code::VALUE);
+    assert_eq!(marked, "servo=\"fast\"");
+    assert!(diag.message.contains("motor and pd"), "{}", diag.message);
+    assert!(diag.help.as_deref().is_some_and(|h| h.contains("servo=\"pd\"")));
+}
+
+#[test]
+fn the_physics_element_names_a_servo_model_with_or_without_iterations() {
+    use crate::robot::model::ServoModel;
+    let model = |text: &str| {
+        let (map, file) = load(text);
+        parse(&map, file).unwrap_or_else(|d| panic!("parses: {d:#?}"))
+    };
+    let m = model(&with("</robot>", "<rnnc:physics servo=\"pd\"/></robot>"));
+    assert_eq!((m.servo, m.solver_iterations), (Some(ServoModel::Pd), None));
+    let m = model(&with("</robot>", "<rnnc:physics servo=\"motor\" solver_iterations=\"2\"/></robot>"));
+    assert_eq!((m.servo, m.solver_iterations), (Some(ServoModel::Motor), Some(2)));
+    let m = model(&with("</robot>", "<rnnc:physics solver_iterations=\"8\"/></robot>"));
+    assert_eq!((m.servo, m.solver_iterations), (None, Some(8)));
+    // Neither: the iterations are what it lacks.
+    let (map, d) = errors(&with("</robot>", "<rnnc:physics/></robot>"));
+    let (diag, _) = the(&map, &d, code::STRUCTURE);
+    assert!(diag.message.contains("solver_iterations"), "{}", diag.message);
 }
 
 #[test]
