@@ -281,7 +281,8 @@ fn bad_sweeps_are_diagnosed() {
         (vec!["--sweep", "w=0:1:0"], "N must be a whole number from 1 to"),
         (vec!["--sweep", "w=0:x:3"], "`x` is not a number"),
         (vec!["--sweep", "ww=0:1:3"], "ww"),
-        (vec!["--sweep", "w=0:1:1000", "--sweep", "s=0:1:1000"], "more than 100000 copies"),
+        (vec!["--sweep", "w=0:1:1000", "--sweep", "s=0:1:11"], "more than 10000 copies"),
+        (vec!["--sweep", "w=0:1:10001"], "N must be a whole number from 1 to 10000"),
         (vec!["--sweep", "w=0:1:2", "--robot", "hoap1"], "cannot be used with"),
     ] {
         let mut a = vec!["run", p, "--duration", "0.01"];
@@ -293,5 +294,14 @@ fn bad_sweeps_are_diagnosed() {
         assert!(err.contains(says), "{args:?}: {err}");
         assert!(!err.contains("panicked"), "{err}");
     }
+    common::remove_temp(&path);
+    // A copy whose bind fails (a delay swept to 0 would make the neuron dead) is the bind's
+    // diagnostic, pointing at the declaration.
+    let path = write_temp("sweep_bind.rnn", "circuit lag { param tau = 0.1; var y(tau) = 0.0; y := 1.0; }\n");
+    let out = rnnc(&["run", path.to_str().expect("utf-8 path"), "--sweep", "tau=0:0.2:3"]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = unwrapped(&out.stderr);
+    assert!(err.contains("rnnc::bind") && err.contains("sweep_bind.rnn:1:"), "{err}");
+    assert!(err.contains("in the sweep's copy 0, tau = 0.0"), "{err}");
     common::remove_temp(&path);
 }

@@ -216,7 +216,12 @@ fn run_sweep(args: &RunArgs, circuit: &Circuit, base: &[Override], report: &mut 
                 return Exit::Failed;
             }
         }
-        let Some(b) = bind(circuit, &overrides, report) else { return Exit::Failed };
+        let Some(b) = bind(circuit, &overrides, report) else {
+            if let Some(d) = report.diags.last_mut() {
+                d.message = format!("{} (in the sweep's copy {})", d.message, copy_name(k, &values(k)));
+            }
+            return Exit::Failed;
+        };
         bounds.push(b);
     }
     let Some(plan) = plan(args, report) else { return Exit::Usage };
@@ -244,11 +249,14 @@ fn run_sweep(args: &RunArgs, circuit: &Circuit, base: &[Override], report: &mut 
             out.write_all(row(t, &lead[lane], v).as_bytes())
         })
     });
-    let copy = result.as_ref().err().map(|e| {
-        let v: Vec<String> = values(e.lane).iter().map(|(n, v)| format!("{n} = {}", format_number(*v))).collect();
-        format!("{}, {}", e.lane, v.join(", "))
-    });
+    let copy = result.as_ref().err().map(|e| copy_name(e.lane, &values(e.lane)));
     finish(args, out, rows, result.map_err(|e| e.error), copy, report)
+}
+
+/// How diagnostics name a sweep's copy: its index and values (`2, s = 3.0`).
+fn copy_name(k: usize, values: &[(String, f64)]) -> String {
+    let v: Vec<String> = values.iter().map(|(n, v)| format!("{n} = {}", format_number(*v))).collect();
+    format!("{k}, {}", v.join(", "))
 }
 
 fn write_header(out: &mut Output, circuit: &Circuit, lead: &[String]) -> std::io::Result<()> {
