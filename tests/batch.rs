@@ -152,6 +152,29 @@ fn the_benchmark_family_batched_matches_its_single_runs() {
 }
 
 #[test]
+fn a_held_neuron_reads_its_own_lanes_initial_value() {
+    // A dead neuron without an equation keeps its initial value: the kernel's lanes observe it
+    // from their binds.
+    let src = "
+circuit held {
+  var h(0) = 0.5;
+  var a(0.2) = 0.0; var b(0.2) = 1.0;
+  a := 0.99 * a + b;
+  b := -a + 0.99 * b;
+}
+";
+    let c = compile(src);
+    let b = binds(&c, &[vec![], vec![("h", -2.0)], vec![("h", 7.0), ("a", 0.3)]]);
+    let sim = SimOptions { duration: 1.0, dt: Some(1e-3), sample: 0.1, method: Method::Rk4 };
+    let opts = EngineOptions::default();
+    let (wide, lanes) = batched(&c, &b, &opts, &sim);
+    assert!(wide);
+    assert_bitwise(&lanes, &c, &b, &opts, &sim, "held neuron");
+    let h = c.neuron("h").expect("h");
+    assert_eq!(lanes[2].last().map(|(_, v)| v[h]), Some(7.0));
+}
+
+#[test]
 fn circuits_outside_the_kernel_run_lane_by_lane_with_the_same_results() {
     // A product (a cable), a builtin, a dead neuron and an input: none of them table rows.
     let src = "
@@ -281,8 +304,8 @@ fn bad_sweeps_are_diagnosed() {
         (vec!["--sweep", "w=0:1:0"], "N must be a whole number from 1 to"),
         (vec!["--sweep", "w=0:x:3"], "`x` is not a number"),
         (vec!["--sweep", "ww=0:1:3"], "ww"),
-        (vec!["--sweep", "w=0:1:1000", "--sweep", "s=0:1:11"], "more than 10000 copies"),
-        (vec!["--sweep", "w=0:1:10001"], "N must be a whole number from 1 to 10000"),
+        (vec!["--sweep", "w=0:1:1000", "--sweep", "s=0:1:101"], "more than 100000 copies"),
+        (vec!["--sweep", "w=0:1:100001"], "N must be a whole number from 1 to 100000"),
         (vec!["--sweep", "w=0:1:2", "--robot", "hoap1"], "cannot be used with"),
     ] {
         let mut a = vec!["run", p, "--duration", "0.01"];

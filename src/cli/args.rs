@@ -347,9 +347,9 @@ impl Sweep {
     }
 }
 
-/// Copies a sweep may run, at most: each is a bound, compiled circuit in memory (about 90 KB
-/// for a 100-neuron circuit, so 10,000 copies take 0.9 GB).
-pub const MAX_SWEEP_COPIES: usize = 10_000;
+/// Copies a sweep may run, at most: each is a bind and a state in memory (100,000 copies of a
+/// 100-neuron circuit take about 1 GB).
+pub const MAX_SWEEP_COPIES: usize = 100_000;
 
 fn sweep(s: &str) -> Result<Sweep, String> {
     let usage = || format!("expected NAME=A:B:N (N values from A to B), got `{s}`");

@@ -7,14 +7,15 @@
 //! row of `weight * state` terms with nothing else in a stage), the lanes run side by side in the
 //! JIT's lane kernel ([`super::jit::Wide`]): one pass over the circuit's rows advances
 //! [`super::jit::LANES`] lanes with vector instructions. Any other circuit runs lane by lane on
-//! its own engines: the same results, without the speed-up ([`Batch::is_wide`] says which).
+//! one engine rebound to each lane in turn: the same results, without the speed-up
+//! ([`Batch::is_wide`] says which). Either way the circuit is compiled once, and a lane costs
+//! only its bind and its state.
 
-use super::Backend;
 use super::engine::{BackendKind, Engine, EngineOptions, InputSource, Note};
 use super::jit::{JitOptions, Shape, Wide};
 use super::sim::{SimError, SimOptions, sample_times};
 use crate::ir::{Bound, Circuit, NeuronId};
-use crate::solve::stability::Stiffness;
+use crate::solve::stability::{self, Stiffness};
 use crate::solve::{Method, SolveError, Stepper, fixed_grid};
 
 /// Why a batch stopped: which lane, and what happened to it.
@@ -30,61 +31,96 @@ pub struct LaneError {
 pub struct Batch<'c> {
     circuit: &'c Circuit,
     method: Method,
-    /// One engine per lane: observes its lane, and steps it when the lane kernel does not.
-    engines: Vec<Engine<'c>>,
-    steppers: Vec<Stepper>,
+    states: Vec<NeuronId>,
+    lanes: Lanes<'c>,
     /// Each lane's state.
     ys: Vec<Vec<f64>>,
-    wide: Option<Wide>,
+}
+
+/// How the lanes are stepped.
+enum Lanes<'c> {
+    /// One engine, rebound to each lane in turn to step or observe it (compiled once, however
+    /// many lanes), and each lane's stepper.
+    Separate { engine: Box<Engine<'c>>, binds: Vec<Bound>, steppers: Vec<Stepper> },
+    /// No lanes at all.
+    Empty,
+    /// The lane kernel. A lane is then its bind and its state: the kernel holds its weights,
+    /// and a pure circuit's neurons are its states and its held initial values. An engine is
+    /// made for a lane only for a step the kernel does not take (Euler onto a unit delay).
+    Wide { wide: Box<Wide>, binds: Vec<Bound>, spare: Spare<'c> },
+}
+
+/// The lanes' own engines, made when first needed, and how to make them.
+struct Spare<'c> {
+    engines: Vec<Option<(Engine<'c>, Stepper)>>,
+    inputs: InputSource,
+    opts: EngineOptions,
 }
 
 impl<'c> Batch<'c> {
     /// A batch with one lane per bind in `bounds` (at least one), all reading `inputs`.
     pub fn new(circuit: &'c Circuit, bounds: &[Bound], inputs: &InputSource, opts: &EngineOptions) -> Batch<'c> {
         let fixed = matches!(opts.method, Method::Euler | Method::Rk4);
-        let mut wide = None;
-        let mut engines = Vec::new();
+        let states = circuit.states();
+        let ys: Vec<Vec<f64>> = bounds.iter().map(|b| states.iter().map(|&n| b.init[n]).collect()).collect();
         if opts.backend == BackendKind::Jit && fixed && opts.jit.shape != Some(Shape::Straight) {
-            // The lane kernel runs the CSR shape's tables, so its lanes are CSR-shape engines.
+            // The lane kernel runs the CSR shape's tables: one CSR-shape engine, rebound to each
+            // lane in turn, gives every lane's tables.
             let csr = EngineOptions { jit: JitOptions { shape: Some(Shape::Csr), ..opts.jit }, ..*opts };
-            let mut binds = bounds.iter();
-            if let Some(first) = binds.next().map(|b| Engine::new(circuit, b, inputs.clone(), &csr))
-                && first.jit().is_some_and(|j| Wide::new(&[j]).is_some())
-            {
-                engines.push(first);
-                engines.extend(binds.map(|b| Engine::new(circuit, b, inputs.clone(), &csr)));
-                let jits: Option<Vec<_>> = engines.iter().map(Engine::jit).collect();
-                wide = jits.and_then(|j| Wide::new(&j));
+            if let Some(first) = bounds.first() {
+                let mut probe = Engine::new(circuit, first, inputs.clone(), &csr);
+                if let Some(wide) = probe.jit_mut().and_then(|j| Wide::new(j, bounds)) {
+                    let spare =
+                        Spare { engines: bounds.iter().map(|_| None).collect(), inputs: inputs.clone(), opts: csr };
+                    let lanes = Lanes::Wide { wide: Box::new(wide), binds: bounds.to_vec(), spare };
+                    return Batch { circuit, method: opts.method, states, lanes, ys };
+                }
             }
         }
-        if wide.is_none() {
-            engines = bounds.iter().map(|b| Engine::new(circuit, b, inputs.clone(), opts)).collect();
-        }
-        let ys: Vec<Vec<f64>> = engines.iter().map(Engine::initial_state).collect();
-        let steppers = engines.iter().map(Engine::stepper).collect();
-        Batch { circuit, method: opts.method, engines, steppers, ys, wide }
+        let lanes = match bounds.first() {
+            None => Lanes::Empty,
+            Some(first) => {
+                let engine = Engine::new(circuit, first, inputs.clone(), opts);
+                let steppers = bounds.iter().map(|_| engine.stepper()).collect();
+                Lanes::Separate { engine: Box::new(engine), binds: bounds.to_vec(), steppers }
+            }
+        };
+        Batch { circuit, method: opts.method, states, lanes, ys }
     }
 
     /// Number of lanes.
     pub fn lanes(&self) -> usize {
-        self.engines.len()
+        self.ys.len()
     }
 
     /// Whether the lanes run side by side in the JIT's lane kernel (rather than one by one).
     pub fn is_wide(&self) -> bool {
-        self.wide.is_some()
+        matches!(self.lanes, Lanes::Wide { .. })
     }
 
     /// What the user should know about how the lanes run (the JIT's fallback, say), from the
     /// first lane: every lane is built alike.
     pub fn note(&self) -> Option<&Note> {
-        self.engines.first().and_then(Engine::note)
+        match &self.lanes {
+            Lanes::Separate { engine, .. } => engine.note(),
+            Lanes::Wide { .. } | Lanes::Empty => None,
+        }
     }
 
     /// The first lane whose method is a poor fit at step `dt` ([`Engine::stiffness`]), with
     /// the neuron that makes it so.
     pub fn stiffness(&self, dt: f64) -> Option<(usize, NeuronId, Stiffness)> {
-        self.engines.iter().enumerate().find_map(|(lane, e)| e.stiffness(dt).map(|(n, s)| (lane, n, s)))
+        match &self.lanes {
+            Lanes::Empty => None,
+            Lanes::Separate { binds, .. } | Lanes::Wide { binds, .. } => {
+                binds.iter().enumerate().find_map(|(lane, b)| {
+                    let eps: Vec<f64> = self.states.iter().map(|&n| b.eps[n]).collect();
+                    let s = stability::check(self.method, dt, &eps)?;
+                    let (Stiffness::Unstable { index, .. } | Stiffness::Stiff { index, .. }) = s;
+                    Some((lane, self.states[index], s))
+                })
+            }
+        }
     }
 
     /// Lane `lane`'s state.
@@ -95,24 +131,51 @@ impl<'c> Batch<'c> {
     /// Advances every lane from `t0` to `t1` with steps of `dt` (an adaptive method's first
     /// trial step; `None` lets it choose), as [`Engine::advance`] would each alone.
     pub fn advance(&mut self, t0: f64, t1: f64, dt: Option<f64>) -> Result<(), LaneError> {
-        if let (Some(w), Some(h)) = (&mut self.wide, dt) {
-            let lanes = (&mut self.engines[..], &mut self.steppers[..], &mut self.ys[..]);
-            return advance_wide(w, lanes, self.method, self.circuit, (t0, t1, h));
+        let circuit = self.circuit;
+        match &mut self.lanes {
+            Lanes::Wide { wide, binds, spare } => {
+                let Some(h) = dt else {
+                    let e = SolveError::StepTooSmall { t: t0, h: f64::NAN };
+                    return Err(LaneError { lane: 0, error: SimError::from_solve(e, circuit, &self.states) });
+                };
+                advance_wide(wide, (binds, spare, &mut self.ys[..]), self.method, circuit, (t0, t1, h))
+            }
+            Lanes::Empty => Ok(()),
+            Lanes::Separate { engine, binds, steppers } => {
+                for (lane, ((b, s), y)) in binds.iter().zip(steppers).zip(&mut self.ys).enumerate() {
+                    engine.rebind(b);
+                    let e = engine.as_mut();
+                    let r = match dt {
+                        Some(h) => s.advance(e, y, t0, t1, h),
+                        None => s.advance_auto(e, y, t0, t1),
+                    };
+                    r.map_err(|e| LaneError { lane, error: SimError::from_solve(e, circuit, &self.states) })?;
+                }
+                Ok(())
+            }
         }
-        let states = self.circuit.states();
-        for (lane, ((e, s), y)) in self.engines.iter_mut().zip(&mut self.steppers).zip(&mut self.ys).enumerate() {
-            let r = match dt {
-                Some(h) => s.advance(e, y, t0, t1, h),
-                None => s.advance_auto(e, y, t0, t1),
-            };
-            r.map_err(|e| LaneError { lane, error: SimError::from_solve(e, self.circuit, &states) })?;
-        }
-        Ok(())
     }
 
     /// Every neuron's value in lane `lane` at time `t` (its current state) into `out`.
     pub fn observe(&mut self, lane: usize, t: f64, out: &mut [f64]) -> Result<(), LaneError> {
-        self.engines[lane].observe_checked(t, &self.ys[lane], out).map_err(|error| LaneError { lane, error })
+        let y = &self.ys[lane];
+        let checked = match &mut self.lanes {
+            Lanes::Empty => Ok(()),
+            Lanes::Separate { engine, binds, .. } => {
+                engine.rebind(&binds[lane]);
+                engine.observe_checked(t, y, out)
+            }
+            Lanes::Wide { binds, .. } => {
+                // A pure circuit has no inputs and no dead neuron with an equation: every other
+                // neuron holds its initial value, as the CSR shape's `observe` leaves it.
+                out.copy_from_slice(&binds[lane].init);
+                for (&n, &v) in self.states.iter().zip(y) {
+                    out[n] = v;
+                }
+                SimError::check_values(self.circuit, t, out)
+            }
+        };
+        checked.map_err(|error| LaneError { lane, error })
     }
 
     /// Runs every lane from 0 to T, handing `sink(t, lane, values)` every neuron's values of
@@ -145,11 +208,11 @@ impl<'c> Batch<'c> {
 /// [`Batch::advance`] on the lane kernel: the fixed-step grid of `solve::Stepper`, each step
 /// taken by the kernel for all lanes at once (an Euler step onto a unit delay, which the kernel
 /// does not take, by each lane's engine).
-fn advance_wide(
+fn advance_wide<'c>(
     w: &mut Wide,
-    (engines, steppers, ys): (&mut [Engine<'_>], &mut [Stepper], &mut [Vec<f64>]),
+    (binds, spare, ys): (&[Bound], &mut Spare<'c>, &mut [Vec<f64>]),
     method: Method,
-    circuit: &Circuit,
+    circuit: &'c Circuit,
     (t0, t1, h): (f64, f64, f64),
 ) -> Result<(), LaneError> {
     if t0.is_nan() || t1.is_nan() || t1 <= t0 {
@@ -166,7 +229,12 @@ fn advance_wide(
     let mut failed = 0;
     let r = fixed_grid(t0, t1, h, |t, hs, t_end| {
         if method == Method::Euler && !w.euler_ok(hs) {
-            for (l, ((e, s), y)) in engines.iter_mut().zip(steppers.iter_mut()).zip(ys.iter_mut()).enumerate() {
+            for (l, y) in ys.iter_mut().enumerate() {
+                let (e, s) = spare.engines[l].get_or_insert_with(|| {
+                    let e = Engine::new(circuit, &binds[l], spare.inputs.clone(), &spare.opts);
+                    let s = e.stepper();
+                    (e, s)
+                });
                 w.state(l, y);
                 s.advance(e, y, t, t + hs, hs).inspect_err(|_| failed = l)?;
                 w.set_state(l, y);

@@ -198,9 +198,10 @@ impl<'c> Engine<'c> {
         }
     }
 
-    /// The JIT behind this engine, if it runs on one.
-    pub(crate) fn jit(&self) -> Option<&Jit<'static>> {
-        match &self.runner {
+    /// The JIT behind this engine, if it runs on one (rebinding it directly leaves the engine's
+    /// own copies of the bound values behind: for a JIT that is used alone from then on).
+    pub(crate) fn jit_mut(&mut self) -> Option<&mut Jit<'static>> {
+        match &mut self.runner {
             Runner::Jit(j) => Some(j),
             Runner::Interp(_) => None,
         }

@@ -15,6 +15,7 @@
 //! lane is the scalar arithmetic: every lane's trajectory is bit for bit its single run's.
 
 use super::Jit;
+use crate::ir::Bound;
 use crate::solve::{Method, StepCoefs};
 
 /// Lanes per group: two AVX2 registers of f64 (measured against 4 and 16 at 8 lanes, docs/performance.md).
@@ -60,25 +61,32 @@ pub(crate) struct Wide {
 }
 
 impl Wide {
-    /// The kernel for these lanes (each a CSR-shape JIT of one circuit, bound to its lane's
-    /// values), or `None` when their drives are not pure table rows or their tables differ.
-    pub(crate) fn new(lanes: &[&Jit<'_>]) -> Option<Wide> {
-        let first = lanes.first()?;
-        let (row_start, cols, first_w) = first.pure_drive_tables()?;
-        let n = first.states.len();
+    /// The kernel for one lane per bind of `binds`, all of the circuit `jit` was compiled for
+    /// (in the CSR shape), or `None` when its drives are not pure table rows. `jit` is rebound
+    /// to every bind in turn to read its lane's weights, and left bound to the first.
+    pub(crate) fn new(jit: &mut Jit<'_>, binds: &[Bound]) -> Option<Wide> {
+        let first_bind = binds.first()?;
+        jit.rebind(first_bind);
+        let (row_start, cols, first_w) = jit.pure_drive_tables()?;
+        let (row_start, cols, first_w) = (row_start.to_vec(), cols.to_vec(), first_w.to_vec());
+        let n = jit.states.len();
         let nnz = cols.len();
-        let width = if lanes.len() <= NARROW { NARROW } else { LANES };
-        let groups = lanes.len().div_ceil(width);
+        let width = if binds.len() <= NARROW { NARROW } else { LANES };
+        let groups = binds.len().div_ceil(width);
         let mut weights = vec![0.0; groups * nnz * width];
         let mut eps = vec![0.0; groups * n * width];
+        let mut shared = true;
         for g in 0..groups {
             for l in 0..width {
                 // Padding lanes repeat lane 0: finite numbers that nobody reads.
-                let jit = lanes.get(g * width + l).unwrap_or(first);
+                let bind = binds.get(g * width + l).unwrap_or(first_bind);
+                jit.rebind(bind);
                 let (rs, cs, w) = jit.pure_drive_tables()?;
                 if rs != row_start || cs != cols || jit.states.len() != n {
                     return None;
                 }
+                // Bits compared: lanes share a table only if it is theirs exactly.
+                shared &= w.iter().zip(&first_w).all(|(a, b)| a.to_bits() == b.to_bits());
                 for (j, &x) in w.iter().enumerate() {
                     weights[(g * nnz + j) * width + l] = x;
                 }
@@ -87,13 +95,9 @@ impl Wide {
                 }
             }
         }
-        // Bits compared: lanes share a table only if it is theirs exactly.
-        let shared = lanes.iter().all(|j| {
-            j.pure_drive_tables()
-                .is_some_and(|(_, _, w)| w.iter().zip(first_w).all(|(a, b)| a.to_bits() == b.to_bits()))
-        });
+        jit.rebind(first_bind);
         if shared {
-            weights = first_w.to_vec();
+            weights = first_w;
         }
         let ok = row_start.len() == n + 1
             && row_start.windows(2).all(|w| w[0] <= w[1])
@@ -117,13 +121,13 @@ impl Wide {
         let buf = vec![0.0; n * width];
         Some(Wide {
             n,
-            lanes: lanes.len(),
+            lanes: binds.len(),
             width,
             groups,
-            row_start: row_start.to_vec(),
+            row_start,
             uniform,
             shared,
-            cols: cols.to_vec(),
+            cols,
             weights,
             alpha: vec![0.0; eps.len()],
             y: vec![0.0; eps.len()],
