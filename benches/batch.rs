@@ -16,7 +16,7 @@
 mod common;
 
 use common::{SAMPLES, best, median};
-use criterion::{BenchmarkId, Criterion, SamplingMode, Throughput};
+use criterion::{Bencher, BenchmarkId, Criterion, SamplingMode, Throughput};
 use rnnc::exec::{Batch, Engine, EngineOptions, InputSource};
 use rnnc::ir::{Bound, Circuit, Override};
 use rnnc::solve::Stepper;
@@ -109,40 +109,20 @@ fn main() {
             group.throughput(Throughput::Elements((N * STEPS * b) as u64));
             let mut batch = Batch::new(&c, &bounds, &InputSource::defaults(&c, &bounds[0]), &opts);
             assert!(batch.is_wide(), "the family is table rows only");
-            let mut t = 0.0;
             let rec = ns.entry((format!("{kind}/batch"), b)).or_default();
             group.bench_function(BenchmarkId::new(format!("{kind}/batch"), b), |bench| {
-                bench.iter_custom(|iters| {
-                    let start = Instant::now();
-                    for _ in 0..iters {
-                        let t1 = t + STEPS as f64 * DT;
-                        batch.advance(t, t1, Some(DT)).expect("finite");
-                        t = t1;
-                    }
-                    let e = start.elapsed();
-                    rec.push(e.as_secs_f64() * 1e9 / (iters as f64 * (N * STEPS * b) as f64));
-                    e
-                })
+                timed(bench, rec, b, |t, t1| batch.advance(t, t1, Some(DT)).expect("finite"))
             });
             let mut engines: Vec<Engine> =
                 bounds.iter().map(|bd| Engine::new(&c, bd, InputSource::defaults(&c, bd), &opts)).collect();
             let mut steppers: Vec<Stepper> = engines.iter().map(Engine::stepper).collect();
             let mut ys: Vec<Vec<f64>> = engines.iter().map(rnnc::exec::Backend::initial_state).collect();
-            let mut t = 0.0;
             let rec = ns.entry((format!("{kind}/separate"), b)).or_default();
             group.bench_function(BenchmarkId::new(format!("{kind}/separate"), b), |bench| {
-                bench.iter_custom(|iters| {
-                    let start = Instant::now();
-                    for _ in 0..iters {
-                        let t1 = t + STEPS as f64 * DT;
-                        for ((e, s), y) in engines.iter_mut().zip(&mut steppers).zip(&mut ys) {
-                            e.advance(s, y, t, t1, DT).expect("finite");
-                        }
-                        t = t1;
+                timed(bench, rec, b, |t, t1| {
+                    for ((e, s), y) in engines.iter_mut().zip(&mut steppers).zip(&mut ys) {
+                        e.advance(s, y, t, t1, DT).expect("finite");
                     }
-                    let e = start.elapsed();
-                    rec.push(e.as_secs_f64() * 1e9 / (iters as f64 * (N * STEPS * b) as f64));
-                    e
                 })
             });
         }
@@ -158,4 +138,21 @@ fn main() {
             }
         }
     }
+}
+
+/// Times `advance(t, t + STEPS * DT)` over criterion's iterations, time running on from one
+/// iteration to the next, and records ns per neuron-step per copy (`copies` of them) in `rec`.
+fn timed(bench: &mut Bencher, rec: &mut Vec<f64>, copies: usize, mut advance: impl FnMut(f64, f64)) {
+    let mut t = 0.0;
+    bench.iter_custom(|iters| {
+        let start = Instant::now();
+        for _ in 0..iters {
+            let t1 = t + STEPS as f64 * DT;
+            advance(t, t1);
+            t = t1;
+        }
+        let e = start.elapsed();
+        rec.push(e.as_secs_f64() * 1e9 / (iters as f64 * (N * STEPS * copies) as f64));
+        e
+    });
 }

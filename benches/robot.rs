@@ -59,27 +59,24 @@ fn main() {
             }
             for (what, servo, it) in cases {
                 let rec = records.entry((what, name, it)).or_default();
-                group.bench_function(
-                    BenchmarkId::new(format!("{}/{name}", what.replace("closed ", "").replace(' ', "-")), it),
-                    |b| {
-                        b.iter_custom(|iters| {
-                            let mut total = Duration::ZERO;
-                            for _ in 0..iters {
-                                let mut w = World::new(
-                                    m.clone(),
-                                    PhysicsOptions { solver_iterations: it, servo, ..PhysicsOptions::default() },
-                                );
-                                let start = Instant::now();
-                                for _ in 0..STEPS {
-                                    black_box(w.step()).expect("no blow-up");
-                                }
-                                total += start.elapsed();
+                group.bench_function(bench_id(what, name, it), |b| {
+                    b.iter_custom(|iters| {
+                        let mut total = Duration::ZERO;
+                        for _ in 0..iters {
+                            let mut w = World::new(
+                                m.clone(),
+                                PhysicsOptions { solver_iterations: it, servo, ..PhysicsOptions::default() },
+                            );
+                            let start = Instant::now();
+                            for _ in 0..STEPS {
+                                black_box(w.step()).expect("no blow-up");
                             }
-                            rec.push(total.as_secs_f64() / iters as f64);
-                            total
-                        })
-                    },
-                );
+                            total += start.elapsed();
+                        }
+                        rec.push(total.as_secs_f64() / iters as f64);
+                        total
+                    })
+                });
             }
             // The closed loop with the robot's stand circuit, at the robot's default iterations.
             let src = std::fs::read_to_string(format!("{}/circuits/{name}/stand.rnn", env!("CARGO_MANIFEST_DIR")))
@@ -108,22 +105,19 @@ fn main() {
             for (what, servo, it) in loops {
                 let physics = PhysicsOptions { solver_iterations: it, servo, ..PhysicsOptions::default() };
                 let rec = records.entry((what, name, it)).or_default();
-                group.bench_function(
-                    BenchmarkId::new(format!("{}/{name}", what.replace("closed ", "").replace(' ', "-")), it),
-                    |b| {
-                        b.iter_custom(|iters| {
-                            let mut total = Duration::ZERO;
-                            for _ in 0..iters {
-                                let start = Instant::now();
-                                let out = black_box(rollout.run(&bound, physics, &opts));
-                                total += start.elapsed();
-                                assert!(out.error.is_none());
-                            }
-                            rec.push(total.as_secs_f64() / iters as f64);
-                            total
-                        })
-                    },
-                );
+                group.bench_function(bench_id(what, name, it), |b| {
+                    b.iter_custom(|iters| {
+                        let mut total = Duration::ZERO;
+                        for _ in 0..iters {
+                            let start = Instant::now();
+                            let out = black_box(rollout.run(&bound, physics, &opts));
+                            total += start.elapsed();
+                            assert!(out.error.is_none());
+                        }
+                        rec.push(total.as_secs_f64() / iters as f64);
+                        total
+                    })
+                });
             }
         }
         group.finish();
@@ -144,4 +138,9 @@ fn main() {
             1.0 / b
         );
     }
+}
+
+/// Criterion's id of a row: `physics/hoap1`, `physics-pd/hoap1`, `loop/hoap1`, ... by iterations.
+fn bench_id(what: &str, robot: &str, iterations: usize) -> BenchmarkId {
+    BenchmarkId::new(format!("{}/{robot}", what.replace("closed ", "").replace(' ', "-")), iterations)
 }

@@ -4,20 +4,10 @@
 
 mod common;
 
-use common::{rnnc, unwrapped, write_temp};
+use common::{compile, rnnc, unwrapped, write_temp};
 use rnnc::exec::{BackendKind, Batch, Engine, EngineOptions, InputSource, SimOptions};
 use rnnc::ir::{Bound, Circuit, Override};
 use rnnc::solve::Method;
-use rnnc::source::SourceMap;
-
-fn compile(src: &str) -> Circuit {
-    let mut map = SourceMap::new();
-    let id = map.add("x.rnn", src);
-    match rnnc::sema::compile(&mut map, id, None) {
-        Ok(c) => c,
-        Err(d) => panic!("does not compile: {d:?}\n{src}"),
-    }
-}
 
 /// Two sine pairs with non-unit, param-dependent weights and weak couplings between the pairs,
 /// of different delays: the lane kernel's kind of circuit.

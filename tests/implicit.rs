@@ -6,22 +6,12 @@
 
 mod common;
 
-use common::{Csv, assert_success, remove_temp, rnnc, write_temp};
+use common::{Csv, assert_success, compile, remove_temp, rnnc, write_temp};
 use rnnc::exec::jit::Jit;
 use rnnc::exec::{Backend, BackendKind, ConstInputs, Engine, EngineOptions, InputSource, Inputs, Interp, SeriesInputs};
 use rnnc::exec::{SimError, SimOptions, simulate};
 use rnnc::ir::Circuit;
 use rnnc::solve::{Method, Rhs, Stats, Stepper};
-use rnnc::source::SourceMap;
-
-fn compile(src: &str) -> Circuit {
-    let mut map = SourceMap::new();
-    let id = map.add("x.rnn", src);
-    match rnnc::sema::compile(&mut map, id, None) {
-        Ok(c) => c,
-        Err(d) => panic!("does not compile: {d:?}\n{src}"),
-    }
-}
 
 /// A 1 ms smoothing lag driven by a 1 s oscillator: `s = sin(w t)`, `c = cos(w t)` with
 /// w = 2 pi, and `0.001 lag' + lag = s`.

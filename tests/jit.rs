@@ -3,6 +3,9 @@
 //! stdlib, hand-written circuits exercising dead-neuron chains, inputs, builtins and rebinding,
 //! large circuits cut into many chunks, and random circuits.
 
+mod common;
+
+use common::compile;
 use proptest::prelude::*;
 use rnnc::exec::jit::{Jit, JitError, JitOptions, Shape};
 use rnnc::exec::{Backend, ConstInputs, Inputs, Interp, SeriesInputs};
@@ -10,15 +13,6 @@ use rnnc::exec::{SimOptions, simulate};
 use rnnc::ir::{Arena, Bound, Circuit, Expr, Func, Neuron, Override, Role};
 use rnnc::solve::{Method, Rhs, Stepper};
 use rnnc::source::{SourceMap, Span};
-
-fn compile(src: &str) -> Circuit {
-    let mut map = SourceMap::new();
-    let id = map.add("x.rnn", src);
-    match rnnc::sema::compile(&mut map, id, None) {
-        Ok(c) => c,
-        Err(d) => panic!("does not compile: {d:?}\n{src}"),
-    }
-}
 
 /// What a simulation gave: every sample, or the error's text (both back-ends must fail alike).
 type Trace = Result<Vec<(f64, Vec<f64>)>, String>;

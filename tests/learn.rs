@@ -4,20 +4,13 @@
 //! interpreter; checkpoints, truncated BPTT and forward sensitivities against full BPTT and
 //! against the delayed recurrence written out by hand; and the diagnostics of bad problems.
 
+mod common;
+
+use common::compile;
 use rnnc::exec::{Backend, ConstInputs, Interp, ProgramBackend};
 use rnnc::ir::{Circuit, NeuronId, Role};
 use rnnc::learn::{Bptt, Checkpoints, InputRows, LearnError, Loss, MeanSquared, Problem, Rtrl, Spec, Truncated, Wrt};
 use rnnc::solve::{Method, Stepper};
-use rnnc::source::SourceMap;
-
-fn compile(src: &str) -> Circuit {
-    let mut map = SourceMap::new();
-    let id = map.add("x.rnn", src);
-    match rnnc::sema::compile(&mut map, id, None) {
-        Ok(c) => c,
-        Err(d) => panic!("does not compile: {d:?}\n{src}"),
-    }
-}
 
 /// A small xorshift generator: deterministic, no dependency.
 struct Rng(u64);

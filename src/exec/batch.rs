@@ -40,8 +40,8 @@ pub struct Batch<'c> {
 /// How the lanes are stepped.
 enum Lanes<'c> {
     /// One engine, rebound to each lane in turn to step or observe it (compiled once, however
-    /// many lanes), and each lane's stepper.
-    Separate { engine: Box<Engine<'c>>, binds: Vec<Bound>, steppers: Vec<Stepper> },
+    /// many lanes), the lane it is bound to now, and each lane's stepper.
+    Separate { engine: Box<Engine<'c>>, bound: usize, binds: Vec<Bound>, steppers: Vec<Stepper> },
     /// No lanes at all.
     Empty,
     /// The lane kernel. A lane is then its bind and its state: the kernel holds its weights,
@@ -82,7 +82,7 @@ impl<'c> Batch<'c> {
             Some(first) => {
                 let engine = Engine::new(circuit, first, inputs.clone(), opts);
                 let steppers = bounds.iter().map(|_| engine.stepper()).collect();
-                Lanes::Separate { engine: Box::new(engine), binds: bounds.to_vec(), steppers }
+                Lanes::Separate { engine: Box::new(engine), bound: 0, binds: bounds.to_vec(), steppers }
             }
         };
         Batch { circuit, method: opts.method, states, lanes, ys }
@@ -141,10 +141,9 @@ impl<'c> Batch<'c> {
                 advance_wide(wide, (binds, spare, &mut self.ys[..]), self.method, circuit, (t0, t1, h))
             }
             Lanes::Empty => Ok(()),
-            Lanes::Separate { engine, binds, steppers } => {
-                for (lane, ((b, s), y)) in binds.iter().zip(steppers).zip(&mut self.ys).enumerate() {
-                    engine.rebind(b);
-                    let e = engine.as_mut();
+            Lanes::Separate { engine, bound, binds, steppers } => {
+                for (lane, (s, y)) in steppers.iter_mut().zip(&mut self.ys).enumerate() {
+                    let e = bind_lane(engine, bound, binds, lane);
                     let r = match dt {
                         Some(h) => s.advance(e, y, t0, t1, h),
                         None => s.advance_auto(e, y, t0, t1),
@@ -161,9 +160,8 @@ impl<'c> Batch<'c> {
         let y = &self.ys[lane];
         let checked = match &mut self.lanes {
             Lanes::Empty => Ok(()),
-            Lanes::Separate { engine, binds, .. } => {
-                engine.rebind(&binds[lane]);
-                engine.observe_checked(t, y, out)
+            Lanes::Separate { engine, bound, binds, .. } => {
+                bind_lane(engine, bound, binds, lane).observe_checked(t, y, out)
             }
             Lanes::Wide { binds, .. } => {
                 // A pure circuit has no inputs and no dead neuron with an equation: every other
@@ -203,6 +201,20 @@ impl<'c> Batch<'c> {
         }
         Ok(())
     }
+}
+
+/// The shared engine of lane-by-lane stepping, bound to `lane` (rebound only if it is not).
+fn bind_lane<'e, 'c>(
+    engine: &'e mut Engine<'c>,
+    bound: &mut usize,
+    binds: &[Bound],
+    lane: usize,
+) -> &'e mut Engine<'c> {
+    if *bound != lane {
+        engine.rebind(&binds[lane]);
+        *bound = lane;
+    }
+    engine
 }
 
 /// [`Batch::advance`] on the lane kernel: the fixed-step grid of `solve::Stepper`, each step

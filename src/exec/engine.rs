@@ -286,7 +286,13 @@ impl<'c> Engine<'c> {
     pub fn rebind(&mut self, bound: &Bound) {
         self.backend_mut().rebind(bound);
         self.params.copy_from_slice(&bound.params);
-        for (e, n) in self.eps.iter_mut().zip(self.circuit.states()) {
+        // The back-end's state list, not `Circuit::states` (which allocates): a batch rebinds
+        // once per copy and sample.
+        let states = match &self.runner {
+            Runner::Jit(j) => j.state_neurons(),
+            Runner::Interp(i) => i.state_neurons(),
+        };
+        for (e, &n) in self.eps.iter_mut().zip(states) {
             *e = bound.eps[n];
         }
     }

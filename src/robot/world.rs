@@ -872,19 +872,23 @@ mod tests {
         assert_eq!(w.goals(), vec![1.5]);
     }
 
+    /// The test arm held at a goal of 1 rad for 2 s: its angle, the servo's reported torque,
+    /// and the gravity torque m g r sin(angle) about the hinge that it balances at rest.
+    fn held_arm(opts: PhysicsOptions) -> (f64, f64, f64) {
+        let mut w = World::new(block(), opts);
+        w.set_goals(&[1.0]);
+        for _ in 0..2000 {
+            w.step().expect("no blow-up");
+        }
+        let a = w.motor_angle(0);
+        (a, w.motor_torque(0), 0.1 * 9.81 * 0.05 * a.sin())
+    }
+
     #[test]
     fn the_reported_torque_holds_the_arm_against_gravity() {
         for (iterations, softer) in [(2, 1.47), (4, 1.17), (8, 1.06)] {
-            let opts = PhysicsOptions { solver_iterations: iterations, ..PhysicsOptions::default() };
-            let mut w = World::new(block(), opts);
-            w.set_goals(&[1.0]);
-            for _ in 0..2000 {
-                w.step().expect("no blow-up");
-            }
-            // At rest the servo torque balances m g r sin(angle) about the hinge.
-            let a = w.motor_angle(0);
-            let gravity = 0.1 * 9.81 * 0.05 * a.sin();
-            let tau = w.motor_torque(0);
+            let (a, tau, gravity) =
+                held_arm(PhysicsOptions { solver_iterations: iterations, ..PhysicsOptions::default() });
             assert!((tau.abs() - gravity).abs() < 0.03 * gravity, "{iterations} iterations: {tau} vs {gravity}");
             // The servo's own law: the angle sits past the goal by about torque / kp. rapier's
             // soft constraint makes the joint a little softer than kp, less so with more
@@ -901,14 +905,7 @@ mod tests {
         for iterations in [1, 2, 4, 8] {
             let opts =
                 PhysicsOptions { solver_iterations: iterations, servo: ServoModel::Pd, ..PhysicsOptions::default() };
-            let mut w = World::new(block(), opts);
-            w.set_goals(&[1.0]);
-            for _ in 0..2000 {
-                w.step().expect("no blow-up");
-            }
-            let a = w.motor_angle(0);
-            let gravity = 0.1 * 9.81 * 0.05 * a.sin();
-            let tau = w.motor_torque(0);
+            let (a, tau, gravity) = held_arm(opts);
             assert!((tau.abs() - gravity).abs() < 0.003 * gravity, "{iterations} iterations: {tau} vs {gravity}");
             let ratio = (a - 1.0) / (gravity / 20.0);
             assert!((ratio - 1.0).abs() < 0.001, "{iterations} iterations: deflection {ratio} × torque/kp");

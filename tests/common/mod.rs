@@ -137,3 +137,14 @@ pub fn check(src: &str) -> Output {
     remove_temp(&path);
     out
 }
+
+/// The circuit of `src` (file name `x.rnn`), compiled; panics with the diagnostics if it does
+/// not compile.
+pub fn compile(src: &str) -> rnnc::ir::Circuit {
+    let mut map = rnnc::source::SourceMap::new();
+    let id = map.add("x.rnn", src);
+    match rnnc::sema::compile(&mut map, id, None) {
+        Ok(c) => c,
+        Err(d) => panic!("does not compile: {d:?}\n{src}"),
+    }
+}
