@@ -968,3 +968,116 @@ fn the_shape_is_chosen_by_size_and_csr_code_does_not_grow() {
     let none = || Box::new(ConstInputs(vec![])) as Box<dyn Inputs + Send>;
     assert_eq!(bits(&trace(&large, &mut j, &opts)), bits(&trace(&large, &mut Interp::new(&large, &b, none()), &opts)));
 }
+
+/// A layer of dead neurons whose long sums read the same slots in the same order (summed side
+/// by side as one group of table rows) with weights of every source: params, a param times a
+/// param, constants, negated and bare terms. Under new params (every weight a different
+/// value) the JIT's re-weighed rows still give the interpreter's numbers, in both shapes.
+#[test]
+fn a_layer_of_rows_with_weights_of_every_source_follows_a_rebind() {
+    let c = compile(
+        "circuit layer {
+            param w[10, 16] = 0.1;
+            param g = 0.5;
+            input x[10];
+            var h[16](0);
+            var s[16](0.3) = 0.1;
+            h[n] := tanh(sum(j, w[j, n] * x[j]) + g * x[0] - 0.25 * x[1] + x[2] - (g * w[0, n]) * x[3] - x[4] - w[1, n] * x[5]);
+            s[n] := 1.0 * h[n] - 0.5 * s[n];
+        }",
+    );
+    let b1 = c.bind(&[]).unwrap();
+    let overrides: Vec<Override> =
+        (0..c.params.len()).map(|p| Override::Param(p, ((p * 37) % 23) as f64 / 11.0 - 1.0)).collect();
+    let b2 = c.bind(&overrides).unwrap();
+    let inputs = const_inputs(&c);
+    for (shape, method) in SHAPES.into_iter().flat_map(|s| [(s, Method::Rk4), (s, Method::Euler)]) {
+        let opts = SimOptions { duration: 1.0, dt: Some(0.01), sample: 0.05, method };
+        let mut jit = jit_shaped(&c, &b1, inputs(), shape);
+        let before = trace(&c, &mut jit, &opts);
+        assert_agree(&trace(&c, &mut Interp::new(&c, &b1, inputs()), &opts), &before, "first bind");
+        jit.rebind(&b2);
+        let after = trace(&c, &mut jit, &opts);
+        assert_agree(&trace(&c, &mut Interp::new(&c, &b2, inputs()), &opts), &after, "after rebind");
+        assert_ne!(before, after, "rebind had no effect");
+    }
+}
+
+/// Inputs that move on at every read, as a robot's sensors do between an observation and the
+/// step after it (at the same time `t`).
+struct Drifting(f64);
+
+impl Inputs for Drifting {
+    fn at(&mut self, t: f64, out: &mut [f64]) {
+        self.0 += 0.125;
+        for (j, o) in out.iter_mut().enumerate() {
+            *o = (self.0 + t).sin() + 0.5 * j as f64;
+        }
+    }
+}
+
+/// An observation settles the dead neurons, and a CSR Euler step from the same state with the
+/// same inputs reuses them: the steps must give the interpreter's bits whether or not an
+/// observation came first, and inputs that changed since (or a rebind) must be read afresh.
+#[test]
+fn a_step_after_an_observation_reuses_only_what_still_holds() {
+    let c = compile(
+        "circuit cell {
+            param w[10, 12] = 0.3;
+            input x[10];
+            var h[12](0);
+            var s[12](0.2) = 0.1;
+            h[n] := tanh(sum(j, w[j, n] * x[j]) + 0.5 * s[n]);
+            s[n] := 1.0 * h[n] - 0.25 * s[n];
+        }",
+    );
+    let b1 = c.bind(&[]).unwrap();
+    let other: Vec<Override> = (0..c.params.len()).map(|p| Override::Param(p, 0.01 * p as f64 - 0.6)).collect();
+    let b2 = c.bind(&other).unwrap();
+    let n_obs = c.neurons.len();
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    let step = |b: &mut dyn Backend, t: f64, y: &mut Vec<f64>, dt: f64| {
+        Stepper::new(Method::Euler, y.len()).advance(b, y, t, t + dt, dt).unwrap();
+    };
+    // dt = 0.2 is every s's eps: the Euler step's unit-delay path.
+    for (dt, observe_first) in [(0.01, true), (0.01, false), (0.2, true)] {
+        let run = |b: &mut dyn Backend| {
+            let (mut y, mut seen, mut obs) = (b.initial_state(), Vec::new(), vec![0.0; n_obs]);
+            for k in 0..30 {
+                let t = k as f64 * dt;
+                if observe_first {
+                    b.observe(t, &y, &mut obs);
+                    seen.extend(bits(&obs));
+                }
+                step(b, t, &mut y, dt);
+                seen.extend(bits(&y));
+            }
+            seen
+        };
+        for drifting in [false, true] {
+            let source = || -> Box<dyn Inputs + Send> {
+                if drifting {
+                    Box::new(Drifting(0.0))
+                } else {
+                    Box::new(ConstInputs((0..10).map(|j| 0.1 * j as f64).collect()))
+                }
+            };
+            let what = format!("dt {dt}, observe first {observe_first}, drifting inputs {drifting}");
+            let want = run(&mut Interp::new(&c, &b1, source()));
+            let got = run(&mut jit_shaped(&c, &b1, source(), Shape::Csr));
+            assert!(want == got, "{what}: the JIT's steps differ from the interpreter's");
+            // A rebind between an observation and a step: the step uses the new params.
+            let mut interp = Interp::new(&c, &b2, source());
+            let mut jit = jit_shaped(&c, &b1, source(), Shape::Csr);
+            let mut obs = vec![0.0; n_obs];
+            let (mut yi, mut yj) = (jit.initial_state(), jit.initial_state());
+            jit.observe(0.0, &yj, &mut obs);
+            jit.rebind(&b2);
+            // The interpreter's source is read as often as the JIT's.
+            interp.observe(0.0, &yi, &mut obs);
+            step(&mut interp, 0.0, &mut yi, dt);
+            step(&mut jit, 0.0, &mut yj, dt);
+            assert_eq!(bits(&yi), bits(&yj), "{what}: after a rebind");
+        }
+    }
+}

@@ -154,6 +154,52 @@ impl ProgramRunner {
             Inner::Jit(p) => p.outputs(),
         }
     }
+
+    /// Declares that the outputs `range` are read only as their sums over runs (a gradient's
+    /// sum over the steps of a sequence), through [`ProgramRunner::add_to_sums`] and
+    /// [`ProgramRunner::take_sums`]; [`ProgramRunner::outputs`] is then unspecified in that
+    /// range. The JIT keeps the factors of the products there and sums them a block of runs at
+    /// a time, with the bits of adding each run's outputs in turn. Only the first call counts.
+    pub fn sum_outputs(&mut self, range: std::ops::Range<usize>) {
+        match &mut self.inner {
+            Inner::Interp(p) => {
+                if p.sums.is_none() {
+                    let range = range.start.min(p.out.len())..range.end.min(p.out.len());
+                    p.sums = Some((vec![0.0; range.len()], range));
+                }
+            }
+            Inner::Jit(p) => p.sum_outputs(range),
+        }
+    }
+
+    /// Adds the last run's summed outputs to their sums (`sum += output`, run after run).
+    pub fn add_to_sums(&mut self) {
+        match &mut self.inner {
+            Inner::Interp(p) => {
+                if let Some((sums, range)) = &mut p.sums {
+                    for (s, &o) in sums.iter_mut().zip(&p.out[range.clone()]) {
+                        *s += o;
+                    }
+                }
+            }
+            Inner::Jit(p) => p.add_to_sums(),
+        }
+    }
+
+    /// Writes the sums since the last call into `into` (as long as the summed range; all 0 if
+    /// none was declared) and starts them again at 0.
+    pub fn take_sums(&mut self, into: &mut [f64]) {
+        match &mut self.inner {
+            Inner::Interp(p) => match &mut p.sums {
+                Some((sums, _)) => {
+                    into.copy_from_slice(sums);
+                    sums.fill(0.0);
+                }
+                None => into.fill(0.0),
+            },
+            Inner::Jit(p) => p.take_sums(into),
+        }
+    }
 }
 
 /// The interpreter's form of a program: for every temp and output, the nodes of its expression
@@ -169,6 +215,8 @@ struct InterpProgram {
     out: Vec<f64>,
     /// A node's value, valid while the expression containing it is evaluated.
     node: Vec<f64>,
+    /// The running sums of the outputs in the range ([`ProgramRunner::sum_outputs`]).
+    sums: Option<(Vec<f64>, std::ops::Range<usize>)>,
 }
 
 impl InterpProgram {
@@ -182,6 +230,7 @@ impl InterpProgram {
             params: vec![0.0; p.params],
             out: vec![0.0; p.outputs.len()],
             node: vec![0.0; p.exprs.len()],
+            sums: None,
         }
     }
 

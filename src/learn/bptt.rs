@@ -239,8 +239,9 @@ impl<'p, 'c> Bptt<'p, 'c> {
 
         // Backward, segment by segment from the end.
         let mut lambda = vec![0.0; z.states];
-        let mut dparams = vec![0.0; z.params];
-        let mut dheld = vec![0.0; z.held];
+        // Sums left by a sweep that failed part way are dropped.
+        let mut sums = vec![0.0; z.held + z.params];
+        self.adj.take_sums(&mut sums);
         let segments = n.div_ceil(seg);
         for s in (0..segments).rev() {
             let (a, b) = (s * seg, ((s + 1) * seg).min(n));
@@ -273,11 +274,12 @@ impl<'p, 'c> Bptt<'p, 'c> {
                 let next = if k == last { None } else { Some(&lambda[..]) };
                 self.adj.run(next, obs, &r[..z.states], inputs.row(k), &r[z.states..]);
                 lambda.copy_from_slice(self.adj.state());
-                add(&mut dheld, self.adj.held());
-                add(&mut dparams, self.adj.params());
+                self.adj.add_to_sums();
             }
         }
-        let grad = p.gradient(&jac, &dparams, &dheld, &lambda);
+        self.adj.take_sums(&mut sums);
+        let (dheld, dparams) = sums.split_at(z.held);
+        let grad = p.gradient(&jac, dparams, dheld, &lambda);
         Ok(Evaluation { loss: e, grad })
     }
 
@@ -309,11 +311,4 @@ impl<'p, 'c> Bptt<'p, 'c> {
 fn record(r: &mut [f64], y: &[f64], tape: &[f64]) {
     r[..y.len()].copy_from_slice(y);
     r[y.len()..].copy_from_slice(tape);
-}
-
-/// `acc += v`.
-fn add(acc: &mut [f64], v: &[f64]) {
-    for (a, &x) in acc.iter_mut().zip(v) {
-        *a += x;
-    }
 }

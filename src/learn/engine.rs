@@ -111,7 +111,10 @@ impl Adjoint {
         let z = Sizes::of(p);
         let wrt_inputs: Vec<usize> = (0..z.states).chain(z.states + z.inputs..z.states + z.inputs + z.held).collect();
         let d = reverse(p.step_program(), &wrt_inputs, &p.chain().params);
-        Ok(Adjoint { run: ProgramRunner::new(&d.program, backend)?, d, z })
+        let mut run = ProgramRunner::new(&d.program, backend)?;
+        // The held values' and params' adjoints are only ever summed over steps.
+        run.sum_outputs(z.states..d.program.outputs.len());
+        Ok(Adjoint { run, d, z })
     }
 
     /// The forward values it reads.
@@ -146,14 +149,16 @@ impl Adjoint {
         &self.run.outputs()[..self.z.states]
     }
 
-    /// The adjoints of the held values.
-    pub fn held(&self) -> &[f64] {
-        &self.run.outputs()[self.z.states..self.z.states + self.z.held]
+    /// Adds the last run's adjoints of the held values and the followed params to their sums.
+    pub fn add_to_sums(&mut self) {
+        self.run.add_to_sums();
     }
 
-    /// The adjoints of the followed params.
-    pub fn params(&self) -> &[f64] {
-        &self.run.outputs()[self.z.states + self.z.held..]
+    /// The sums of the adjoints of the held values and of the followed params over the runs
+    /// since the last call, written into `sums` (held values first: `held + params` long);
+    /// they start again at 0.
+    pub fn take_sums(&mut self, sums: &mut [f64]) {
+        self.run.take_sums(sums);
     }
 }
 

@@ -38,6 +38,15 @@ pub struct Problem<'c> {
     /// The Jacobian of the bound values by theta when no bind changes it (no default or initial
     /// value reads a trained value: the usual case), made once rather than at every gradient.
     fixed_jacobian: Option<Jacobian>,
+    /// `fixed_jacobian`'s rows in the order [`Problem::gradient`] reads them, flat.
+    fixed_rows: Option<FlatRows>,
+}
+
+/// Rows of a Jacobian one after another: row `r` is `entries[start[r]..start[r + 1]]`.
+#[derive(Clone, Debug, Default)]
+struct FlatRows {
+    start: Vec<usize>,
+    entries: Vec<(usize, f64)>,
 }
 
 impl<'c> Problem<'c> {
@@ -74,7 +83,16 @@ impl<'c> Problem<'c> {
             &StepSpec { method, h: spec.h, targets: &spec.targets, eps_varies: &eps_varies },
         );
         let fixed_jacobian = chain.is_fixed().then(|| chain.jacobian(circuit, &base));
-        Ok(Problem { circuit, spec, method, chain, layout, base, step, fixed_jacobian })
+        let mut p = Problem { circuit, spec, method, chain, layout, base, step, fixed_jacobian, fixed_rows: None };
+        p.fixed_rows = p.fixed_jacobian.as_ref().map(|j| {
+            let mut f = FlatRows { start: vec![0], entries: Vec::new() };
+            for row in p.jacobian_rows(j) {
+                f.entries.extend_from_slice(row);
+                f.start.push(f.entries.len());
+            }
+            f
+        });
+        Ok(p)
     }
 
     /// The circuit.
@@ -181,20 +199,33 @@ impl<'c> Problem<'c> {
     /// `chain.params` order), held neurons' values and the initial state.
     pub(crate) fn gradient(&self, jac: &Jacobian, params: &[f64], held: &[f64], y0: &[f64]) -> Vec<f64> {
         let mut g = vec![0.0; self.spec.wrt.len()];
-        let rows = self
-            .chain
-            .params
-            .iter()
-            .map(|&p| &jac.params[p])
-            .zip(params)
-            .chain(self.layout.held.iter().map(|&n| &jac.init[n]).zip(held))
-            .chain(self.layout.states.iter().map(|&n| &jac.init[n]).zip(y0));
-        for (row, &a) in rows {
+        let adjoints = params.iter().chain(held).chain(y0);
+        if let (Some(f), Some(fixed)) = (&self.fixed_rows, &self.fixed_jacobian)
+            && std::ptr::eq(jac, fixed)
+        {
+            // The same rows in the same order, without a pointer to chase per row.
+            for (r, &a) in f.start.windows(2).zip(adjoints) {
+                for &(w, d) in &f.entries[r[0]..r[1]] {
+                    g[w] += a * d;
+                }
+            }
+            return g;
+        }
+        for (row, &a) in self.jacobian_rows(jac).zip(adjoints) {
             for &(w, d) in row {
                 g[w] += a * d;
             }
         }
         g
+    }
+
+    /// The rows of `jac` that [`Problem::gradient`] multiplies by the adjoints of the params
+    /// (in `chain.params` order), the held neurons and the initial state, in that order.
+    fn jacobian_rows<'j>(&'j self, jac: &'j Jacobian) -> impl Iterator<Item = &'j [(usize, f64)]> + 'j {
+        let params = self.chain.params.iter().map(|&p| jac.params[p].as_slice());
+        let held = self.layout.held.iter().map(|&n| jac.init[n].as_slice());
+        let states = self.layout.states.iter().map(|&n| jac.init[n].as_slice());
+        params.chain(held).chain(states)
     }
 }
 

@@ -32,8 +32,8 @@ pub struct Truncated<'p, 'c> {
     y: Vec<f64>,
     jac: Jacobian,
     lambda: Vec<f64>,
-    dparams: Vec<f64>,
-    dheld: Vec<f64>,
+    /// The adjoints of the held values, then of the followed params, summed over a window.
+    sums: Vec<f64>,
 }
 
 impl<'p, 'c> Truncated<'p, 'c> {
@@ -58,8 +58,7 @@ impl<'p, 'c> Truncated<'p, 'c> {
             y: vec![0.0; z.states],
             jac: Jacobian::default(),
             lambda: vec![0.0; z.states],
-            dparams: vec![0.0; z.params],
-            dheld: vec![0.0; z.held],
+            sums: vec![0.0; z.held + z.params],
         })
     }
 
@@ -122,8 +121,8 @@ impl<'p, 'c> Truncated<'p, 'c> {
             return Err(LearnError::Theta { got: grad.len(), expected: self.problem.spec().wrt.len() });
         }
         let Some(last) = self.k.checked_sub(1) else { return Ok(()) };
-        self.dparams.fill(0.0);
-        self.dheld.fill(0.0);
+        // Sums left by a window that failed part way are dropped.
+        self.adj.take_sums(&mut self.sums);
         let first = last.saturating_sub(self.window);
         for j in (first..=last).rev() {
             let slot = j % (self.window + 1);
@@ -136,13 +135,14 @@ impl<'p, 'c> Truncated<'p, 'c> {
                 self.adj.run(Some(&self.lambda), None, y, u, tape);
             }
             self.lambda.copy_from_slice(self.adj.state());
-            add(&mut self.dheld, self.adj.held());
-            add(&mut self.dparams, self.adj.params());
+            self.adj.add_to_sums();
         }
+        self.adj.take_sums(&mut self.sums);
         if first > 0 {
             self.lambda.fill(0.0);
         }
-        let g = self.problem.gradient(&self.jac, &self.dparams, &self.dheld, &self.lambda);
+        let (dheld, dparams) = self.sums.split_at(z.held);
+        let g = self.problem.gradient(&self.jac, dparams, dheld, &self.lambda);
         add(grad, &g);
         Ok(())
     }

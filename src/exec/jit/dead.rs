@@ -20,6 +20,24 @@ enum Source {
     Expr(u32),
 }
 
+/// A weight's [`code`]: `params[index]`, or with [`ENTRY`] the evaluated `weights[index]`,
+/// negated with [`NEGATE`].
+const NEGATE: u32 = 1 << 31;
+const ENTRY: u32 = 1 << 30;
+const INDEX: u32 = ENTRY - 1;
+
+/// The code of entry `j`'s weight, for [`DeadSums::reweigh`].
+fn code(sources: &[(Source, bool)], j: usize) -> Result<u32, JitError> {
+    let too_large = || JitError::TooLarge(j);
+    let (src, negate) = sources[j];
+    let code = match src {
+        Source::Param(p) => u32::try_from(p).ok().filter(|&p| p <= INDEX).ok_or_else(too_large)?,
+        // Evaluated with its sign into `weights`.
+        _ => return u32::try_from(j).ok().filter(|&j| j <= INDEX).map(|j| j | ENTRY).ok_or_else(too_large),
+    };
+    Ok(if negate { code | NEGATE } else { code })
+}
+
 /// Rows summed side by side in a [`Group`].
 const LANES: usize = 8;
 
@@ -57,9 +75,17 @@ pub(crate) struct DeadSums {
     groups: Vec<Group>,
     /// The groups' weights (see [`Group::at`]).
     wide: Vec<f64>,
+    /// Where each of `wide`'s weights comes from (see [`code`]), so that re-weighing a layer
+    /// is one pass over `wide`.
+    wide_code: Vec<u32>,
+    /// The entries whose weight goes to `weights`: those of the rows summed one by one, and
+    /// every entry of a weight that is not a param.
+    evaluated: Vec<u32>,
     exprs: Arena,
     /// One more than the largest slot the rows read or write.
     min_len: usize,
+    /// Whether the groups run as AVX2 code ([`super::avx2`]).
+    avx2: bool,
 }
 
 impl DeadSums {
@@ -83,7 +109,7 @@ impl DeadSums {
         if !ok {
             return Err(JitError::InvalidCircuit("inconsistent dead-neuron rows".into()));
         }
-        let sources = rows
+        let sources: Vec<(Source, bool)> = rows
             .weights
             .iter()
             .map(|w| {
@@ -134,8 +160,25 @@ impl DeadSums {
             single.sort_unstable();
             segments.push(Seg { single, groups: g0..groups.len(), chunks: s.chunks.clone() });
         }
+        let mut wide_code = vec![0; wide_len];
+        let mut in_group = vec![false; rows.cols.len()];
+        for g in &groups {
+            for (l, &r) in g.rows.iter().enumerate() {
+                let a = rows.row_start[r as usize] as usize;
+                for k in 0..g.len {
+                    wide_code[g.at + k * LANES + l] = code(&sources, a + k)?;
+                    in_group[a + k] = true;
+                }
+            }
+        }
+        let evaluated = (0..rows.cols.len())
+            .filter(|&j| !in_group[j] || !matches!(sources[j].0, Source::Param(_)))
+            .map(|j| j as u32)
+            .collect();
         let min_len = rows.cols.iter().chain(&rows.dest).map(|&c| c as usize + 1).max().unwrap_or(0);
         Ok(DeadSums {
+            wide_code,
+            evaluated,
             min_len,
             weights: vec![0.0; rows.cols.len()],
             row_start: rows.row_start,
@@ -146,6 +189,7 @@ impl DeadSums {
             groups,
             wide: vec![0.0; wide_len],
             exprs: if needs_exprs { exprs.clone() } else { Arena::default() },
+            avx2: super::avx2(),
         })
     }
 
@@ -161,22 +205,21 @@ impl DeadSums {
 
     /// Evaluates every weight under `params`, as the interpreter evaluates the expressions.
     pub(crate) fn reweigh(&mut self, params: &[f64]) {
-        for (w, &(src, negate)) in self.weights.iter_mut().zip(&self.sources) {
+        for &j in &self.evaluated {
+            let (src, negate) = self.sources[j as usize];
             let v = match src {
                 Source::One => 1.0,
                 Source::Const(c) => c,
                 Source::Param(p) => params.get(p).copied().unwrap_or(f64::NAN),
                 Source::Expr(e) => self.exprs.eval(e, &[], params),
             };
-            *w = if negate { -v } else { v };
+            self.weights[j as usize] = if negate { -v } else { v };
         }
-        for g in &self.groups {
-            for (l, &r) in g.rows.iter().enumerate() {
-                let a = self.row_start[r as usize] as usize;
-                for k in 0..g.len {
-                    self.wide[g.at + k * LANES + l] = self.weights[a + k];
-                }
-            }
+        for (w, &c) in self.wide.iter_mut().zip(&self.wide_code) {
+            let k = (c & INDEX) as usize;
+            let v = if c & ENTRY != 0 { self.weights.get(k).copied() } else { params.get(k).copied() };
+            let v = v.unwrap_or(f64::NAN);
+            *w = if c & NEGATE != 0 { -v } else { v };
         }
     }
 
@@ -185,8 +228,12 @@ impl DeadSums {
         assert!(values.len() >= self.min_len, "values buffer too short");
         for s in &self.segments {
             self.sums(&s.single, values);
-            for g in &self.groups[s.groups.clone()] {
-                self.group(g, values);
+            let groups = &self.groups[s.groups.clone()];
+            if self.avx2 {
+                // SAFETY: `avx2` is set only when the CPU has AVX2.
+                unsafe { groups_avx2(self, groups, values) }
+            } else {
+                self.groups(groups, values);
             }
             run(&chunks[s.chunks.clone()], values, params, &mut []);
         }
@@ -212,8 +259,16 @@ impl DeadSums {
         }
     }
 
+    /// The sums of the rows of `groups` (see [`Group`]). `values` has `min_len` slots.
+    #[inline(always)]
+    fn groups(&self, groups: &[Group], values: &mut [f64]) {
+        for g in groups {
+            self.group(g, values);
+        }
+    }
+
     /// The sums of group `g`'s rows, lane by lane (see [`Group`]). `values` has `min_len` slots.
-    #[inline]
+    #[inline(always)]
     fn group(&self, g: &Group, values: &mut [f64]) {
         let mut acc = [-0.0f64; LANES];
         let cols = &self.cols[g.first..g.first + g.len];
@@ -229,4 +284,16 @@ impl DeadSums {
             values[self.dest[r as usize] as usize] = a;
         }
     }
+}
+
+/// [`DeadSums::groups`] compiled for AVX2: four lanes to a register instead of two.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn groups_avx2(s: &DeadSums, groups: &[Group], values: &mut [f64]) {
+    s.groups(groups, values)
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+unsafe fn groups_avx2(s: &DeadSums, groups: &[Group], values: &mut [f64]) {
+    s.groups(groups, values)
 }

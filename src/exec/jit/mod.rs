@@ -62,6 +62,20 @@ use fused::{Aux, FusedFn};
 use std::mem::ManuallyDrop;
 
 pub use plan::Shape;
+
+/// Whether this CPU runs AVX2 code: the row loops have AVX2 copies, chosen at run time (the
+/// build targets plain x86-64). AVX2 alone never fuses a multiply with an add, so both copies
+/// round every operation as the interpreter does.
+pub(crate) fn avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
 pub use program::CompiledProgram;
 pub(crate) use wide::Wide;
 
@@ -198,6 +212,12 @@ pub struct Jit<'c> {
     rk4_h: Option<f64>,
     /// Whether some, and whether all, of those `alpha`s are 1 (unit delays).
     alpha_unit: (bool, bool),
+    /// Whether `values` still holds what the last [`Jit::settle`] computed (the state, the
+    /// inputs `settled_inputs` and the dead neurons): a CSR Euler step from that same state
+    /// with those same inputs reuses the dead neurons rather than computing them again, as an
+    /// observation followed by a step does (every step of a discrete-time cell's run).
+    settled: bool,
+    settled_inputs: Vec<f64>,
     /// Number of compiled functions and instructions, for reports.
     stats: JitStats,
 }
@@ -324,6 +344,8 @@ impl<'c> Jit<'c> {
             alpha_unit: (false, false),
             rk4: StepCoefs::default(),
             rk4_h: None,
+            settled: false,
+            settled_inputs: Vec::new(),
             stats,
         };
         if let Some(f) = &fused_spec {
@@ -347,6 +369,7 @@ impl<'c> Jit<'c> {
         assert_eq!(bound.params.len(), self.params.len(), "rebind: params of another circuit");
         assert_eq!(bound.eps.len(), self.n_neurons, "rebind: eps of another circuit");
         assert_eq!(bound.init.len(), self.n_neurons, "rebind: init of another circuit");
+        self.settled = false;
         self.params.copy_from_slice(&bound.params);
         for (e, &n) in self.state_eps.iter_mut().zip(&self.states) {
             *e = bound.eps[n];
@@ -392,10 +415,25 @@ impl<'c> Jit<'c> {
             put_inputs(&mut self.values, &self.layout, &self.inputs, &self.input_values);
         }
         self.dead_sums.run(&self.dead, &mut self.values, &self.params);
+        self.settled = true;
+        self.settled_inputs.clone_from(&self.input_values);
+    }
+
+    /// Whether `values` holds the dead neurons of state `y` under the inputs `input_values`
+    /// (see [`Jit::settled`]); forgets it either way, since the caller is about to write
+    /// `values`.
+    fn take_settled(&mut self, y: &[f64]) -> bool {
+        let n = self.states.len();
+        let same =
+            |a: &[f64], b: &[f64]| a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits());
+        let reuse = self.settled && same(&self.values[..n], y) && same(&self.settled_inputs, &self.input_values);
+        self.settled = false;
+        reuse
     }
 
     /// The straight shape's fused step.
     fn fused_straight(&mut self, f: FusedFn, method: Method, t: f64, y: &mut [f64], h: f64) {
+        self.settled = false;
         let half = 0.5 * h;
         if !self.inputs.is_empty() {
             let times = [t, t + half, t + h];
@@ -467,6 +505,7 @@ impl<'c> Jit<'c> {
     fn csr_euler(&mut self, t: f64, y: &mut [f64], h: f64) {
         self.set_alpha(h);
         self.read_inputs(t);
+        let settled = self.take_settled(y);
         let n = self.states.len();
         let (unit_any, unit_all) = self.alpha_unit;
         let Some(c) = &mut self.csr else { return };
@@ -476,16 +515,18 @@ impl<'c> Jit<'c> {
         if unit_any {
             let code = ((&self.dead_sums, &self.dead[..]), &self.out[..], &self.params[..]);
             let rhs = &mut c.rhs;
-            stage(&c.t, &mut self.values, &mut c.rem, code, ins, |lo, r, _| rhs[lo..][..r.len()].copy_from_slice(r));
+            let r = &mut c.rem;
+            stage(&c.t, &mut self.values, r, code, ins, !settled, |lo, r, _| rhs[lo..][..r.len()].copy_from_slice(r));
             if unit_all {
                 y.copy_from_slice(&c.rhs);
                 return;
             }
         }
-        // Where no alpha is 1, `c.rhs` is stale and never read.
+        // Where no alpha is 1, `c.rhs` is stale and never read. After the rhs's stage the dead
+        // neurons are current: no code but theirs writes a neuron's slot.
         let code = ((&self.dead_sums, &self.dead[..]), &self.drive[..], &self.params[..]);
         let rhs = &c.rhs;
-        stage(&c.d, &mut self.values, &mut c.rem, code, ins, |lo, r, _| {
+        stage(&c.d, &mut self.values, &mut c.rem, code, ins, !settled && !unit_any, |lo, r, _| {
             let m = r.len();
             for (((y, &d), &a), &u) in y[lo..][..m].iter_mut().zip(r).zip(&alpha[lo..]).zip(&rhs[lo..]) {
                 *y = if a == 1.0 { u } else { *y + a * d };
@@ -495,6 +536,7 @@ impl<'c> Jit<'c> {
 
     /// The CSR shape's fused RK4 step, the operations of `solve::rk4` in their order.
     fn csr_rk4(&mut self, t: f64, y: &mut [f64], h: f64) {
+        self.settled = false;
         let n = self.states.len();
         let tmid = t + 0.5 * h;
         self.set_rk4(h);
@@ -519,7 +561,7 @@ impl<'c> Jit<'c> {
             v0[..n].copy_from_slice(y);
             v0
         };
-        stage(tables, first, rem, code, (layout, inputs, input_values), |lo, d, cur| {
+        stage(tables, first, rem, code, (layout, inputs, input_values), true, |lo, d, cur| {
             let m = d.len();
             let out = acc[lo..][..m].iter_mut().zip(&mut v1[lo..][..m]);
             for ((((acc, next), &d), &cur), &c) in out.zip(d).zip(cur).zip(&c1[lo..]) {
@@ -528,7 +570,7 @@ impl<'c> Jit<'c> {
             }
         });
         read(tmid, input_values);
-        stage(tables, v1, rem, code, (layout, inputs, input_values), |lo, d, _| {
+        stage(tables, v1, rem, code, (layout, inputs, input_values), true, |lo, d, _| {
             let m = d.len();
             let out = k2[lo..][..m].iter_mut().zip(&mut v0[lo..][..m]);
             for ((((k2, next), &d), &c), &y) in out.zip(d).zip(&c1[lo..]).zip(&y[lo..]) {
@@ -536,7 +578,7 @@ impl<'c> Jit<'c> {
                 *next = y + c * d;
             }
         });
-        stage(tables, v0, rem, code, (layout, inputs, input_values), |lo, d, _| {
+        stage(tables, v0, rem, code, (layout, inputs, input_values), true, |lo, d, _| {
             let m = d.len();
             let out = acc[lo..][..m].iter_mut().zip(&mut v1[lo..][..m]);
             let ins = d.iter().zip(&c3[lo..]).zip(&y[lo..]).zip(&k2[lo..]);
@@ -546,7 +588,7 @@ impl<'c> Jit<'c> {
             }
         });
         read(t + h, input_values);
-        stage(tables, v1, rem, code, (layout, inputs, input_values), |lo, d, _| {
+        stage(tables, v1, rem, code, (layout, inputs, input_values), true, |lo, d, _| {
             let m = d.len();
             for (((y, &d), &c), &acc) in y[lo..][..m].iter_mut().zip(d).zip(&c4[lo..]).zip(&acc[lo..]) {
                 *y += c * (acc + d);
@@ -556,6 +598,7 @@ impl<'c> Jit<'c> {
 
     /// The right-hand sides (`drive == false`) or the drives of every state into `out`.
     fn evaluate(&mut self, t: f64, y: &[f64], out: &mut [f64], drive: bool) {
+        self.settled = false;
         let n = self.states.len();
         assert!(out.len() >= n, "output buffer too short");
         assert!(y.len() >= n, "state vector too short");
@@ -574,7 +617,7 @@ impl<'c> Jit<'c> {
                 let tables = if drive { &c.d } else { &c.t };
                 let code = ((&self.dead_sums, &self.dead[..]), &chunks[..], &self.params[..]);
                 let ins = (&self.layout[..], &self.inputs[..], &self.input_values[..]);
-                stage(tables, &mut self.values, &mut c.rem, code, ins, |lo, r, _| {
+                stage(tables, &mut self.values, &mut c.rem, code, ins, true, |lo, r, _| {
                     out[lo..][..r.len()].copy_from_slice(r)
                 });
             }
@@ -661,10 +704,14 @@ fn stage(
     r: &mut [f64],
     ((rows, dead), out, params): ((&DeadSums, &[ChunkFn]), &[ChunkFn], &[f64]),
     (layout, inputs, input_values): (&[u32], &[NeuronId], &[f64]),
+    settle: bool,
     mut fin: impl FnMut(usize, &[f64], &[f64]),
 ) {
-    put_inputs(v, layout, inputs, input_values);
-    rows.run(dead, v, params);
+    // Without `settle`, `v` already holds these inputs and the dead neurons of its state.
+    if settle {
+        put_inputs(v, layout, inputs, input_values);
+        rows.run(dead, v, params);
+    }
     let n = t.row_start.len() - 1;
     if t.impure.is_empty() {
         let mut lo = 0;

@@ -4,6 +4,8 @@
 //! the loop streams through instead of reading three indices per output.
 
 use super::JitError;
+use std::collections::HashMap;
+use std::ops::Range;
 
 /// `out[o + i] = values[a + i * da] * values[b + i * db]` for `i` in `0..len`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -79,6 +81,255 @@ impl Products {
     fn runs(&self) -> usize {
         self.runs.len()
     }
+
+    /// Takes out the products whose outputs are in `range` (cutting a run at its ends), as a
+    /// [`Summed`] that sums them over runs; `run` no longer writes them.
+    pub(crate) fn take_summed(&mut self, range: Range<usize>) -> Summed {
+        let mut kept = Vec::new();
+        let mut taken = Vec::new();
+        for r in std::mem::take(&mut self.runs) {
+            // The parts of `r` before, inside and after `range`.
+            let cut = |from: usize, to: usize| {
+                let (from, to) = (from.clamp(r.o, r.o + r.len), to.clamp(r.o, r.o + r.len));
+                let i = (from - r.o) as isize;
+                (to > from).then(|| Run {
+                    o: from,
+                    a: (r.a as isize + i * r.da) as usize,
+                    b: (r.b as isize + i * r.db) as usize,
+                    len: to - from,
+                    ..r
+                })
+            };
+            kept.extend(cut(r.o, range.start));
+            taken.extend(cut(range.start, range.end));
+            kept.extend(cut(range.end, r.o + r.len));
+        }
+        self.runs = kept;
+        Summed::new(taken, range)
+    }
+}
+
+/// Products whose outputs a caller only reads as their sums over many runs (a weight's gradient
+/// over a sequence's steps). Each run keeps the slots the products read, and the sums are taken
+/// a block of runs at a time: output by output, the runs' products in run order, so every sum
+/// gets the bits of adding each run's product as it comes, while the sums are loaded and stored
+/// once per block rather than once per run.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Summed {
+    /// The products, `o` relative to the summed range and `a`, `b` into a kept row.
+    runs: Vec<Run>,
+    /// The runs with one fixed factor, grouped by their stepping one.
+    shared: Vec<Shared>,
+    /// The other runs.
+    other: Vec<Run>,
+    /// The `values` ranges a run keeps, one after another in a row of `width`.
+    spans: Vec<Range<usize>>,
+    width: usize,
+    /// The kept rows, `rows` of them.
+    kept: Vec<f64>,
+    rows: usize,
+    /// Rows kept before a block is summed.
+    block: usize,
+}
+
+/// Runs whose one factor steps through the same slots of a kept row (from `step`, in direction
+/// `dir`, `len` of them) while the other stays at a slot of its own.
+#[derive(Clone, Debug)]
+struct Shared {
+    step: usize,
+    dir: isize,
+    len: usize,
+    /// Each run's first output and fixed factor.
+    outs: Vec<(usize, usize)>,
+}
+
+/// Numbers kept before a block of runs is summed: the kept rows stay in the L2 cache.
+const KEPT: usize = 1 << 13;
+
+impl Summed {
+    fn new(runs: Vec<Run>, range: Range<usize>) -> Summed {
+        // Each run's operands lie in one span of `values`; spans that touch are merged.
+        let mut spans: Vec<Range<usize>> = Vec::new();
+        let ends = |start: usize, step: isize, len: usize| {
+            let last = (start as isize + step * (len as isize - 1)) as usize;
+            start.min(last)..start.max(last) + 1
+        };
+        let mut all: Vec<Range<usize>> =
+            runs.iter().flat_map(|r| [ends(r.a, r.da, r.len), ends(r.b, r.db, r.len)]).collect();
+        all.sort_unstable_by_key(|s| s.start);
+        for s in all {
+            match spans.last_mut() {
+                Some(t) if s.start <= t.end => t.end = t.end.max(s.end),
+                _ => spans.push(s),
+            }
+        }
+        // A slot's place in a kept row: its span's offset plus its place in the span.
+        let mut offsets = Vec::with_capacity(spans.len());
+        let mut width = 0;
+        for s in &spans {
+            offsets.push(width);
+            width += s.len();
+        }
+        let place = |k: usize| {
+            let j = spans.partition_point(|s| s.end <= k);
+            offsets[j] + (k - spans[j].start)
+        };
+        let runs: Vec<Run> =
+            runs.into_iter().map(|r| Run { o: r.o - range.start, a: place(r.a), b: place(r.b), ..r }).collect();
+        // Runs of one layer step through the same factors (a gate's adjoints) against
+        // different fixed ones (the inputs): grouped, their blocks are summed together, so a
+        // block's stepping factors are read from L1 for every run after the first.
+        let mut by_step: HashMap<(usize, isize, usize), usize> = HashMap::new();
+        let (mut shared, mut other) = (Vec::<Shared>::new(), Vec::new());
+        for r in &runs {
+            let key = match (r.da, r.db) {
+                (1 | -1, 0) => (r.a, r.da, r.len, r.b),
+                (0, 1 | -1) => (r.b, r.db, r.len, r.a),
+                _ => {
+                    other.push(*r);
+                    continue;
+                }
+            };
+            let (step, dir, len, fixed) = key;
+            let g = *by_step.entry((step, dir, len)).or_insert_with(|| {
+                shared.push(Shared { step, dir, len, outs: Vec::new() });
+                shared.len() - 1
+            });
+            shared[g].outs.push((r.o, fixed));
+        }
+        Summed { runs, shared, other, spans, width, kept: Vec::new(), rows: 0, block: (KEPT / width.max(1)).max(1) }
+    }
+
+    /// The outputs summed here (relative to the summed range).
+    pub(crate) fn outputs(&self) -> impl Iterator<Item = usize> + '_ {
+        self.runs.iter().flat_map(|r| r.o..r.o + r.len)
+    }
+
+    /// Whether there is no product.
+    pub(crate) fn is_empty(&self) -> bool {
+        self.runs.is_empty()
+    }
+
+    /// Keeps this run's operands from `values` (checked against the spans by the slicing), and
+    /// sums the block into `sums` when it is full.
+    pub(crate) fn keep(&mut self, values: &[f64], sums: &mut [f64]) {
+        for s in &self.spans {
+            self.kept.extend_from_slice(&values[s.clone()]);
+        }
+        self.rows += 1;
+        if self.rows >= self.block {
+            self.flush(sums);
+        }
+    }
+
+    /// Adds the kept runs' products to `sums` (indexed like the summed range) and forgets them.
+    ///
+    /// # Panics
+    ///
+    /// If `sums` is shorter than the summed range.
+    pub(crate) fn flush(&mut self, sums: &mut [f64]) {
+        if self.rows > 0 {
+            let rows = &self.kept[..self.rows * self.width];
+            if super::avx2() {
+                // SAFETY: the CPU has AVX2.
+                unsafe { flush_avx2(self, rows, sums) }
+            } else {
+                flush(self, rows, sums);
+            }
+        }
+        self.kept.clear();
+        self.rows = 0;
+    }
+}
+
+/// Outputs summed side by side: enough independent additions to hide their latency.
+const WIDE: usize = 32;
+/// The blocks of a run's tail.
+const NARROW: usize = 8;
+
+/// `sums[o + i] += a_t[i] * b_t[i]` for the rows `t` in order: blocks of outputs in
+/// registers, each output's additions in row order.
+#[inline(always)]
+fn flush(s: &Summed, rows: &[f64], sums: &mut [f64]) {
+    let width = s.width;
+    for g in &s.shared {
+        let mut i = 0;
+        while i + WIDE <= g.len {
+            for &(o, fixed) in &g.outs {
+                block::<WIDE>(&mut sums[o + i..o + i + WIDE], rows, width, g.step, i, g.dir, fixed);
+            }
+            i += WIDE;
+        }
+        while i + NARROW <= g.len {
+            for &(o, fixed) in &g.outs {
+                block::<NARROW>(&mut sums[o + i..o + i + NARROW], rows, width, g.step, i, g.dir, fixed);
+            }
+            i += NARROW;
+        }
+        for &(o, fixed) in &g.outs {
+            for i in i..g.len {
+                let a = (g.step as isize + i as isize * g.dir) as usize;
+                let mut x = sums[o + i];
+                for row in rows.chunks_exact(width) {
+                    x += row[a] * row[fixed];
+                }
+                sums[o + i] = x;
+            }
+        }
+    }
+    for r in &s.other {
+        for i in 0..r.len {
+            let (a, b) = ((r.a as isize + i as isize * r.da) as usize, (r.b as isize + i as isize * r.db) as usize);
+            let mut x = sums[r.o + i];
+            for row in rows.chunks_exact(width) {
+                x += row[a] * row[b];
+            }
+            sums[r.o + i] = x;
+        }
+    }
+}
+
+/// `L` outputs from `i` of a run whose stepping factor starts at `step` and goes `dir` (±1),
+/// the other factor at `fixed`: `sums[l] += row[step ± (i + l)] * row[fixed]`, row by row.
+#[inline(always)]
+fn block<const L: usize>(
+    sums: &mut [f64],
+    rows: &[f64],
+    width: usize,
+    step: usize,
+    i: usize,
+    dir: isize,
+    fixed: usize,
+) {
+    // Going down, output l reads `step - i - l`: the block's sums are taken in reverse, so
+    // that every row is read upwards (a reversed load would cost a shuffle per vector per row).
+    let (lo, down) = if dir > 0 { (step + i, false) } else { (step + 1 - i - L, true) };
+    let mut x = [0.0; L];
+    x.copy_from_slice(sums);
+    if down {
+        x.reverse();
+    }
+    for row in rows.chunks_exact(width) {
+        let f = row[fixed];
+        for (x, &v) in x.iter_mut().zip(&row[lo..lo + L]) {
+            *x += v * f;
+        }
+    }
+    if down {
+        x.reverse();
+    }
+    sums.copy_from_slice(&x);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn flush_avx2(s: &Summed, rows: &[f64], sums: &mut [f64]) {
+    flush(s, rows, sums)
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+unsafe fn flush_avx2(s: &Summed, rows: &[f64], sums: &mut [f64]) {
+    flush(s, rows, sums)
 }
 
 #[cfg(test)]
@@ -116,6 +367,70 @@ mod tests {
             want.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
             got.iter().map(|x| x.to_bits()).collect::<Vec<_>>()
         );
+    }
+
+    /// Products a layer's gradient has: runs stepping up and down against a fixed factor on
+    /// either side, strides of other sizes, single products; outputs 0..n.
+    fn layer_triples() -> (Vec<(u32, u32, u32)>, usize) {
+        let mut t = Vec::new();
+        let mut o = 0;
+        // 5 inputs (slots 100..105) times 45 gate adjoints stored downwards (slots 99 down to
+        // 55): WIDE, NARROW and scalar tails; then the same gates upwards on the other side.
+        for i in 0..5u32 {
+            for g in 0..45u32 {
+                t.push((o, 99 - g, 100 + i));
+                o += 1;
+            }
+        }
+        for i in 0..3u32 {
+            for g in 0..40u32 {
+                t.push((o, 105 + i, 55 + g));
+                o += 1;
+            }
+        }
+        // Strides 3 and 2 together, and a few lone products.
+        for k in 0..7u32 {
+            t.push((o, 3 * k, 2 * k + 1));
+            o += 1;
+        }
+        t.extend([(o, 7, 7), (o + 1, 0, 110), (o + 2, 110, 0)]);
+        (t, o as usize + 3)
+    }
+
+    #[test]
+    fn summed_products_have_the_bits_of_adding_each_run_in_turn() {
+        let (triples, n) = layer_triples();
+        let values_len = 111;
+        // Outputs 10..n-2 are summed; the rest stay per run (and cut the runs they end).
+        let range = 10..n - 2;
+        let mut p = Products::new(triples.clone(), n, values_len).unwrap();
+        let mut summed = p.take_summed(range.clone());
+        summed.block = 4;
+        let mut sums = vec![0.0; range.len()];
+        let mut want = vec![0.0; range.len()];
+        let (mut each, mut out) = (vec![0.0; n], vec![f64::NAN; n]);
+        for run in 0..11 {
+            let values: Vec<f64> =
+                (0..values_len).map(|k| ((k * 37 + run * 101) % 97) as f64 / 7.0 - 6.5 + 1e-9 * run as f64).collect();
+            direct(&triples, &values, &mut each);
+            for (w, &d) in want.iter_mut().zip(&each[range.clone()]) {
+                *w += d;
+            }
+            // The products outside the range are still written, run by run.
+            out.fill(f64::NAN);
+            p.run(&values, &mut out);
+            for k in (0..n).filter(|k| !range.contains(k)) {
+                assert_eq!(out[k].to_bits(), each[k].to_bits(), "output {k}");
+            }
+            summed.keep(&values, &mut sums);
+        }
+        summed.flush(&mut sums);
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&sums), bits(&want));
+        // Flushed twice, nothing is added again.
+        summed.flush(&mut sums);
+        assert_eq!(bits(&sums), bits(&want));
+        assert_eq!(summed.outputs().count(), range.len());
     }
 
     #[test]

@@ -11,12 +11,13 @@
 use super::codegen::{self, ChunkFn};
 use super::dead::DeadSums;
 use super::plan::{Plan, Purpose, Shape};
-use super::products::Products;
+use super::products::{Products, Summed};
 use super::{CHUNK, JitError, plan, run};
 use crate::exec::program::Program;
 use crate::ir::{Arena, Circuit, Expr, ExprId, Neuron, Param, Role};
 use cranelift_jit::JITModule;
 use std::mem::ManuallyDrop;
+use std::ops::Range;
 
 /// A compiled program and its buffers.
 pub struct CompiledProgram {
@@ -36,6 +37,18 @@ pub struct CompiledProgram {
     inputs: usize,
     params: Vec<f64>,
     out: Vec<f64>,
+    /// The outputs read only as sums over runs, once [`CompiledProgram::sum_outputs`] is called.
+    summed: Option<Sums>,
+}
+
+/// The running sums of a range of outputs.
+struct Sums {
+    range: Range<usize>,
+    sums: Vec<f64>,
+    /// The outputs of the range that the code writes (relative to it): added run by run.
+    direct: Vec<usize>,
+    /// The range's products: their factors kept run by run, summed in blocks.
+    products: Summed,
 }
 
 impl CompiledProgram {
@@ -70,6 +83,7 @@ impl CompiledProgram {
             inputs: program.inputs,
             params: vec![0.0; plan.params_len],
             out: vec![0.0; plan.out_len],
+            summed: None,
         })
     }
 
@@ -103,6 +117,48 @@ impl CompiledProgram {
     /// The outputs of the last run.
     pub fn outputs(&self) -> &[f64] {
         &self.out
+    }
+
+    /// Declares that the outputs `range` (cut to the outputs) are read only as their sums over
+    /// runs, through [`CompiledProgram::add_to_sums`] and [`CompiledProgram::take_sums`]; the
+    /// products among them are then no longer written to [`CompiledProgram::outputs`]. Only the
+    /// first call has an effect.
+    pub fn sum_outputs(&mut self, range: Range<usize>) {
+        if self.summed.is_some() {
+            return;
+        }
+        let range = range.start.min(self.out.len())..range.end.min(self.out.len());
+        let products = self.products.take_summed(range.clone());
+        let mut direct = vec![true; range.len()];
+        for o in products.outputs() {
+            direct[o] = false;
+        }
+        let direct = direct.iter().enumerate().filter(|&(_, &d)| d).map(|(o, _)| o).collect();
+        self.summed = Some(Sums { sums: vec![0.0; range.len()], range, direct, products });
+    }
+
+    /// Adds the last run's summed outputs to their sums.
+    pub fn add_to_sums(&mut self) {
+        let Some(s) = &mut self.summed else { return };
+        let out = &self.out[s.range.clone()];
+        for &o in &s.direct {
+            s.sums[o] += out[o];
+        }
+        if !s.products.is_empty() {
+            s.products.keep(&self.values, &mut s.sums);
+        }
+    }
+
+    /// Writes the sums since the last call (0 for every output if none was declared) into
+    /// `into`, which is as long as the summed range, and starts them again at 0.
+    pub fn take_sums(&mut self, into: &mut [f64]) {
+        let Some(s) = &mut self.summed else {
+            into.fill(0.0);
+            return;
+        };
+        s.products.flush(&mut s.sums);
+        into.copy_from_slice(&s.sums);
+        s.sums.fill(0.0);
     }
 }
 

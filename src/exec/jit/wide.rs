@@ -140,7 +140,7 @@ impl Wide {
             acc: buf.clone(),
             k2: buf.clone(),
             r: buf,
-            avx2: avx2(),
+            avx2: super::avx2(),
         })
     }
 
@@ -241,17 +241,6 @@ impl Wide {
             let (g, l) = (lane / w, lane % w);
             (0..self.n).find(|&i| !self.y[(g * self.n + i) * w + l].is_finite()).map(|i| (lane, i))
         })
-    }
-}
-
-fn avx2() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        std::arch::is_x86_feature_detected!("avx2")
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
     }
 }
 
