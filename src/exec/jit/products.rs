@@ -143,8 +143,9 @@ struct Shared {
     outs: Vec<(usize, usize)>,
 }
 
-/// Numbers kept before a block of runs is summed: the kept rows stay in the L2 cache.
-const KEPT: usize = 1 << 13;
+/// Numbers kept before a block of runs is summed: 512 KiB, so that a seed 001 sequence (63
+/// steps of 624 kept numbers) is summed in one block, loading and storing its 46,000 sums once.
+const KEPT: usize = 1 << 16;
 
 impl Summed {
     fn new(runs: Vec<Run>, range: Range<usize>) -> Summed {
