@@ -38,22 +38,24 @@ fn code(sources: &[(Source, bool)], j: usize) -> Result<u32, JitError> {
     Ok(if negate { code | NEGATE } else { code })
 }
 
-/// Rows summed side by side in a [`Group`].
-const LANES: usize = 8;
+/// Rows summed side by side in a [`Group`]: 32 where there are that many (eight AVX2
+/// registers of sums, enough independent additions to hide their latency), then 8, then 4.
+const LANES: [usize; 3] = [32, 8, 4];
 
-/// [`LANES`] rows of one segment that read the same slots in the same order (a layer's rows:
-/// every gate reads the same inputs): each slot is loaded once for all of them, and their sums,
-/// each in its own order, are independent lanes the compiler vectorises. Each lane's additions
-/// are its row's, in order, so the bits are the scalar loop's.
+/// Rows of one segment (32, 8 or 4: [`LANES`]) that read the same slots in the same order (a
+/// layer's rows: every gate reads the same inputs): each slot is loaded once for all of them,
+/// and their sums, each in its own order, are independent lanes the compiler vectorises. Each
+/// lane's additions are its row's, in order, so the bits are the scalar loop's.
 #[derive(Clone, Copy, Debug)]
 struct Group {
     /// The shared slots are `cols[first..first + len]`.
     first: usize,
     len: usize,
-    /// The weights, interleaved: entry k of lane l at `wide[at + k * LANES + l]`.
+    /// The weights, interleaved: entry k of lane l at `wide[at + k * lanes + l]`.
     at: usize,
-    /// The rows, by lane.
-    rows: [u32; LANES],
+    /// The rows, by lane: `lanes` of them from `DeadSums::group_rows[rows]`.
+    rows: usize,
+    lanes: usize,
 }
 
 /// One segment: rows summed one by one, groups, then the chunks.
@@ -73,6 +75,8 @@ pub(crate) struct DeadSums {
     sources: Vec<(Source, bool)>,
     segments: Vec<Seg>,
     groups: Vec<Group>,
+    /// The groups' rows (see [`Group::rows`]).
+    group_rows: Vec<u32>,
     /// The groups' weights (see [`Group::at`]).
     wide: Vec<f64>,
     /// Where each of `wide`'s weights comes from (see [`code`]), so that re-weighing a layer
@@ -126,6 +130,7 @@ impl DeadSums {
             .collect();
         let needs_exprs = rows.weights.iter().any(|w| w.coef.is_some());
         let (mut segments, mut groups, mut wide_len) = (Vec::new(), Vec::new(), 0);
+        let mut group_rows = Vec::new();
         for s in &rows.segments {
             // Rows by the slots they read, in order of first appearance.
             let mut by_cols: HashMap<&[u32], Vec<u32>> = HashMap::new();
@@ -143,19 +148,23 @@ impl DeadSums {
             let (mut single, g0) = (Vec::new(), groups.len());
             for c in order {
                 let rs = &by_cols[c];
-                let mut lanes = rs.chunks_exact(LANES);
-                for lane in lanes.by_ref() {
-                    let mut g = Group {
-                        first: rows.row_start[lane[0] as usize] as usize,
-                        len: c.len(),
-                        at: wide_len,
-                        rows: [0; LANES],
-                    };
-                    g.rows.copy_from_slice(lane);
-                    wide_len += c.len() * LANES;
-                    groups.push(g);
+                let mut rest: &[u32] = rs;
+                for lanes in LANES {
+                    let mut chunks = rest.chunks_exact(lanes);
+                    for lane in chunks.by_ref() {
+                        groups.push(Group {
+                            first: rows.row_start[lane[0] as usize] as usize,
+                            len: c.len(),
+                            at: wide_len,
+                            rows: group_rows.len(),
+                            lanes,
+                        });
+                        group_rows.extend_from_slice(lane);
+                        wide_len += c.len() * lanes;
+                    }
+                    rest = chunks.remainder();
                 }
-                single.extend_from_slice(lanes.remainder());
+                single.extend_from_slice(rest);
             }
             single.sort_unstable();
             segments.push(Seg { single, groups: g0..groups.len(), chunks: s.chunks.clone() });
@@ -163,10 +172,10 @@ impl DeadSums {
         let mut wide_code = vec![0; wide_len];
         let mut in_group = vec![false; rows.cols.len()];
         for g in &groups {
-            for (l, &r) in g.rows.iter().enumerate() {
+            for (l, &r) in group_rows[g.rows..g.rows + g.lanes].iter().enumerate() {
                 let a = rows.row_start[r as usize] as usize;
                 for k in 0..g.len {
-                    wide_code[g.at + k * LANES + l] = code(&sources, a + k)?;
+                    wide_code[g.at + k * g.lanes + l] = code(&sources, a + k)?;
                     in_group[a + k] = true;
                 }
             }
@@ -179,6 +188,7 @@ impl DeadSums {
         Ok(DeadSums {
             wide_code,
             evaluated,
+            group_rows,
             min_len,
             weights: vec![0.0; rows.cols.len()],
             row_start: rows.row_start,
@@ -270,17 +280,27 @@ impl DeadSums {
     /// The sums of group `g`'s rows, lane by lane (see [`Group`]). `values` has `min_len` slots.
     #[inline(always)]
     fn group(&self, g: &Group, values: &mut [f64]) {
-        let mut acc = [-0.0f64; LANES];
+        match g.lanes {
+            32 => self.group_of::<32>(g, values),
+            8 => self.group_of::<8>(g, values),
+            _ => self.group_of::<4>(g, values),
+        }
+    }
+
+    /// [`DeadSums::group`] for a group of `L` lanes.
+    #[inline(always)]
+    fn group_of<const L: usize>(&self, g: &Group, values: &mut [f64]) {
+        let mut acc = [-0.0f64; L];
         let cols = &self.cols[g.first..g.first + g.len];
-        let wide = &self.wide[g.at..g.at + g.len * LANES];
-        for (&c, w) in cols.iter().zip(wide.chunks_exact(LANES)) {
+        let wide = &self.wide[g.at..g.at + g.len * L];
+        for (&c, w) in cols.iter().zip(wide.chunks_exact(L)) {
             // SAFETY: every col is below `min_len` (<= `values.len()`, asserted by `run`).
             let x = unsafe { *values.get_unchecked(c as usize) };
             for (a, &w) in acc.iter_mut().zip(w) {
                 *a += w * x;
             }
         }
-        for (&r, &a) in g.rows.iter().zip(&acc) {
+        for (&r, &a) in self.group_rows[g.rows..g.rows + L].iter().zip(&acc) {
             values[self.dest[r as usize] as usize] = a;
         }
     }
