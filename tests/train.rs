@@ -575,3 +575,35 @@ fn an_orthogonal_start_gives_a_recurrent_kernel_orthonormal_rows() {
         "one diagnostic for the rule, not one per element: {e}"
     );
 }
+
+/// `l2_params` names the trained params the L2 penalty covers: all of them is the default, one
+/// of them penalises only that one (so the other trains as without a penalty), and a name
+/// that is not trained is a diagnostic.
+#[test]
+fn l2_params_chooses_what_the_penalty_covers() {
+    let with = |name: &str, l2: &str| {
+        let spec = SPEC.replace("batch = 2\n", &format!("batch = 2\n{l2}\n"));
+        let dir = setup(name, &spec);
+        let out = train(&dir, &[]);
+        assert!(out.status.success(), "{name}: {}", String::from_utf8_lossy(&out.stderr));
+        read(&dir.join("out/trained.rnn"))
+    };
+    let none = with("l2_none", "");
+    let all = with("l2_all", "l2 = 0.5");
+    assert_eq!(with("l2_listed", "l2 = 0.5\nl2_params = [\"a\", \"w\"]"), all, "listing every trained param");
+    let only_w = with("l2_only_w", "l2 = 0.5\nl2_params = [\"w\"]");
+    assert!(only_w != all && only_w != none, "a penalty on `w` alone is neither none nor both");
+    let value = |text: &str, p: &str| -> f64 {
+        let line = text.lines().find(|l| l.trim_start().starts_with(&format!("param {p} ="))).expect("the param");
+        line.split('=').nth(1).expect("a value").trim().trim_end_matches(';').parse().expect("a number")
+    };
+    // The penalty pulls `w` toward 0.
+    assert!(value(&only_w, "w").abs() < value(&none, "w").abs(), "{only_w}\n{none}");
+
+    let dir = setup("l2_unknown", &SPEC.replace("batch = 2\n", "batch = 2\nl2 = 0.5\nl2_params = [\"v\"]\n"));
+    let out = train(&dir, &[]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = unwrapped(&out.stderr);
+    assert!(err.contains("`v` in l2_params names no trained param"), "{err}");
+    assert!(err.contains("spec.toml:"), "{err}");
+}

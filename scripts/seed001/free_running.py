@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
 """Seed 001's free-running test error: each test sequence's first row in, then the model's own
-outputs fed back (circuits/seed001/KIND_robot.rnn without a robot), against rows 2-64.
+outputs fed back (circuits/seed001/KIND_robot.rnn without a robot, `handover=0`: no walker's
+start), against rows 2-64.
 
     python3 scripts/seed001/free_running.py lstm|gru [RNNC]
 
@@ -25,7 +26,8 @@ total, rows = 0.0, 0
 for f in files:
     data = list(csv.reader(open(f)))
     joints, body = data[0][1:], [[float(v) for v in r[1:]] for r in data[1:]]
-    sets = []
+    # The cell drives from the first row: no walker's start (its goals are the robot runs').
+    sets = ["--set", "handover=0"]
     for j, v in enumerate(body[0]):
         sets += ["--set", f"prev[{j}]={v!r}"]
     steps = len(body) - 2  # outputs at t = 0..62 predict rows 1..63

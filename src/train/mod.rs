@@ -155,6 +155,8 @@ pub struct Driver<'c> {
     decls: Vec<Option<(usize, usize)>>,
     /// The weights file's values of the params that are not trained.
     fixed: Vec<Override>,
+    /// Which trained values the L2 penalty covers (`l2_params`; all of them by default).
+    l2_mask: Vec<bool>,
     /// Stop (as Ctrl-C does) after this many updates of this run: the hook by which tests and
     /// `rnnc train --stop-after` cut a run at a chosen point.
     stop_after: Option<u64>,
@@ -232,6 +234,24 @@ impl<'c> Driver<'c> {
             }
         }
         let trained: Vec<usize> = (0..circuit.params.len()).filter(|&p| chosen[p]).collect();
+        // The L2 penalty's params: by default every trained value (Keras puts a regulariser on
+        // one layer's kernel, say: `l2_params = ["lstm.kernel"]`).
+        let mut l2_mask = vec![spec.l2_params.is_none(); trained.len()];
+        for (pat, span) in spec.l2_params.iter().flatten() {
+            let hits: Vec<usize> = (0..trained.len()).filter(|&i| matches(pat, trained[i])).collect();
+            if hits.is_empty() {
+                diags.push(
+                    Diag::error(CODE, format!("`{pat}` in l2_params names no trained param"))
+                        .label(*span, "here")
+                        .help(
+                            "the penalty covers trained params only: name some of those listed in [trainable] params",
+                        ),
+                );
+            }
+            for i in hits {
+                l2_mask[i] = true;
+            }
+        }
         let mut decls = Vec::new();
         for &p in &trained {
             let prm = &circuit.params[p];
@@ -370,6 +390,7 @@ impl<'c> Driver<'c> {
             fingerprint,
             decls,
             fixed,
+            l2_mask,
             stop_after: None,
         })
     }
@@ -646,7 +667,7 @@ impl<'c> Driver<'c> {
         let mut bptt =
             if self.spec.method.is_gradient() && truncated.is_none() { Some(Bptt::new(&problem)?) } else { None };
         let mut rtrl = if self.spec.method.is_gradient() { None } else { Some(Rtrl::new(&problem)?) };
-        let l2 = L2 { lambda: self.spec.l2, mask: vec![true; n] };
+        let l2 = L2 { lambda: self.spec.l2, mask: self.l2_mask.clone() };
         let mut theta = ck.theta.clone();
         let mut done = 0u64;
         while ck.epoch < self.spec.epochs {

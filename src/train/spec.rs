@@ -124,8 +124,11 @@ pub struct Spec {
     pub batch: usize,
     /// Whether the windows are taken in a new seeded order every epoch.
     pub shuffle: bool,
-    /// L2 penalty on every trained value (gradient methods).
+    /// L2 penalty on the trained values (gradient methods).
     pub l2: f64,
+    /// The trained params the L2 penalty covers: names or patterns, with their spans (`None`:
+    /// every trained value).
+    pub l2_params: Option<Vec<(String, Span)>>,
     /// Truncated BPTT window (gradient methods; `None`: full BPTT).
     pub truncate: Option<usize>,
     /// The method.
@@ -175,6 +178,7 @@ struct RawSpec {
     batch: Option<Spanned<i64>>,
     shuffle: Option<bool>,
     l2: Option<Spanned<f64>>,
+    l2_params: Option<Spanned<Vec<Spanned<String>>>>,
     truncate: Option<Spanned<i64>>,
     trainable: Spanned<RawTrainable>,
     data: Spanned<RawData>,
@@ -416,6 +420,13 @@ pub fn parse(map: &SourceMap, file: FileId) -> Result<Spec, Vec<Diag>> {
     let l2 = raw.l2.as_ref().map_or(0.0, |v| {
         c.range(v, "l2", 0.0, f64::MAX, true, "the weight λ of the penalty λ Σ θ², e.g. 0.01 (0: none)")
     });
+    let l2_params: Option<Vec<(String, Span)>> =
+        raw.l2_params.as_ref().map(|l| l.get_ref().iter().map(|p| (p.get_ref().clone(), c.span(p.span()))).collect());
+    if let Some(l) = &raw.l2_params
+        && l.get_ref().is_empty()
+    {
+        c.err(l.span(), "`l2_params` lists no param", "name the params the penalty covers, e.g. l2_params = [\"lstm.kernel\"], or remove it to cover every trained value");
+    }
     let truncate = raw.truncate.as_ref().map(|v| {
         c.count(v, "truncate", 0, 1_000_000, "the steps a loss term's gradient is carried back (truncated BPTT)")
     });
@@ -506,6 +517,7 @@ pub fn parse(map: &SourceMap, file: FileId) -> Result<Spec, Vec<Diag>> {
             (raw.batch.as_ref().map(|b| b.span()), "batch"),
             (raw.truncate.as_ref().map(|b| b.span()), "truncate"),
             (raw.l2.as_ref().map(|b| b.span()), "l2"),
+            (raw.l2_params.as_ref().map(|b| b.span()), "l2_params"),
         ] {
             if let Some(span) = v {
                 c.err(
@@ -702,6 +714,7 @@ pub fn parse(map: &SourceMap, file: FileId) -> Result<Spec, Vec<Diag>> {
         batch,
         shuffle: raw.shuffle.unwrap_or(true),
         l2,
+        l2_params,
         truncate,
         method,
         trainable,
