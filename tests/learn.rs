@@ -268,6 +268,28 @@ fn long_sums_match_finite_differences_and_the_jit_bit_for_bit() {
     }
 }
 
+/// A gated recurrence as a discrete-time cell (a GRU's update gate and its `z * h_prev` path,
+/// whose adjoint mixes a product of two values with a layer's `weight * adjoint` terms).
+#[test]
+fn adjoints_that_start_with_a_product_match_finite_differences_and_the_jit_bit_for_bit() {
+    let c = compile(
+        "@two_way
+        circuit gated {
+            param U[12, 24] = 0.05;
+            input x[12];
+            var h_prev[12](1) = 0.1;
+            var z[12](0);
+            var hh[12](0);
+            output h[12](0);
+            z[n] := sigmoid(0.3 * x[n] + sum(j, U[j, n] * h_prev[j]));
+            hh[n] := tanh(0.5 * x[n] + sum(j, U[j, 12 + n] * h_prev[j]));
+            h[n] := z[n] * h_prev[n] + (1 - z[n]) * hh[n];
+            h_prev[n] := h[n];
+        }",
+    );
+    check_gradient(&c, Method::Euler, 1.0, 10, "gated");
+}
+
 /// Source of a random circuit: states (some with a param as their delay), dead neurons reading
 /// states, earlier dead neurons, held neurons, the input and params, products of neurons
 /// (cables) and smooth builtins.

@@ -21,6 +21,8 @@
 
 use super::builder::sum;
 use crate::exec::Program;
+// The shortest sum the JIT makes a table row of: a longer sum's first term gets a slot.
+use crate::exec::jit::MIN_ROW_TERMS;
 use crate::ir::{Arena, Expr, ExprId, ParamId, Seed};
 use std::collections::{BTreeSet, HashMap};
 
@@ -324,16 +326,39 @@ fn shared_nodes(
     for r in temps.iter().chain(outputs) {
         *uses.entry(*r).or_default() += 1;
     }
+    let interior = |id: ExprId| copied(id) && !matches!(a.get(id), Expr::Const(_) | Expr::Param(_) | Expr::Neuron(_));
     let mut out: Vec<ExprId> = reached
         .iter()
         .copied()
-        .filter(|&id| {
-            copied(id)
-                && !matches!(a.get(id), Expr::Const(_) | Expr::Param(_) | Expr::Neuron(_))
-                && uses.get(&id).is_some_and(|&n| n >= MIN_SHARED_USES)
-        })
+        .filter(|&id| interior(id) && uses.get(&id).is_some_and(|&n| n >= MIN_SHARED_USES))
         .collect();
+    // The first term of a root's long sum, when it is no leaf: an adjoint whose first
+    // contribution is a product of two values (a GRU's `z * h_prev` path) and the rest a
+    // layer's `weight * adjoint` terms. In a slot of its own it is a term like the others, so
+    // the JIT's planner sums the whole spine as one table row, in the same order.
+    for &r in temps.iter().chain(outputs) {
+        let (mut node, mut terms) = (r, 1);
+        while copied(node)
+            && let Expr::Add(x, _) | Expr::Sub(x, _) = a.get(node)
+        {
+            node = x;
+            terms += 1;
+        }
+        // A `weight * x` head is a row's term already.
+        let weighted = |x: ExprId, y: ExprId| {
+            matches!(a.get(x), Expr::Const(_) | Expr::Param(_)) || matches!(a.get(y), Expr::Const(_) | Expr::Param(_))
+        };
+        let linear = match a.get(node) {
+            Expr::Mul(x, y) => weighted(x, y),
+            Expr::Neg(_) => true,
+            _ => false,
+        };
+        if terms > MIN_ROW_TERMS && interior(node) && !linear {
+            out.push(node);
+        }
+    }
     out.sort_unstable();
+    out.dedup();
     out
 }
 

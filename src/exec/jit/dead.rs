@@ -56,6 +56,9 @@ struct Group {
     /// The rows, by lane: `lanes` of them from `DeadSums::group_rows[rows]`.
     rows: usize,
     lanes: usize,
+    /// Whether only the entries after the first are shared: each lane's first entry reads
+    /// its own slot (`DeadSums::lead_cols[rows + lane]`).
+    lead: bool,
 }
 
 /// One segment: rows summed one by one, groups, then the chunks.
@@ -77,6 +80,8 @@ pub(crate) struct DeadSums {
     groups: Vec<Group>,
     /// The groups' rows (see [`Group::rows`]).
     group_rows: Vec<u32>,
+    /// The slot each group row's first entry reads (see [`Group::lead`]).
+    lead_cols: Vec<u32>,
     /// The groups' weights (see [`Group::at`]).
     wide: Vec<f64>,
     /// Where each of `wide`'s weights comes from (see [`code`]), so that re-weighing a layer
@@ -130,42 +135,56 @@ impl DeadSums {
             .collect();
         let needs_exprs = rows.weights.iter().any(|w| w.coef.is_some());
         let (mut segments, mut groups, mut wide_len) = (Vec::new(), Vec::new(), 0);
-        let mut group_rows = Vec::new();
+        let (mut group_rows, mut lead_cols) = (Vec::new(), Vec::new());
         for s in &rows.segments {
-            // Rows by the slots they read, in order of first appearance.
-            let mut by_cols: HashMap<&[u32], Vec<u32>> = HashMap::new();
-            let mut order: Vec<&[u32]> = Vec::new();
-            for r in s.rows.clone() {
-                let c = &rows.cols[rows.row_start[r] as usize..rows.row_start[r + 1] as usize];
-                by_cols
-                    .entry(c)
-                    .or_insert_with(|| {
-                        order.push(c);
-                        Vec::new()
-                    })
-                    .push(r as u32);
-            }
+            // Rows by the slots they read, in order of first appearance; then the rows left
+            // over by the slots after their first (a lead that differs from lane to lane: an
+            // adjoint's own first term, then a layer's terms).
             let (mut single, g0) = (Vec::new(), groups.len());
-            for c in order {
-                let rs = &by_cols[c];
-                let mut rest: &[u32] = rs;
-                for lanes in LANES {
-                    let mut chunks = rest.chunks_exact(lanes);
-                    for lane in chunks.by_ref() {
-                        groups.push(Group {
-                            first: rows.row_start[lane[0] as usize] as usize,
-                            len: c.len(),
-                            at: wide_len,
-                            rows: group_rows.len(),
-                            lanes,
-                        });
-                        group_rows.extend_from_slice(lane);
-                        wide_len += c.len() * lanes;
+            let mut left: Vec<u32> = s.rows.clone().map(|r| r as u32).collect();
+            for lead in [false, true] {
+                let mut by_cols: HashMap<&[u32], Vec<u32>> = HashMap::new();
+                let mut order: Vec<&[u32]> = Vec::new();
+                let mut rest_rows = Vec::new();
+                for &r in &left {
+                    let (a, b) = (rows.row_start[r as usize] as usize, rows.row_start[r as usize + 1] as usize);
+                    if lead && b - a < 2 {
+                        rest_rows.push(r);
+                        continue;
                     }
-                    rest = chunks.remainder();
+                    let c = &rows.cols[a + lead as usize..b];
+                    by_cols
+                        .entry(c)
+                        .or_insert_with(|| {
+                            order.push(c);
+                            Vec::new()
+                        })
+                        .push(r);
                 }
-                single.extend_from_slice(rest);
+                for c in order {
+                    let mut rest: &[u32] = &by_cols[c];
+                    for lanes in LANES {
+                        let mut chunks = rest.chunks_exact(lanes);
+                        for lane in chunks.by_ref() {
+                            groups.push(Group {
+                                first: rows.row_start[lane[0] as usize] as usize,
+                                len: c.len() + lead as usize,
+                                at: wide_len,
+                                rows: group_rows.len(),
+                                lanes,
+                                lead,
+                            });
+                            group_rows.extend_from_slice(lane);
+                            lead_cols.extend(lane.iter().map(|&r| rows.cols[rows.row_start[r as usize] as usize]));
+                            wide_len += (c.len() + lead as usize) * lanes;
+                        }
+                        rest = chunks.remainder();
+                    }
+                    rest_rows.extend_from_slice(rest);
+                }
+                left = rest_rows;
             }
+            single.extend_from_slice(&left);
             single.sort_unstable();
             segments.push(Seg { single, groups: g0..groups.len(), chunks: s.chunks.clone() });
         }
@@ -189,6 +208,7 @@ impl DeadSums {
             wide_code,
             evaluated,
             group_rows,
+            lead_cols,
             min_len,
             weights: vec![0.0; rows.cols.len()],
             row_start: rows.row_start,
@@ -280,20 +300,33 @@ impl DeadSums {
     /// The sums of group `g`'s rows, lane by lane (see [`Group`]). `values` has `min_len` slots.
     #[inline(always)]
     fn group(&self, g: &Group, values: &mut [f64]) {
-        match g.lanes {
-            32 => self.group_of::<32>(g, values),
-            8 => self.group_of::<8>(g, values),
-            _ => self.group_of::<4>(g, values),
+        match (g.lanes, g.lead) {
+            (32, false) => self.group_of::<32, false>(g, values),
+            (8, false) => self.group_of::<8, false>(g, values),
+            (_, false) => self.group_of::<4, false>(g, values),
+            (32, true) => self.group_of::<32, true>(g, values),
+            (8, true) => self.group_of::<8, true>(g, values),
+            (_, true) => self.group_of::<4, true>(g, values),
         }
     }
 
-    /// [`DeadSums::group`] for a group of `L` lanes.
+    /// [`DeadSums::group`] for a group of `L` lanes, with a lead entry or not ([`Group::lead`]):
+    /// one copy of the loop each, so that the sums stay in registers.
     #[inline(always)]
-    fn group_of<const L: usize>(&self, g: &Group, values: &mut [f64]) {
+    fn group_of<const L: usize, const LEAD: bool>(&self, g: &Group, values: &mut [f64]) {
         let mut acc = [-0.0f64; L];
-        let cols = &self.cols[g.first..g.first + g.len];
         let wide = &self.wide[g.at..g.at + g.len * L];
-        for (&c, w) in cols.iter().zip(wide.chunks_exact(L)) {
+        let mut from = 0;
+        if LEAD {
+            // The first entry, each lane's own slot: `-0.0 + w * x` as the scalar loop starts.
+            for ((a, &w), &c) in acc.iter_mut().zip(&wide[..L]).zip(&self.lead_cols[g.rows..g.rows + L]) {
+                // SAFETY: every col is below `min_len` (<= `values.len()`, asserted by `run`).
+                *a += w * unsafe { *values.get_unchecked(c as usize) };
+            }
+            from = 1;
+        }
+        let cols = &self.cols[g.first + from..g.first + g.len];
+        for (&c, w) in cols.iter().zip(wide[from * L..].chunks_exact(L)) {
             // SAFETY: every col is below `min_len` (<= `values.len()`, asserted by `run`).
             let x = unsafe { *values.get_unchecked(c as usize) };
             for (a, &w) in acc.iter_mut().zip(w) {
@@ -316,4 +349,68 @@ unsafe fn groups_avx2(s: &DeadSums, groups: &[Group], values: &mut [f64]) {
 #[cfg(not(target_arch = "x86_64"))]
 unsafe fn groups_avx2(s: &DeadSums, groups: &[Group], values: &mut [f64]) {
     s.groups(groups, values)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::exec::jit::linear::Weight;
+    use crate::ir::Expr;
+
+    /// Rows of every kind a segment can hold: 37 that read the same slots (groups of 32 and 4,
+    /// one left over), 13 that share all but their first slot (a lead group of 8, one of 4,
+    /// one left over), and a short one; weights from params, some negated, some 1.
+    #[test]
+    fn groups_and_lead_groups_have_the_bits_of_the_scalar_sums() {
+        let mut exprs = Arena::default();
+        let n_params = 40;
+        let param: Vec<u32> = (0..n_params).map(|k| exprs.push(Expr::Param(k))).collect();
+        let folded = vec![None; exprs.len()];
+        let mut rows = plan::DeadRows { row_start: vec![0], ..plan::DeadRows::default() };
+        let shared: Vec<u32> = (0..20).collect();
+        let mut push = |cols: Vec<u32>, r: usize| {
+            for (k, c) in cols.into_iter().enumerate() {
+                rows.cols.push(c);
+                let coef = (!(r * 7 + k * 3).is_multiple_of(5)).then(|| param[(r + k) % n_params]);
+                rows.weights.push(Weight { negate: (r + k).is_multiple_of(3), coef });
+            }
+            rows.row_start.push(rows.cols.len() as u32);
+            rows.dest.push(200 + r as u32);
+        };
+        let mut r = 0;
+        for _ in 0..37 {
+            push(shared.clone(), r);
+            r += 1;
+        }
+        for _ in 0..13 {
+            push([vec![100 + r as u32], shared.clone()].concat(), r);
+            r += 1;
+        }
+        push(vec![3, 5], r);
+        r += 1;
+        rows.segments.push(plan::Segment { rows: 0..r, chunks: 0..0 });
+        let mut sums = DeadSums::new(rows.clone(), &exprs, &folded, 300, 0).unwrap();
+        assert_eq!(sums.groups.iter().filter(|g| g.lead).count(), 2);
+        assert_eq!(sums.groups.iter().filter(|g| !g.lead).count(), 2);
+        let params: Vec<f64> = (0..n_params).map(|k| 0.37 * k as f64 - 6.1).collect();
+        sums.reweigh(&params);
+        let mut values: Vec<f64> = (0..300).map(|k| ((k * 29) % 31) as f64 / 3.0 - 5.0).collect();
+        let before = values.clone();
+        sums.run(&[], &mut values, &params);
+        for row in 0..r {
+            let (a, b) = (rows.row_start[row] as usize, rows.row_start[row + 1] as usize);
+            let mut acc = -0.0;
+            for j in a..b {
+                let w = rows.weights[j];
+                let v = w.coef.map_or(1.0, |c| match exprs.get(c) {
+                    Expr::Param(p) => params[p],
+                    _ => unreachable!(),
+                });
+                let v = if w.negate { -v } else { v };
+                acc += v * before[rows.cols[j] as usize];
+            }
+            let got = values[rows.dest[row] as usize];
+            assert_eq!(got.to_bits(), acc.to_bits(), "row {row}: {got} against {acc}");
+        }
+    }
 }

@@ -61,6 +61,7 @@ use dead::DeadSums;
 use fused::{Aux, FusedFn};
 use std::mem::ManuallyDrop;
 
+pub(crate) use plan::MIN_ROW_TERMS;
 pub use plan::Shape;
 
 /// Whether this CPU runs AVX2 code: the row loops have AVX2 copies, chosen at run time (the
