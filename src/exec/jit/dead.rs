@@ -2,7 +2,7 @@
 //! the plan's order of segments.
 
 use super::codegen::ChunkFn;
-use super::{JitError, plan, run};
+use super::{JitError, helper, plan, run};
 use crate::ir::{Arena, Expr};
 use std::collections::HashMap;
 use std::ops::Range;
@@ -66,7 +66,64 @@ struct Group {
 struct Seg {
     single: Vec<u32>,
     groups: Range<usize>,
+    /// The groups cut into pieces of about [`PIECE`] weights, for [`helper::split`]; one piece
+    /// when the segment's groups are too few to be worth a second core ([`SPLIT`]).
+    pieces: Vec<Range<usize>>,
     chunks: Range<usize>,
+}
+
+/// The fewest group weights in a segment for its groups to be shared with the helper thread:
+/// about 2 µs of sums, against the few hundred nanoseconds that handing over pieces costs.
+const SPLIT: usize = 16 * 1024;
+/// About how many weights each piece of a shared segment sums.
+const PIECE: usize = 4 * 1024;
+
+/// Cuts `groups` into consecutive ranges of about `piece` weights each, or one range if they
+/// have fewer than `split` in all.
+fn pieces(groups: &[Group], split: usize, piece: usize) -> Vec<Range<usize>> {
+    let work = |g: &Group| g.len * g.lanes;
+    let total: usize = groups.iter().map(work).sum();
+    if total < split {
+        return std::iter::once(0..groups.len()).collect();
+    }
+    let (mut out, mut start, mut acc) = (Vec::new(), 0, 0);
+    for (k, g) in groups.iter().enumerate() {
+        acc += work(g);
+        if acc >= piece {
+            out.push(start..k + 1);
+            (start, acc) = (k + 1, 0);
+        }
+    }
+    if start < groups.len() {
+        out.push(start..groups.len());
+    }
+    out
+}
+
+/// A values buffer that the threads of a split segment write at disjoint slots (each row's
+/// own `dest`) and read at slots no row of the segment writes.
+#[derive(Clone, Copy)]
+struct Slots(*mut f64);
+
+// SAFETY: see `Slots`: within a segment no slot is both written by one piece and read or
+// written by another.
+unsafe impl Send for Slots {}
+unsafe impl Sync for Slots {}
+
+impl Slots {
+    /// # Safety
+    /// `k` is below the buffer's length.
+    #[inline(always)]
+    unsafe fn get(self, k: usize) -> f64 {
+        unsafe { *self.0.add(k) }
+    }
+
+    /// # Safety
+    /// `k` is below the buffer's length, and no other thread reads or writes slot `k` now.
+    #[inline(always)]
+    unsafe fn set(self, k: usize, v: f64) {
+        unsafe { *self.0.add(k) = v }
+    }
 }
 
 /// The dead neurons' rows, runnable, and the segments that order them with the chunks.
@@ -186,7 +243,8 @@ impl DeadSums {
             }
             single.extend_from_slice(&left);
             single.sort_unstable();
-            segments.push(Seg { single, groups: g0..groups.len(), chunks: s.chunks.clone() });
+            let pieces = pieces(&groups[g0..], SPLIT, PIECE);
+            segments.push(Seg { single, groups: g0..groups.len(), pieces, chunks: s.chunks.clone() });
         }
         let mut wide_code = vec![0; wide_len];
         let mut in_group = vec![false; rows.cols.len()];
@@ -245,12 +303,16 @@ impl DeadSums {
             };
             self.weights[j as usize] = if negate { -v } else { v };
         }
-        for (w, &c) in self.wide.iter_mut().zip(&self.wide_code) {
-            let k = (c & INDEX) as usize;
-            let v = if c & ENTRY != 0 { self.weights.get(k).copied() } else { params.get(k).copied() };
-            let v = v.unwrap_or(f64::NAN);
-            *w = if c & NEGATE != 0 { -v } else { v };
-        }
+        let weights = &self.weights;
+        let pieces: Vec<_> = self.wide.chunks_mut(PIECE).zip(self.wide_code.chunks(PIECE)).collect();
+        helper::split_each(pieces, |(wide, codes): (&mut [f64], &[u32])| {
+            for (w, &c) in wide.iter_mut().zip(codes) {
+                let k = (c & INDEX) as usize;
+                let v = if c & ENTRY != 0 { weights.get(k).copied() } else { params.get(k).copied() };
+                let v = v.unwrap_or(f64::NAN);
+                *w = if c & NEGATE != 0 { -v } else { v };
+            }
+        });
     }
 
     /// Computes the dead neurons into `values`: each segment's rows, then its chunks.
@@ -259,11 +321,21 @@ impl DeadSums {
         for s in &self.segments {
             self.sums(&s.single, values);
             let groups = &self.groups[s.groups.clone()];
-            if self.avx2 {
-                // SAFETY: `avx2` is set only when the CPU has AVX2.
-                unsafe { groups_avx2(self, groups, values) }
-            } else {
-                self.groups(groups, values);
+            let slots = Slots(values.as_mut_ptr());
+            let piece = |k: usize| {
+                let groups = &groups[s.pieces[k].clone()];
+                // SAFETY: `values` has `min_len` slots (asserted above), and the pieces of a
+                // segment write only their own rows' dests, which no row of it reads.
+                if self.avx2 {
+                    // SAFETY: `avx2` is set only when the CPU has AVX2.
+                    unsafe { groups_avx2(self, groups, slots) }
+                } else {
+                    unsafe { self.groups(groups, slots) }
+                }
+            };
+            match s.pieces.len() {
+                1 => piece(0),
+                n => helper::split(n, &piece),
             }
             run(&chunks[s.chunks.clone()], values, params, &mut []);
         }
@@ -289,66 +361,154 @@ impl DeadSums {
         }
     }
 
-    /// The sums of the rows of `groups` (see [`Group`]). `values` has `min_len` slots.
+    /// The sums of the rows of `groups` (see [`Group`]).
+    ///
+    /// # Safety
+    /// `values` has `min_len` slots, and no other thread touches these rows' dests now.
     #[inline(always)]
-    fn groups(&self, groups: &[Group], values: &mut [f64]) {
+    unsafe fn groups(&self, groups: &[Group], values: Slots) {
         for g in groups {
-            self.group(g, values);
+            // SAFETY: the caller's promise.
+            unsafe { self.group(g, values) }
         }
     }
 
-    /// The sums of group `g`'s rows, lane by lane (see [`Group`]). `values` has `min_len` slots.
+    /// The sums of group `g`'s rows, lane by lane (see [`Group`]).
+    ///
+    /// # Safety
+    /// As [`DeadSums::groups`].
     #[inline(always)]
-    fn group(&self, g: &Group, values: &mut [f64]) {
-        match (g.lanes, g.lead) {
-            (32, false) => self.group_of::<32, false>(g, values),
-            (8, false) => self.group_of::<8, false>(g, values),
-            (_, false) => self.group_of::<4, false>(g, values),
-            (32, true) => self.group_of::<32, true>(g, values),
-            (8, true) => self.group_of::<8, true>(g, values),
-            (_, true) => self.group_of::<4, true>(g, values),
+    unsafe fn group(&self, g: &Group, values: Slots) {
+        // SAFETY: the caller's promise.
+        unsafe {
+            match (g.lanes, g.lead) {
+                (32, false) => self.group_of::<32, false>(g, values),
+                (8, false) => self.group_of::<8, false>(g, values),
+                (_, false) => self.group_of::<4, false>(g, values),
+                (32, true) => self.group_of::<32, true>(g, values),
+                (8, true) => self.group_of::<8, true>(g, values),
+                (_, true) => self.group_of::<4, true>(g, values),
+            }
         }
     }
 
     /// [`DeadSums::group`] for a group of `L` lanes, with a lead entry or not ([`Group::lead`]):
     /// one copy of the loop each, so that the sums stay in registers.
+    ///
+    /// # Safety
+    /// As [`DeadSums::groups`].
     #[inline(always)]
-    fn group_of<const L: usize, const LEAD: bool>(&self, g: &Group, values: &mut [f64]) {
+    unsafe fn group_of<const L: usize, const LEAD: bool>(&self, g: &Group, values: Slots) {
         let mut acc = [-0.0f64; L];
         let wide = &self.wide[g.at..g.at + g.len * L];
         let mut from = 0;
         if LEAD {
             // The first entry, each lane's own slot: `-0.0 + w * x` as the scalar loop starts.
             for ((a, &w), &c) in acc.iter_mut().zip(&wide[..L]).zip(&self.lead_cols[g.rows..g.rows + L]) {
-                // SAFETY: every col is below `min_len` (<= `values.len()`, asserted by `run`).
-                *a += w * unsafe { *values.get_unchecked(c as usize) };
+                // SAFETY: every col is below `min_len`.
+                *a += w * unsafe { values.get(c as usize) };
             }
             from = 1;
         }
         let cols = &self.cols[g.first + from..g.first + g.len];
         for (&c, w) in cols.iter().zip(wide[from * L..].chunks_exact(L)) {
-            // SAFETY: every col is below `min_len` (<= `values.len()`, asserted by `run`).
-            let x = unsafe { *values.get_unchecked(c as usize) };
+            // SAFETY: every col is below `min_len`.
+            let x = unsafe { values.get(c as usize) };
             for (a, &w) in acc.iter_mut().zip(w) {
                 *a += w * x;
             }
         }
         for (&r, &a) in self.group_rows[g.rows..g.rows + L].iter().zip(&acc) {
-            values[self.dest[r as usize] as usize] = a;
+            // SAFETY: every dest is below `min_len`, and only this row writes it.
+            unsafe { values.set(self.dest[r as usize] as usize, a) };
         }
     }
 }
 
-/// [`DeadSums::groups`] compiled for AVX2: four lanes to a register instead of two.
+/// [`DeadSums::groups`] in AVX2: four lanes to a register, each lane's sum `-0.0 + w * x + ...`
+/// in entry order with a separate multiply and add (no FMA), so the bits are the scalar loop's.
+/// Written with intrinsics so that every group's sums stay in registers whatever the compiler
+/// makes of the generic loop.
+///
+/// # Safety
+/// The CPU has AVX2, and as [`DeadSums::groups`].
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn groups_avx2(s: &DeadSums, groups: &[Group], values: &mut [f64]) {
-    s.groups(groups, values)
+unsafe fn groups_avx2(s: &DeadSums, groups: &[Group], values: Slots) {
+    for g in groups {
+        // SAFETY: the caller's promise.
+        unsafe {
+            match (g.lanes, g.lead) {
+                (32, false) => group_avx2::<8, false>(s, g, values),
+                (8, false) => group_avx2::<2, false>(s, g, values),
+                (_, false) => group_avx2::<1, false>(s, g, values),
+                (32, true) => group_avx2::<8, true>(s, g, values),
+                (8, true) => group_avx2::<2, true>(s, g, values),
+                (_, true) => group_avx2::<1, true>(s, g, values),
+            }
+        }
+    }
+}
+
+/// One group of `4 * N` lanes (see [`groups_avx2`]).
+///
+/// # Safety
+/// As [`groups_avx2`], and `g.lanes == 4 * N`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn group_avx2<const N: usize, const LEAD: bool>(s: &DeadSums, g: &Group, values: Slots) {
+    use std::arch::x86_64::*;
+    let lanes = 4 * N;
+    let wide = &s.wide[g.at..g.at + g.len * lanes];
+    let rows = &s.group_rows[g.rows..g.rows + lanes];
+    let mut acc = [_mm256_set1_pd(-0.0); N];
+    let mut from = 0;
+    if LEAD {
+        // The first entry, each lane's own slot.
+        let lead = &s.lead_cols[g.rows..g.rows + lanes];
+        for (v, a) in acc.iter_mut().enumerate() {
+            let c = &lead[4 * v..4 * v + 4];
+            // SAFETY: every col is below `min_len`; `wide` holds `lanes` weights per entry.
+            unsafe {
+                let x = _mm256_set_pd(
+                    values.get(c[3] as usize),
+                    values.get(c[2] as usize),
+                    values.get(c[1] as usize),
+                    values.get(c[0] as usize),
+                );
+                *a = _mm256_add_pd(*a, _mm256_mul_pd(_mm256_loadu_pd(wide.as_ptr().add(4 * v)), x));
+            }
+        }
+        from = 1;
+    }
+    let cols = &s.cols[g.first + from..g.first + g.len];
+    for (&c, w) in cols.iter().zip(wide[from * lanes..].chunks_exact(lanes)) {
+        // SAFETY: every col is below `min_len`; each chunk of `w` holds `lanes` weights.
+        unsafe {
+            let x = _mm256_set1_pd(values.get(c as usize));
+            for (v, a) in acc.iter_mut().enumerate() {
+                *a = _mm256_add_pd(*a, _mm256_mul_pd(_mm256_loadu_pd(w.as_ptr().add(4 * v)), x));
+            }
+        }
+    }
+    let mut out = [0.0f64; 4];
+    for (v, a) in acc.iter().enumerate() {
+        // SAFETY: `out` holds four numbers; every dest is below `min_len`, and only this row
+        // writes it.
+        unsafe {
+            _mm256_storeu_pd(out.as_mut_ptr(), *a);
+            for (&r, &x) in rows[4 * v..4 * v + 4].iter().zip(&out) {
+                values.set(s.dest[r as usize] as usize, x);
+            }
+        }
+    }
 }
 
 #[cfg(not(target_arch = "x86_64"))]
-unsafe fn groups_avx2(s: &DeadSums, groups: &[Group], values: &mut [f64]) {
-    s.groups(groups, values)
+unsafe fn groups_avx2(s: &DeadSums, groups: &[Group], values: Slots) {
+    // SAFETY: the caller's promise.
+    unsafe { s.groups(groups, values) }
 }
 
 #[cfg(test)]
@@ -390,27 +550,34 @@ mod tests {
         r += 1;
         rows.segments.push(plan::Segment { rows: 0..r, chunks: 0..0 });
         let mut sums = DeadSums::new(rows.clone(), &exprs, &folded, 300, 0).unwrap();
+        // A piece per group, so that the helper thread may take some.
+        sums.segments[0].pieces = pieces(&sums.groups, 1, 1);
+        assert_eq!(sums.segments[0].pieces.len(), 4);
         assert_eq!(sums.groups.iter().filter(|g| g.lead).count(), 2);
         assert_eq!(sums.groups.iter().filter(|g| !g.lead).count(), 2);
         let params: Vec<f64> = (0..n_params).map(|k| 0.37 * k as f64 - 6.1).collect();
         sums.reweigh(&params);
-        let mut values: Vec<f64> = (0..300).map(|k| ((k * 29) % 31) as f64 / 3.0 - 5.0).collect();
-        let before = values.clone();
-        sums.run(&[], &mut values, &params);
-        for row in 0..r {
-            let (a, b) = (rows.row_start[row] as usize, rows.row_start[row + 1] as usize);
-            let mut acc = -0.0;
-            for j in a..b {
-                let w = rows.weights[j];
-                let v = w.coef.map_or(1.0, |c| match exprs.get(c) {
-                    Expr::Param(p) => params[p],
-                    _ => unreachable!(),
-                });
-                let v = if w.negate { -v } else { v };
-                acc += v * before[rows.cols[j] as usize];
+        let before: Vec<f64> = (0..300).map(|k| ((k * 29) % 31) as f64 / 3.0 - 5.0).collect();
+        // AVX2 (where the CPU has it) and the generic loop alike.
+        for avx2 in [sums.avx2, false] {
+            sums.avx2 = avx2;
+            let mut values = before.clone();
+            sums.run(&[], &mut values, &params);
+            for row in 0..r {
+                let (a, b) = (rows.row_start[row] as usize, rows.row_start[row + 1] as usize);
+                let mut acc = -0.0;
+                for j in a..b {
+                    let w = rows.weights[j];
+                    let v = w.coef.map_or(1.0, |c| match exprs.get(c) {
+                        Expr::Param(p) => params[p],
+                        _ => unreachable!(),
+                    });
+                    let v = if w.negate { -v } else { v };
+                    acc += v * before[rows.cols[j] as usize];
+                }
+                let got = values[rows.dest[row] as usize];
+                assert_eq!(got.to_bits(), acc.to_bits(), "row {row}, avx2 {avx2}: {got} against {acc}");
             }
-            let got = values[rows.dest[row] as usize];
-            assert_eq!(got.to_bits(), acc.to_bits(), "row {row}: {got} against {acc}");
         }
     }
 }

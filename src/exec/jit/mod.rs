@@ -46,6 +46,7 @@ mod codegen;
 mod dead;
 mod emit;
 mod fused;
+mod helper;
 mod linear;
 mod plan;
 mod products;
@@ -77,6 +78,7 @@ pub(crate) fn avx2() -> bool {
         false
     }
 }
+pub(crate) use helper::split_each;
 pub use program::CompiledProgram;
 pub(crate) use wide::Wide;
 

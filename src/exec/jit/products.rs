@@ -3,7 +3,7 @@
 //! (consecutive outputs, one factor stepping through the gates' adjoints, the other fixed), which
 //! the loop streams through instead of reading three indices per output.
 
-use super::JitError;
+use super::{JitError, helper};
 use std::collections::HashMap;
 use std::ops::Range;
 
@@ -130,7 +130,25 @@ pub(crate) struct Summed {
     rows: usize,
     /// Rows kept before a block is summed.
     block: usize,
+    /// The sums cut into pieces for [`helper::split`] (one piece when they are few).
+    pieces: Vec<Piece>,
+    /// One more than the largest output (relative to the summed range).
+    out_len: usize,
 }
+
+/// A piece of a flush: outputs `from..to` of the runs `outs` of `shared[group]`, or every run
+/// of `other`.
+#[derive(Clone, Copy, Debug)]
+enum Piece {
+    All,
+    Shared { group: usize, from: usize, to: usize, outs: (usize, usize) },
+    Other,
+}
+
+/// The fewest outputs for a flush to be shared with the helper thread (with 63 rows, about 2 µs
+/// of sums), and about how many outputs each piece sums.
+const SPLIT: usize = 2048;
+const PIECE: usize = 1024;
 
 /// Runs whose one factor steps through the same slots of a kept row (from `step`, in direction
 /// `dir`, `len` of them) while the other stays at a slot of its own.
@@ -198,7 +216,20 @@ impl Summed {
             });
             shared[g].outs.push((r.o, fixed));
         }
-        Summed { runs, shared, other, spans, width, kept: Vec::new(), rows: 0, block: (KEPT / width.max(1)).max(1) }
+        let out_len = runs.iter().map(|r| r.o + r.len).max().unwrap_or(0);
+        let pieces = pieces(&runs, &shared, !other.is_empty(), SPLIT, PIECE);
+        Summed {
+            runs,
+            shared,
+            other,
+            spans,
+            width,
+            kept: Vec::new(),
+            rows: 0,
+            block: (KEPT / width.max(1)).max(1),
+            pieces,
+            out_len,
+        }
     }
 
     /// The outputs summed here (relative to the summed range).
@@ -229,13 +260,24 @@ impl Summed {
     ///
     /// If `sums` is shorter than the summed range.
     pub(crate) fn flush(&mut self, sums: &mut [f64]) {
+        assert!(sums.len() >= self.out_len, "sums too short");
         if self.rows > 0 {
             let rows = &self.kept[..self.rows * self.width];
-            if super::avx2() {
-                // SAFETY: the CPU has AVX2.
-                unsafe { flush_avx2(self, rows, sums) }
-            } else {
-                flush(self, rows, sums);
+            let (s, out, avx2) = (&*self, Out(sums.as_mut_ptr()), super::avx2());
+            let piece = |k: usize| {
+                let piece = s.pieces[k];
+                // SAFETY: `sums` has `out_len` slots (asserted above), and pieces write
+                // disjoint outputs.
+                if avx2 {
+                    // SAFETY: the CPU has AVX2.
+                    unsafe { flush_avx2(s, piece, rows, out) }
+                } else {
+                    unsafe { flush(s, piece, rows, out) }
+                }
+            };
+            match self.pieces.len() {
+                1 => piece(0),
+                n => helper::split(n, &piece),
             }
         }
         self.kept.clear();
@@ -248,44 +290,137 @@ const WIDE: usize = 32;
 /// The blocks of a run's tail.
 const NARROW: usize = 8;
 
-/// `sums[o + i] += a_t[i] * b_t[i]` for the rows `t` in order: blocks of outputs in
-/// registers, each output's additions in row order.
+/// The pieces of a flush of `runs` (grouped as `shared`, and `other` runs or not): one if they
+/// have fewer than `split` outputs, else spans of whole [`WIDE`] blocks of each group's
+/// outputs, about `piece` outputs each, and the other runs in one.
+fn pieces(runs: &[Run], shared: &[Shared], other: bool, split: usize, piece: usize) -> Vec<Piece> {
+    if runs.iter().map(|r| r.len).sum::<usize>() < split {
+        return vec![Piece::All];
+    }
+    let mut pieces = Vec::new();
+    for (group, g) in shared.iter().enumerate() {
+        // Whole WIDE blocks of outputs, all the runs if that is few enough, else a WIDE block
+        // of some of them.
+        let n = g.outs.len().max(1);
+        let (span, per) =
+            if n * WIDE <= piece { ((piece / n).div_ceil(WIDE) * WIDE, n) } else { (WIDE, (piece / WIDE).max(1)) };
+        let mut from = 0;
+        while from < g.len {
+            let to = if g.len - from < span + WIDE { g.len } else { from + span };
+            let mut first = 0;
+            while first < g.outs.len() {
+                let last = if g.outs.len() - first < per + per / 2 { g.outs.len() } else { first + per };
+                pieces.push(Piece::Shared { group, from, to, outs: (first, last) });
+                first = last;
+            }
+            from = to;
+        }
+    }
+    if other {
+        pieces.push(Piece::Other);
+    }
+    pieces
+}
+
+/// The sums buffer of a flush, whose pieces write disjoint outputs from two threads.
+#[derive(Clone, Copy)]
+struct Out(*mut f64);
+
+// SAFETY: see `Out`: no output is touched by two pieces.
+unsafe impl Send for Out {}
+unsafe impl Sync for Out {}
+
+impl Out {
+    /// The `len` sums from `o`.
+    ///
+    /// # Safety
+    /// `o + len` is at most the buffer's length, and no other thread touches these sums now.
+    #[inline(always)]
+    #[allow(clippy::mut_from_ref)]
+    unsafe fn at(&self, o: usize, len: usize) -> &mut [f64] {
+        // SAFETY: the caller's promise.
+        unsafe { std::slice::from_raw_parts_mut(self.0.add(o), len) }
+    }
+}
+
+/// `sums[o + i] += a_t[i] * b_t[i]` for the rows `t` in order, for the outputs of `piece`:
+/// blocks of outputs in registers, each output's additions in row order.
+///
+/// # Safety
+/// `sums` has `s.out_len` slots, and no other thread touches the piece's outputs now.
 #[inline(always)]
-fn flush(s: &Summed, rows: &[f64], sums: &mut [f64]) {
-    let width = s.width;
-    for g in &s.shared {
-        let mut i = 0;
-        while i + WIDE <= g.len {
-            for &(o, fixed) in &g.outs {
-                block::<WIDE>(&mut sums[o + i..o + i + WIDE], rows, width, g.step, i, g.dir, fixed);
+unsafe fn flush(s: &Summed, piece: Piece, rows: &[f64], sums: Out) {
+    // SAFETY (all three): the caller's promise.
+    match piece {
+        Piece::All => {
+            for g in &s.shared {
+                unsafe { flush_shared(g, 0, g.len, &g.outs, s.width, rows, sums) };
             }
-            i += WIDE;
+            unsafe { flush_other(&s.other, s.width, rows, sums) };
         }
-        while i + NARROW <= g.len {
-            for &(o, fixed) in &g.outs {
-                block::<NARROW>(&mut sums[o + i..o + i + NARROW], rows, width, g.step, i, g.dir, fixed);
-            }
-            i += NARROW;
+        Piece::Shared { group, from, to, outs } => {
+            let g = &s.shared[group];
+            unsafe { flush_shared(g, from, to, &g.outs[outs.0..outs.1], s.width, rows, sums) }
         }
-        for &(o, fixed) in &g.outs {
-            for i in i..g.len {
-                let a = (g.step as isize + i as isize * g.dir) as usize;
-                let mut x = sums[o + i];
-                for row in rows.chunks_exact(width) {
-                    x += row[a] * row[fixed];
-                }
-                sums[o + i] = x;
+        Piece::Other => unsafe { flush_other(&s.other, s.width, rows, sums) },
+    }
+}
+
+/// [`flush`] of outputs `from..to` of the runs `outs` of `g`.
+///
+/// # Safety
+/// As [`flush`], for these outputs.
+#[inline(always)]
+unsafe fn flush_shared(
+    g: &Shared,
+    from: usize,
+    to: usize,
+    outs: &[(usize, usize)],
+    width: usize,
+    rows: &[f64],
+    sums: Out,
+) {
+    let mut i = from;
+    while i + WIDE <= to {
+        for &(o, fixed) in outs {
+            // SAFETY: every output is below `out_len`; the caller's promise for the rest.
+            block::<WIDE>(unsafe { sums.at(o + i, WIDE) }, rows, width, g.step, i, g.dir, fixed);
+        }
+        i += WIDE;
+    }
+    while i + NARROW <= to {
+        for &(o, fixed) in outs {
+            // SAFETY: as above.
+            block::<NARROW>(unsafe { sums.at(o + i, NARROW) }, rows, width, g.step, i, g.dir, fixed);
+        }
+        i += NARROW;
+    }
+    for &(o, fixed) in outs {
+        // SAFETY: as above.
+        let sums = unsafe { sums.at(o + i, to - i) };
+        for (i, x) in (i..to).zip(sums) {
+            let a = (g.step as isize + i as isize * g.dir) as usize;
+            for row in rows.chunks_exact(width) {
+                *x += row[a] * row[fixed];
             }
         }
     }
-    for r in &s.other {
-        for i in 0..r.len {
+}
+
+/// [`flush`] of the runs `other`.
+///
+/// # Safety
+/// As [`flush`], for these outputs.
+#[inline(always)]
+unsafe fn flush_other(other: &[Run], width: usize, rows: &[f64], sums: Out) {
+    for r in other {
+        // SAFETY: every output is below `out_len`; the caller's promise for the rest.
+        let sums = unsafe { sums.at(r.o, r.len) };
+        for (i, x) in sums.iter_mut().enumerate() {
             let (a, b) = ((r.a as isize + i as isize * r.da) as usize, (r.b as isize + i as isize * r.db) as usize);
-            let mut x = sums[r.o + i];
             for row in rows.chunks_exact(width) {
-                x += row[a] * row[b];
+                *x += row[a] * row[b];
             }
-            sums[r.o + i] = x;
         }
     }
 }
@@ -322,15 +457,21 @@ fn block<const L: usize>(
     sums.copy_from_slice(&x);
 }
 
+/// [`flush`] compiled for AVX2.
+///
+/// # Safety
+/// The CPU has AVX2, and as [`flush`].
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn flush_avx2(s: &Summed, rows: &[f64], sums: &mut [f64]) {
-    flush(s, rows, sums)
+unsafe fn flush_avx2(s: &Summed, piece: Piece, rows: &[f64], sums: Out) {
+    // SAFETY: the caller's promise.
+    unsafe { flush(s, piece, rows, sums) }
 }
 
 #[cfg(not(target_arch = "x86_64"))]
-unsafe fn flush_avx2(s: &Summed, rows: &[f64], sums: &mut [f64]) {
-    flush(s, rows, sums)
+unsafe fn flush_avx2(s: &Summed, piece: Piece, rows: &[f64], sums: Out) {
+    // SAFETY: the caller's promise.
+    unsafe { flush(s, piece, rows, sums) }
 }
 
 #[cfg(test)]
@@ -375,17 +516,17 @@ mod tests {
     fn layer_triples() -> (Vec<(u32, u32, u32)>, usize) {
         let mut t = Vec::new();
         let mut o = 0;
-        // 5 inputs (slots 100..105) times 45 gate adjoints stored downwards (slots 99 down to
-        // 55): WIDE, NARROW and scalar tails; then the same gates upwards on the other side.
+        // 5 inputs (slots 200..205) times 109 gate adjoints stored downwards (slots 199 down to
+        // 91): WIDE, NARROW and scalar tails; then 40 of the same gates upwards on the other side.
         for i in 0..5u32 {
-            for g in 0..45u32 {
-                t.push((o, 99 - g, 100 + i));
+            for g in 0..109u32 {
+                t.push((o, 199 - g, 200 + i));
                 o += 1;
             }
         }
         for i in 0..3u32 {
             for g in 0..40u32 {
-                t.push((o, 105 + i, 55 + g));
+                t.push((o, 205 + i, 91 + g));
                 o += 1;
             }
         }
@@ -394,19 +535,23 @@ mod tests {
             t.push((o, 3 * k, 2 * k + 1));
             o += 1;
         }
-        t.extend([(o, 7, 7), (o + 1, 0, 110), (o + 2, 110, 0)]);
+        t.extend([(o, 7, 7), (o + 1, 0, 210), (o + 2, 210, 0)]);
         (t, o as usize + 3)
     }
 
     #[test]
     fn summed_products_have_the_bits_of_adding_each_run_in_turn() {
         let (triples, n) = layer_triples();
-        let values_len = 111;
+        let values_len = 211;
         // Outputs 10..n-2 are summed; the rest stay per run (and cut the runs they end).
         let range = 10..n - 2;
         let mut p = Products::new(triples.clone(), n, values_len).unwrap();
         let mut summed = p.take_summed(range.clone());
         summed.block = 4;
+        // Small pieces, so that the helper thread may take some.
+        summed.pieces = pieces(&summed.runs, &summed.shared, !summed.other.is_empty(), 1, 8);
+        // The long group's outputs in three pieces, the last with the NARROW and scalar tails.
+        assert!(summed.pieces.len() >= 6, "{:?}", summed.pieces);
         let mut sums = vec![0.0; range.len()];
         let mut want = vec![0.0; range.len()];
         let (mut each, mut out) = (vec![0.0; n], vec![f64::NAN; n]);

@@ -1,6 +1,7 @@
 //! Adam, exactly as Keras 3 computes it.
 
 use super::Optimiser;
+use crate::exec::jit::split_each;
 
 /// Adam with Keras's defaults (`lr = 1e-3`, `beta_1 = 0.9`, `beta_2 = 0.999`, `epsilon = 1e-7`)
 /// and Keras 3's arithmetic: at update `t` (from 1),
@@ -56,16 +57,34 @@ impl Adam {
     }
 }
 
+/// Values per piece of an update (see [`split_each`]).
+const PIECE: usize = 4096;
+
+/// A piece of an update: the values, their gradients, and their two moments.
+type Piece<'a> = (((&'a mut [f64], &'a [f64]), &'a mut [f64]), &'a mut [f64]);
+
 impl Optimiser for Adam {
     fn step(&mut self, theta: &mut [f64], grad: &[f64]) {
         self.t += 1;
         let t = self.t as f64;
         let alpha = self.lr * (1.0 - self.beta_2.powf(t)).sqrt() / (1.0 - self.beta_1.powf(t));
-        for (((x, &g), m), v) in theta.iter_mut().zip(grad).zip(&mut self.m).zip(&mut self.v) {
-            *m += (g - *m) * (1.0 - self.beta_1);
-            *v += (g * g - *v) * (1.0 - self.beta_2);
-            *x -= *m * alpha / (v.sqrt() + self.epsilon);
-        }
+        let (b1, b2, eps) = (1.0 - self.beta_1, 1.0 - self.beta_2, self.epsilon);
+        let update = |(((theta, grad), m), v): Piece<'_>| {
+            for (((x, &g), m), v) in theta.iter_mut().zip(grad).zip(m).zip(v) {
+                *m += (g - *m) * b1;
+                *v += (g * g - *v) * b2;
+                *x -= *m * alpha / (v.sqrt() + eps);
+            }
+        };
+        // Element by element, so a large model's update is shared with the helper core in
+        // pieces, with the same bits.
+        let pieces: Vec<_> = theta
+            .chunks_mut(PIECE)
+            .zip(grad.chunks(PIECE))
+            .zip(self.m.chunks_mut(PIECE))
+            .zip(self.v.chunks_mut(PIECE))
+            .collect();
+        split_each(pieces, update);
     }
 }
 
