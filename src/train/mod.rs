@@ -19,7 +19,7 @@ pub mod plot;
 pub mod spec;
 
 use crate::diag::Diag;
-use crate::ir::{ArrayKind, Circuit, Override, format_number};
+use crate::ir::{ArrayKind, Bound, Circuit, Override, format_number};
 use crate::job::{self, io_diag};
 use crate::learn::optim::{Adam, Dekf, Ekf, L2, Optimiser, Sgd, node_groups};
 use crate::learn::{Bptt, LearnError, Loss, Problem, Rtrl, Simulation, Truncated, Wrt};
@@ -928,22 +928,34 @@ pub fn key_span(spec: &Spec, key: &str) -> Option<Span> {
 struct Runs<'p, 'c> {
     problem: &'p Problem<'c>,
     sim: Simulation<'c>,
+    /// The trained values `sim` is bound to, and their bind: an evaluation runs every window
+    /// with the same values, so it binds once, not once per window.
+    bound: Option<(Vec<f64>, Bound)>,
 }
 
 impl<'p, 'c> Runs<'p, 'c> {
     fn new(problem: &'p Problem<'c>, theta: &[f64]) -> Result<Self, LearnError> {
         let bound = problem.bind(theta)?;
-        Ok(Runs { problem, sim: Simulation::new(problem, &bound)? })
+        let sim = Simulation::new(problem, &bound)?;
+        Ok(Runs { problem, sim, bound: Some((theta.to_vec(), bound)) })
     }
 
     /// Runs window `w` from the initial state with trained values `theta`, calling `f(k, values)`
     /// with the target neurons' values at every row `k`.
     fn observe(&mut self, theta: &[f64], w: &Window, f: &mut dyn FnMut(usize, &[f64])) -> Result<(), LearnError> {
         let p = self.problem;
-        let bound = p.bind(theta)?;
+        let same = |a: &[f64]| a.len() == theta.len() && a.iter().zip(theta).all(|(x, y)| x.to_bits() == y.to_bits());
+        let bound = match self.bound.take() {
+            Some((t, b)) if same(&t) => (t, b),
+            _ => {
+                let b = p.bind(theta)?;
+                self.sim.bind(&b);
+                (theta.to_vec(), b)
+            }
+        };
         p.check_inputs(&w.inputs)?;
-        self.sim.bind(&bound);
-        let mut y = p.y0(&bound);
+        let mut y = p.y0(&bound.1);
+        self.bound = Some(bound);
         let steps = w.steps();
         for k in 0..=steps {
             self.sim.set_inputs(w.inputs.row(k));
