@@ -721,6 +721,49 @@ fn gated_cells_table_rows_agree_bit_for_bit() {
     }
 }
 
+/// Seed 001's layer size: the 400 gate rows of 112 weights are one segment, large enough to be
+/// shared with the helper core (`exec/jit/helper.rs`), as are the re-weighing on rebind and the
+/// dense read-out; whoever sums which piece, the bits are the interpreter's.
+#[test]
+fn a_layer_large_enough_for_the_helper_core_agrees_bit_for_bit() {
+    let src = "circuit walker {
+        input x[12];
+        inst lstm = lstm(IN = 12, H = 100);
+        inst dense = dense(IN = 100, OUT = 12);
+        lstm.x[j] := x[j];
+        dense.x[j] := lstm.h[j];
+        output y[12](0);
+        y[m] := dense.y[m];
+    }";
+    let c = compile(src);
+    let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+    let mut weights = |scale: f64| -> Vec<Override> {
+        let mut out = Vec::new();
+        for a in c.arrays.iter().filter(|a| a.kind == rnnc::ir::ArrayKind::Param) {
+            for k in 0..a.len() {
+                seed ^= seed << 13;
+                seed ^= seed >> 7;
+                seed ^= seed << 17;
+                let u = (seed >> 11) as f64 / (1u64 << 53) as f64;
+                out.push(Override::Param(a.first + k, scale * (2.0 * u - 1.0)));
+            }
+        }
+        out
+    };
+    let (b1, b2) = (c.bind(&weights(0.2)).unwrap(), c.bind(&weights(0.4)).unwrap());
+    let inputs = series_inputs(&c);
+    let opts = SimOptions { duration: 6.0, dt: Some(1.0), sample: 1.0, method: Method::Euler };
+    let mut jit = jit_shaped(&c, &b1, inputs(), Shape::Csr);
+    assert!(jit.stats().csr_entries >= 400 * 112 + 12 * 100, "{:?}", jit.stats());
+    for b in [&b1, &b2, &b1] {
+        jit.rebind(b);
+        let want = trace(&c, &mut Interp::new(&c, b, inputs()), &opts);
+        let got = trace(&c, &mut jit, &opts);
+        assert_eq!(bits(&want), bits(&got));
+        assert!(want.as_ref().unwrap().iter().any(|(_, v)| v.iter().any(|x| x.abs() > 1e-3)));
+    }
+}
+
 // ---- fused steps and code shapes ---------------------------------------------------------------
 
 /// A back-end with its fused steps hidden, so the stepper drives it stage by stage.
