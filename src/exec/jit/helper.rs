@@ -150,11 +150,13 @@ impl Helper {
         while s.finished.load(Ordering::Acquire) + mine < shared_pieces {
             std::hint::spin_loop();
         }
+        // Read (and cleared) before any unwinding, so that it never fails a later job.
+        let helper_panicked = s.panicked.swap(false, Ordering::Relaxed);
         if let Err(p) = ran {
             std::panic::resume_unwind(p);
         }
         (shared_pieces..pieces).for_each(f);
-        if s.panicked.swap(false, Ordering::Relaxed) {
+        if helper_panicked {
             panic!("a piece of a split job panicked on the helper thread");
         }
     }
@@ -256,15 +258,16 @@ mod tests {
 
     #[test]
     fn a_piece_that_panics_fails_the_job_and_the_next_job_runs() {
-        for bad in [0, 63] {
+        // The first piece or the last (the caller's and the helper's first claims), or both.
+        for bad in [&[0][..], &[63], &[0, 63]] {
             let ran = catch_unwind(|| {
                 split(64, &|i| {
-                    if i == bad {
+                    if bad.contains(&i) {
                         panic!("piece {i}");
                     }
                 })
             });
-            assert!(ran.is_err(), "piece {bad} panicked, and the job did not");
+            assert!(ran.is_err(), "pieces {bad:?} panicked, and the job did not");
             let counts: Vec<AtomicU32> = (0..64).map(|_| AtomicU32::new(0)).collect();
             split(64, &|i| {
                 counts[i].fetch_add(1, Ordering::Relaxed);
