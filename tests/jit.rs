@@ -678,6 +678,21 @@ proptest! {
 /// The stdlib's gated cells and dense layer in the CSR shape, where their gates' sums are table
 /// rows summed eight at a time: bit for bit the interpreter, with random weights, through
 /// rebinding to other weights.
+/// Every element of `c`'s param arrays, uniform in `[-scale, scale]` from the xorshift `seed`.
+fn random_weights(c: &Circuit, seed: &mut u64, scale: f64) -> Vec<Override> {
+    let mut out = Vec::new();
+    for a in c.arrays.iter().filter(|a| a.kind == rnnc::ir::ArrayKind::Param) {
+        for k in 0..a.len() {
+            *seed ^= *seed << 13;
+            *seed ^= *seed >> 7;
+            *seed ^= *seed << 17;
+            let u = (*seed >> 11) as f64 / (1u64 << 53) as f64;
+            out.push(Override::Param(a.first + k, scale * (2.0 * u - 1.0)));
+        }
+    }
+    out
+}
+
 #[test]
 fn gated_cells_table_rows_agree_bit_for_bit() {
     let src = "circuit cells {
@@ -693,20 +708,8 @@ fn gated_cells_table_rows_agree_bit_for_bit() {
     }";
     let c = compile(src);
     let mut seed = 0x2545_f491_4f6c_dd1du64;
-    let mut weights = |scale: f64| -> Vec<Override> {
-        let mut out = Vec::new();
-        for a in c.arrays.iter().filter(|a| a.kind == rnnc::ir::ArrayKind::Param) {
-            for k in 0..a.len() {
-                seed ^= seed << 13;
-                seed ^= seed >> 7;
-                seed ^= seed << 17;
-                let u = (seed >> 11) as f64 / (1u64 << 53) as f64;
-                out.push(Override::Param(a.first + k, scale * (2.0 * u - 1.0)));
-            }
-        }
-        out
-    };
-    let (b1, b2) = (c.bind(&weights(0.3)).unwrap(), c.bind(&weights(0.6)).unwrap());
+    let (b1, b2) =
+        (c.bind(&random_weights(&c, &mut seed, 0.3)).unwrap(), c.bind(&random_weights(&c, &mut seed, 0.6)).unwrap());
     let inputs = series_inputs(&c);
     let opts = SimOptions { duration: 20.0, dt: Some(1.0), sample: 1.0, method: Method::Euler };
     let mut jit = jit_shaped(&c, &b1, inputs(), Shape::Csr);
@@ -737,20 +740,8 @@ fn a_layer_large_enough_for_the_helper_core_agrees_bit_for_bit() {
     }";
     let c = compile(src);
     let mut seed = 0x9e37_79b9_7f4a_7c15u64;
-    let mut weights = |scale: f64| -> Vec<Override> {
-        let mut out = Vec::new();
-        for a in c.arrays.iter().filter(|a| a.kind == rnnc::ir::ArrayKind::Param) {
-            for k in 0..a.len() {
-                seed ^= seed << 13;
-                seed ^= seed >> 7;
-                seed ^= seed << 17;
-                let u = (seed >> 11) as f64 / (1u64 << 53) as f64;
-                out.push(Override::Param(a.first + k, scale * (2.0 * u - 1.0)));
-            }
-        }
-        out
-    };
-    let (b1, b2) = (c.bind(&weights(0.2)).unwrap(), c.bind(&weights(0.4)).unwrap());
+    let (b1, b2) =
+        (c.bind(&random_weights(&c, &mut seed, 0.2)).unwrap(), c.bind(&random_weights(&c, &mut seed, 0.4)).unwrap());
     let inputs = series_inputs(&c);
     let opts = SimOptions { duration: 6.0, dt: Some(1.0), sample: 1.0, method: Method::Euler };
     let mut jit = jit_shaped(&c, &b1, inputs(), Shape::Csr);

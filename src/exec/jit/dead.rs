@@ -2,7 +2,8 @@
 //! the plan's order of segments.
 
 use super::codegen::ChunkFn;
-use super::{JitError, helper, plan, run};
+use super::helper::{self, Disjoint};
+use super::{JitError, plan, run};
 use crate::ir::{Arena, Expr};
 use std::collections::HashMap;
 use std::ops::Range;
@@ -98,32 +99,6 @@ fn pieces(groups: &[Group], split: usize, piece: usize) -> Vec<Range<usize>> {
         out.push(start..groups.len());
     }
     out
-}
-
-/// A values buffer that the threads of a split segment write at disjoint slots (each row's
-/// own `dest`) and read at slots no row of the segment writes.
-#[derive(Clone, Copy)]
-struct Slots(*mut f64);
-
-// SAFETY: see `Slots`: within a segment no slot is both written by one piece and read or
-// written by another.
-unsafe impl Send for Slots {}
-unsafe impl Sync for Slots {}
-
-impl Slots {
-    /// # Safety
-    /// `k` is below the buffer's length.
-    #[inline(always)]
-    unsafe fn get(self, k: usize) -> f64 {
-        unsafe { *self.0.add(k) }
-    }
-
-    /// # Safety
-    /// `k` is below the buffer's length, and no other thread reads or writes slot `k` now.
-    #[inline(always)]
-    unsafe fn set(self, k: usize, v: f64) {
-        unsafe { *self.0.add(k) = v }
-    }
 }
 
 /// The dead neurons' rows, runnable, and the segments that order them with the chunks.
@@ -321,7 +296,7 @@ impl DeadSums {
         for s in &self.segments {
             self.sums(&s.single, values);
             let groups = &self.groups[s.groups.clone()];
-            let slots = Slots(values.as_mut_ptr());
+            let slots = Disjoint::new(values);
             let piece = |k: usize| {
                 let groups = &groups[s.pieces[k].clone()];
                 // SAFETY: `values` has `min_len` slots (asserted above), and the pieces of a
@@ -366,7 +341,7 @@ impl DeadSums {
     /// # Safety
     /// `values` has `min_len` slots, and no other thread touches these rows' dests now.
     #[inline(always)]
-    unsafe fn groups(&self, groups: &[Group], values: Slots) {
+    unsafe fn groups(&self, groups: &[Group], values: Disjoint) {
         for g in groups {
             // SAFETY: the caller's promise.
             unsafe { self.group(g, values) }
@@ -378,7 +353,7 @@ impl DeadSums {
     /// # Safety
     /// As [`DeadSums::groups`].
     #[inline(always)]
-    unsafe fn group(&self, g: &Group, values: Slots) {
+    unsafe fn group(&self, g: &Group, values: Disjoint) {
         // SAFETY: the caller's promise.
         unsafe {
             match (g.lanes, g.lead) {
@@ -398,7 +373,7 @@ impl DeadSums {
     /// # Safety
     /// As [`DeadSums::groups`].
     #[inline(always)]
-    unsafe fn group_of<const L: usize, const LEAD: bool>(&self, g: &Group, values: Slots) {
+    unsafe fn group_of<const L: usize, const LEAD: bool>(&self, g: &Group, values: Disjoint) {
         let mut acc = [-0.0f64; L];
         let wide = &self.wide[g.at..g.at + g.len * L];
         let mut from = 0;
@@ -434,7 +409,7 @@ impl DeadSums {
 /// The CPU has AVX2, and as [`DeadSums::groups`].
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn groups_avx2(s: &DeadSums, groups: &[Group], values: Slots) {
+unsafe fn groups_avx2(s: &DeadSums, groups: &[Group], values: Disjoint) {
     for g in groups {
         // SAFETY: the caller's promise.
         unsafe {
@@ -457,7 +432,7 @@ unsafe fn groups_avx2(s: &DeadSums, groups: &[Group], values: Slots) {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 #[inline]
-unsafe fn group_avx2<const N: usize, const LEAD: bool>(s: &DeadSums, g: &Group, values: Slots) {
+unsafe fn group_avx2<const N: usize, const LEAD: bool>(s: &DeadSums, g: &Group, values: Disjoint) {
     use std::arch::x86_64::*;
     let lanes = 4 * N;
     let wide = &s.wide[g.at..g.at + g.len * lanes];
@@ -506,7 +481,7 @@ unsafe fn group_avx2<const N: usize, const LEAD: bool>(s: &DeadSums, g: &Group, 
 }
 
 #[cfg(not(target_arch = "x86_64"))]
-unsafe fn groups_avx2(s: &DeadSums, groups: &[Group], values: Slots) {
+unsafe fn groups_avx2(s: &DeadSums, groups: &[Group], values: Disjoint) {
     // SAFETY: the caller's promise.
     unsafe { s.groups(groups, values) }
 }

@@ -80,6 +80,54 @@ fn helper() -> Option<&'static Mutex<Helper>> {
         .as_ref()
 }
 
+/// A buffer that the pieces of one job share between threads: each piece writes only its own
+/// elements, and reads only elements that no piece of the job writes.
+#[derive(Clone, Copy)]
+pub(crate) struct Disjoint(*mut f64);
+
+// SAFETY: see `Disjoint`: within a job no element is written by one piece and read or written
+// by another, and the job's caller holds the buffer borrowed until every piece is done.
+unsafe impl Send for Disjoint {}
+unsafe impl Sync for Disjoint {}
+
+impl Disjoint {
+    /// `buf`, for the pieces of a job that [`split`] runs before `buf`'s borrow ends.
+    pub(crate) fn new(buf: &mut [f64]) -> Self {
+        Disjoint(buf.as_mut_ptr())
+    }
+
+    /// Element `k`.
+    ///
+    /// # Safety
+    /// `k` is below the buffer's length, and no other piece writes element `k`.
+    #[inline(always)]
+    pub(crate) unsafe fn get(self, k: usize) -> f64 {
+        // SAFETY: the caller's promise.
+        unsafe { *self.0.add(k) }
+    }
+
+    /// Sets element `k`.
+    ///
+    /// # Safety
+    /// `k` is below the buffer's length, and no other piece reads or writes element `k`.
+    #[inline(always)]
+    pub(crate) unsafe fn set(self, k: usize, v: f64) {
+        // SAFETY: the caller's promise.
+        unsafe { *self.0.add(k) = v }
+    }
+
+    /// The `len` elements from `o`.
+    ///
+    /// # Safety
+    /// `o + len` is at most the buffer's length, no other piece touches these elements, and
+    /// the slice is dropped before the job ends.
+    #[inline(always)]
+    pub(crate) unsafe fn slice<'a>(self, o: usize, len: usize) -> &'a mut [f64] {
+        // SAFETY: the caller's promise.
+        unsafe { std::slice::from_raw_parts_mut(self.0.add(o), len) }
+    }
+}
+
 /// Runs `f(0..pieces)`, each piece once, on this thread and the helper (when it is free), and
 /// returns when all are done. The pieces must be independent: their order is not defined.
 pub(crate) fn split(pieces: usize, f: &(dyn Fn(usize) + Sync)) {

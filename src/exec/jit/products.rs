@@ -3,7 +3,8 @@
 //! (consecutive outputs, one factor stepping through the gates' adjoints, the other fixed), which
 //! the loop streams through instead of reading three indices per output.
 
-use super::{JitError, helper};
+use super::JitError;
+use super::helper::{self, Disjoint};
 use std::collections::HashMap;
 use std::ops::Range;
 
@@ -263,7 +264,7 @@ impl Summed {
         assert!(sums.len() >= self.out_len, "sums too short");
         if self.rows > 0 {
             let rows = &self.kept[..self.rows * self.width];
-            let (s, out, avx2) = (&*self, Out(sums.as_mut_ptr()), super::avx2());
+            let (s, out, avx2) = (&*self, Disjoint::new(sums), super::avx2());
             let piece = |k: usize| {
                 let piece = s.pieces[k];
                 // SAFETY: `sums` has `out_len` slots (asserted above), and pieces write
@@ -322,34 +323,13 @@ fn pieces(runs: &[Run], shared: &[Shared], other: bool, split: usize, piece: usi
     pieces
 }
 
-/// The sums buffer of a flush, whose pieces write disjoint outputs from two threads.
-#[derive(Clone, Copy)]
-struct Out(*mut f64);
-
-// SAFETY: see `Out`: no output is touched by two pieces.
-unsafe impl Send for Out {}
-unsafe impl Sync for Out {}
-
-impl Out {
-    /// The `len` sums from `o`.
-    ///
-    /// # Safety
-    /// `o + len` is at most the buffer's length, and no other thread touches these sums now.
-    #[inline(always)]
-    #[allow(clippy::mut_from_ref)]
-    unsafe fn at(&self, o: usize, len: usize) -> &mut [f64] {
-        // SAFETY: the caller's promise.
-        unsafe { std::slice::from_raw_parts_mut(self.0.add(o), len) }
-    }
-}
-
 /// `sums[o + i] += a_t[i] * b_t[i]` for the rows `t` in order, for the outputs of `piece`:
 /// blocks of outputs in registers, each output's additions in row order.
 ///
 /// # Safety
 /// `sums` has `s.out_len` slots, and no other thread touches the piece's outputs now.
 #[inline(always)]
-unsafe fn flush(s: &Summed, piece: Piece, rows: &[f64], sums: Out) {
+unsafe fn flush(s: &Summed, piece: Piece, rows: &[f64], sums: Disjoint) {
     // SAFETY (all three): the caller's promise.
     match piece {
         Piece::All => {
@@ -378,26 +358,26 @@ unsafe fn flush_shared(
     outs: &[(usize, usize)],
     width: usize,
     rows: &[f64],
-    sums: Out,
+    sums: Disjoint,
 ) {
     let mut i = from;
     while i + WIDE <= to {
         for &(o, fixed) in outs {
             // SAFETY: every output is below `out_len`; the caller's promise for the rest.
-            block::<WIDE>(unsafe { sums.at(o + i, WIDE) }, rows, width, g.step, i, g.dir, fixed);
+            block::<WIDE>(unsafe { sums.slice(o + i, WIDE) }, rows, width, g.step, i, g.dir, fixed);
         }
         i += WIDE;
     }
     while i + NARROW <= to {
         for &(o, fixed) in outs {
             // SAFETY: as above.
-            block::<NARROW>(unsafe { sums.at(o + i, NARROW) }, rows, width, g.step, i, g.dir, fixed);
+            block::<NARROW>(unsafe { sums.slice(o + i, NARROW) }, rows, width, g.step, i, g.dir, fixed);
         }
         i += NARROW;
     }
     for &(o, fixed) in outs {
         // SAFETY: as above.
-        let sums = unsafe { sums.at(o + i, to - i) };
+        let sums = unsafe { sums.slice(o + i, to - i) };
         for (i, x) in (i..to).zip(sums) {
             let a = (g.step as isize + i as isize * g.dir) as usize;
             for row in rows.chunks_exact(width) {
@@ -412,10 +392,10 @@ unsafe fn flush_shared(
 /// # Safety
 /// As [`flush`], for these outputs.
 #[inline(always)]
-unsafe fn flush_other(other: &[Run], width: usize, rows: &[f64], sums: Out) {
+unsafe fn flush_other(other: &[Run], width: usize, rows: &[f64], sums: Disjoint) {
     for r in other {
         // SAFETY: every output is below `out_len`; the caller's promise for the rest.
-        let sums = unsafe { sums.at(r.o, r.len) };
+        let sums = unsafe { sums.slice(r.o, r.len) };
         for (i, x) in sums.iter_mut().enumerate() {
             let (a, b) = ((r.a as isize + i as isize * r.da) as usize, (r.b as isize + i as isize * r.db) as usize);
             for row in rows.chunks_exact(width) {
@@ -463,13 +443,13 @@ fn block<const L: usize>(
 /// The CPU has AVX2, and as [`flush`].
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn flush_avx2(s: &Summed, piece: Piece, rows: &[f64], sums: Out) {
+unsafe fn flush_avx2(s: &Summed, piece: Piece, rows: &[f64], sums: Disjoint) {
     // SAFETY: the caller's promise.
     unsafe { flush(s, piece, rows, sums) }
 }
 
 #[cfg(not(target_arch = "x86_64"))]
-unsafe fn flush_avx2(s: &Summed, piece: Piece, rows: &[f64], sums: Out) {
+unsafe fn flush_avx2(s: &Summed, piece: Piece, rows: &[f64], sums: Disjoint) {
     // SAFETY: the caller's promise.
     unsafe { flush(s, piece, rows, sums) }
 }
