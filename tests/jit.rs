@@ -675,9 +675,6 @@ proptest! {
     }
 }
 
-/// The stdlib's gated cells and dense layer in the CSR shape, where their gates' sums are table
-/// rows summed eight at a time: bit for bit the interpreter, with random weights, through
-/// rebinding to other weights.
 /// Every element of `c`'s param arrays, uniform in `[-scale, scale]` from the xorshift `seed`.
 fn random_weights(c: &Circuit, seed: &mut u64, scale: f64) -> Vec<Override> {
     let mut out = Vec::new();
@@ -693,6 +690,9 @@ fn random_weights(c: &Circuit, seed: &mut u64, scale: f64) -> Vec<Override> {
     out
 }
 
+/// The stdlib's gated cells and dense layer in the CSR shape, where their gates' sums are table
+/// rows summed eight at a time and their activations are applied in lanes: bit for bit the
+/// interpreter, with random weights, through rebinding to other weights.
 #[test]
 fn gated_cells_table_rows_agree_bit_for_bit() {
     let src = "circuit cells {
@@ -715,6 +715,8 @@ fn gated_cells_table_rows_agree_bit_for_bit() {
     let mut jit = jit_shaped(&c, &b1, inputs(), Shape::Csr);
     // The gates' and the dense layer's sums are rows: 4 * 17 * (12 + 17) + 3 * 9 * (12 + 9) + 17 * 10.
     assert!(jit.stats().csr_entries >= 4 * 17 * 29 + 3 * 9 * 21 + 170, "{:?}", jit.stats());
+    // The LSTM's four gates and tanh(c) per unit, the GRU's three gates per unit.
+    assert_eq!(jit.stats().gates, 5 * 17 + 3 * 9, "{:?}", jit.stats());
     for b in [&b1, &b2] {
         jit.rebind(b);
         let want = trace(&c, &mut Interp::new(&c, b, inputs()), &opts);
@@ -746,6 +748,7 @@ fn a_layer_large_enough_for_the_helper_core_agrees_bit_for_bit() {
     let opts = SimOptions { duration: 6.0, dt: Some(1.0), sample: 1.0, method: Method::Euler };
     let mut jit = jit_shaped(&c, &b1, inputs(), Shape::Csr);
     assert!(jit.stats().csr_entries >= 400 * 112 + 12 * 100, "{:?}", jit.stats());
+    assert_eq!(jit.stats().gates, 500, "{:?}", jit.stats());
     for b in [&b1, &b2, &b1] {
         jit.rebind(b);
         let want = trace(&c, &mut Interp::new(&c, b, inputs()), &opts);

@@ -38,7 +38,9 @@ fn reference(arch: &Arch, w: &Weights, inputs: &[[f64; N_JOINTS]], rows: usize) 
     let mut out_taps = vec![[0.0; N_JOINTS]; tau];
     let mut trajectory = Vec::new();
     for k in 0..rows {
-        let a: Vec<f64> = s.iter().map(|v: &f64| v.tanh()).collect();
+        // The language's tanh (`rnnc::ir::math`, within 3 ulps of the platform's), whose bits
+        // every back-end reproduces.
+        let a: Vec<f64> = s.iter().map(|&v| rnnc::ir::math::tanh(v)).collect();
         let mut out = [0.0; N_JOINTS];
         for (m, o) in out.iter_mut().enumerate() {
             let mut acc = w.w[m][0] * a[0];

@@ -79,8 +79,8 @@ impl Func {
     pub fn apply(self, args: [f64; 3]) -> f64 {
         let [a, b, c] = args;
         match self {
-            Func::Tanh => a.tanh(),
-            Func::Sigmoid => 1.0 / (1.0 + (-a).exp()),
+            Func::Tanh => super::math::tanh(a),
+            Func::Sigmoid => super::math::sigmoid(a),
             Func::Abs => a.abs(),
             Func::Exp => a.exp(),
             Func::Sin => a.sin(),

@@ -18,6 +18,7 @@ mod deriv;
 mod dot;
 mod drive;
 mod expr;
+pub mod math;
 mod print;
 
 pub use print::format_number;

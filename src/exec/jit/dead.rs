@@ -3,8 +3,9 @@
 
 use super::codegen::ChunkFn;
 use super::helper::{self, Disjoint};
+use super::lanes::{self, Act};
 use super::{JitError, plan, run};
-use crate::ir::{Arena, Expr};
+use crate::ir::{Arena, Expr, Func};
 use std::collections::HashMap;
 use std::ops::Range;
 
@@ -62,9 +63,11 @@ struct Group {
     lead: bool,
 }
 
-/// One segment: rows summed one by one, groups, then the chunks.
+/// One segment: rows summed one by one, groups, the chunks, then the gates.
 #[derive(Clone, Debug)]
 struct Seg {
+    /// The gates, in runs of one function.
+    acts: Vec<(Func, Vec<Act>)>,
     single: Vec<u32>,
     groups: Range<usize>,
     /// The groups cut into pieces of about [`PIECE`] weights, for [`helper::split`]; one piece
@@ -146,7 +149,9 @@ impl DeadSums {
             && rows.weights.len() == rows.cols.len()
             && rows.cols.iter().chain(&rows.dest).all(|&c| (c as usize) < values_len)
             && rows.segments.iter().all(|s| s.rows.start <= s.rows.end && s.rows.end <= n)
-            && rows.segments.iter().all(|s| s.chunks.start <= s.chunks.end && s.chunks.end <= n_chunks);
+            && rows.segments.iter().all(|s| s.chunks.start <= s.chunks.end && s.chunks.end <= n_chunks)
+            && rows.segments.iter().all(|s| s.acts.start <= s.acts.end && s.acts.end <= rows.acts.len())
+            && rows.acts.iter().all(|(f, a)| lanes::handles(*f) && (a.from.max(a.to) as usize) < values_len);
         if !ok {
             return Err(JitError::InvalidCircuit("inconsistent dead-neuron rows".into()));
         }
@@ -219,7 +224,14 @@ impl DeadSums {
             single.extend_from_slice(&left);
             single.sort_unstable();
             let pieces = pieces(&groups[g0..], SPLIT, PIECE);
-            segments.push(Seg { single, groups: g0..groups.len(), pieces, chunks: s.chunks.clone() });
+            let mut acts: Vec<(Func, Vec<Act>)> = Vec::new();
+            for &(f, a) in &rows.acts[s.acts.clone()] {
+                match acts.last_mut() {
+                    Some((g, run)) if *g == f => run.push(a),
+                    _ => acts.push((f, vec![a])),
+                }
+            }
+            segments.push(Seg { acts, single, groups: g0..groups.len(), pieces, chunks: s.chunks.clone() });
         }
         let mut wide_code = vec![0; wide_len];
         let mut in_group = vec![false; rows.cols.len()];
@@ -236,7 +248,9 @@ impl DeadSums {
             .filter(|&j| !in_group[j] || !matches!(sources[j].0, Source::Param(_)))
             .map(|j| j as u32)
             .collect();
-        let min_len = rows.cols.iter().chain(&rows.dest).map(|&c| c as usize + 1).max().unwrap_or(0);
+        let act_slots = rows.acts.iter().flat_map(|(_, a)| [a.from, a.to]);
+        let min_len =
+            rows.cols.iter().chain(&rows.dest).copied().chain(act_slots).map(|c| c as usize + 1).max().unwrap_or(0);
         Ok(DeadSums {
             wide_code,
             evaluated,
@@ -266,6 +280,11 @@ impl DeadSums {
         self.cols.len()
     }
 
+    /// Number of gates (builtins applied in lanes after the code).
+    pub(crate) fn gates(&self) -> usize {
+        self.segments.iter().flat_map(|s| &s.acts).map(|(_, a)| a.len()).sum()
+    }
+
     /// Evaluates every weight under `params`, as the interpreter evaluates the expressions.
     pub(crate) fn reweigh(&mut self, params: &[f64]) {
         for &j in &self.evaluated {
@@ -290,7 +309,7 @@ impl DeadSums {
         });
     }
 
-    /// Computes the dead neurons into `values`: each segment's rows, then its chunks.
+    /// Computes the dead neurons into `values`: each segment's rows, its chunks, then its gates.
     pub(crate) fn run(&self, chunks: &[ChunkFn], values: &mut [f64], params: &[f64]) {
         assert!(values.len() >= self.min_len, "values buffer too short");
         for s in &self.segments {
@@ -313,6 +332,13 @@ impl DeadSums {
                 n => helper::split(n, &piece),
             }
             run(&chunks[s.chunks.clone()], values, params, &mut []);
+            let slots = Disjoint::new(values);
+            for (f, acts) in &s.acts {
+                // SAFETY: `new` checked every gate's slots against the plan's `values_len` (at
+                // most `values.len()`), `avx2` is set only when the CPU has it, and no other
+                // thread runs now.
+                unsafe { lanes::apply(*f, acts, slots, self.avx2) };
+            }
         }
     }
 
@@ -523,7 +549,7 @@ mod tests {
         }
         push(vec![3, 5], r);
         r += 1;
-        rows.segments.push(plan::Segment { rows: 0..r, chunks: 0..0 });
+        rows.segments.push(plan::Segment { rows: 0..r, chunks: 0..0, acts: 0..0 });
         let mut sums = DeadSums::new(rows.clone(), &exprs, &folded, 300, 0).unwrap();
         // A piece per group, so that the helper thread may take some.
         sums.segments[0].pieces = pieces(&sums.groups, 1, 1);

@@ -47,6 +47,7 @@ mod dead;
 mod emit;
 mod fused;
 mod helper;
+mod lanes;
 mod linear;
 mod plan;
 mod products;
@@ -236,6 +237,9 @@ pub struct JitStats {
     /// Entries of the CSR tables, right-hand sides, drives and dead neurons' rows together (0 in
     /// the straight shape).
     pub csr_entries: usize,
+    /// `sigmoid` and `tanh` applied four lanes at a time after the code that computes their
+    /// arguments (a layer's gates, and a cell's `tanh(c)`: `lanes.rs`), not as calls.
+    pub gates: usize,
 }
 
 impl<'c> Jit<'c> {
@@ -297,6 +301,7 @@ impl<'c> Jit<'c> {
             functions: chunks.clone().count() + if compiled.fused.is_some() { 2 } else { 0 },
             instructions: chunks.map(Vec::len).sum(),
             csr_entries: dead_sums.entries(),
+            gates: dead_sums.gates(),
         };
         let csr = match (plan.csr, plan.csr_drive) {
             (Some(t), Some(d)) => {

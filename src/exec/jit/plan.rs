@@ -11,7 +11,7 @@
 //! Every slot index in a plan is checked against the circuit, so the generated code never reads
 //! or writes outside its buffers when they have the lengths the plan gives.
 
-use super::{JitError, linear};
+use super::{JitError, lanes, linear};
 use crate::ir::{Circuit, Drive, Expr, ExprId, Func, NeuronId, Role};
 use std::collections::{HashMap, HashSet};
 use std::ops::Range;
@@ -120,8 +120,13 @@ pub(crate) struct DeadRows {
     pub weights: Vec<linear::Weight>,
     /// The `values` slot each row's sum goes to.
     pub dest: Vec<u32>,
-    /// The dead neurons' work in order: each segment's rows, then its chunks of `Plan::dead`. A
-    /// new segment begins where a row reads a dead neuron that the previous one computes.
+    /// Gates: dead neurons `f(arg)` of a layer (their argument reads a row; `f` one that
+    /// [`lanes::handles`]), applied four at a time once the segment's code has left every
+    /// argument in its slot (after the rows').
+    pub acts: Vec<(Func, lanes::Act)>,
+    /// The dead neurons' work in order: each segment's rows, its chunks of `Plan::dead`, then
+    /// its gates. A new segment begins where a row reads a dead neuron that the current one
+    /// computes, or code reads one of its gates.
     pub segments: Vec<Segment>,
 }
 
@@ -132,6 +137,8 @@ pub(crate) struct Segment {
     pub rows: Range<usize>,
     /// Then these chunks of `Plan::dead`.
     pub chunks: Range<usize>,
+    /// Then these gates of [`DeadRows::acts`].
+    pub acts: Range<usize>,
 }
 
 impl DeadRows {
@@ -203,37 +210,144 @@ impl Plan {
                 rows.row_start.push(slot(rows.cols.len())?);
             }
         }
-        p.temp_base = n_neurons + rows.len();
+        // The gates: dead neurons that are `f(arg)` with a row in `arg` (so never a bare neuron,
+        // as below); each argument gets a slot.
+        let row_nodes: HashSet<ExprId> = found.iter().flat_map(|(_, h)| h.iter().map(|(node, _)| *node)).collect();
+        // The walks below do not go into a row (its terms are neurons times weights, and a row is
+        // a leaf of the code), so they cost the code's size, not the weights'.
+        let is_row = |id: ExprId| row_nodes.contains(&id);
+        let gates: HashMap<NeuronId, (Func, ExprId, u32)> = {
+            let mut gates = HashMap::new();
+            for &d in &circuit.dead_order {
+                let Some(r) = circuit.neurons.get(d).and_then(|n| n.rhs) else { continue };
+                if (r as usize) < circuit.exprs.len()
+                    && let Expr::Call(f, [arg, ..]) = circuit.exprs.get(r)
+                    && lanes::handles(f)
+                    && reaches(&circuit.exprs, arg, is_row, is_row)
+                {
+                    let k = slot(n_neurons + rows.len() + gates.len())?;
+                    gates.insert(d, (f, arg, k));
+                }
+            }
+            gates
+        };
+        // In a layered circuit, also `f(n)` inside an equation, for a dead neuron `n` (a cell's
+        // `tanh(c)`): applied with the gates of the segment that computes `n`, then a leaf.
+        let mut of_neuron: HashMap<NeuronId, Vec<(Func, ExprId, u32)>> = HashMap::new();
+        if !gates.is_empty() {
+            // Those the loop below computes (a dead neuron without an equation is an input).
+            let dead: HashSet<NeuronId> = circuit
+                .dead_order
+                .iter()
+                .copied()
+                .filter(|&d| circuit.neurons.get(d).is_some_and(|n| n.rhs.is_some()))
+                .collect();
+            let mut taken: HashSet<ExprId> = HashSet::new();
+            let mut next = n_neurons + rows.len() + gates.len();
+            for &d in &circuit.dead_order {
+                let Some(r) = circuit.neurons.get(d).and_then(|n| n.rhs) else { continue };
+                if (r as usize) >= circuit.exprs.len() {
+                    continue;
+                }
+                let mut calls = Vec::new();
+                reaches(
+                    &circuit.exprs,
+                    r,
+                    |id| {
+                        if let Expr::Call(f, [x, ..]) = circuit.exprs.get(id)
+                            && lanes::handles(f)
+                            && let Expr::Neuron(n) = circuit.exprs.get(x)
+                            && dead.contains(&n)
+                        {
+                            calls.push((f, id, n));
+                        }
+                        false
+                    },
+                    is_row,
+                );
+                for (f, id, n) in calls {
+                    if taken.insert(id) {
+                        let k = slot(next)?;
+                        next += 1;
+                        p.rows.insert(id, k);
+                        of_neuron.entry(n).or_default().push((f, id, k));
+                    }
+                }
+            }
+        }
+        p.temp_base = n_neurons + rows.len() + gates.len() + of_neuron.values().map(Vec::len).sum::<usize>();
         let mut by_neuron: HashMap<NeuronId, &[(ExprId, Vec<linear::Term>)]> = HashMap::new();
         for (d, here) in &found {
             by_neuron.insert(*d, here);
         }
-        // The dead neurons computed by the current segment's code so far.
+        // The dead neurons computed by the current segment so far, and its gates among them
+        // (whose values exist only once the segment has run).
         let mut computed: HashSet<NeuronId> = HashSet::new();
-        let (mut next_row, mut seg_rows, mut seg_chunks) = (0, 0, 0);
+        let mut pending: HashSet<NeuronId> = HashSet::new();
+        let mut pending_nodes: HashSet<ExprId> = HashSet::new();
+        let (mut next_row, mut seg_rows, mut seg_chunks, mut seg_acts) = (0, 0, 0, 0);
         for &d in &circuit.dead_order {
             let Some(n) = circuit.neurons.get(d) else {
                 return Err(JitError::InvalidCircuit(format!("dead_order names neuron {d}, which does not exist")));
             };
             let Some(r) = n.rhs else { continue };
-            if let Some(here) = by_neuron.get(&d) {
-                let reads_segment = here.iter().flat_map(|(_, ts)| ts).any(|t| computed.contains(&t.neuron));
-                if reads_segment {
-                    p.cut();
-                    rows.segments.push(Segment { rows: seg_rows..next_row, chunks: seg_chunks..p.chunks.len() });
-                    (seg_rows, seg_chunks) = (next_row, p.chunks.len());
-                    computed.clear();
-                }
-                next_row += here.len();
+            let here = by_neuron.get(&d);
+            let rows_read_segment =
+                here.is_some_and(|h| h.iter().flat_map(|(_, ts)| ts).any(|t| computed.contains(&t.neuron)));
+            let code_reads_gate = (!pending.is_empty() || !pending_nodes.is_empty())
+                && reaches(
+                    &circuit.exprs,
+                    r,
+                    |id| {
+                        pending_nodes.contains(&id)
+                            || matches!(circuit.exprs.get(id), Expr::Neuron(n) if pending.contains(&n))
+                    },
+                    is_row,
+                );
+            if rows_read_segment || code_reads_gate {
+                p.cut();
+                let chunks = p.chunks.len();
+                rows.segments.push(Segment {
+                    rows: seg_rows..next_row,
+                    chunks: seg_chunks..chunks,
+                    acts: seg_acts..rows.acts.len(),
+                });
+                (seg_rows, seg_chunks, seg_acts) = (next_row, chunks, rows.acts.len());
+                computed.clear();
+                pending.clear();
+                pending_nodes.clear();
             }
-            p.task(r, Dest::Value(d), None, None)?;
+            if let Some(h) = here {
+                next_row += h.len();
+            }
+            match gates.get(&d) {
+                Some(&(f, arg, k)) => {
+                    p.task(arg, Dest::Slot(k), None, None)?;
+                    rows.acts.push((f, lanes::Act { from: k, to: layout[d] }));
+                    pending.insert(d);
+                }
+                None => p.task(r, Dest::Value(d), None, None)?,
+            }
+            for &(f, id, k) in of_neuron.get(&d).into_iter().flatten() {
+                rows.acts.push((f, lanes::Act { from: layout[d], to: k }));
+                pending_nodes.insert(id);
+            }
             computed.insert(d);
         }
         let dead = p.finish();
-        rows.segments.push(Segment { rows: seg_rows..next_row, chunks: seg_chunks..dead.len() });
+        let n_acts = rows.acts.len();
+        rows.segments.push(Segment {
+            rows: seg_rows..next_row,
+            chunks: seg_chunks..dead.len(),
+            acts: seg_acts..n_acts,
+        });
         if next_row < rows.len() {
             // The outputs' rows, read only by the outputs' code.
-            rows.segments.push(Segment { rows: next_row..rows.len(), chunks: dead.len()..dead.len() });
+            rows.segments.push(Segment {
+                rows: next_row..rows.len(),
+                chunks: dead.len()..dead.len(),
+                acts: n_acts..n_acts,
+            });
         }
         let (mut csr, mut csr_drive) = (None, None);
         let mut products = Vec::new();
@@ -300,6 +414,31 @@ impl Plan {
             products,
         })
     }
+}
+
+/// Whether a node reachable from `root` (itself included) is `hit`, without going into the
+/// operands of a node that is `stop`. Ids outside the arena are not followed (planning reports
+/// them).
+fn reaches(
+    exprs: &crate::ir::Arena,
+    root: ExprId,
+    mut hit: impl FnMut(ExprId) -> bool,
+    stop: impl Fn(ExprId) -> bool,
+) -> bool {
+    let mut seen: HashSet<ExprId> = HashSet::new();
+    let mut stack = vec![root];
+    while let Some(id) = stack.pop() {
+        if (id as usize) >= exprs.len() || !seen.insert(id) {
+            continue;
+        }
+        if hit(id) {
+            return true;
+        }
+        if !stop(id) {
+            stack.extend(exprs.operands(id));
+        }
+    }
+    false
 }
 
 /// Which quantity CSR rows compute.
@@ -493,6 +632,8 @@ pub(crate) fn fold(circuit: &Circuit) -> Result<Vec<Option<f64>>, JitError> {
 enum Dest {
     /// The slot of this (dead) neuron.
     Value(NeuronId),
+    /// `values[k]`: a gate's argument.
+    Slot(u32),
     Out(u32),
 }
 
@@ -710,6 +851,9 @@ impl<'a> Planner<'a> {
             Dest::Value(n) => {
                 self.push(Inst::Store(self.layout[n], v));
                 self.neurons.insert(n, v);
+            }
+            Dest::Slot(k) => {
+                self.push(Inst::Store(k, v));
             }
             Dest::Out(k) => {
                 self.push(Inst::Out(k, v));
