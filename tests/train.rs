@@ -114,6 +114,8 @@ fn every_method_lowers_the_loss_and_writes_its_files() {
         assert!(out.status.success(), "{method}: {}", String::from_utf8_lossy(&out.stderr));
         let table = String::from_utf8_lossy(&out.stdout);
         assert!(table.contains("after 40 epochs") && table.contains("persistence"), "{table}");
+        assert!(table.contains("updates per epoch (wall, evaluations excluded): median"), "{table}");
+        assert!(table.contains("over 40 epochs"), "{table}");
         let lines = log(&dir);
         assert_eq!(lines.len(), 41, "{method}: epoch 0 and 40 epochs");
         for (k, l) in lines.iter().enumerate() {
@@ -197,6 +199,10 @@ fn a_run_stopped_and_resumed_equals_an_uninterrupted_one() {
     let out = train(&cut, &["--resume"]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     assert_same_outputs(&whole, &cut);
+    // Its timings are of the epochs that the last part ran from their start: 5 + 3 + 7 updates
+    // came before, so it finished epoch 8 and ran epochs 9 to 12.
+    let table = String::from_utf8_lossy(&out.stdout);
+    assert!(table.contains("median") && table.contains("over 4 epochs"), "{table}");
 
     // Trained for fewer epochs, then resumed with the spec's `epochs` raised.
     let short = setup("short", &SPEC.replace("epochs = 12", "epochs = 5"));

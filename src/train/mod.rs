@@ -123,6 +123,9 @@ pub struct Summary {
     pub files: Vec<PathBuf>,
     /// The trained values, in the order of [`Driver::trained_names`].
     pub theta: Vec<f64>,
+    /// Wall seconds of each epoch's updates (its evaluations not included), for the epochs
+    /// that this process ran from their start (a resumed run's first epoch may not be one).
+    pub update_s: Vec<f64>,
 }
 
 /// How a run ended.
@@ -670,8 +673,10 @@ impl<'c> Driver<'c> {
         let l2 = L2 { lambda: self.spec.l2, mask: self.l2_mask.clone() };
         let mut theta = ck.theta.clone();
         let mut done = 0u64;
+        let mut update_s = Vec::new();
         while ck.epoch < self.spec.epochs {
             let order = self.order(ck.epoch);
+            let (started, whole) = (std::time::Instant::now(), ck.position == 0);
             while ck.position < windows {
                 if crate::interrupt::requested() || self.stop_after.is_some_and(|n| done >= n) {
                     ck.theta.clone_from(&theta);
@@ -733,6 +738,9 @@ impl<'c> Driver<'c> {
                     b.inc(1);
                 }
             }
+            if whole {
+                update_s.push(started.elapsed().as_secs_f64());
+            }
             ck.epoch += 1;
             ck.position = 0;
             let e_train = self.error(&mut runs, &theta, &self.data.train)?;
@@ -759,11 +767,11 @@ impl<'c> Driver<'c> {
         if let Some(b) = &bar {
             b.finish_and_clear();
         }
-        self.finish(&mut runs, &ck)
+        self.finish(&mut runs, &ck, update_s)
     }
 
     /// The last files: the trained circuit, the loss curves and the fit on the test set.
-    fn finish(&self, runs: &mut Runs, ck: &Checkpoint) -> Result<Ended, TrainError> {
+    fn finish(&self, runs: &mut Runs, ck: &Checkpoint, update_s: Vec<f64>) -> Result<Ended, TrainError> {
         let theta = &ck.theta;
         let trained = self.out_dir.join("trained.rnn");
         let npz = self.write_trained(theta, &self.header(ck.epoch, &ck.history))?;
@@ -824,6 +832,7 @@ impl<'c> Driver<'c> {
                 .chain([self.out_dir.join("train.jsonl"), self.checkpoint_path(), loss_svg, fit_svg])
                 .collect(),
             theta: theta.clone(),
+            update_s,
         }))
     }
 }
@@ -846,6 +855,17 @@ pub fn table(s: &Summary) -> String {
         s.persistence.1.map_or("-".to_string(), e)
     ));
     out.push_str(&format!("{} trained values; {} scored training rows, {} test rows\n", s.trained, s.rows.0, s.rows.1));
+    if !s.update_s.is_empty() {
+        let mut t = s.update_s.clone();
+        t.sort_by(f64::total_cmp);
+        let median = (t[(t.len() - 1) / 2] + t[t.len() / 2]) / 2.0;
+        let list: Vec<String> = s.update_s.iter().map(|x| format!("{x:.2}")).collect();
+        out.push_str(&format!(
+            "updates per epoch (wall, evaluations excluded): median {median:.2} s over {} epochs ({} s)\n",
+            t.len(),
+            list.join(", ")
+        ));
+    }
     for f in &s.files {
         out.push_str(&format!("wrote {}\n", f.display()));
     }
