@@ -10,8 +10,8 @@
 //! high part of ln 2 has 32 significant bits, so `k * LN2_HI` is exact), `e^r` by its Taylor
 //! series to `r^13 / 13!` (truncation below 1e-17 relative), then `2^k` applied as two factors so
 //! that results down in the subnormals are still right. Measured against 50-digit references
-//! (`docs/performance.md`, "The gates' functions"), the error stays within a few units in the
-//! last place, where the platform's is about one.
+//! (`scripts/gate_ulps.py`; `docs/performance.md`, "The gates in lanes"), the error is at most
+//! 3 units in the last place, where the platform's is at most 2.
 
 /// `log2(e)`.
 pub const LOG2E: f64 = std::f64::consts::LOG2_E;
