@@ -293,7 +293,9 @@ fn replay_page_draws_in_a_browser_without_network() {
 }
 
 /// Appended to a page: works every control once (views, speeds, play/pause, slider, orbit drag,
-/// wheel zoom, double click, keys), then reports the time readout when the page has redrawn.
+/// wheel zoom, double click, keys), then reports the time readout when the page has redrawn:
+/// as soon as it shows the slider's moment, or what it shows after 4 s (of the browser's virtual
+/// time: a loaded machine may delay the first animation frame past a fixed wait).
 const EXERCISE: &str = r#"<script>
 (function () {
   var c = document.getElementById("view");
@@ -319,7 +321,12 @@ const EXERCISE: &str = r#"<script>
   var s = document.getElementById("slider");
   s.value = "90";
   s.dispatchEvent(new Event("input", { bubbles: true }));
-  setTimeout(function () { document.body.dataset.exercised = document.getElementById("time").textContent; }, 1000);
+  var since = Date.now();
+  (function report() {
+    var shown = document.getElementById("time").textContent;
+    if (shown.indexOf("1.50 /") === 0 || Date.now() - since > 4000) document.body.dataset.exercised = shown;
+    else setTimeout(report, 100);
+  })();
 })();
 </script>"#;
 
