@@ -690,6 +690,24 @@ fn random_weights(c: &Circuit, seed: &mut u64, scale: f64) -> Vec<Override> {
     out
 }
 
+/// `jit` rebound to each of `binds` in turn traces the interpreter's trajectory bit for bit,
+/// and the trajectory is not trivially small.
+fn rebinds_agree_bit_for_bit(
+    c: &Circuit,
+    jit: &mut Jit<'_>,
+    binds: &[&Bound],
+    inputs: &dyn Fn() -> Box<dyn Inputs + Send>,
+    opts: &SimOptions,
+) {
+    for b in binds {
+        jit.rebind(b);
+        let want = trace(c, &mut Interp::new(c, b, inputs()), opts);
+        let got = trace(c, jit, opts);
+        assert_eq!(bits(&want), bits(&got));
+        assert!(want.as_ref().unwrap().iter().any(|(_, v)| v.iter().any(|x| x.abs() > 1e-3)));
+    }
+}
+
 /// The stdlib's gated cells and dense layer in the CSR shape, where their gates' sums are table
 /// rows summed eight at a time and their activations are applied in lanes: bit for bit the
 /// interpreter, with random weights, through rebinding to other weights.
@@ -717,13 +735,7 @@ fn gated_cells_table_rows_agree_bit_for_bit() {
     assert!(jit.stats().csr_entries >= 4 * 17 * 29 + 3 * 9 * 21 + 170, "{:?}", jit.stats());
     // The LSTM's four gates and tanh(c) per unit, the GRU's three gates per unit.
     assert_eq!(jit.stats().gates, 5 * 17 + 3 * 9, "{:?}", jit.stats());
-    for b in [&b1, &b2] {
-        jit.rebind(b);
-        let want = trace(&c, &mut Interp::new(&c, b, inputs()), &opts);
-        let got = trace(&c, &mut jit, &opts);
-        assert_eq!(bits(&want), bits(&got));
-        assert!(want.as_ref().unwrap().iter().any(|(_, v)| v.iter().any(|x| x.abs() > 1e-3)));
-    }
+    rebinds_agree_bit_for_bit(&c, &mut jit, &[&b1, &b2], &inputs, &opts);
 }
 
 /// Seed 001's layer size: the 400 gate rows of 112 weights are one segment, large enough to be
@@ -749,13 +761,7 @@ fn a_layer_large_enough_for_the_helper_core_agrees_bit_for_bit() {
     let mut jit = jit_shaped(&c, &b1, inputs(), Shape::Csr);
     assert!(jit.stats().csr_entries >= 400 * 112 + 12 * 100, "{:?}", jit.stats());
     assert_eq!(jit.stats().gates, 500, "{:?}", jit.stats());
-    for b in [&b1, &b2, &b1] {
-        jit.rebind(b);
-        let want = trace(&c, &mut Interp::new(&c, b, inputs()), &opts);
-        let got = trace(&c, &mut jit, &opts);
-        assert_eq!(bits(&want), bits(&got));
-        assert!(want.as_ref().unwrap().iter().any(|(_, v)| v.iter().any(|x| x.abs() > 1e-3)));
-    }
+    rebinds_agree_bit_for_bit(&c, &mut jit, &[&b1, &b2, &b1], &inputs, &opts);
 }
 
 // ---- fused steps and code shapes ---------------------------------------------------------------

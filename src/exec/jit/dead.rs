@@ -332,12 +332,8 @@ impl DeadSums {
                 n => helper::split(n, &piece),
             }
             run(&chunks[s.chunks.clone()], values, params, &mut []);
-            let slots = Disjoint::new(values);
             for (f, acts) in &s.acts {
-                // SAFETY: `new` checked every gate's slots against the plan's `values_len` (at
-                // most `values.len()`), `avx2` is set only when the CPU has it, and no other
-                // thread runs now.
-                unsafe { lanes::apply(*f, acts, slots, self.avx2) };
+                lanes::apply(*f, acts, values, self.avx2);
             }
         }
     }

@@ -5,7 +5,6 @@
 //! branches of `tanh` are both computed and one is selected), so every lane has the bits of the
 //! scalar function the interpreter applies. Without AVX2 the scalar function is applied.
 
-use super::helper::Disjoint;
 use crate::ir::Func;
 use crate::ir::math;
 
@@ -21,54 +20,46 @@ pub(crate) fn handles(f: Func) -> bool {
     matches!(f, Func::Sigmoid | Func::Tanh)
 }
 
-/// Applies `f` (one that [`handles`]) to every act, scalar or four lanes at a time (`avx2`).
-///
-/// # Safety
-/// Every `from` and `to` is in bounds of `values` (checked when the plan is made), `avx2` only
-/// if the CPU has AVX2, and no other thread reads or writes these acts' `to` slots, or writes
-/// their `from` slots, meanwhile.
-pub(crate) unsafe fn apply(f: Func, acts: &[Act], values: Disjoint, avx2: bool) {
+/// Applies `f` (one that [`handles`]) to every act, scalar or, with `avx2` (which the caller
+/// sets only when the CPU has AVX2), four lanes at a time. Every `from` and `to` is in bounds of
+/// `values` (checked when the plan is made).
+pub(crate) fn apply(f: Func, acts: &[Act], values: &mut [f64], avx2: bool) {
     let mut done = 0;
     #[cfg(target_arch = "x86_64")]
     if avx2 {
-        // SAFETY: the caller's promises.
+        // SAFETY: the caller checked that the CPU has AVX2.
         done = unsafe { avx2::apply(f, acts, values) };
     }
     #[cfg(not(target_arch = "x86_64"))]
     let _ = avx2;
     let scalar = |x: f64| if f == Func::Sigmoid { math::sigmoid(x) } else { math::tanh(x) };
     for a in &acts[done..] {
-        // SAFETY: the caller's promises.
-        unsafe { values.set(a.to as usize, scalar(values.get(a.from as usize))) };
+        values[a.to as usize] = scalar(values[a.from as usize]);
     }
 }
 
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
-    use super::{Act, Disjoint, Func, math};
+    use super::{Act, Func, math};
     use std::arch::x86_64::*;
 
     /// Applies `f` to the acts four at a time; returns how many it did (a multiple of 4).
-    ///
-    /// # Safety
-    /// As [`super::apply`].
     #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn apply(f: Func, acts: &[Act], values: Disjoint) -> usize {
-        // SAFETY (both): the caller's promises on the slots.
-        let lanes = |values: Disjoint, a: &[Act]| unsafe {
+    pub(super) fn apply(f: Func, acts: &[Act], values: &mut [f64]) -> usize {
+        let lanes = |values: &[f64], a: &[Act]| {
             _mm256_set_pd(
-                values.get(a[3].from as usize),
-                values.get(a[2].from as usize),
-                values.get(a[1].from as usize),
-                values.get(a[0].from as usize),
+                values[a[3].from as usize],
+                values[a[2].from as usize],
+                values[a[1].from as usize],
+                values[a[0].from as usize],
             )
         };
-        let store = |values: Disjoint, a: &[Act], y: __m256d| {
+        let store = |values: &mut [f64], a: &[Act], y: __m256d| {
             let mut out = [0.0; 4];
             // SAFETY: `out` holds four f64s.
             unsafe { _mm256_storeu_pd(out.as_mut_ptr(), y) };
             for (act, v) in a.iter().zip(out) {
-                unsafe { values.set(act.to as usize, v) };
+                values[act.to as usize] = v;
             }
         };
         let g = |x: __m256d| if f == Func::Sigmoid { sigmoid(x) } else { tanh(x) };
@@ -217,8 +208,7 @@ mod tests {
             values.extend(std::iter::repeat_n(0.0, n));
             // Reversed destinations: lanes land in other positions than they were read from.
             let acts: Vec<Act> = (0..n).map(|k| Act { from: k as u32, to: (2 * n - 1 - k) as u32 }).collect();
-            // SAFETY: every slot is in bounds, the CPU is asked, and no other thread runs.
-            unsafe { apply(f, &acts, Disjoint::new(&mut values), super::super::avx2()) };
+            apply(f, &acts, &mut values, super::super::avx2());
             for (k, &x) in xs.iter().enumerate() {
                 let want = f.apply([x, 0.0, 0.0]);
                 let got = values[2 * n - 1 - k];
