@@ -95,7 +95,8 @@ fn a_run_writes_its_log_networks_and_plots_and_the_networks_walk_again_without_l
     assert_eq!(trials(&read(&dir.join("again.jsonl"))).len(), 2);
     assert_eq!(controllers(&read(&dir.join("again.networks.json"))), controllers(&networks));
     let replayed = trials(&read(&dir.join("again.jsonl")));
-    assert!(replayed[0]["predictions"].as_u64().is_some(), "{}", replayed[0]);
+    // The reloaded networks act: their predictions, not only random increments, move the robot.
+    assert!(replayed[0]["predictions"].as_u64().is_some_and(|n| n > 0), "{}", replayed[0]);
 
     // A damaged networks file is refused with a diagnostic.
     let bad = dir.join("bad.networks.json");

@@ -2,7 +2,7 @@
 # Reproduces the table of docs/nnm.md §6: for each seed, a training run of the shipped spec
 # (to the first 20-step walk or 300 trials), the baselines with the same preset motion (10
 # trials each of `--mode none`, `--mode random` and `--mode biased_random`, the NNM's own
-# exploration without learning), and the trained networks reloaded and run 3 times without
+# exploration without learning), and the trained networks reloaded and run 5 times (noise seeds 101–105) without
 # learning. Then it prints the table. A seed whose logs are all there is not run again.
 #
 #   cargo build --release
@@ -17,7 +17,7 @@ OUT=${OUT:-/tmp/nnm-results}
 SEEDS=${SEEDS:-"1 2 3 4 5"}
 JOBS=${JOBS:-1}
 BASELINE_TRIALS=${BASELINE_TRIALS:-10}
-RELOAD_TRIALS=${RELOAD_TRIALS:-3}
+RELOAD_TRIALS=${RELOAD_TRIALS:-5}
 mkdir -p "$OUT"
 
 one_seed() {
@@ -35,7 +35,8 @@ one_seed() {
         mv "$OUT/${m}_s$s.txt.part" "$OUT/${m}_s$s.txt"
     done
     if [ ! -e "$OUT/reload_s$s.txt" ]; then
-        nice "$RNNC" nnm "$SPEC" --seed "$s" --networks "$OUT/nnm_s$s.networks.json" --no-learn \
+        # Seed 100 + N: noise seeds that no training trial used.
+        nice "$RNNC" nnm "$SPEC" --seed "$((100 + s))" --networks "$OUT/nnm_s$s.networks.json" --no-learn \
             --trials "$RELOAD_TRIALS" --keep-going \
             --out "$OUT/reload_s$s" > "$OUT/reload_s$s.txt.part"
         mv "$OUT/reload_s$s.txt.part" "$OUT/reload_s$s.txt"

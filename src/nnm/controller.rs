@@ -191,22 +191,28 @@ impl Controller {
     }
 
     /// Seed §3.2: the longest matching history (the longest one whose state has been learned),
-    /// then that state's controller neuron of highest weight; `None` when that weight is not above
-    /// `threshold` (the caller then issues a random increment). Ties go to the neuron without the
-    /// overshoot flag, then to the smaller increment.
-    pub fn predict(&self, ctx: &Context, threshold: i32) -> Option<Prediction> {
+    /// then that state's controller neuron of highest weight, if that weight is above
+    /// `threshold`. With `backoff`, a state whose best weight is not above it passes the
+    /// question to the next shorter matching history, so that the longest match *with a usable
+    /// controller neuron* answers; without it, the longest match answers alone. `None` (the caller
+    /// then issues a random increment) when no state answers. A link to the zero increment ("hold
+    /// still") is not a move and is never predicted: a controller is asked only when off target.
+    /// Ties go to the neuron without the overshoot flag, then to the smaller increment.
+    pub fn predict(&self, ctx: &Context, threshold: i32, backoff: bool) -> Option<Prediction> {
         let states = self.known_states(ctx);
-        let &state = states.last()?;
-        let best = self.links(state).into_iter().max_by(|a, b| {
-            let over = |c: Id| self.control.get(c).flags & OVERSHOOT != 0;
-            a.2.cmp(&b.2).then(over(b.0).cmp(&over(a.0))).then(b.1.abs().cmp(&a.1.abs()))
-        })?;
-        (best.2 > threshold).then_some(Prediction {
-            increment: best.1,
-            controller: best.0,
-            weight: best.2,
-            matched: states.len(),
-        })
+        for (k, &state) in states.iter().enumerate().rev() {
+            let best = self.links(state).into_iter().filter(|l| l.1 != 0).max_by(|a, b| {
+                let over = |c: Id| self.control.get(c).flags & OVERSHOOT != 0;
+                a.2.cmp(&b.2).then(over(b.0).cmp(&over(a.0))).then(b.1.abs().cmp(&a.1.abs()))
+            });
+            if let Some(best) = best.filter(|b| b.2 > threshold) {
+                return Some(Prediction { increment: best.1, controller: best.0, weight: best.2, matched: k + 1 });
+            }
+            if !backoff {
+                return None;
+            }
+        }
+        None
     }
 
     /// Feedback for one buffered moment: every history length of `ctx` (each a sensor neuron) is
@@ -322,48 +328,67 @@ mod tests {
         let x = ctx(&[0]);
         c.reinforce(&x, 250, Feedback::OnTarget);
         assert_eq!(c.weight(&x, 99), Some(3));
-        assert_eq!(c.predict(&x, 0).map(|p| p.increment), Some(99));
+        assert_eq!(c.predict(&x, 0, false).map(|p| p.increment), Some(99));
         c.reinforce(&x, -300, Feedback::OnTarget);
         c.reinforce(&x, -300, Feedback::OnTarget);
-        assert_eq!(c.predict(&x, 0).map(|p| p.increment), Some(-99));
+        assert_eq!(c.predict(&x, 0, false).map(|p| p.increment), Some(-99));
     }
 
     #[test]
     fn prediction_takes_the_highest_weight_of_the_longest_match() {
-        let mut c = Controller::new("t", Boundary::new(-99, 99, 10));
-        // History [3, 2, 1] (newest first) rewarded for +10, and so every shorter history too.
-        c.reinforce(&ctx(&[3, 2, 1]), 10, Feedback::OnTarget);
-        // The one-event history [3] also learned +40, twice (weight 6).
-        c.reinforce(&ctx(&[3]), 40, Feedback::OnTarget);
-        c.reinforce(&ctx(&[3]), 40, Feedback::OnTarget);
-        // The full history matches: its only controller is +10 (weight 3), although the shorter
-        // history's best is +40 (weight 6).
-        let p = c.predict(&ctx(&[3, 2, 1]), 0).unwrap();
-        assert_eq!((p.increment, p.weight, p.matched), (10, 3, 3));
-        // [3, 2, 5] matches two events: that state's best is +10 (3).
-        let p = c.predict(&ctx(&[3, 2, 5]), 0).unwrap();
-        assert_eq!((p.increment, p.matched), (10, 2));
-        // [3, 9] matches one event only, where +40 (6) beats +10 (3).
-        let p = c.predict(&ctx(&[3, 9]), 0).unwrap();
-        assert_eq!((p.increment, p.weight, p.matched), (40, 6, 1));
-        // An unknown newest event, another tilt or another target match nothing.
-        assert!(c.predict(&ctx(&[4, 2, 1]), 0).is_none());
-        assert!(c.predict(&Context { tilt: -1, ..ctx(&[3, 2, 1]) }, 0).is_none());
-        assert!(c.predict(&Context { target: 1, ..ctx(&[3, 2, 1]) }, 0).is_none());
+        for backoff in [false, true] {
+            let mut c = Controller::new("t", Boundary::new(-99, 99, 10));
+            // History [3, 2, 1] (newest first) rewarded for +10, and so every shorter history too.
+            c.reinforce(&ctx(&[3, 2, 1]), 10, Feedback::OnTarget);
+            // The one-event history [3] also learned +40, twice (weight 6).
+            c.reinforce(&ctx(&[3]), 40, Feedback::OnTarget);
+            c.reinforce(&ctx(&[3]), 40, Feedback::OnTarget);
+            // The full history matches: its only controller is +10 (weight 3), although the
+            // shorter history's best is +40 (weight 6).
+            let p = c.predict(&ctx(&[3, 2, 1]), 0, backoff).unwrap();
+            assert_eq!((p.increment, p.weight, p.matched), (10, 3, 3));
+            // [3, 2, 5] matches two events: that state's best is +10 (3).
+            let p = c.predict(&ctx(&[3, 2, 5]), 0, backoff).unwrap();
+            assert_eq!((p.increment, p.matched), (10, 2));
+            // [3, 9] matches one event only, where +40 (6) beats +10 (3).
+            let p = c.predict(&ctx(&[3, 9]), 0, backoff).unwrap();
+            assert_eq!((p.increment, p.weight, p.matched), (40, 6, 1));
+            // An unknown newest event, another tilt or another target match nothing.
+            assert!(c.predict(&ctx(&[4, 2, 1]), 0, backoff).is_none());
+            assert!(c.predict(&Context { tilt: -1, ..ctx(&[3, 2, 1]) }, 0, backoff).is_none());
+            assert!(c.predict(&Context { target: 1, ..ctx(&[3, 2, 1]) }, 0, backoff).is_none());
+        }
     }
 
     #[test]
-    fn below_the_threshold_the_longest_match_gives_no_prediction() {
+    fn below_the_threshold_the_longest_match_passes_to_a_shorter_one_only_with_backoff() {
         let mut c = Controller::new("t", Boundary::new(-99, 99, 10));
         c.reinforce(&ctx(&[3]), 40, Feedback::OnTarget);
         c.reinforce(&ctx(&[3, 2]), 10, Feedback::Fall);
         // The fall linked +10 (at -2) to both [3] and [3, 2]; [3]'s best is still +40 (3).
-        assert_eq!(c.predict(&ctx(&[3]), 0).map(|p| p.increment), Some(40));
-        // The longest match [3, 2] has only +10 at -2: no prediction, although [3] knows +40.
-        assert!(c.predict(&ctx(&[3, 2]), 0).is_none());
+        assert_eq!(c.predict(&ctx(&[3]), 0, false).map(|p| p.increment), Some(40));
+        // The longest match [3, 2] has only +10 at -2: alone, it gives no prediction, although
+        // [3] knows +40; backing off, [3] answers.
+        assert!(c.predict(&ctx(&[3, 2]), 0, false).is_none());
+        let p = c.predict(&ctx(&[3, 2]), 0, true).unwrap();
+        assert_eq!((p.increment, p.weight, p.matched), (40, 3, 1));
         // A threshold at the weight excludes it; one below admits it.
-        assert!(c.predict(&ctx(&[3]), 3).is_none());
-        assert!(c.predict(&ctx(&[3]), 2).is_some());
+        assert!(c.predict(&ctx(&[3]), 3, true).is_none());
+        assert!(c.predict(&ctx(&[3, 2]), 3, true).is_none());
+        assert!(c.predict(&ctx(&[3]), 2, false).is_some());
+    }
+
+    #[test]
+    fn hold_still_is_never_predicted() {
+        let mut c = Controller::new("t", Boundary::new(-99, 99, 10));
+        // [1]: "hold still" weighs 6, +7 only 3; the move is predicted.
+        c.reinforce(&ctx(&[1]), 0, Feedback::OnTarget);
+        c.reinforce(&ctx(&[1]), 0, Feedback::OnTarget);
+        c.reinforce(&ctx(&[1]), 7, Feedback::OnTarget);
+        assert_eq!(c.predict(&ctx(&[1]), 0, false).map(|p| p.increment), Some(7));
+        // [2]: only "hold still": no prediction.
+        c.reinforce(&ctx(&[2]), 0, Feedback::OnTarget);
+        assert!(c.predict(&ctx(&[2]), 0, true).is_none());
     }
 
     #[test]
@@ -372,12 +397,12 @@ mod tests {
         let x = ctx(&[1]);
         let big = c.reinforce(&x, 30, Feedback::OnTarget)[0];
         c.reinforce(&x, 12, Feedback::OnTarget);
-        assert_eq!(c.predict(&x, 0).unwrap().increment, 12);
-        let small = c.predict(&x, 0).unwrap().controller;
+        assert_eq!(c.predict(&x, 0, false).unwrap().increment, 12);
+        let small = c.predict(&x, 0, false).unwrap().controller;
         c.flag(small, true);
-        assert_eq!(c.predict(&x, 0).unwrap().increment, 30);
+        assert_eq!(c.predict(&x, 0, false).unwrap().increment, 30);
         c.flag(big, true);
-        assert_eq!(c.predict(&x, 0).unwrap().increment, 12);
+        assert_eq!(c.predict(&x, 0, false).unwrap().increment, 12);
         c.flag(small, false);
         assert_eq!(c.control.get(small).flags, UNDERSHOOT);
     }

@@ -147,7 +147,7 @@ mod tests {
         std::fs::write(&path, n.to_json()).unwrap();
         let back = Networks::load(&path, &s).unwrap();
         assert_eq!(back, n);
-        assert_eq!(back.controllers[0].predict(&ctx, 0).map(|p| p.increment), Some(21));
+        assert_eq!(back.controllers[0].predict(&ctx, 0, true).map(|p| p.increment), Some(21));
         assert_eq!(back.controllers[1].boundary.upper, 69);
         // The extension boundaries run from 0 to the lift (0.3 rad = 59 counts).
         assert_eq!((back.controllers[3].boundary.lower, back.controllers[3].boundary.upper), (0, 59));

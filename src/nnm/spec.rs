@@ -100,6 +100,8 @@ pub fn default_settings() -> Settings {
         learn: true,
         history: 3,
         threshold: 0,
+        backoff: true,
+        random_gain: 30.0,
         cop_step: 0.5,
         flexion_step: 4.0,
         tolerance: 0.5,
@@ -129,6 +131,8 @@ struct Key {
 const KEYS: &[Key] = &[
     Key { name: "history", lo: 1.0, hi: 10.0, whole: true, set: |s, v| s.settings.history = v as usize },
     Key { name: "threshold", lo: -10.0, hi: 9.0, whole: true, set: |s, v| s.settings.threshold = v as i32 },
+    Key { name: "backoff", lo: 0.0, hi: 1.0, whole: true, set: |s, v| s.settings.backoff = v == 1.0 },
+    Key { name: "random_gain", lo: 0.0, hi: 1000.0, whole: false, set: |s, v| s.settings.random_gain = v },
     Key { name: "cop_step", lo: 0.05, hi: 5.0, whole: false, set: |s, v| s.settings.cop_step = v },
     Key { name: "flexion_step", lo: 1.0, hi: 50.0, whole: false, set: |s, v| s.settings.flexion_step = v },
     Key { name: "tolerance", lo: 0.0, hi: 5.0, whole: false, set: |s, v| s.settings.tolerance = v },

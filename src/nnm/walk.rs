@@ -8,7 +8,7 @@
 //! circuit gives the lift and tilt, and the controllers' group angles are added to its goals.
 //! docs/nnm.md explains every number here.
 
-use super::controller::{Context, Controller, Feedback};
+use super::controller::{Context, Controller, Feedback, MAX_INCREMENT};
 use super::preset::Preset;
 use crate::robot::ports::Ports;
 use crate::robot::run::{TickHook, TickView};
@@ -233,6 +233,12 @@ pub struct Settings {
     pub history: usize,
     /// A controller neuron must weigh more than this to be used.
     pub threshold: i32,
+    /// Whether a matched state without a usable controller neuron passes the prediction to the
+    /// next shorter matching history ([`Controller::predict`]).
+    pub backoff: bool,
+    /// The biased random increment of the weight shift group is at most this many counts per CoP
+    /// unit between the CoP and the far edge of the target (0: always 1 to 99 units).
+    pub random_gain: f64,
     /// CoP per event (cm).
     pub cop_step: f64,
     /// Flexion per event (counts).
@@ -417,6 +423,26 @@ fn judge(role: &Role, avg: f64, tolerance: f64, swing_loaded: bool) -> Option<Fe
     } else {
         Some(Feedback::WithinTolerance)
     }
+}
+
+/// The largest biased random increment (units) for `role` at measure `avg`: `gain` counts per
+/// unit of the distance from `avg` to the far edge of the target (one unit past the edge of a
+/// half-open target), 1 to 99; 99 for the extension groups or with `gain` 0. A CoP just off its
+/// target then gets a small correction, not a swing of up to 29°.
+fn random_most(role: &Role, avg: f64, gain: f64) -> i32 {
+    if role.group != Group::Shift || gain <= 0.0 {
+        return MAX_INCREMENT;
+    }
+    let t = role.target;
+    let far = if avg < t.lo {
+        if t.hi.is_finite() { t.hi } else { t.lo + 1.0 }
+    } else if t.lo.is_finite() {
+        t.lo
+    } else {
+        t.hi - 1.0
+    };
+    let most = (gain * (far - avg).abs()).ceil();
+    if most.is_finite() { (most as i32).clamp(1, MAX_INCREMENT) } else { MAX_INCREMENT }
 }
 
 /// The walk, one trial: plug into [`crate::robot::rollout::Rollout::run_with`].
@@ -613,18 +639,15 @@ impl<'a, 'c, 'f> Walk<'a, 'c, 'f> {
         }
     }
 
-    /// A random increment (units): toward the target for the NNM and the biased baseline.
-    fn random_increment(&mut self, direction: i32) -> i32 {
-        let size = 1 + (self.rng.next_u64() % 99) as i32;
+    /// A random increment (units): toward the target, 1 to `most` units, for the NNM and the
+    /// biased baseline; 1 to 99 units either way for the `random` baseline.
+    fn random_increment(&mut self, direction: i32, most: i32) -> i32 {
         match self.settings.mode {
             Mode::Random => {
-                if self.rng.next_u64().is_multiple_of(2) {
-                    size
-                } else {
-                    -size
-                }
+                let size = 1 + (self.rng.next_u64() % MAX_INCREMENT as u64) as i32;
+                if self.rng.next_u64().is_multiple_of(2) { size } else { -size }
             }
-            _ => direction * size,
+            _ => direction * (1 + (self.rng.next_u64() % most.clamp(1, MAX_INCREMENT) as u64) as i32),
         }
     }
 
@@ -696,11 +719,9 @@ impl<'a, 'c, 'f> Walk<'a, 'c, 'f> {
                 continue;
             }
             let direction = role.target.direction(avg);
-            // Off target a move is needed: a learned "hold still" counts as no prediction.
-            let predicted = (s.mode == Mode::Nnm)
-                .then(|| self.controllers[c].predict(&ctx, s.threshold))
-                .flatten()
-                .filter(|p| p.increment != 0);
+            // Off target a move is needed: `predict` never answers "hold still".
+            let predicted =
+                (s.mode == Mode::Nnm).then(|| self.controllers[c].predict(&ctx, s.threshold, s.backoff)).flatten();
             let (inc, neuron) = match predicted {
                 Some(p) => {
                     self.stats.predictions += 1;
@@ -708,7 +729,8 @@ impl<'a, 'c, 'f> Walk<'a, 'c, 'f> {
                 }
                 _ => {
                     self.stats.random += 1;
-                    (self.random_increment(direction * role.group.polarity()), None)
+                    let most = random_most(&role, avg, s.random_gain);
+                    (self.random_increment(direction * role.group.polarity(), most), None)
                 }
             };
             let b = &self.controllers[c].boundary;
@@ -1013,6 +1035,24 @@ mod tests {
     }
 
     #[test]
+    fn a_random_shift_is_bounded_by_the_distance_to_the_targets_far_edge() {
+        let shift = |target| Role { controller: DS, measure: Measure::Between, group: Group::Shift, target };
+        let between = shift(Target { lo: 1.0, hi: 2.0, id: 0 });
+        // From 0.5 to the far edge 2.0: 1.5 units, 45 counts; from -1.8, 3.8 units, capped at 99.
+        assert_eq!(random_most(&between, 0.5, 30.0), 45);
+        assert_eq!(random_most(&between, -1.8, 30.0), 99);
+        assert_eq!(random_most(&between, 2.1, 30.0), 33);
+        // A half-open target counts one unit past its edge: just below "≥ 0", 1.02 units.
+        assert_eq!(random_most(&shift(Target { lo: 0.0, hi: INF, id: 0 }), -0.02, 30.0), 31);
+        assert_eq!(random_most(&shift(Target { lo: -INF, hi: 0.0, id: 0 }), 0.5, 30.0), 45);
+        // Never below one unit; the full range without a gain, and always for an extension.
+        assert_eq!(random_most(&between, 0.999_999, 1e-3), 1);
+        assert_eq!(random_most(&between, 0.5, 0.0), 99);
+        let ext = Role { group: Group::ExtendLeft, ..between };
+        assert_eq!(random_most(&ext, 0.5, 30.0), 99);
+    }
+
+    #[test]
     fn feedback_links_each_moment_to_the_net_angle_change_since_then() {
         use crate::nnm::controller::Boundary;
         let mut c = Controller::new("t", Boundary::new(-99, 99, 10));
@@ -1026,7 +1066,7 @@ mod tests {
         assert_eq!(c.weight(&buffer[2].ctx, 15), Some(3), "25 -> 40: +15");
         assert_eq!(c.weight(&buffer[2].ctx, 40), None, "not the first moment's change");
         // The next prediction from the newest moment is its net change.
-        assert_eq!(c.predict(&buffer[2].ctx, 0).map(|p| p.increment), Some(15));
+        assert_eq!(c.predict(&buffer[2].ctx, 0, false).map(|p| p.increment), Some(15));
         // A fall moves the same links by -2; within tolerance by +1.
         learn_buffer(&mut c, &buffer[2..], 40.0, Feedback::Fall);
         assert_eq!(c.weight(&buffer[2].ctx, 15), Some(1));
