@@ -9,7 +9,9 @@
 //!
 //! Lanes are laid out in groups of `L` lanes ([`LANES`], or 4 for a batch of 4 copies or
 //! fewer): slot `i` of lane `l` in group `g` is `buf[(g * n + i) * L + l]`, so one row entry's
-//! weight and state are `L` adjacent numbers and the lane loop compiles to vector instructions (AVX2 where the CPU has it, chosen at run time). Each lane
+//! weight and state are `L` adjacent numbers and the lane loop compiles to vector instructions:
+//! AVX-512 or AVX2 where the CPU has them, chosen at run time ([`Isa`]). The buffers start on a
+//! cache line ([`Lines`]), so one state's 8 lanes are one line, not two halves. Each lane
 //! performs exactly the scalar CSR shape's operations in its order (the row sums from `-0.0` in
 //! entry order, then `solve::rk4`'s or `solve::euler`'s arithmetic), and IEEE arithmetic lane by
 //! lane is the scalar arithmetic: every lane's trajectory is bit for bit its single run's.
@@ -18,7 +20,8 @@ use super::Jit;
 use crate::ir::Bound;
 use crate::solve::{Method, StepCoefs};
 
-/// Lanes per group: two AVX2 registers of f64 (measured against 4 and 16 at 8 lanes, docs/performance.md).
+/// Lanes per group: one AVX-512 register of f64, or two AVX2 ones (measured against 4 and 16 at
+/// 8 lanes, docs/performance.md).
 pub(crate) const LANES: usize = 8;
 
 /// The group width of a batch of 4 copies or fewer (8 would leave half the lanes idle).
@@ -39,25 +42,27 @@ pub(crate) struct Wide {
     cols: Vec<u32>,
     /// `[group][entry][lane]`, or `[entry]` when every lane has the same weights (`shared`:
     /// a sweep of initial values, say), which keeps them in L1 for every group.
-    weights: Vec<f64>,
+    weights: Lines,
     shared: bool,
     /// `[group][state][lane]`: delays, and the step constants made from them.
     eps: Vec<f64>,
     rk4: StepCoefs,
     rk4_h: Option<f64>,
-    alpha: Vec<f64>,
+    /// `rk4`'s `c1`, `c3` and `c4`, aligned as the state is.
+    coefs: [Lines; 3],
+    alpha: Lines,
     /// The step the `alpha`s are for, and whether one of them is 1 (a unit delay, which takes
     /// the right-hand side rather than the drive: not this kernel's job).
     alpha_h: Option<(f64, bool)>,
     /// `[group][state][lane]`.
-    y: Vec<f64>,
+    y: Lines,
     /// One group's stage states, RK4's running sum, its `k2` and the row sums: `[state][lane]`.
-    v0: Vec<f64>,
-    v1: Vec<f64>,
-    acc: Vec<f64>,
-    k2: Vec<f64>,
-    r: Vec<f64>,
-    avx2: bool,
+    v0: Lines,
+    v1: Lines,
+    acc: Lines,
+    k2: Lines,
+    r: Lines,
+    isa: Isa,
 }
 
 impl Wide {
@@ -118,7 +123,7 @@ impl Wide {
                 }
             })
             .collect();
-        let buf = vec![0.0; n * width];
+        let buf = Lines::zeros(n * width);
         Some(Wide {
             n,
             lanes: binds.len(),
@@ -128,9 +133,10 @@ impl Wide {
             uniform,
             shared,
             cols,
-            weights,
-            alpha: vec![0.0; eps.len()],
-            y: vec![0.0; eps.len()],
+            weights: Lines::from(&weights),
+            coefs: [Lines::zeros(eps.len()), Lines::zeros(eps.len()), Lines::zeros(eps.len())],
+            alpha: Lines::zeros(eps.len()),
+            y: Lines::zeros(eps.len()),
             eps,
             rk4: StepCoefs::default(),
             rk4_h: None,
@@ -140,7 +146,7 @@ impl Wide {
             acc: buf.clone(),
             k2: buf.clone(),
             r: buf,
-            avx2: super::avx2(),
+            isa: Isa::detect(),
         })
     }
 
@@ -181,6 +187,9 @@ impl Wide {
         let rk4 = method == Method::Rk4;
         if rk4 && self.rk4_h.is_none_or(|a| a.to_bits() != h.to_bits()) {
             self.rk4.fill(h, &self.eps);
+            for (to, from) in self.coefs.iter_mut().zip([&self.rk4.c1, &self.rk4.c3, &self.rk4.c4]) {
+                to.copy_from_slice(from);
+            }
             self.rk4_h = Some(h);
         }
         if !rk4 && !self.euler_ok(h) {
@@ -208,19 +217,25 @@ impl Wide {
             };
             let y = &mut self.y[s.clone()];
             if rk4 {
-                let c = [&self.rk4.c1[s.clone()], &self.rk4.c3[s.clone()], &self.rk4.c4[s]];
+                let [c1, c3, c4] = &self.coefs;
+                let c = [&c1[s.clone()], &c3[s.clone()], &c4[s]];
                 let b = [&mut self.v0[..], &mut self.v1[..], &mut self.acc[..], &mut self.k2[..], &mut self.r[..]];
-                if self.avx2 {
-                    // SAFETY: the CPU has AVX2 (checked at construction).
-                    unsafe { rk4_avx2(&t, y, c, b) }
-                } else {
-                    rk4_group(&t, y, c, b)
+                match self.isa {
+                    // SAFETY: the CPU has the instructions (`Isa::detect`).
+                    Isa::Avx512 => unsafe { rk4_avx512(&t, y, c, b) },
+                    // SAFETY: as above.
+                    Isa::Avx2 => unsafe { rk4_avx2(&t, y, c, b) },
+                    Isa::Base => rk4_group(&t, y, c, b),
                 }
-            } else if self.avx2 {
-                // SAFETY: as above.
-                unsafe { euler_avx2(&t, y, &self.alpha[s], &mut self.v0) }
             } else {
-                euler_group(&t, y, &self.alpha[s], &mut self.v0)
+                let (a, d) = (&self.alpha[s], &mut self.v0[..]);
+                match self.isa {
+                    // SAFETY: as above.
+                    Isa::Avx512 => unsafe { euler_avx512(&t, y, a, d) },
+                    // SAFETY: as above.
+                    Isa::Avx2 => unsafe { euler_avx2(&t, y, a, d) },
+                    Isa::Base => euler_group(&t, y, a, d),
+                }
             }
         }
     }
@@ -392,4 +407,193 @@ unsafe fn rk4_avx2<const L: usize>(t: &Rows<L>, y: &mut [f64], c: [&[f64]; 3], b
 #[cfg(not(target_arch = "x86_64"))]
 unsafe fn euler_avx2<const L: usize>(t: &Rows<L>, y: &mut [f64], alpha: &[f64], d: &mut [f64]) {
     euler_group(t, y, alpha, d)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn rk4_avx512<const L: usize>(t: &Rows<L>, y: &mut [f64], c: [&[f64]; 3], b: Scratch) {
+    rk4_group(t, y, c, b)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn euler_avx512<const L: usize>(t: &Rows<L>, y: &mut [f64], alpha: &[f64], d: &mut [f64]) {
+    euler_group(t, y, alpha, d)
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+unsafe fn rk4_avx512<const L: usize>(t: &Rows<L>, y: &mut [f64], c: [&[f64]; 3], b: Scratch) {
+    rk4_group(t, y, c, b)
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+unsafe fn euler_avx512<const L: usize>(t: &Rows<L>, y: &mut [f64], alpha: &[f64], d: &mut [f64]) {
+    euler_group(t, y, alpha, d)
+}
+
+/// The vector instructions the lane kernel is compiled for, the widest the CPU has (each lane's
+/// arithmetic is the same IEEE operations whatever the width: no FMA is formed).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Isa {
+    Avx512,
+    Avx2,
+    Base,
+}
+
+impl Isa {
+    fn detect() -> Isa {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                return Isa::Avx512;
+            }
+        }
+        if super::avx2() { Isa::Avx2 } else { Isa::Base }
+    }
+}
+
+/// A zeroed `f64` buffer that starts on a 64-byte boundary, so that a state's [`LANES`] lanes
+/// are one cache line (and 4 lanes half of one), never split across two.
+#[derive(Clone)]
+struct Lines {
+    lines: Vec<Line>,
+    len: usize,
+}
+
+#[repr(C, align(64))]
+#[derive(Clone, Copy)]
+struct Line([f64; 8]);
+
+impl Lines {
+    fn zeros(len: usize) -> Lines {
+        Lines { lines: vec![Line([0.0; 8]); len.div_ceil(8)], len }
+    }
+
+    fn from(v: &[f64]) -> Lines {
+        let mut l = Lines::zeros(v.len());
+        l.copy_from_slice(v);
+        l
+    }
+}
+
+impl std::ops::Deref for Lines {
+    type Target = [f64];
+    fn deref(&self) -> &[f64] {
+        // SAFETY: `Line` is `repr(C)` around `[f64; 8]` (64 bytes, no padding), so the lines are
+        // `8 * lines.len() >= len` contiguous, initialised f64s.
+        unsafe { std::slice::from_raw_parts(self.lines.as_ptr().cast(), self.len) }
+    }
+}
+
+impl std::ops::DerefMut for Lines {
+    fn deref_mut(&mut self) -> &mut [f64] {
+        // SAFETY: as for `Deref`, and `&mut self` makes the borrow unique.
+        unsafe { std::slice::from_raw_parts_mut(self.lines.as_mut_ptr().cast(), self.len) }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::exec::jit::{JitOptions, Shape};
+    use crate::exec::{Engine, EngineOptions, InputSource};
+    use crate::ir::Circuit;
+
+    fn compile(src: &str) -> Circuit {
+        let mut map = crate::source::SourceMap::new();
+        let id = map.add("t.rnn", src);
+        crate::sema::compile(&mut map, id, None).unwrap_or_else(|d| panic!("{d:?}"))
+    }
+
+    /// Every lane's state bits after 40 RK4 steps and 40 Euler steps on `isa`, and whether the
+    /// lanes shared their weights.
+    fn run(c: &Circuit, binds: &[Bound], isa: Isa) -> (Vec<u64>, bool) {
+        let opts =
+            EngineOptions { jit: JitOptions { shape: Some(Shape::Csr), ..Default::default() }, ..Default::default() };
+        let mut engine = Engine::new(c, &binds[0], InputSource::defaults(c, &binds[0]), &opts);
+        let jit = engine.jit_mut().expect("the JIT");
+        let mut wide = Wide::new(jit, binds).expect("table rows only");
+        wide.isa = isa;
+        let states = c.states();
+        for (l, b) in binds.iter().enumerate() {
+            let y: Vec<f64> = states.iter().map(|&n| b.init[n]).collect();
+            wide.set_state(l, &y);
+        }
+        for _ in 0..40 {
+            assert_eq!(wide.step(Method::Rk4, 1e-3), None);
+        }
+        for _ in 0..40 {
+            assert_eq!(wide.step(Method::Euler, 2e-3), None);
+        }
+        let mut out = Vec::new();
+        let mut y = vec![0.0; states.len()];
+        for l in 0..binds.len() {
+            wide.state(l, &mut y);
+            out.extend(y.iter().map(|v| v.to_bits()));
+        }
+        (out, wide.shared)
+    }
+
+    /// The states of single runs of each bind, by the JIT's scalar code (a circuit without
+    /// inputs is the same at every time, so each step runs from 0 to `h`: exactly `h`).
+    fn single(c: &Circuit, binds: &[Bound]) -> Vec<u64> {
+        let mut out = Vec::new();
+        for b in binds {
+            let mut engine = Engine::new(c, b, InputSource::defaults(c, b), &EngineOptions::default());
+            let mut y: Vec<f64> = c.states().iter().map(|&n| b.init[n]).collect();
+            for (m, h) in [(Method::Rk4, 1e-3), (Method::Euler, 2e-3)] {
+                engine.set_method(m);
+                let mut stepper = engine.stepper();
+                for _ in 0..40 {
+                    engine.advance(&mut stepper, &mut y, 0.0, h, h).expect("finite");
+                }
+            }
+            out.extend(y.iter().map(|v| v.to_bits()));
+        }
+        out
+    }
+
+    #[test]
+    fn every_instruction_set_gives_the_single_runs_bits() {
+        // `g` weighs most terms, so that each lane has its own weights; `e` is a delay.
+        for src in ["g * 0.99 * a + g * b - 0.1 * d", "g * 0.99 * a + (g * g) * b - 0.1 * d"] {
+            let c = compile(&format!(
+                "circuit t {{ param g = 1.0; param e = 0.2;
+                   var a(e) = 0.0; var b(0.3) = 1.0; var d(0.05) = 0.5;
+                   a := {src};
+                   b := -a + g * 0.97 * b;
+                   d := 0.5 * a + 0.5 * b; }}"
+            ));
+            let bind = |g: f64, e: f64, a: f64| {
+                let set = [("g".to_string(), g), ("e".to_string(), e), ("a".to_string(), a)];
+                c.bind(&crate::sema::overrides(&c, &set).expect("known names")).expect("binds")
+            };
+            let isas: Vec<Isa> = [Isa::Base, Isa::Avx2, Isa::Avx512]
+                .into_iter()
+                .filter(|&i| match i {
+                    Isa::Base => true,
+                    Isa::Avx2 => super::super::avx2(),
+                    Isa::Avx512 => Isa::detect() == Isa::Avx512,
+                })
+                .collect();
+            for lanes in [3, 9] {
+                for (by_param, by_eps) in [(false, false), (true, false), (true, true)] {
+                    let binds: Vec<Bound> = (0..lanes)
+                        .map(|k| {
+                            let k = k as f64;
+                            let g = if by_param { 1.0 - 0.01 * k } else { 1.0 };
+                            bind(g, if by_eps { 0.2 + 0.01 * k } else { 0.2 }, 0.1 * k)
+                        })
+                        .collect();
+                    let want = single(&c, &binds);
+                    for &isa in &isas {
+                        let (bits, shared) = run(&c, &binds, isa);
+                        let at = format!("{src}: {isa:?}, {lanes} lanes, params {by_param}, delays {by_eps}");
+                        assert_eq!(shared, !by_param, "{at}");
+                        assert_eq!(bits, want, "{at}");
+                    }
+                }
+            }
+        }
+    }
 }
