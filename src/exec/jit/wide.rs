@@ -387,49 +387,24 @@ fn euler_group<const L: usize>(t: &Rows<L>, y: &mut [f64], alpha: &[f64], d: &mu
     }
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn rk4_avx2<const L: usize>(t: &Rows<L>, y: &mut [f64], c: [&[f64]; 3], b: Scratch) {
-    rk4_group(t, y, c, b)
+/// `rk4_group` and `euler_group` compiled for the CPU feature `$feature` (on other
+/// architectures, plain: [`Isa::detect`] never picks them there).
+macro_rules! kernels_for {
+    ($feature:literal, $rk4:ident, $euler:ident) => {
+        #[cfg_attr(target_arch = "x86_64", target_feature(enable = $feature))]
+        unsafe fn $rk4<const L: usize>(t: &Rows<L>, y: &mut [f64], c: [&[f64]; 3], b: Scratch) {
+            rk4_group(t, y, c, b)
+        }
+
+        #[cfg_attr(target_arch = "x86_64", target_feature(enable = $feature))]
+        unsafe fn $euler<const L: usize>(t: &Rows<L>, y: &mut [f64], alpha: &[f64], d: &mut [f64]) {
+            euler_group(t, y, alpha, d)
+        }
+    };
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn euler_avx2<const L: usize>(t: &Rows<L>, y: &mut [f64], alpha: &[f64], d: &mut [f64]) {
-    euler_group(t, y, alpha, d)
-}
-
-#[cfg(not(target_arch = "x86_64"))]
-unsafe fn rk4_avx2<const L: usize>(t: &Rows<L>, y: &mut [f64], c: [&[f64]; 3], b: Scratch) {
-    rk4_group(t, y, c, b)
-}
-
-#[cfg(not(target_arch = "x86_64"))]
-unsafe fn euler_avx2<const L: usize>(t: &Rows<L>, y: &mut [f64], alpha: &[f64], d: &mut [f64]) {
-    euler_group(t, y, alpha, d)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-unsafe fn rk4_avx512<const L: usize>(t: &Rows<L>, y: &mut [f64], c: [&[f64]; 3], b: Scratch) {
-    rk4_group(t, y, c, b)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-unsafe fn euler_avx512<const L: usize>(t: &Rows<L>, y: &mut [f64], alpha: &[f64], d: &mut [f64]) {
-    euler_group(t, y, alpha, d)
-}
-
-#[cfg(not(target_arch = "x86_64"))]
-unsafe fn rk4_avx512<const L: usize>(t: &Rows<L>, y: &mut [f64], c: [&[f64]; 3], b: Scratch) {
-    rk4_group(t, y, c, b)
-}
-
-#[cfg(not(target_arch = "x86_64"))]
-unsafe fn euler_avx512<const L: usize>(t: &Rows<L>, y: &mut [f64], alpha: &[f64], d: &mut [f64]) {
-    euler_group(t, y, alpha, d)
-}
+kernels_for!("avx2", rk4_avx2, euler_avx2);
+kernels_for!("avx512f", rk4_avx512, euler_avx512);
 
 /// The vector instructions the lane kernel is compiled for, the widest the CPU has (each lane's
 /// arithmetic is the same IEEE operations whatever the width: no FMA is formed).
