@@ -866,7 +866,8 @@ fn check_fused(c: &Circuit, b: &Bound, opts: &SimOptions, inputs: &dyn Fn() -> B
 
 #[test]
 fn fused_steps_match_the_interpreter_bit_for_bit_in_both_shapes() {
-    for n in [1, 2, 7, 64] {
+    // 203: slices of eight rows (AVX-512's row sums) and a tail of three summed row by row.
+    for n in [1, 2, 7, 64, 203] {
         let c = compile(&oscillators(n));
         let b = c.bind(&[]).unwrap();
         for method in [Method::Euler, Method::Rk4] {

@@ -164,12 +164,22 @@ impl Arena {
 
     /// Every node reachable from `root`, each once, operands before users.
     pub fn subtree(&self, root: ExprId) -> Vec<ExprId> {
-        let mut seen = std::collections::HashSet::new();
+        // Most equations are a few dozen nodes: those are deduplicated by a scan of `out`,
+        // without the hash set (which was a third of `rnnc check`'s time on 100,000 neurons).
+        const SMALL: usize = 32;
+        let mut seen: Option<std::collections::HashSet<ExprId>> = None;
         let mut stack = vec![root];
         let mut out = Vec::new();
         while let Some(id) = stack.pop() {
-            if seen.insert(id) {
+            let new = match &mut seen {
+                Some(seen) => seen.insert(id),
+                None => !out.contains(&id),
+            };
+            if new {
                 out.push(id);
+                if seen.is_none() && out.len() > SMALL {
+                    seen = Some(out.iter().copied().collect());
+                }
                 stack.extend(self.operands(id));
             }
         }
@@ -179,6 +189,12 @@ impl Arena {
 
     /// The neurons an expression reads, sorted, each once.
     pub fn neurons_in(&self, root: ExprId) -> Vec<NeuronId> {
+        // The common factors of a product, without a walk.
+        match self.get(root) {
+            Expr::Neuron(n) => return vec![n],
+            Expr::Const(_) | Expr::Param(_) => return Vec::new(),
+            _ => {}
+        }
         let mut v: Vec<NeuronId> = self
             .subtree(root)
             .into_iter()

@@ -1160,15 +1160,12 @@ impl<'l, 'd> Elab<'l, 'd> {
 
     /// The IR node of an interior AST node whose operands are the last ones in `done` (taken).
     fn node(&mut self, kind: &ExprKind, span: Span, done: &mut Vec<ir::ExprId>) -> Expr {
-        let mut take = |n: usize| done.split_off(done.len().saturating_sub(n));
         match kind {
-            ExprKind::Neg(_) => Expr::Neg(take(1).first().copied().unwrap_or(0)),
+            ExprKind::Neg(_) => Expr::Neg(done.pop().unwrap_or(0)),
             ExprKind::Bin(op, _, _) => {
-                let ops = take(2);
-                let (a, b) = match ops[..] {
-                    [a, b] => (a, b),
-                    _ => (0, 0),
-                };
+                // Popped, not split off: a node must not cost an allocation.
+                let b = done.pop().unwrap_or(0);
+                let a = done.pop().unwrap_or(0);
                 match op {
                     BinOp::Add => Expr::Add(a, b),
                     BinOp::Sub => Expr::Sub(a, b),
@@ -1178,7 +1175,7 @@ impl<'l, 'd> Elab<'l, 'd> {
             }
             ExprKind::Call(call) => {
                 let f = &call.func;
-                let lowered = take(call.args.len());
+                let lowered = done.split_off(done.len().saturating_sub(call.args.len()));
                 match Func::from_name(&f.name) {
                     None => {
                         self.errors.push(CheckError::UnknownFunction { name: f.name.clone(), span: f.span }.to_diag());

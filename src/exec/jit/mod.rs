@@ -34,7 +34,8 @@
 //!   `W x + U h`) are table rows too, summed into slots of their own before the code that reads
 //!   them (`dead.rs`); only the rest of each equation is compiled (`linear.rs` explains why the
 //!   sums are bit-exact). So a layer's weights are data, not code: compile time and code size
-//!   do not grow with them.
+//!   do not grow with them. Where the CPU has AVX-512, runs of eight rows of one length are
+//!   summed eight at a time, each lane with the loop's operations (`slices.rs`).
 //!
 //! Inputs: before a fused step the Rust side reads the input source at the stage times `t`,
 //! `t + h/2` and `t + h`. The stage-by-stage RK4 evaluates its last stage at the grid time the
@@ -49,9 +50,11 @@ mod fused;
 mod helper;
 mod lanes;
 mod linear;
+mod lines;
 mod plan;
 mod products;
 mod program;
+mod slices;
 mod wide;
 
 use super::{Backend, Inputs};
@@ -156,6 +159,8 @@ struct Tables {
     /// neurons, inputs or remainders), so a state vector can stand in for `values`.
     states_only: bool,
     impure: Vec<u32>,
+    /// The rows eight at a time, where the CPU has AVX-512.
+    slices: Option<slices::Slices>,
 }
 
 /// The CSR shape's tables and buffers.
@@ -649,8 +654,10 @@ fn tables(
     if !ok {
         return Err(JitError::InvalidCircuit("inconsistent CSR tables".into()));
     }
+    let min_len = t.cols.iter().map(|&c| c as usize + 1).max().unwrap_or(0);
     let tables = Tables {
-        min_len: t.cols.iter().map(|&c| c as usize + 1).max().unwrap_or(0),
+        slices: slices::Slices::new(&t.row_start, &t.cols, min_len, true),
+        min_len,
         states_only: t.impure.is_empty() && pure_stage && t.cols.iter().all(|&c| (c as usize) < n),
         row_start: t.row_start,
         cols: t.cols,
@@ -668,9 +675,11 @@ impl Csr {
         let mut weigh = |src: &[linear::Weight]| -> Vec<f64> {
             src.iter()
                 .map(|w| {
-                    let v = match w.coef {
+                    let v = match w.coef.map(|c| (c, exprs.get(c))) {
                         None => 1.0,
-                        Some(c) => *cache.entry(c).or_insert_with(|| exprs.eval(c, &[], params)),
+                        // A number needs no evaluation, and no cache entry (most weights are one).
+                        Some((_, crate::ir::Expr::Const(v))) => v,
+                        Some((c, _)) => *cache.entry(c).or_insert_with(|| exprs.eval(c, &[], params)),
                     };
                     if w.negate { -v } else { v }
                 })
@@ -678,6 +687,11 @@ impl Csr {
         };
         self.t.weights = weigh(&self.weight_src[0]);
         self.d.weights = weigh(&self.weight_src[1]);
+        for t in [&mut self.t, &mut self.d] {
+            if let Some(s) = &mut t.slices {
+                s.reweigh(&t.row_start, &t.weights);
+            }
+        }
     }
 }
 
@@ -701,6 +715,8 @@ fn put_inputs(values: &mut [f64], layout: &[u32], inputs: &[NeuronId], input_val
 
 /// Rows per block of the CSR pass: the sums of a block are finished while they are in L1.
 const BLOCK: usize = 256;
+// The slices of eight rows never straddle a block.
+const _: () = assert!(BLOCK.is_multiple_of(slices::WIDTH));
 
 /// One CSR-shape stage on the stage state in `v` (its first slots): the inputs and dead neurons
 /// into `v`, the right-hand sides into `r`, and `fin(lo, &r[lo..hi], &v[lo..hi])` for blocks of
@@ -741,6 +757,15 @@ fn stage(
 #[inline(always)]
 fn sums(t: &Tables, v: &[f64], r: &mut [f64], lo: usize) {
     assert!(v.len() >= t.min_len, "stage state too short");
+    match &t.slices {
+        Some(s) => s.sums(v, r, lo, |lo, r| row_sums(t, v, r, lo)),
+        None => row_sums(t, v, r, lo),
+    }
+}
+
+/// [`sums`] row by row.
+#[inline(always)]
+fn row_sums(t: &Tables, v: &[f64], r: &mut [f64], lo: usize) {
     let rows = &t.row_start[lo..lo + r.len() + 1];
     // The rows of a sparse circuit mostly share one short length: those are summed by code
     // specialised to it (no inner loop), the others by the loop. The block's first row picks it.

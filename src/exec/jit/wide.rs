@@ -17,6 +17,7 @@
 //! lane is the scalar arithmetic: every lane's trajectory is bit for bit its single run's.
 
 use super::Jit;
+use super::lines::Lines;
 use crate::ir::Bound;
 use crate::solve::{Method, StepCoefs};
 
@@ -424,46 +425,6 @@ impl Isa {
             }
         }
         if super::avx2() { Isa::Avx2 } else { Isa::Base }
-    }
-}
-
-/// A zeroed `f64` buffer that starts on a 64-byte boundary, so that a state's [`LANES`] lanes
-/// are one cache line (and 4 lanes half of one), never split across two.
-#[derive(Clone)]
-struct Lines {
-    lines: Vec<Line>,
-    len: usize,
-}
-
-#[repr(C, align(64))]
-#[derive(Clone, Copy)]
-struct Line([f64; 8]);
-
-impl Lines {
-    fn zeros(len: usize) -> Lines {
-        Lines { lines: vec![Line([0.0; 8]); len.div_ceil(8)], len }
-    }
-
-    fn from(v: &[f64]) -> Lines {
-        let mut l = Lines::zeros(v.len());
-        l.copy_from_slice(v);
-        l
-    }
-}
-
-impl std::ops::Deref for Lines {
-    type Target = [f64];
-    fn deref(&self) -> &[f64] {
-        // SAFETY: `Line` is `repr(C)` around `[f64; 8]` (64 bytes, no padding), so the lines are
-        // `8 * lines.len() >= len` contiguous, initialised f64s.
-        unsafe { std::slice::from_raw_parts(self.lines.as_ptr().cast(), self.len) }
-    }
-}
-
-impl std::ops::DerefMut for Lines {
-    fn deref_mut(&mut self) -> &mut [f64] {
-        // SAFETY: as for `Deref`, and `&mut self` makes the borrow unique.
-        unsafe { std::slice::from_raw_parts_mut(self.lines.as_mut_ptr().cast(), self.len) }
     }
 }
 
