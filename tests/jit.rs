@@ -1125,3 +1125,54 @@ fn a_step_after_an_observation_reuses_only_what_still_holds() {
         }
     }
 }
+
+#[test]
+fn a_run_of_fused_steps_stops_at_the_first_non_finite_state_as_the_interpreter_does() {
+    // Grows as e^(20 t) or so, to infinity after some 35 s; one sample at the end, so the
+    // whole run is one call of the stepper and the JIT takes it in runs of steps.
+    let c = compile(
+        "circuit boom { var x(0.1) = 1.0; var y(0.1) = 0.5; var z(0.2) = 0.1;
+           x := 3.0 * x + y; y := x; z := 1.0 * z - x; }",
+    );
+    let b = c.bind(&[]).unwrap();
+    let none = || Box::new(ConstInputs(vec![])) as Box<dyn Inputs + Send>;
+    for (method, dt) in [(Method::Euler, 1e-3), (Method::Rk4, 1e-3), (Method::Rk4, 0.01)] {
+        let opts = SimOptions { duration: 100.0, dt: Some(dt), sample: 100.0, method };
+        let ti = trace(&c, &mut Interp::new(&c, &b, none()), &opts);
+        let err = ti.as_ref().expect_err("the circuit blows up");
+        assert!(err.contains("diverged"), "{err}");
+        // The stepper's own error (state, time and value) and the state it leaves.
+        let stepped = |rhs: &mut dyn Rhs| {
+            let mut y: Vec<f64> = c.states().iter().map(|&n| b.init[n]).collect();
+            let r = Stepper::new(method, y.len()).advance(rhs, &mut y, 0.0, 100.0, dt);
+            (format!("{r:?}"), y.iter().map(|v| v.to_bits()).collect::<Vec<_>>())
+        };
+        let want = stepped(&mut Interp::new(&c, &b, none()));
+        assert!(want.0.contains("NonFinite"), "{}", want.0);
+        for shape in SHAPES {
+            let tj = trace(&c, &mut jit_shaped(&c, &b, none(), shape), &opts);
+            assert_eq!(tj.as_ref().err(), Some(err), "{method:?} at dt {dt}, {shape:?}");
+            assert_eq!(stepped(&mut jit_shaped(&c, &b, none(), shape)), want, "{method:?} at dt {dt}, {shape:?}");
+        }
+    }
+}
+
+#[test]
+fn unit_weights_fold_away_without_changing_a_bit() {
+    // `1 * x`, `x * -1`, `x / 1` and `x / -1` are no multiplications in the straight shape's
+    // code (a negation at most); states start at a negative zero, a subnormal and a tiny value.
+    let c = compile(
+        "circuit units {
+           var a(0.5) = -0.0; var b(0.25) = 1e-310; var c(1.0) = -2.5e-300; var d(0.1) = 0.75;
+           a := 1.0 * b + d * -1.0;
+           b := -1.0 * a + c / 1.0;
+           c := b / -1.0 + 1 * d;
+           d := -1 * c - a / 1 + 1.0 * d;
+         }",
+    );
+    let b = c.bind(&[]).unwrap();
+    for method in [Method::Euler, Method::Rk4] {
+        let opts = SimOptions { duration: 0.5, dt: Some(1e-3), sample: 0.01, method };
+        check_fused(&c, &b, &opts, &|| Box::new(ConstInputs(vec![])), true);
+    }
+}

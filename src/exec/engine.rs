@@ -367,6 +367,10 @@ impl Rhs for Engine<'_> {
         self.backend_mut().fused_step(method, t, y, h)
     }
 
+    fn fused_steps(&mut self, method: Method, t: f64, y: &mut [f64], h: f64, steps: u64) -> Option<u64> {
+        self.backend_mut().fused_steps(method, t, y, h, steps)
+    }
+
     fn jacobian_pattern(&self) -> Option<Csr> {
         match &self.jac {
             Some(j) => Some(j.pattern()),

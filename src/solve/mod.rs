@@ -66,6 +66,17 @@ pub trait Rhs {
         false
     }
 
+    /// Advances `y` from `t` by up to `steps` whole steps of size `h` of a fixed-step `method`
+    /// in one call, giving the numbers of that many calls of [`Rhs::fused_step`], but stopping
+    /// after the first step that leaves a state non-finite (which is then in `y`). Returns how
+    /// many steps it took (1 to `steps`), or `None`, having done nothing, when it cannot; the
+    /// stepper then takes the steps one by one. The steps' times are not passed: a back-end
+    /// whose steps depend on the time (inputs) must decline. Wrappers must forward it, or they
+    /// silently fall back to one call per step.
+    fn fused_steps(&mut self, _method: Method, _t: f64, _y: &mut [f64], _h: f64, _steps: u64) -> Option<u64> {
+        None
+    }
+
     /// The sparsity pattern of the Jacobian of the drives, `d drive_i / d y_j` (state by state:
     /// `d rhs_i / d y_j` minus the identity), with zero values, or `None` when the back-end
     /// cannot compute Jacobians.
@@ -371,23 +382,38 @@ impl Stepper {
         match &mut self.scratch {
             // A back-end's fused step (one call per step) when it has one; the stages it ran
             // count as right-hand-side evaluations.
-            Scratch::Euler(e) => fixed_grid(t0, t1, h, |t, hs, t_end| {
+            // A run of whole steps in one call where the back-end can (see `Rhs::fused_steps`).
+            Scratch::Euler(e) => fixed_grid_runs(t0, t1, h, |t, hs, t_end, run| {
+                if let Some((len, end)) = run
+                    && let Some(j) = sys.fused_steps(Method::Euler, t, y, hs, len)
+                {
+                    stats.steps += j;
+                    stats.rhs_evals += j;
+                    return check_finite(y, end(j)).map(|()| j);
+                }
                 if sys.fused_step(Method::Euler, t, y, hs) {
                     stats.steps += 1;
                     stats.rhs_evals += 1;
                 } else {
                     e.step(sys, y, t, hs, stats);
                 }
-                check_finite(y, t_end)
+                check_finite(y, t_end).map(|()| 1)
             }),
-            Scratch::Rk4(r) => fixed_grid(t0, t1, h, |t, hs, t_end| {
+            Scratch::Rk4(r) => fixed_grid_runs(t0, t1, h, |t, hs, t_end, run| {
+                if let Some((len, end)) = run
+                    && let Some(j) = sys.fused_steps(Method::Rk4, t, y, hs, len)
+                {
+                    stats.steps += j;
+                    stats.rhs_evals += 4 * j;
+                    return check_finite(y, end(j)).map(|()| j);
+                }
                 if sys.fused_step(Method::Rk4, t, y, hs) {
                     stats.steps += 1;
                     stats.rhs_evals += 4;
                 } else {
                     r.step(sys, y, t, hs, t_end, stats);
                 }
-                check_finite(y, t_end)
+                check_finite(y, t_end).map(|()| 1)
             }),
             Scratch::Dopri5(d) => d.advance(sys, y, t0, t1, first, stats),
             Scratch::Rodas4(r) => r.advance(sys, y, t0, t1, first, stats),
@@ -411,6 +437,31 @@ pub fn fixed_grid<F>(t0: f64, t1: f64, h: f64, mut step: F) -> Result<(), SolveE
 where
     F: FnMut(f64, f64, f64) -> Result<(), SolveError>,
 {
+    fixed_grid_runs(t0, t1, h, |t, hs, t_end, _| step(t, hs, t_end).map(|()| 1))
+}
+
+/// The steps of size `h` from grid step `k` on that are not the last one (at least 1: step
+/// `k` is not). Grid times grow with the step index, so the last of them being short of the
+/// landing rule's reach means all are.
+fn whole_steps(t0: f64, t1: f64, h: f64, k: u64) -> u64 {
+    let not_last = |j: u64| t1 - (if j == 0 { t0 } else { t0 + j as f64 * h }) > h * (1.0 + SLIVER);
+    let mut m = (((t1 - t0) / h) as u64).saturating_sub(k).max(1);
+    while m > 1 && !not_last(k + m - 1) {
+        m -= 1;
+    }
+    m
+}
+
+/// The end time of step `j` of a run (see [`fixed_grid_runs`]).
+type RunEnd<'a> = &'a dyn Fn(u64) -> f64;
+
+/// [`fixed_grid`], offering runs of whole steps: `step(t, hs, t_end, run)` takes one step, or,
+/// when `run` is `Some((len, end))`, any number `j` in `1..=len` of steps of size `h` from `t`
+/// (none of them the last), `end(j)` the end time of the `j`-th. It returns how many it took.
+fn fixed_grid_runs<F>(t0: f64, t1: f64, h: f64, mut step: F) -> Result<(), SolveError>
+where
+    F: FnMut(f64, f64, f64, Option<(u64, RunEnd)>) -> Result<u64, SolveError>,
+{
     // Also rejects NaN and non-positive h, which would never reach t1.
     if h.is_nan() || h < min_step(t0.abs().max(t1.abs())) {
         return Err(SolveError::StepTooSmall { t: t0, h });
@@ -426,10 +477,13 @@ where
         }
         if rest <= h * (1.0 + SLIVER) {
             let hs = if rest >= h * (1.0 - SLIVER) { h } else { rest };
-            return step(t, hs, t1);
+            return step(t, hs, t1, None).map(|_| ());
         }
-        k += 1;
-        step(t, h, t0 + k as f64 * h)?;
+        let end = |j: u64| t0 + (k + j) as f64 * h;
+        let len = whole_steps(t0, t1, h, k);
+        let run = (len > 1).then_some((len, &end as RunEnd));
+        let taken = step(t, h, end(1), run)?;
+        k += taken.clamp(1, len);
     }
 }
 
@@ -689,5 +743,42 @@ mod tests {
         })
         .unwrap();
         assert_eq!(n, 3);
+    }
+
+    #[test]
+    fn runs_of_whole_steps_walk_the_grid_of_single_steps() {
+        for (t0, t1, h) in
+            [(0.0, 0.95, 0.1), (0.0, 1.0 + 1e-12, 0.1), (0.0, 0.3, 0.1), (2.5, 7.3, 1e-3), (-1.0, 1.0, 0.07)]
+        {
+            let mut single = Vec::new();
+            fixed_grid(t0, t1, h, |t, hs, te| {
+                single.push((t, hs, te));
+                Ok(())
+            })
+            .unwrap();
+            // Take runs of at most `most` steps, recording each step of a run as a single one.
+            for most in [1, 2, 3, 1000, u64::MAX] {
+                let mut walked = Vec::new();
+                fixed_grid_runs(t0, t1, h, |t, hs, te, run| match run {
+                    Some((len, end)) => {
+                        assert!(len > 1, "a run of one step is offered as a single step");
+                        let j = len.min(most);
+                        let mut start = t;
+                        for i in 1..=j {
+                            walked.push((start, hs, end(i)));
+                            start = end(i);
+                        }
+                        assert_eq!(end(1), te);
+                        Ok(j)
+                    }
+                    None => {
+                        walked.push((t, hs, te));
+                        Ok(1)
+                    }
+                })
+                .unwrap();
+                assert_eq!(walked, single, "t0 {t0}, t1 {t1}, h {h}, runs of {most}");
+            }
+        }
     }
 }

@@ -122,7 +122,7 @@ fn compile_into(module: &mut JITModule, plan: &Plan, fused: Option<&Fused>) -> R
     let fused_ptr = |id: &FuncId| {
         let code = module.get_finalized_function(*id);
         // SAFETY: as above, for a function defined by `Fused::define` with the signature
-        // (ptr, ptr, ptr, ptr) -> ().
+        // (ptr, ptr, ptr, ptr, i64) -> i64.
         unsafe { std::mem::transmute::<*const u8, FusedFn>(code) }
     };
     let fused = fused_ids.map(|(e, r)| (fused_ptr(&e), fused_ptr(&r)));

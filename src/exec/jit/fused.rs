@@ -1,8 +1,12 @@
 //! The straight-line shape's fused steps: one native function advancing the whole state by one
 //! Euler or RK4 step, every stage inlined, constants folded, state kept in registers.
 //!
-//! The function is `fn(y: *mut f64, values: *mut f64, params: *const f64, aux: *const f64)`:
-//! `y` is the state vector (read, then overwritten with the step's result), `values` the neuron
+//! The function is `fn(y: *mut f64, values: *mut f64, params: *const f64, aux: *const f64,
+//! steps: u64) -> u64`, and takes `steps` (at least 1) steps of one size in a loop, stopping after
+//! the first that leaves a state non-finite; it returns how many it took. A whole run of a
+//! circuit without inputs is then one call, not one call per step (at N = 2 the calls and the
+//! stepper's bookkeeping around them were half the time).
+//! `y` is the state vector (read, then overwritten with each step's result), `values` the neuron
 //! slots (the dead neurons without an equation are read there: they hold their initial value;
 //! circuits of [`MEMORY_MIN`] states or more keep their stage states in the state slots and
 //! [`scratch_len`] slots after the plan's), `params` the bound params and `aux` the step's
@@ -20,16 +24,17 @@ use crate::ir::{Circuit, Drive, Expr, ExprId, NeuronId, Role};
 use crate::solve::Method;
 use cranelift_codegen::Context;
 use cranelift_codegen::ir::condcodes::FloatCC;
-use cranelift_codegen::ir::{AbiParam, FuncRef, InstBuilder, MemFlagsData, Type, UserFuncName, Value, types};
+use cranelift_codegen::ir::{AbiParam, BlockArg, FuncRef, InstBuilder, MemFlagsData, Type, UserFuncName, Value, types};
 use cranelift_frontend::{FunctionBuilder, FunctionBuilderContext};
 use cranelift_jit::JITModule;
 use cranelift_module::{FuncId, Module};
 use std::collections::HashMap;
 
-/// A compiled fused step. Calling it is sound when `y` holds the state vector, `values`,
-/// `params` and `aux` point to buffers of the lengths the plan and [`Aux`] give, and no other
-/// reference to `y` is in use.
-pub(crate) type FusedFn = unsafe extern "C" fn(y: *mut f64, values: *mut f64, params: *const f64, aux: *const f64);
+/// A compiled fused step, run `steps` times (see the module's doc). Calling it is sound when `y`
+/// holds the state vector, `values`, `params` and `aux` point to buffers of the lengths the plan
+/// and [`Aux`] give, `steps >= 1`, and no other reference to `y` is in use.
+pub(crate) type FusedFn =
+    unsafe extern "C" fn(y: *mut f64, values: *mut f64, params: *const f64, aux: *const f64, steps: u64) -> u64;
 
 /// Where the numbers of a step are in the `aux` buffer.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -252,7 +257,24 @@ impl Emitter<'_, '_> {
         nodes.sort_unstable();
         for id in nodes {
             let op = |b: &mut FunctionBuilder, e: &mut Self, a: ExprId| e.operand(b, a, k);
+            // A unit weight is no multiplication: `1 * x == x / 1 == x` and `-1 * x == x / -1
+            // == -x` exactly (NaN payloads aside, as everywhere), and a paper circuit's
+            // couplings are mostly `1.0 * y`: at N = 2 the multiplications were a third of the
+            // chain of dependent operations.
+            let unit = |e: &Self, a: ExprId| match e.f.folded[a as usize] {
+                Some(c) if c == 1.0 || c == -1.0 => Some(c),
+                _ => None,
+            };
+            let scaled = match exprs.get(id) {
+                Expr::Mul(x, y) => unit(self, x).map(|c| (c, y)).or_else(|| unit(self, y).map(|c| (c, x))),
+                Expr::Div(x, y) => unit(self, y).map(|c| (c, x)),
+                _ => None,
+            };
             let v = match exprs.get(id) {
+                _ if let Some((c, x)) = scaled => {
+                    let x = op(b, self, x);
+                    if c == 1.0 { x } else { b.ins().fneg(x) }
+                }
                 Expr::Neg(x) => {
                     let x = op(b, self, x);
                     b.ins().fneg(x)
@@ -445,6 +467,8 @@ impl Fused<'_> {
         for _ in 0..4 {
             sig.params.push(AbiParam::new(ptr));
         }
+        sig.params.push(AbiParam::new(types::I64));
+        sig.returns.push(AbiParam::new(types::I64));
         let id = module.declare_anonymous_function(&sig)?;
         ctx.func.signature = sig;
         ctx.func.name = UserFuncName::user(1, id.as_u32());
@@ -455,7 +479,9 @@ impl Fused<'_> {
             b.switch_to_block(block);
             b.seal_block(block);
             let p = b.block_params(block);
-            let ptrs = [p[0], p[1], p[2], p[3]];
+            let (ptrs, steps) = ([p[0], p[1], p[2], p[3]], p[4]);
+            // The results stored to `y`, for the finiteness check.
+            let mut stored: Vec<Value> = Vec::new();
             let mut e = Emitter {
                 f: self,
                 module,
@@ -485,8 +511,34 @@ impl Fused<'_> {
             let b_buf = Buf { ptr: VALUES, base: scratch };
             let acc_buf = Buf { ptr: VALUES, base: scratch + n };
             let k2_buf = Buf { ptr: VALUES, base: scratch + 2 * n };
-            let y: Vec<Value> =
-                if memory { Vec::new() } else { (0..n).map(|i| e.load(&mut b, types::F64, Y, i)).collect() };
+            // One step per pass of `step_block`, its first parameter the steps left (this one
+            // included); every value of a step is made in that block, so none outlives it. A
+            // small circuit's RK4 state goes from step to step as the block's other parameters
+            // (each state, then each group), not through `y`: a store and a load fewer on the
+            // chain of dependent operations that is the step's time.
+            let carry = !memory && method == Method::Rk4;
+            let step_block = b.create_block();
+            let left = b.append_block_param(step_block, types::I64);
+            let mut args: Vec<BlockArg> = vec![steps.into()];
+            let (mut y, mut y_groups) = (Vec::new(), Vec::new());
+            if carry {
+                for i in 0..n {
+                    args.push(e.load(&mut b, types::F64, Y, i).into());
+                    y.push(b.append_block_param(step_block, types::F64));
+                }
+                for g in &groups {
+                    args.push(e.load(&mut b, g.ty(), Y, g.i).into());
+                    y_groups.push(b.append_block_param(step_block, g.ty()));
+                }
+            }
+            b.ins().jump(step_block, &args);
+            b.switch_to_block(step_block);
+            if !memory && !carry {
+                y = (0..n).map(|i| e.load(&mut b, types::F64, Y, i)).collect();
+            }
+            // The next step's parameters, when carried.
+            let mut next_args: Vec<BlockArg> = Vec::new();
+            let mut next_groups: Vec<BlockArg> = Vec::new();
             match method {
                 Method::Euler => {
                     if memory {
@@ -514,6 +566,7 @@ impl Fused<'_> {
                             b.ins().bitselect(mask, rv, moved)
                         };
                         e.store(&mut b, v, Y, g.i);
+                        stored.push(v);
                     }
                 }
                 _ => {
@@ -533,7 +586,7 @@ impl Fused<'_> {
                         // c1 for stages 1 and 2, c3 for stage 3, c4 for the final sum.
                         let coef = [0, 0, 1, 2][stage];
                         for (gi, &g) in groups.iter().enumerate() {
-                            let yv = e.load(&mut b, g.ty(), Y, g.i);
+                            let yv = if carry { y_groups[gi] } else { e.load(&mut b, g.ty(), Y, g.i) };
                             let cv = match (memory, curv[gi]) {
                                 (false, Some(v)) => v,
                                 (false, None) => yv,
@@ -570,6 +623,13 @@ impl Fused<'_> {
                                         let m = b.ins().fmul(c, s);
                                         let nv = b.ins().fadd(yv, m);
                                         e.store(&mut b, nv, Y, g.i);
+                                        stored.push(nv);
+                                        if carry {
+                                            let mut lanes = Vec::with_capacity(g.len);
+                                            g.unpack(&mut b, nv, &mut lanes);
+                                            next_args.extend(lanes.into_iter().map(BlockArg::from));
+                                            next_groups.push(nv.into());
+                                        }
                                     }
                                 }
                             }
@@ -588,7 +648,40 @@ impl Fused<'_> {
                     }
                 }
             }
-            b.ins().return_(&[]);
+            // Finite: `v - v` is 0 for every finite v and NaN for infinities and NaNs, so the
+            // sum of those is 0 exactly when every new state is finite. Off the chain of the
+            // step's dependent operations.
+            let zero = b.ins().f64const(0.0);
+            let mut nonfinite = zero;
+            for v in stored {
+                let d = b.ins().fsub(v, v);
+                let d = if b.func.dfg.value_type(d) == types::F64X2 {
+                    let lo = b.ins().extractlane(d, 0);
+                    let hi = b.ins().extractlane(d, 1);
+                    b.ins().fadd(lo, hi)
+                } else {
+                    d
+                };
+                nonfinite = b.ins().fadd(nonfinite, d);
+            }
+            let finite = b.ins().fcmp(FloatCC::Equal, nonfinite, zero);
+            let rest = b.ins().iadd_imm_s(left, -1);
+            let (more, exit) = (b.create_block(), b.create_block());
+            b.append_block_param(exit, types::I64);
+            // Steps taken: `steps - rest`, whether all of them or up to a non-finite state.
+            let taken = b.ins().isub(steps, rest);
+            b.ins().brif(finite, more, &[], exit, &[taken.into()]);
+            b.switch_to_block(more);
+            b.seal_block(more);
+            let mut again: Vec<BlockArg> = vec![rest.into()];
+            again.extend(next_args);
+            again.extend(next_groups);
+            b.ins().brif(rest, step_block, &again, exit, &[taken.into()]);
+            b.seal_block(step_block);
+            b.switch_to_block(exit);
+            b.seal_block(exit);
+            let taken = b.block_params(exit)[0];
+            b.ins().return_(&[taken]);
             b.finalize(e.module.target_config());
         }
         let r = module.define_function(id, ctx);

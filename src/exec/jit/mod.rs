@@ -445,7 +445,11 @@ impl<'c> Jit<'c> {
     }
 
     /// The straight shape's fused step.
-    fn fused_straight(&mut self, f: FusedFn, method: Method, t: f64, y: &mut [f64], h: f64) {
+    /// `steps` (at least 1) fused steps of size `h` from `t`, stopping after the first that
+    /// leaves a state non-finite: how many were taken. More than one only without inputs (the
+    /// code reads them once, at the first step's stage times).
+    fn fused_straight(&mut self, f: FusedFn, method: Method, t: f64, y: &mut [f64], h: f64, steps: u64) -> u64 {
+        debug_assert!(steps >= 1 && (steps == 1 || self.inputs.is_empty()));
         self.settled = false;
         let half = 0.5 * h;
         if !self.inputs.is_empty() {
@@ -469,9 +473,9 @@ impl<'c> Jit<'c> {
             }
         }
         // SAFETY: `y` holds exactly the state vector (checked by the caller), `values`,
-        // `params` and `aux` have the lengths the code was compiled for (fixed at construction);
-        // the module owning the code is alive.
-        unsafe { f(y.as_mut_ptr(), self.values.as_mut_ptr(), self.params.as_ptr(), self.aux.as_ptr()) };
+        // `params` and `aux` have the lengths the code was compiled for (fixed at construction),
+        // `steps >= 1` (the callers'); the module owning the code is alive.
+        unsafe { f(y.as_mut_ptr(), self.values.as_mut_ptr(), self.params.as_ptr(), self.aux.as_ptr(), steps.max(1)) }
     }
 
     /// Makes the Euler `alpha = h / eps` of every state current for step `h`.
@@ -854,13 +858,25 @@ impl Rhs for Jit<'_> {
             return false;
         }
         match (method, self.fused) {
-            (Method::Euler, Some((euler, _))) => self.fused_straight(euler, method, t, y, h),
-            (Method::Rk4, Some((_, rk4))) => self.fused_straight(rk4, method, t, y, h),
+            (Method::Euler, Some((euler, _))) => _ = self.fused_straight(euler, method, t, y, h, 1),
+            (Method::Rk4, Some((_, rk4))) => _ = self.fused_straight(rk4, method, t, y, h, 1),
             (Method::Euler, None) if self.csr.is_some() => self.csr_euler(t, y, h),
             (Method::Rk4, None) if self.csr.is_some() => self.csr_rk4(t, y, h),
             _ => return false,
         }
         true
+    }
+
+    fn fused_steps(&mut self, method: Method, t: f64, y: &mut [f64], h: f64, steps: u64) -> Option<u64> {
+        // Inputs are read at each step's stage times, on this side: one step per call then.
+        if y.len() != self.states.len() || !self.inputs.is_empty() || steps == 0 {
+            return None;
+        }
+        match (method, self.fused) {
+            (Method::Euler, Some((euler, _))) => Some(self.fused_straight(euler, method, t, y, h, steps)),
+            (Method::Rk4, Some((_, rk4))) => Some(self.fused_straight(rk4, method, t, y, h, steps)),
+            _ => None,
+        }
     }
 }
 
