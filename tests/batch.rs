@@ -231,6 +231,23 @@ fn a_diverging_lane_is_named() {
 }
 
 #[test]
+fn a_diverging_lane_among_many_is_named_with_its_single_runs_error() {
+    let c = compile(PAIRS);
+    // 11 lanes: two groups of eight, the second padded; lane 9 diverges, in the second group.
+    let mut sets: Vec<Vec<(&str, f64)>> = (0..11).map(|l| vec![("w", 1.0 + 0.01 * l as f64)]).collect();
+    sets[9] = vec![("s", 3.0)];
+    let b = binds(&c, &sets);
+    let sim = SimOptions { duration: 60.0, dt: Some(1e-3), sample: 60.0, method: Method::Rk4 };
+    let mut batch = Batch::new(&c, &b, &InputSource::defaults(&c, &b[0]), &EngineOptions::default());
+    assert!(batch.is_wide());
+    let err = batch.simulate(&sim, |_, _, _| Ok(())).expect_err("lane 9 diverges");
+    assert_eq!(err.lane, 9);
+    let mut alone = Engine::new(&c, &b[9], InputSource::defaults(&c, &b[9]), &EngineOptions::default());
+    let single = alone.simulate(&sim, |_, _| Ok(())).expect_err("alone, it diverges too");
+    assert_eq!(err.error.to_string(), single.to_string());
+}
+
+#[test]
 fn rnnc_run_sweep_writes_a_row_per_copy_and_sample() {
     let path = write_temp("sweep_pairs.rnn", PAIRS);
     let p = path.to_str().expect("utf-8 path");

@@ -242,14 +242,14 @@ impl Wide {
     }
 
     fn first_non_finite(&self) -> Option<(usize, usize)> {
-        // `v * 0` is 0 for every finite v and NaN otherwise: sums that vectorise, lane by lane.
-        let mut sum = [0.0; NARROW];
-        for c in self.y.chunks_exact(NARROW) {
-            for l in 0..NARROW {
-                sum[l] += c[l] * 0.0;
-            }
-        }
-        if sum.iter().all(|&s| s == 0.0) {
+        let finite = match self.isa {
+            // SAFETY: the CPU has the instructions (`Isa::detect`).
+            Isa::Avx512 => unsafe { all_finite_avx512(&self.y) },
+            // SAFETY: as above.
+            Isa::Avx2 => unsafe { all_finite_avx2(&self.y) },
+            Isa::Base => all_finite(&self.y),
+        };
+        if finite {
             return None;
         }
         (0..self.lanes).find_map(|lane| {
@@ -347,35 +347,59 @@ type Scratch<'a> = [&'a mut [f64]; 5];
 /// `solve::rk4` for one group, lane by lane.
 #[inline(always)]
 fn rk4_group<const L: usize>(t: &Rows<L>, y: &mut [f64], [c1, c3, c4]: [&[f64]; 3], [v0, v1, acc, k2, r]: Scratch) {
-    // Every loop below runs over whole blocks of `[state][lane]` slots, so it vectorises.
-    t.pass(y, r, |k, d| {
-        let (y, c) = (&y[k.clone()], &c1[k.clone()]);
-        for ((((a, next), &d), &y), &c) in acc[k.clone()].iter_mut().zip(&mut v1[k]).zip(d).zip(y).zip(c) {
-            *a = d;
-            *next = y + c * d;
-        }
-    });
-    t.pass(v1, r, |k, d| {
-        let (y, c) = (&y[k.clone()], &c1[k.clone()]);
-        for ((((k2, next), &d), &y), &c) in k2[k.clone()].iter_mut().zip(&mut v0[k]).zip(d).zip(y).zip(c) {
-            *k2 = d;
-            *next = y + c * d;
-        }
-    });
-    t.pass(v0, r, |k, d| {
-        let (y, c, k2) = (&y[k.clone()], &c3[k.clone()], &k2[k.clone()]);
-        for (((((a, next), &d), &y), &c), &k2) in acc[k.clone()].iter_mut().zip(&mut v1[k]).zip(d).zip(y).zip(c).zip(k2)
-        {
-            *a += 2.0 * (k2 + d);
-            *next = y + c * d;
-        }
-    });
-    t.pass(v1, r, |k, d| {
-        let (c, a) = (&c4[k.clone()], &acc[k.clone()]);
-        for (((y, &d), &c), &a) in y[k].iter_mut().zip(d).zip(c).zip(a) {
-            *y += c * (a + d);
-        }
-    });
+    // Every loop below runs over whole blocks of `[state][lane]` slots, so it vectorises. The
+    // closures are inlined so that they are compiled for the kernel's instruction set (a
+    // closure keeps the features of the function it is written in, which here has none: left
+    // out of line, they ran two numbers to an instruction, a fifth of the batch's time).
+    t.pass(
+        y,
+        r,
+        #[inline(always)]
+        |k, d| {
+            let (y, c) = (&y[k.clone()], &c1[k.clone()]);
+            for ((((a, next), &d), &y), &c) in acc[k.clone()].iter_mut().zip(&mut v1[k]).zip(d).zip(y).zip(c) {
+                *a = d;
+                *next = y + c * d;
+            }
+        },
+    );
+    t.pass(
+        v1,
+        r,
+        #[inline(always)]
+        |k, d| {
+            let (y, c) = (&y[k.clone()], &c1[k.clone()]);
+            for ((((k2, next), &d), &y), &c) in k2[k.clone()].iter_mut().zip(&mut v0[k]).zip(d).zip(y).zip(c) {
+                *k2 = d;
+                *next = y + c * d;
+            }
+        },
+    );
+    t.pass(
+        v0,
+        r,
+        #[inline(always)]
+        |k, d| {
+            let (y, c, k2) = (&y[k.clone()], &c3[k.clone()], &k2[k.clone()]);
+            for (((((a, next), &d), &y), &c), &k2) in
+                acc[k.clone()].iter_mut().zip(&mut v1[k]).zip(d).zip(y).zip(c).zip(k2)
+            {
+                *a += 2.0 * (k2 + d);
+                *next = y + c * d;
+            }
+        },
+    );
+    t.pass(
+        v1,
+        r,
+        #[inline(always)]
+        |k, d| {
+            let (c, a) = (&c4[k.clone()], &acc[k.clone()]);
+            for (((y, &d), &c), &a) in y[k].iter_mut().zip(d).zip(c).zip(a) {
+                *y += c * (a + d);
+            }
+        },
+    );
 }
 
 /// `solve::euler`'s `y + alpha * drive` for one group (no unit delays), lane by lane. The
@@ -388,10 +412,27 @@ fn euler_group<const L: usize>(t: &Rows<L>, y: &mut [f64], alpha: &[f64], d: &mu
     }
 }
 
-/// `rk4_group` and `euler_group` compiled for the CPU feature `$feature` (on other
+/// Whether every number of `y` is finite: `v * 0` is 0 for every finite `v` and NaN
+/// otherwise, summed in lanes so that the loop vectorises, four registers' worth of them so
+/// that the additions are four chains, not one (one was 8 % of a batch's time).
+#[inline(always)]
+fn all_finite(y: &[f64]) -> bool {
+    const SUMS: usize = 4 * LANES;
+    let mut sum = [0.0; SUMS];
+    let chunks = y.chunks_exact(SUMS);
+    let tail = chunks.remainder();
+    for c in chunks {
+        for l in 0..SUMS {
+            sum[l] += c[l] * 0.0;
+        }
+    }
+    sum.iter().chain(tail).all(|&s| s * 0.0 == 0.0)
+}
+
+/// `rk4_group`, `euler_group` and `all_finite` compiled for the CPU feature `$feature` (on other
 /// architectures, plain: [`Isa::detect`] never picks them there).
 macro_rules! kernels_for {
-    ($feature:literal, $rk4:ident, $euler:ident) => {
+    ($feature:literal, $rk4:ident, $euler:ident, $finite:ident) => {
         #[cfg_attr(target_arch = "x86_64", target_feature(enable = $feature))]
         unsafe fn $rk4<const L: usize>(t: &Rows<L>, y: &mut [f64], c: [&[f64]; 3], b: Scratch) {
             rk4_group(t, y, c, b)
@@ -401,11 +442,16 @@ macro_rules! kernels_for {
         unsafe fn $euler<const L: usize>(t: &Rows<L>, y: &mut [f64], alpha: &[f64], d: &mut [f64]) {
             euler_group(t, y, alpha, d)
         }
+
+        #[cfg_attr(target_arch = "x86_64", target_feature(enable = $feature))]
+        unsafe fn $finite(y: &[f64]) -> bool {
+            all_finite(y)
+        }
     };
 }
 
-kernels_for!("avx2", rk4_avx2, euler_avx2);
-kernels_for!("avx512f", rk4_avx512, euler_avx512);
+kernels_for!("avx2", rk4_avx2, euler_avx2, all_finite_avx2);
+kernels_for!("avx512f", rk4_avx512, euler_avx512, all_finite_avx512);
 
 /// The vector instructions the lane kernel is compiled for, the widest the CPU has (each lane's
 /// arithmetic is the same IEEE operations whatever the width: no FMA is formed).
