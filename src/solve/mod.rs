@@ -380,9 +380,9 @@ impl Stepper {
         }
         let stats = &mut self.stats;
         match &mut self.scratch {
-            // A back-end's fused step (one call per step) when it has one; the stages it ran
-            // count as right-hand-side evaluations.
-            // A run of whole steps in one call where the back-end can (see `Rhs::fused_steps`).
+            // A back-end's run of whole steps in one call where it can (`Rhs::fused_steps`),
+            // else its fused step (one call per step) when it has one; the stages it ran count
+            // as right-hand-side evaluations.
             Scratch::Euler(e) => fixed_grid_runs(t0, t1, h, |t, hs, t_end, run| {
                 if let Some((len, end)) = run
                     && let Some(j) = sys.fused_steps(Method::Euler, t, y, hs, len)

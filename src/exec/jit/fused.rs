@@ -4,8 +4,8 @@
 //! The function is `fn(y: *mut f64, values: *mut f64, params: *const f64, aux: *const f64,
 //! steps: u64) -> u64`, and takes `steps` (at least 1) steps of one size in a loop, stopping after
 //! the first that leaves a state non-finite; it returns how many it took. A whole run of a
-//! circuit without inputs is then one call, not one call per step (at N = 2 the calls and the
-//! stepper's bookkeeping around them were half the time).
+//! circuit without inputs is then one call, not one call per step, and a small circuit's RK4
+//! state stays in registers from one step to the next.
 //! `y` is the state vector (read, then overwritten with each step's result), `values` the neuron
 //! slots (the dead neurons without an equation are read there: they hold their initial value;
 //! circuits of [`MEMORY_MIN`] states or more keep their stage states in the state slots and
