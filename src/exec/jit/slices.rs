@@ -42,6 +42,8 @@ pub(crate) struct Slices {
     cols: Vec<u32>,
     /// Per term, eight entries: the weights, refreshed by [`Slices::reweigh`].
     weights: Lines,
+    /// The `values` slots the sums read are below this.
+    min_len: usize,
 }
 
 impl Slices {
@@ -59,6 +61,7 @@ impl Slices {
             fetch: Vec::new(),
             cols: Vec::new(),
             weights: Lines::zeros(0),
+            min_len,
         };
         for lo in (0..n / WIDTH).map(|s| s * WIDTH) {
             let start = |l: usize| row_start[lo + l] as usize;
@@ -114,8 +117,9 @@ impl Slices {
     #[inline(always)]
     pub(crate) fn sums(&self, v: &[f64], r: &mut [f64], lo: usize, scalar: impl FnMut(usize, &mut [f64])) {
         assert!(lo.is_multiple_of(WIDTH), "a block of rows starts inside a slice");
-        // SAFETY: `new` returns slices only where the CPU has AVX-512; the caller asserted that
-        // `v` holds every slot the table reads (`min_len`), and `new` kept windows below it.
+        assert!(v.len() >= self.min_len, "stage state too short");
+        // SAFETY: `new` returns slices only where the CPU has AVX-512; `v` holds every slot the
+        // table reads (below `min_len`, asserted), and `new` kept windows below it too.
         unsafe { self.sums_avx512(v, r, lo, scalar) }
     }
 
