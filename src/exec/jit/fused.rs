@@ -649,21 +649,28 @@ impl Fused<'_> {
                 }
             }
             // Finite: `v - v` is 0 for every finite v and NaN for infinities and NaNs, so the
-            // sum of those is 0 exactly when every new state is finite. Off the chain of the
-            // step's dependent operations.
+            // sum of those is 0 exactly when every new state is finite. Summed as a balanced
+            // tree (pairs of vectors, then the lanes), so the check is a short chain beside the
+            // step's own: a chain as long as the state held the next step back.
             let zero = b.ins().f64const(0.0);
-            let mut nonfinite = zero;
+            let (mut pairs, mut singles): (Vec<Value>, Vec<Value>) = (Vec::new(), Vec::new());
             for v in stored {
                 let d = b.ins().fsub(v, v);
-                let d = if b.func.dfg.value_type(d) == types::F64X2 {
-                    let lo = b.ins().extractlane(d, 0);
-                    let hi = b.ins().extractlane(d, 1);
-                    b.ins().fadd(lo, hi)
-                } else {
-                    d
-                };
-                nonfinite = b.ins().fadd(nonfinite, d);
+                if b.func.dfg.value_type(d) == types::F64X2 { pairs.push(d) } else { singles.push(d) }
             }
+            let tree = |b: &mut FunctionBuilder, mut level: Vec<Value>| -> Option<Value> {
+                while level.len() > 1 {
+                    level =
+                        level.chunks(2).map(|c| if c.len() == 2 { b.ins().fadd(c[0], c[1]) } else { c[0] }).collect();
+                }
+                level.pop()
+            };
+            if let Some(p) = tree(&mut b, pairs) {
+                for lane in 0..2 {
+                    singles.push(b.ins().extractlane(p, lane));
+                }
+            }
+            let nonfinite = tree(&mut b, singles).unwrap_or(zero);
             let finite = b.ins().fcmp(FloatCC::Equal, nonfinite, zero);
             let rest = b.ins().iadd_imm_s(left, -1);
             let (more, exit) = (b.create_block(), b.create_block());
