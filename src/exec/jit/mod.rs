@@ -82,6 +82,19 @@ pub(crate) fn avx2() -> bool {
         false
     }
 }
+
+/// Whether this CPU runs AVX-512 (F) code: the CSR row slices and the lane kernel have copies
+/// for it, chosen at run time; they form no multiply–add either.
+pub(crate) fn avx512() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx512f")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
 pub(crate) use helper::split_each;
 pub use program::CompiledProgram;
 pub(crate) use wide::Wide;

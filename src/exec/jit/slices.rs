@@ -14,6 +14,7 @@
 //! the sine pairs of an oscillator bank); a gather otherwise. Slices whose rows differ in length,
 //! and the last rows when there are not eight, are summed by the scalar loop.
 
+use super::avx512;
 use super::lines::Lines;
 
 /// Rows per slice: the f64 lanes of an AVX-512 register.
@@ -179,18 +180,6 @@ impl Slices {
     #[cfg(not(target_arch = "x86_64"))]
     unsafe fn slice(&self, _s: usize, _v: &[f64], _out: &mut [f64]) {
         unreachable!("slices are only made where the CPU has AVX-512")
-    }
-}
-
-/// Whether this CPU runs AVX-512 code.
-fn avx512() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        std::arch::is_x86_feature_detected!("avx512f")
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
     }
 }
 

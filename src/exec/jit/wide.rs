@@ -464,13 +464,13 @@ enum Isa {
 
 impl Isa {
     fn detect() -> Isa {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx512f") {
-                return Isa::Avx512;
-            }
+        if super::avx512() {
+            Isa::Avx512
+        } else if super::avx2() {
+            Isa::Avx2
+        } else {
+            Isa::Base
         }
-        if super::avx2() { Isa::Avx2 } else { Isa::Base }
     }
 }
 
