@@ -467,6 +467,10 @@ where
         return Err(SolveError::StepTooSmall { t: t0, h });
     }
     let mut k: u64 = 0;
+    // How many steps from `k` on are known to be whole (none of them the last): counted down as
+    // steps are taken, and worked out again only when used up, so not once per step for a
+    // back-end that takes its steps one at a time.
+    let mut whole: u64 = 0;
     loop {
         // Multiplying rather than accumulating keeps grid times free of drift.
         let t = if k == 0 { t0 } else { t0 + k as f64 * h };
@@ -479,11 +483,14 @@ where
             let hs = if rest >= h * (1.0 - SLIVER) { h } else { rest };
             return step(t, hs, t1, None).map(|_| ());
         }
+        if whole == 0 {
+            whole = whole_steps(t0, t1, h, k);
+        }
         let end = |j: u64| t0 + (k + j) as f64 * h;
-        let len = whole_steps(t0, t1, h, k);
-        let run = (len > 1).then_some((len, &end as RunEnd));
-        let taken = step(t, h, end(1), run)?;
-        k += taken.clamp(1, len);
+        let run = (whole > 1).then_some((whole, &end as RunEnd));
+        let taken = step(t, h, end(1), run)?.clamp(1, whole);
+        k += taken;
+        whole -= taken;
     }
 }
 
