@@ -49,20 +49,22 @@ pub(crate) struct Wide {
     eps: Vec<f64>,
     rk4: StepCoefs,
     rk4_h: Option<f64>,
-    /// `rk4`'s `c1`, `c3` and `c4`, aligned as the state is.
+    /// `rk4`'s `c1`, `c3` and `c4`, aligned as the state is; `[state]` alone when every lane has
+    /// the same delays (`eps_shared`: a sweep of a weight or of initial values), which keeps
+    /// three of a stage's buffers out of L1.
     coefs: [Lines; 3],
+    eps_shared: bool,
     alpha: Lines,
     /// The step the `alpha`s are for, and whether one of them is 1 (a unit delay, which takes
     /// the right-hand side rather than the drive: not this kernel's job).
     alpha_h: Option<(f64, bool)>,
     /// `[group][state][lane]`.
     y: Lines,
-    /// One group's stage states, RK4's running sum, its `k2` and the row sums: `[state][lane]`.
+    /// One group's stage states, RK4's running sum and its `k2`: `[state][lane]`.
     v0: Lines,
     v1: Lines,
     acc: Lines,
     k2: Lines,
-    r: Lines,
     isa: Isa,
 }
 
@@ -125,6 +127,10 @@ impl Wide {
             })
             .collect();
         let buf = Lines::zeros(n * width);
+        // Bits compared, as for the weights.
+        let eps_shared = eps.chunks(width).all(|lanes| lanes.iter().all(|e| e.to_bits() == lanes[0].to_bits()))
+            && (0..n).all(|i| (0..groups).all(|g| eps[(g * n + i) * width].to_bits() == eps[i * width].to_bits()));
+        let coefs_len = if eps_shared { n } else { eps.len() };
         Some(Wide {
             n,
             lanes: binds.len(),
@@ -135,7 +141,8 @@ impl Wide {
             shared,
             cols,
             weights: Lines::from(&weights),
-            coefs: [Lines::zeros(eps.len()), Lines::zeros(eps.len()), Lines::zeros(eps.len())],
+            coefs: [Lines::zeros(coefs_len), Lines::zeros(coefs_len), Lines::zeros(coefs_len)],
+            eps_shared,
             alpha: Lines::zeros(eps.len()),
             y: Lines::zeros(eps.len()),
             eps,
@@ -145,8 +152,7 @@ impl Wide {
             v0: buf.clone(),
             v1: buf.clone(),
             acc: buf.clone(),
-            k2: buf.clone(),
-            r: buf,
+            k2: buf,
             isa: Isa::detect(),
         })
     }
@@ -188,8 +194,16 @@ impl Wide {
         let rk4 = method == Method::Rk4;
         if rk4 && self.rk4_h.is_none_or(|a| a.to_bits() != h.to_bits()) {
             self.rk4.fill(h, &self.eps);
+            let (n, w) = (self.n, self.width);
             for (to, from) in self.coefs.iter_mut().zip([&self.rk4.c1, &self.rk4.c3, &self.rk4.c4]) {
-                to.copy_from_slice(from);
+                if self.eps_shared {
+                    // Lane 0 of group 0 speaks for every lane.
+                    for (i, c) in to.iter_mut().enumerate().take(n) {
+                        *c = from[i * w];
+                    }
+                } else {
+                    to.copy_from_slice(from);
+                }
             }
             self.rk4_h = Some(h);
         }
@@ -219,14 +233,25 @@ impl Wide {
             let y = &mut self.y[s.clone()];
             if rk4 {
                 let [c1, c3, c4] = &self.coefs;
-                let c = [&c1[s.clone()], &c3[s.clone()], &c4[s]];
-                let b = [&mut self.v0[..], &mut self.v1[..], &mut self.acc[..], &mut self.k2[..], &mut self.r[..]];
-                match self.isa {
-                    // SAFETY: the CPU has the instructions (`Isa::detect`).
-                    Isa::Avx512 => unsafe { rk4_avx512(&t, y, c, b) },
-                    // SAFETY: as above.
-                    Isa::Avx2 => unsafe { rk4_avx2(&t, y, c, b) },
-                    Isa::Base => rk4_group(&t, y, c, b),
+                let b = [&mut self.v0[..], &mut self.v1[..], &mut self.acc[..], &mut self.k2[..]];
+                if self.eps_shared {
+                    let c = [&c1[..], &c3[..], &c4[..]];
+                    match self.isa {
+                        // SAFETY: the CPU has the instructions (`Isa::detect`).
+                        Isa::Avx512 => unsafe { rk4_avx512::<L, 1>(&t, y, c, b) },
+                        // SAFETY: as above.
+                        Isa::Avx2 => unsafe { rk4_avx2::<L, 1>(&t, y, c, b) },
+                        Isa::Base => rk4_group::<L, 1>(&t, y, c, b),
+                    }
+                } else {
+                    let c = [&c1[s.clone()], &c3[s.clone()], &c4[s]];
+                    match self.isa {
+                        // SAFETY: as above.
+                        Isa::Avx512 => unsafe { rk4_avx512::<L, L>(&t, y, c, b) },
+                        // SAFETY: as above.
+                        Isa::Avx2 => unsafe { rk4_avx2::<L, L>(&t, y, c, b) },
+                        Isa::Base => rk4_group::<L, L>(&t, y, c, b),
+                    }
                 }
             } else {
                 let (a, d) = (&self.alpha[s], &mut self.v0[..]);
@@ -270,134 +295,167 @@ struct Rows<'a, const L: usize> {
     weights: &'a [f64],
 }
 
-/// Rows per block of a pass: a block's sums are used while they are in L1.
+/// Rows per block of a pass: the unit of `uniform` (a block whose rows share a length is unrolled).
 const BLOCK: usize = 256;
 
 impl<const L: usize> Rows<'_, L> {
-    /// Rows `lo..hi`'s sums into `r`, by code unrolled to their length `k` where they share one.
+    /// Rows `lo..hi`'s sums, each handed to `fin` as it is made, by code unrolled to their
+    /// length `k` where they share one.
     #[inline(always)]
-    fn block<const W: usize>(&self, k: u8, v: &[f64], r: &mut [f64], lo: usize, hi: usize) {
+    fn block<const W: usize>(&self, k: u8, v: &[f64], lo: usize, hi: usize, fin: &mut impl FnMut(usize, &[f64; L])) {
         // Sparse circuits' rows mostly share one short length: a block whose rows all have it is
         // summed by code unrolled to it (the same additions in the same order).
         match k {
-            1 => self.rows::<1, W>(v, r, lo, hi),
-            2 => self.rows::<2, W>(v, r, lo, hi),
-            3 => self.rows::<3, W>(v, r, lo, hi),
-            4 => self.rows::<4, W>(v, r, lo, hi),
-            5 => self.rows::<5, W>(v, r, lo, hi),
-            6 => self.rows::<6, W>(v, r, lo, hi),
-            7 => self.rows::<7, W>(v, r, lo, hi),
-            8 => self.rows::<8, W>(v, r, lo, hi),
-            _ => self.rows::<0, W>(v, r, lo, hi),
+            1 => self.rows::<1, W>(v, lo, hi, fin),
+            2 => self.rows::<2, W>(v, lo, hi, fin),
+            3 => self.rows::<3, W>(v, lo, hi, fin),
+            4 => self.rows::<4, W>(v, lo, hi, fin),
+            5 => self.rows::<5, W>(v, lo, hi, fin),
+            6 => self.rows::<6, W>(v, lo, hi, fin),
+            7 => self.rows::<7, W>(v, lo, hi, fin),
+            8 => self.rows::<8, W>(v, lo, hi, fin),
+            _ => self.rows::<0, W>(v, lo, hi, fin),
         }
     }
 
-    /// Rows `lo..hi`'s sums into `r`; `K > 0`: every one of them has `K` entries. `W` is 1
-    /// when the lanes share their weights (one per entry), `L` when each has its own.
+    /// Rows `lo..hi`'s sums, `fin(row, sums)` after each; `K > 0`: every one of them has `K`
+    /// entries. `W` is 1 when the lanes share their weights (one per entry), `L` when each has
+    /// its own.
     #[inline(always)]
-    fn rows<const K: usize, const W: usize>(&self, v: &[f64], r: &mut [f64], lo: usize, hi: usize) {
+    fn rows<const K: usize, const W: usize>(
+        &self,
+        v: &[f64],
+        lo: usize,
+        hi: usize,
+        fin: &mut impl FnMut(usize, &[f64; L]),
+    ) {
         for i in lo..hi {
+            let mut s = [-0.0; L];
             // SAFETY: `Wide::new` checked that `row_start` ascends to `cols.len()`, that every
-            // col is below `n` and that a block's `uniform` length is its rows' length; `v`, `r`
-            // and `weights` are long enough (asserted by `pass`).
+            // col is below `n` and that a block's `uniform` length is its rows' length; `v` and
+            // `weights` are long enough (asserted by `pass`).
             unsafe {
                 let a = *self.row_start.get_unchecked(i) as usize;
                 let b = if K > 0 { a + K } else { *self.row_start.get_unchecked(i + 1) as usize };
-                let mut s = [-0.0; L];
                 for j in a..b {
                     let c = *self.cols.get_unchecked(j) as usize;
                     let w = self.weights.get_unchecked(j * W..(j + 1) * W);
-                    let x = v.get_unchecked(c * L..(c + 1) * L);
+                    let x = *at::<L>(v, c);
                     for l in 0..L {
                         s[l] += w[if W == 1 { 0 } else { l }] * x[l];
                     }
                 }
-                r.get_unchecked_mut(i * L..(i + 1) * L).copy_from_slice(&s);
             }
+            fin(i, &s);
         }
     }
 
-    /// For each block of rows `lo..hi` in order: every lane's sum of each row into `r[lo..hi]`
-    /// (`-0.0 + w v + ...` over the row's entries in order: the scalar CSR sum), on the stage
-    /// state `v`; then `fin(lo * L..hi * L, r)` on those slots.
+    /// Every lane's sum of each row in order (`-0.0 + w v + ...` over the row's entries in
+    /// order: the scalar CSR sum) on the stage state `v`, each handed to `fin(row, sums)` while
+    /// it is in registers (through a buffer of sums, a batch took a third longer). `fin` must not
+    /// write `v`.
     #[inline(always)]
-    fn pass(&self, v: &[f64], r: &mut [f64], mut fin: impl FnMut(std::ops::Range<usize>, &[f64])) {
+    fn pass(&self, v: &[f64], mut fin: impl FnMut(usize, &[f64; L])) {
         let n = self.row_start.len() - 1;
         let w = if self.shared { 1 } else { L };
-        assert!(v.len() >= n * L && r.len() >= n * L && self.weights.len() >= self.cols.len() * w);
+        assert!(v.len() >= n * L && self.weights.len() >= self.cols.len() * w);
         let mut lo = 0;
         while lo < n {
             let hi = (lo + BLOCK).min(n);
             let k = self.uniform.get(lo / BLOCK).copied().unwrap_or(0);
             if self.shared {
-                self.block::<1>(k, v, r, lo, hi);
+                self.block::<1>(k, v, lo, hi, &mut fin);
             } else {
-                self.block::<L>(k, v, r, lo, hi);
+                self.block::<L>(k, v, lo, hi, &mut fin);
             }
-            let k = lo * L..hi * L;
-            fin(k.clone(), &r[k]);
             lo = hi;
         }
     }
 }
 
-/// One group's scratch: two stage states, RK4's running sum, its `k2`, and the row sums.
-type Scratch<'a> = [&'a mut [f64]; 5];
+/// Row `i`'s `L` slots of `x`, which has at least `(i + 1) * L` (the caller checked).
+#[inline(always)]
+unsafe fn at<const L: usize>(x: &[f64], i: usize) -> &[f64; L] {
+    // SAFETY: as the caller promises; `[f64; L]` has `f64`'s alignment.
+    unsafe { &*x.as_ptr().add(i * L).cast::<[f64; L]>() }
+}
+
+/// Row `i`'s step constants for `L` lanes from `x`, which has `E` of them a row: one for every
+/// lane (`E == 1`) or one each (`E == L`); `x` has at least `(i + 1) * E` (the caller checked).
+#[inline(always)]
+unsafe fn coef<const L: usize, const E: usize>(x: &[f64], i: usize) -> [f64; L] {
+    if E == 1 {
+        // SAFETY: as the caller promises.
+        [unsafe { *x.get_unchecked(i) }; L]
+    } else {
+        // SAFETY: as the caller promises, with `E == L`.
+        unsafe { *at::<L>(x, i) }
+    }
+}
+
+/// [`at`], to write.
+#[inline(always)]
+unsafe fn at_mut<const L: usize>(x: &mut [f64], i: usize) -> &mut [f64; L] {
+    // SAFETY: as [`at`].
+    unsafe { &mut *x.as_mut_ptr().add(i * L).cast::<[f64; L]>() }
+}
+
+/// One group's scratch: two stage states, RK4's running sum and its `k2`.
+type Scratch<'a> = [&'a mut [f64]; 4];
 
 /// `solve::rk4` for one group, lane by lane.
 #[inline(always)]
-fn rk4_group<const L: usize>(t: &Rows<L>, y: &mut [f64], [c1, c3, c4]: [&[f64]; 3], [v0, v1, acc, k2, r]: Scratch) {
-    // Every loop below runs over whole blocks of `[state][lane]` slots, so it vectorises. The
-    // closures are inlined so that they are compiled for the kernel's instruction set (a
-    // closure keeps the features of the function it is written in, which here has none: left
-    // out of line, they ran two numbers to an instruction, a fifth of the batch's time).
+fn rk4_group<const L: usize, const E: usize>(
+    t: &Rows<L>,
+    y: &mut [f64],
+    [c1, c3, c4]: [&[f64]; 3],
+    [v0, v1, acc, k2]: Scratch,
+) {
+    // Each row's stage update is made from its sums while they are in registers. The closures
+    // are inlined so that they are compiled for the kernel's instruction set (a closure keeps
+    // the features of the function it is written in, which here has none: left out of line,
+    // they ran two numbers to an instruction, a fifth of the batch's time). Each loads its
+    // inputs into arrays, computes, then stores: with loads and stores interleaved, the
+    // compiler cannot tell the buffers apart and leaves the lanes scalar (2.6 times slower).
+    let n = t.row_start.len() - 1;
+    let len = n * L;
+    assert!([&*y, &*v0, &*v1, &*acc, &*k2].iter().all(|x| x.len() >= len), "lane buffers too short");
+    assert!([c1, c3, c4].iter().all(|x| x.len() >= n * E), "step constants too short");
+    // SAFETY (every `at` and `at_mut` below): `pass` calls `fin` with rows below `n`, and every
+    // buffer has `n * L` slots (asserted above).
     t.pass(
         y,
-        r,
         #[inline(always)]
-        |k, d| {
-            let (y, c) = (&y[k.clone()], &c1[k.clone()]);
-            for ((((a, next), &d), &y), &c) in acc[k.clone()].iter_mut().zip(&mut v1[k]).zip(d).zip(y).zip(c) {
-                *a = d;
-                *next = y + c * d;
-            }
+        |i, d| unsafe {
+            let (y, c) = (*at::<L>(y, i), coef::<L, E>(c1, i));
+            *at_mut::<L>(acc, i) = *d;
+            *at_mut::<L>(v1, i) = std::array::from_fn(|l| y[l] + c[l] * d[l]);
         },
     );
     t.pass(
         v1,
-        r,
         #[inline(always)]
-        |k, d| {
-            let (y, c) = (&y[k.clone()], &c1[k.clone()]);
-            for ((((k2, next), &d), &y), &c) in k2[k.clone()].iter_mut().zip(&mut v0[k]).zip(d).zip(y).zip(c) {
-                *k2 = d;
-                *next = y + c * d;
-            }
+        |i, d| unsafe {
+            let (y, c) = (*at::<L>(y, i), coef::<L, E>(c1, i));
+            *at_mut::<L>(k2, i) = *d;
+            *at_mut::<L>(v0, i) = std::array::from_fn(|l| y[l] + c[l] * d[l]);
         },
     );
     t.pass(
         v0,
-        r,
         #[inline(always)]
-        |k, d| {
-            let (y, c, k2) = (&y[k.clone()], &c3[k.clone()], &k2[k.clone()]);
-            for (((((a, next), &d), &y), &c), &k2) in
-                acc[k.clone()].iter_mut().zip(&mut v1[k]).zip(d).zip(y).zip(c).zip(k2)
-            {
-                *a += 2.0 * (k2 + d);
-                *next = y + c * d;
-            }
+        |i, d| unsafe {
+            let (y, c, k, a) = (*at::<L>(y, i), coef::<L, E>(c3, i), *at::<L>(k2, i), *at::<L>(acc, i));
+            *at_mut::<L>(acc, i) = std::array::from_fn(|l| a[l] + 2.0 * (k[l] + d[l]));
+            *at_mut::<L>(v1, i) = std::array::from_fn(|l| y[l] + c[l] * d[l]);
         },
     );
     t.pass(
         v1,
-        r,
         #[inline(always)]
-        |k, d| {
-            let (c, a) = (&c4[k.clone()], &acc[k.clone()]);
-            for (((y, &d), &c), &a) in y[k].iter_mut().zip(d).zip(c).zip(a) {
-                *y += c * (a + d);
-            }
+        |i, d| unsafe {
+            let (y0, c, a) = (*at::<L>(y, i), coef::<L, E>(c4, i), *at::<L>(acc, i));
+            *at_mut::<L>(y, i) = std::array::from_fn(|l| y0[l] + c[l] * (a[l] + d[l]));
         },
     );
 }
@@ -406,7 +464,14 @@ fn rk4_group<const L: usize>(t: &Rows<L>, y: &mut [f64], [c1, c3, c4]: [&[f64]; 
 /// sums read the state before the step, so the drives go to `d` first.
 #[inline(always)]
 fn euler_group<const L: usize>(t: &Rows<L>, y: &mut [f64], alpha: &[f64], d: &mut [f64]) {
-    t.pass(y, d, |_, _| {});
+    let n = t.row_start.len() - 1;
+    assert!(d.len() >= n * L, "lane buffer too short");
+    // SAFETY: `pass` calls `fin` with rows below `n`, and `d` has `n * L` slots.
+    t.pass(
+        y,
+        #[inline(always)]
+        |i, s| unsafe { *at_mut::<L>(d, i) = *s },
+    );
     for ((y, &a), &d) in y.iter_mut().zip(alpha).zip(&*d) {
         *y += a * d;
     }
@@ -434,8 +499,8 @@ fn all_finite(y: &[f64]) -> bool {
 macro_rules! kernels_for {
     ($feature:literal, $rk4:ident, $euler:ident, $finite:ident) => {
         #[cfg_attr(target_arch = "x86_64", target_feature(enable = $feature))]
-        unsafe fn $rk4<const L: usize>(t: &Rows<L>, y: &mut [f64], c: [&[f64]; 3], b: Scratch) {
-            rk4_group(t, y, c, b)
+        unsafe fn $rk4<const L: usize, const E: usize>(t: &Rows<L>, y: &mut [f64], c: [&[f64]; 3], b: Scratch) {
+            rk4_group::<L, E>(t, y, c, b)
         }
 
         #[cfg_attr(target_arch = "x86_64", target_feature(enable = $feature))]
@@ -488,8 +553,8 @@ mod tests {
     }
 
     /// Every lane's state bits after 40 RK4 steps and 40 Euler steps on `isa`, and whether the
-    /// lanes shared their weights.
-    fn run(c: &Circuit, binds: &[Bound], isa: Isa) -> (Vec<u64>, bool) {
+    /// lanes shared their weights and their delays.
+    fn run(c: &Circuit, binds: &[Bound], isa: Isa) -> (Vec<u64>, bool, bool) {
         let opts =
             EngineOptions { jit: JitOptions { shape: Some(Shape::Csr), ..Default::default() }, ..Default::default() };
         let mut engine = Engine::new(c, &binds[0], InputSource::defaults(c, &binds[0]), &opts);
@@ -513,7 +578,7 @@ mod tests {
             wide.state(l, &mut y);
             out.extend(y.iter().map(|v| v.to_bits()));
         }
-        (out, wide.shared)
+        (out, wide.shared, wide.eps_shared)
     }
 
     /// The states of single runs of each bind, by the JIT's scalar code (a circuit without
@@ -569,9 +634,9 @@ mod tests {
                         .collect();
                     let want = single(&c, &binds);
                     for &isa in &isas {
-                        let (bits, shared) = run(&c, &binds, isa);
+                        let (bits, shared, eps_shared) = run(&c, &binds, isa);
                         let at = format!("{src}: {isa:?}, {lanes} lanes, params {by_param}, delays {by_eps}");
-                        assert_eq!(shared, !by_param, "{at}");
+                        assert_eq!((shared, eps_shared), (!by_param, !by_eps), "{at}");
                         assert_eq!(bits, want, "{at}");
                     }
                 }
