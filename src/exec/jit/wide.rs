@@ -417,6 +417,7 @@ fn rk4_group<const L: usize, const E: usize>(
     // they ran two numbers to an instruction, a fifth of the batch's time). Each loads its
     // inputs into arrays, computes, then stores: with loads and stores interleaved, the
     // compiler cannot tell the buffers apart and leaves the lanes scalar (2.6 times slower).
+    assert!(E == 1 || E == L, "step constants are shared or per lane");
     let n = t.row_start.len() - 1;
     let len = n * L;
     assert!([&*y, &*v0, &*v1, &*acc, &*k2].iter().all(|x| x.len() >= len), "lane buffers too short");
