@@ -127,9 +127,8 @@ impl Wide {
             })
             .collect();
         let buf = Lines::zeros(n * width);
-        // Bits compared, as for the weights.
-        let eps_shared = eps.chunks(width).all(|lanes| lanes.iter().all(|e| e.to_bits() == lanes[0].to_bits()))
-            && (0..n).all(|i| (0..groups).all(|g| eps[(g * n + i) * width].to_bits() == eps[i * width].to_bits()));
+        // Every slot's delay is lane 0's of group 0 for its state (bits compared, as for the weights).
+        let eps_shared = eps.iter().enumerate().all(|(k, e)| e.to_bits() == eps[(k / width % n) * width].to_bits());
         let coefs_len = if eps_shared { n } else { eps.len() };
         Some(Wide {
             n,
@@ -235,23 +234,9 @@ impl Wide {
                 let [c1, c3, c4] = &self.coefs;
                 let b = [&mut self.v0[..], &mut self.v1[..], &mut self.acc[..], &mut self.k2[..]];
                 if self.eps_shared {
-                    let c = [&c1[..], &c3[..], &c4[..]];
-                    match self.isa {
-                        // SAFETY: the CPU has the instructions (`Isa::detect`).
-                        Isa::Avx512 => unsafe { rk4_avx512::<L, 1>(&t, y, c, b) },
-                        // SAFETY: as above.
-                        Isa::Avx2 => unsafe { rk4_avx2::<L, 1>(&t, y, c, b) },
-                        Isa::Base => rk4_group::<L, 1>(&t, y, c, b),
-                    }
+                    rk4_on::<L, 1>(self.isa, &t, y, [&c1[..], &c3[..], &c4[..]], b);
                 } else {
-                    let c = [&c1[s.clone()], &c3[s.clone()], &c4[s]];
-                    match self.isa {
-                        // SAFETY: as above.
-                        Isa::Avx512 => unsafe { rk4_avx512::<L, L>(&t, y, c, b) },
-                        // SAFETY: as above.
-                        Isa::Avx2 => unsafe { rk4_avx2::<L, L>(&t, y, c, b) },
-                        Isa::Base => rk4_group::<L, L>(&t, y, c, b),
-                    }
+                    rk4_on::<L, L>(self.isa, &t, y, [&c1[s.clone()], &c3[s.clone()], &c4[s]], b);
                 }
             } else {
                 let (a, d) = (&self.alpha[s], &mut self.v0[..]);
@@ -518,6 +503,18 @@ macro_rules! kernels_for {
 
 kernels_for!("avx2", rk4_avx2, euler_avx2, all_finite_avx2);
 kernels_for!("avx512f", rk4_avx512, euler_avx512, all_finite_avx512);
+
+/// [`rk4_group`] in the instruction set `isa`.
+#[inline(always)]
+fn rk4_on<const L: usize, const E: usize>(isa: Isa, t: &Rows<L>, y: &mut [f64], c: [&[f64]; 3], b: Scratch) {
+    match isa {
+        // SAFETY: `isa` is what the CPU has (`Isa::detect`).
+        Isa::Avx512 => unsafe { rk4_avx512::<L, E>(t, y, c, b) },
+        // SAFETY: as above.
+        Isa::Avx2 => unsafe { rk4_avx2::<L, E>(t, y, c, b) },
+        Isa::Base => rk4_group::<L, E>(t, y, c, b),
+    }
+}
 
 /// The vector instructions the lane kernel is compiled for, the widest the CPU has (each lane's
 /// arithmetic is the same IEEE operations whatever the width: no FMA is formed).
