@@ -164,12 +164,21 @@ impl Arena {
 
     /// Every node reachable from `root`, each once, operands before users.
     pub fn subtree(&self, root: ExprId) -> Vec<ExprId> {
+        let mut out = Vec::new();
+        self.subtree_into(root, &mut out, &mut Vec::new());
+        out
+    }
+
+    /// [`Arena::subtree`] into `out` (cleared first), with `stack` as the walk's scratch: for
+    /// callers that walk every equation of a large circuit, without two allocations each.
+    pub fn subtree_into(&self, root: ExprId, out: &mut Vec<ExprId>, stack: &mut Vec<ExprId>) {
         // Most equations are a few dozen nodes: those are deduplicated by a scan of `out`,
         // without the hash set (which was a third of `rnnc check`'s time on 100,000 neurons).
         const SMALL: usize = 32;
         let mut seen: Option<std::collections::HashSet<ExprId>> = None;
-        let mut stack = vec![root];
-        let mut out = Vec::new();
+        out.clear();
+        stack.clear();
+        stack.push(root);
         while let Some(id) = stack.pop() {
             let new = match &mut seen {
                 Some(seen) => seen.insert(id),
@@ -184,7 +193,6 @@ impl Arena {
             }
         }
         out.sort_unstable();
-        out
     }
 
     /// The neurons an expression reads, sorted, each once.

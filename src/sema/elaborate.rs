@@ -8,6 +8,7 @@ use crate::ir::{self, Expr, Func, NeuronId, ParamId, Role};
 use crate::source::Span;
 use crate::suggest::suggest;
 use crate::syntax::ast::{self, Ast, BinOp, ExprKind, Item, NeuronDecl};
+use rustc_hash::FxHashMap;
 use std::collections::HashMap;
 
 /// Whether an error pushed now may be among those shown (see [`super::limits::MAX_ERRORS`]).
@@ -62,7 +63,9 @@ enum Entity {
 #[derive(Debug, Default)]
 struct Scope {
     circuit: String,
-    names: HashMap<String, (Entity, Span)>,
+    /// Fx-hashed: a name lookup per reference is most of lowering a large circuit, and the
+    /// names are the user's own file, not an adversary's.
+    names: FxHashMap<String, (Entity, Span)>,
     /// Member names in declaration order, for help texts.
     order: Vec<String>,
     /// This instance's own input ports.
@@ -108,6 +111,16 @@ pub(super) struct Elab<'l, 'd> {
     /// Whether unrolling has passed [`super::limits::MAX_NODES`] (reported once, then nothing
     /// more is unrolled).
     over_budget: bool,
+    /// [`Elab::lower`]'s work list and lowered operands, kept between calls: a large circuit
+    /// lowers hundreds of thousands of small expressions.
+    walk: (Vec<Step>, Vec<ir::ExprId>),
+}
+
+/// A step of [`Elab::lower`]'s walk: `Visit` lowers a subtree; `Build` makes a node from its
+/// lowered operands.
+enum Step {
+    Visit(ast::ExprId),
+    Build(ast::ExprId),
 }
 
 impl<'l, 'd> Elab<'l, 'd> {
@@ -126,6 +139,7 @@ impl<'l, 'd> Elab<'l, 'd> {
             index_env: Vec::new(),
             fixed: Vec::new(),
             over_budget: false,
+            walk: (Vec::new(), Vec::new()),
         }
     }
 
@@ -1116,13 +1130,12 @@ impl<'l, 'd> Elab<'l, 'd> {
         later_params: &HashMap<&str, Span>,
     ) -> ir::ExprId {
         let ast = src.ast;
-        /// `Visit` lowers a subtree; `Build` makes a node from its lowered operands.
-        enum Step {
-            Visit(ast::ExprId),
-            Build(ast::ExprId),
-        }
-        let mut steps = vec![Step::Visit(id)];
-        let mut done: Vec<ir::ExprId> = Vec::new();
+        // The buffers of the last walk (a sum's body, lowered from inside this walk, takes
+        // empty ones and leaves its own).
+        let (mut steps, mut done) = std::mem::take(&mut self.walk);
+        steps.clear();
+        done.clear();
+        steps.push(Step::Visit(id));
         while let Some(step) = steps.pop() {
             match step {
                 Step::Visit(id) => match &ast.expr(id).kind {
@@ -1152,10 +1165,12 @@ impl<'l, 'd> Elab<'l, 'd> {
             }
         }
         // The walk leaves exactly the root's value (a malformed arena would leave none: a 0).
-        match done.pop() {
+        let root = match done.pop() {
             Some(root) => root,
             None => self.push(Expr::Const(0.0), ast.span(id)),
-        }
+        };
+        self.walk = (steps, done);
+        root
     }
 
     /// The IR node of an interior AST node whose operands are the last ones in `done` (taken).
@@ -1219,14 +1234,16 @@ impl<'l, 'd> Elab<'l, 'd> {
                 if let Some((_, v)) = self.index_env.iter().rev().find(|(n, _)| n == name) {
                     return Expr::Const(*v as f64);
                 }
-                if !self.scopes[scope].names.contains_key(name)
-                    && let Some(decl) = later_params.get(name)
-                {
+                // One lookup in the common case: the name is declared.
+                if let Some((entity, _)) = self.scopes[scope].names.get(name) {
+                    Some(*entity)
+                } else if let Some(decl) = later_params.get(name) {
                     let name = name.to_string();
                     self.errors.push(CheckError::UsedBeforeDecl { name, span, decl: *decl }.to_diag());
                     return Expr::Const(0.0);
+                } else {
+                    self.resolve_name(scope, name, span)
                 }
-                self.resolve_name(scope, name, span)
             }
             ExprKind::Path(p) => self.resolve(scope, p),
             _ => return Expr::Const(0.0),

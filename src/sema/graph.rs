@@ -13,8 +13,22 @@ use crate::source::Span;
 use std::collections::VecDeque;
 
 /// `deps[v]`: the neurons v's equation reads, sorted, each once.
-fn dependencies(c: &Circuit) -> Vec<Vec<NeuronId>> {
-    c.neurons.iter().map(|n| n.rhs.map(|r| c.exprs.neurons_in(r)).unwrap_or_default()).collect()
+pub(super) fn dependencies(c: &Circuit) -> Vec<Vec<NeuronId>> {
+    let (mut nodes, mut stack) = (Vec::new(), Vec::new());
+    let mut reads = |root: ExprId| {
+        c.exprs.subtree_into(root, &mut nodes, &mut stack);
+        let mut v: Vec<NeuronId> = nodes
+            .iter()
+            .filter_map(|&id| match c.exprs.get(id) {
+                Expr::Neuron(n) => Some(n),
+                _ => None,
+            })
+            .collect();
+        v.sort_unstable();
+        v.dedup();
+        v
+    };
+    c.neurons.iter().map(|n| n.rhs.map(&mut reads).unwrap_or_default()).collect()
 }
 
 /// Strongly connected components (Tarjan, iterative) of the graph restricted to `keep`.
@@ -130,11 +144,11 @@ fn reference_span(c: &Circuit, spans: &SpanTable, root: ExprId, n: NeuronId) -> 
 }
 
 /// Reports algebraic loops and returns the dead neurons with equations in dependency order.
-pub(super) fn dead_order(c: &Circuit, errors: &mut Diags) -> Vec<NeuronId> {
-    let deps = dependencies(c);
+/// `deps` is [`dependencies`]`(c)`.
+pub(super) fn dead_order(c: &Circuit, deps: &[Vec<NeuronId>], errors: &mut Diags) -> Vec<NeuronId> {
     let n = c.neurons.len();
     let is_dead = |v: NeuronId| c.neurons[v].role == Role::Dead && c.neurons[v].rhs.is_some();
-    let comp = components(n, &deps, &is_dead);
+    let comp = components(n, deps, &is_dead);
     let mut size = vec![0usize; n];
     for &k in comp.iter().filter(|&&k| k != usize::MAX) {
         size[k] += 1;
@@ -166,7 +180,7 @@ pub(super) fn dead_order(c: &Circuit, errors: &mut Diags) -> Vec<NeuronId> {
             }
             // Make sure the last one really reads the first; otherwise use a shortest path.
             if !deps[*cycle.last().unwrap_or(&v)].contains(&v) {
-                let p = path_within(&deps, &comp, v, v);
+                let p = path_within(deps, &comp, v, v);
                 cycle = p.into_iter().rev().collect();
                 cycle.pop();
             }
@@ -201,8 +215,8 @@ pub(super) fn dead_order(c: &Circuit, errors: &mut Diags) -> Vec<NeuronId> {
 
 /// The factors of the product rooted at `id` (through `*`, `/` and unary minus), and the
 /// operator nodes of the chain itself.
-fn factors(c: &Circuit, id: ExprId, out: &mut Vec<ExprId>, chain: &mut Vec<ExprId>) {
-    let mut stack = vec![id];
+fn factors(c: &Circuit, id: ExprId, out: &mut Vec<ExprId>, chain: &mut Vec<ExprId>, stack: &mut Vec<ExprId>) {
+    stack.push(id);
     while let Some(e) = stack.pop() {
         match c.exprs.get(e) {
             Expr::Mul(a, b) | Expr::Div(a, b) => {
@@ -219,35 +233,85 @@ fn factors(c: &Circuit, id: ExprId, out: &mut Vec<ExprId>, chain: &mut Vec<ExprI
     }
 }
 
+/// Per node: whether some product in its subtree has two factors (through `*`, `/` and unary
+/// minus, as [`factors`] flattens them) that read neurons. Only such a product can be a two-way
+/// cable; one linear pass, operands before users.
+fn products_of_neurons(c: &Circuit) -> Vec<bool> {
+    let n = c.exprs.len();
+    // Per node: whether it reads a neuron; for a chain node, how many of its chain's factors do
+    // (at most 2 counted).
+    let (mut reads, mut count, mut risky) = (vec![false; n], vec![0u8; n], vec![false; n]);
+    for id in 0..n as ExprId {
+        let e = c.exprs.get(id);
+        let ops = || c.exprs.operands(id).filter(|&o| o < id).map(|o| o as usize);
+        reads[id as usize] = matches!(e, Expr::Neuron(_)) || ops().any(|o| reads[o]);
+        if matches!(e, Expr::Mul(..) | Expr::Div(..) | Expr::Neg(_)) {
+            let factor = |o: usize| match c.exprs.get(o as ExprId) {
+                Expr::Mul(..) | Expr::Div(..) | Expr::Neg(_) => count[o],
+                _ => reads[o] as u8,
+            };
+            count[id as usize] = ops().map(factor).sum::<u8>().min(2);
+        }
+        let own = matches!(e, Expr::Mul(..) | Expr::Div(..)) && count[id as usize] >= 2;
+        risky[id as usize] = own || ops().any(|o| risky[o]);
+    }
+    risky
+}
+
 /// Reports cables whose coefficient neuron depends on the neuron they modulate.
-pub(super) fn two_way_cables(c: &Circuit, spans: &SpanTable, two_way: &[bool], errors: &mut Diags) {
-    let deps = dependencies(c);
+/// `deps` is [`dependencies`]`(c)`.
+pub(super) fn two_way_cables(
+    c: &Circuit,
+    deps: &[Vec<NeuronId>],
+    spans: &SpanTable,
+    two_way: &[bool],
+    errors: &mut Diags,
+) {
+    let may_cable = products_of_neurons(c);
+    let checked = |v: NeuronId| {
+        !two_way.get(v).copied().unwrap_or(true) && c.neurons[v].rhs.is_some_and(|r| may_cable[r as usize])
+    };
+    // Most circuits have no product of two neuron-reading factors at all (`w * x`): nothing to check.
+    if !(0..c.neurons.len()).any(checked) {
+        return;
+    }
     let n = c.neurons.len();
     let has_eq = |v: NeuronId| c.neurons[v].rhs.is_some();
-    let comp = components(n, &deps, &has_eq);
+    let comp = components(n, deps, &has_eq);
     // Within one equation, u depends on v exactly when u and v share a component: u is read by v,
     // so a path v -> ... -> u closes a cycle.
     let depends = |u: NeuronId, v: NeuronId| comp[u] != usize::MAX && comp[u] == comp[v];
-    for (v, &allowed) in two_way.iter().enumerate() {
-        let Some(rhs) = c.neurons[v].rhs else { continue };
-        if allowed {
-            continue;
-        }
-        let subtree = c.exprs.subtree(rhs);
-        let mut covered = std::collections::HashSet::new();
+    // A factor's first neuron that depends on `v`; a number or a neuron needs no walk (most
+    // factors of a large circuit are one of the two: `w * x`).
+    let dependent_in = |f: ExprId, v: NeuronId| match c.exprs.get(f) {
+        Expr::Const(_) | Expr::Param(_) => None,
+        Expr::Neuron(u) => depends(u, v).then_some(u),
+        _ => c.exprs.neurons_in(f).into_iter().find(|&u| depends(u, v)),
+    };
+    // The buffers every product reuses: the check is linear in the circuit, without an
+    // allocation per product.
+    let mut covered = vec![false; c.exprs.len()];
+    let (mut fs, mut chain, mut stack, mut subtree) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    for v in 0..two_way.len() {
+        let Some(rhs) = c.neurons[v].rhs.filter(|_| checked(v)) else { continue };
+        c.exprs.subtree_into(rhs, &mut subtree, &mut stack);
         // Outermost products first (operands have smaller ids, so walk from the top); products
         // nested inside a factor, say in `tanh(m * x)`, are then checked on their own.
         for &id in subtree.iter().rev() {
-            if covered.contains(&id) || !matches!(c.exprs.get(id), Expr::Mul(..) | Expr::Div(..)) {
+            if covered[id as usize] || !matches!(c.exprs.get(id), Expr::Mul(..) | Expr::Div(..)) {
                 continue;
             }
-            let (mut fs, mut chain) = (Vec::new(), Vec::new());
-            factors(c, id, &mut fs, &mut chain);
-            covered.extend(chain);
-            let dependent: Vec<(ExprId, NeuronId)> = fs
-                .iter()
-                .filter_map(|&f| c.exprs.neurons_in(f).into_iter().find(|&u| depends(u, v)).map(|u| (f, u)))
-                .collect();
+            fs.clear();
+            chain.clear();
+            factors(c, id, &mut fs, &mut chain, &mut stack);
+            for &e in &chain {
+                covered[e as usize] = true;
+            }
+            if fs.iter().filter(|&&f| dependent_in(f, v).is_some()).take(2).count() < 2 {
+                continue;
+            }
+            let dependent: Vec<(ExprId, NeuronId)> =
+                fs.iter().filter_map(|&f| dependent_in(f, v).map(|u| (f, u))).collect();
             if dependent.len() >= 2 {
                 // The wire is the factor that reads the target itself (else the first); any
                 // other dependent factor is the offending cable.
@@ -256,7 +320,7 @@ pub(super) fn two_way_cables(c: &Circuit, spans: &SpanTable, two_way: &[bool], e
                 let (cable_factor, u) = dependent[if wire == 0 { 1 } else { 0 }];
                 // The path costs a walk of the whole graph: work it out only for the errors shown
                 // (see `limits::MAX_ERRORS`); the others say just `target -> cable`.
-                let path = if errors.is_full() { vec![v, u] } else { path_within(&deps, &comp, v, u) };
+                let path = if errors.is_full() { vec![v, u] } else { path_within(deps, &comp, v, u) };
                 let back_span = if path.len() >= 2 {
                     let prev = path[path.len() - 2];
                     c.neurons[u].rhs.and_then(|r| reference_span(c, spans, r, prev)).unwrap_or(c.neurons[u].span)
@@ -274,6 +338,84 @@ pub(super) fn two_way_cables(c: &Circuit, spans: &SpanTable, two_way: &[bool], e
                     .to_diag(),
                 );
             }
+        }
+        // The chains marked are inside this subtree (nodes are shared between equations).
+        for &id in &subtree {
+            covered[id as usize] = false;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ir::Func;
+
+    /// `products_of_neurons` of the root of each expression, built over neurons `m` and `x`.
+    #[test]
+    fn only_products_of_two_neuron_reading_factors_may_be_cables() {
+        type Build = fn(&mut crate::ir::Arena, ExprId, ExprId) -> ExprId;
+        let cases: [(&str, Build, bool); 9] = [
+            ("m * x", |a, m, x| a.push(Expr::Mul(m, x)), true),
+            (
+                "2 * x",
+                |a, _, x| {
+                    let k = a.push(Expr::Const(2.0));
+                    a.push(Expr::Mul(k, x))
+                },
+                false,
+            ),
+            (
+                "-(m) * (3 * x)",
+                |a, m, x| {
+                    let (n, k) = (a.push(Expr::Neg(m)), a.push(Expr::Const(3.0)));
+                    let kx = a.push(Expr::Mul(k, x));
+                    a.push(Expr::Mul(n, kx))
+                },
+                true,
+            ),
+            ("x / m", |a, m, x| a.push(Expr::Div(x, m)), true),
+            (
+                "tanh(m * x)",
+                |a, m, x| {
+                    let p = a.push(Expr::Mul(m, x));
+                    a.push(Expr::Call(Func::Tanh, [p, 0, 0]))
+                },
+                true,
+            ),
+            (
+                "tanh(m) * 2",
+                |a, m, _| {
+                    let (t, k) = (a.push(Expr::Call(Func::Tanh, [m, 0, 0])), a.push(Expr::Const(2.0)));
+                    a.push(Expr::Mul(t, k))
+                },
+                false,
+            ),
+            (
+                "tanh(m) * x",
+                |a, m, x| {
+                    let t = a.push(Expr::Call(Func::Tanh, [m, 0, 0]));
+                    a.push(Expr::Mul(t, x))
+                },
+                true,
+            ),
+            ("m + x", |a, m, x| a.push(Expr::Add(m, x)), false),
+            (
+                "(m + x) * 2 + 3 * m",
+                |a, m, x| {
+                    let (s, k) = (a.push(Expr::Add(m, x)), a.push(Expr::Const(2.0)));
+                    let l = a.push(Expr::Mul(s, k));
+                    let r = a.push(Expr::Mul(k, m));
+                    a.push(Expr::Add(l, r))
+                },
+                false,
+            ),
+        ];
+        for (text, build, want) in cases {
+            let mut c = Circuit::default();
+            let (m, x) = (c.exprs.push(Expr::Neuron(0)), c.exprs.push(Expr::Neuron(1)));
+            let root = build(&mut c.exprs, m, x);
+            assert_eq!(products_of_neurons(&c)[root as usize], want, "{text}");
         }
     }
 }

@@ -51,8 +51,9 @@ fn elaborate_into(lib: &Library, name: &str, diags: &mut Diags) -> ir::Circuit {
     out.fixed_params = fixed_closure(&out, fixed);
     // The graph checks run even after other errors: names that failed to resolve stand in as
     // constants, so every loop and cable reported is real.
-    out.dead_order = graph::dead_order(&out, diags);
-    graph::two_way_cables(&out, &spans, &two_way, diags);
+    let deps = graph::dependencies(&out);
+    out.dead_order = graph::dead_order(&out, &deps, diags);
+    graph::two_way_cables(&out, &deps, &spans, &two_way, diags);
     out
 }
 

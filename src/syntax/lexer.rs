@@ -90,8 +90,10 @@ pub enum Tok {
     #[regex(r"\.[0-9]+([eE][+-]?[0-9]+)?", number)]
     Num(f64),
     /// A name.
-    #[regex(r"[A-Za-z_][A-Za-z0-9_]*", |lex| lex.slice().to_string())]
-    Ident(String),
+    /// A name: its text is the source's, at the token's span (the parser copies it only where
+    /// the syntax tree keeps it, so the name in every reference costs no allocation).
+    #[regex(r"[A-Za-z_][A-Za-z0-9_]*")]
+    Ident,
 }
 
 fn number(lex: &mut logos::Lexer<Tok>) -> Result<f64, LexError> {
@@ -127,7 +129,7 @@ impl fmt::Display for Tok {
             Tok::Dot => "`.`",
             Tok::At => "`@`",
             Tok::Num(v) => return write!(f, "number `{v}`"),
-            Tok::Ident(s) => return write!(f, "name `{s}`"),
+            Tok::Ident => "a name",
         };
         f.write_str(s)
     }

@@ -211,6 +211,14 @@ fn lex_error(e: SpannedLexError, file: FileId, text: &str) -> SyntaxError {
     }
 }
 
+/// How a diagnostic names the token `t` at `l..r` of `text`: a name by its text.
+fn found(t: &Tok, text: &str, l: usize, r: usize) -> String {
+    match t {
+        Tok::Ident => format!("name `{}`", text.get(l..r).unwrap_or_default()),
+        t => t.to_string(),
+    }
+}
+
 fn parse_error(e: ParseError<usize, Tok, SpannedLexError>, file: FileId, text: &str) -> SyntaxError {
     match e {
         ParseError::InvalidToken { location } => lex_error(
@@ -222,11 +230,13 @@ fn parse_error(e: ParseError<usize, Tok, SpannedLexError>, file: FileId, text: &
             SyntaxError::UnexpectedEof { expected, span: Span::new(file, location, location) }
         }
         ParseError::UnrecognizedToken { token: (l, t, r), expected } => {
-            SyntaxError::UnexpectedToken { found: t.to_string(), expected, span: Span::new(file, l, r) }
+            SyntaxError::UnexpectedToken { found: found(&t, text, l, r), expected, span: Span::new(file, l, r) }
         }
-        ParseError::ExtraToken { token: (l, t, r) } => {
-            SyntaxError::UnexpectedToken { found: t.to_string(), expected: Vec::new(), span: Span::new(file, l, r) }
-        }
+        ParseError::ExtraToken { token: (l, t, r) } => SyntaxError::UnexpectedToken {
+            found: found(&t, text, l, r),
+            expected: Vec::new(),
+            span: Span::new(file, l, r),
+        },
         ParseError::User { error } => lex_error(error, file, text),
     }
 }
@@ -277,7 +287,7 @@ pub fn parse(file: FileId, text: &str) -> (Ast, Vec<SyntaxError>) {
         return (ast, vec![SyntaxError::FileTooLarge { bytes: text.len(), span: Span::new(file, 0, 0) }]);
     }
     let mut recovered = Vec::new();
-    let result = grammar::FileParser::new().parse(file, &mut ast, &mut recovered, Lexer::new(text));
+    let result = grammar::FileParser::new().parse(file, text, &mut ast, &mut recovered, Lexer::new(text));
     let mut errors = Collector::new(MAX_ERRORS);
     // An error between circuits (a statement outside any `circuit { }`) can only be recovered
     // from by popping back into the previous circuit's body, so everything reported after it
