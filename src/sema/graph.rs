@@ -237,25 +237,37 @@ fn factors(c: &Circuit, id: ExprId, out: &mut Vec<ExprId>, chain: &mut Vec<ExprI
 /// minus, as [`factors`] flattens them) that read neurons. Only such a product can be a two-way
 /// cable; one linear pass, operands before users.
 fn products_of_neurons(c: &Circuit) -> Vec<bool> {
+    // Per node, in one byte (this runs beside the syntax trees, at the front end's peak memory):
+    // whether it reads a neuron; for a chain node, how many of its chain's factors do (at most
+    // 2 counted); and the answer.
+    const READS: u8 = 1;
+    const RISKY: u8 = 8;
+    let count = |b: u8| (b >> 1) & 3;
     let n = c.exprs.len();
-    // Per node: whether it reads a neuron; for a chain node, how many of its chain's factors do
-    // (at most 2 counted).
-    let (mut reads, mut count, mut risky) = (vec![false; n], vec![0u8; n], vec![false; n]);
+    let mut node = vec![0u8; n];
     for id in 0..n as ExprId {
         let e = c.exprs.get(id);
-        let ops = || c.exprs.operands(id).filter(|&o| o < id).map(|o| o as usize);
-        reads[id as usize] = matches!(e, Expr::Neuron(_)) || ops().any(|o| reads[o]);
-        if matches!(e, Expr::Mul(..) | Expr::Div(..) | Expr::Neg(_)) {
-            let factor = |o: usize| match c.exprs.get(o as ExprId) {
-                Expr::Mul(..) | Expr::Div(..) | Expr::Neg(_) => count[o],
-                _ => reads[o] as u8,
-            };
-            count[id as usize] = ops().map(factor).sum::<u8>().min(2);
+        let ops = || c.exprs.operands(id).filter(|&o| o < id).map(|o| node[o as usize]);
+        let chain = |e: Expr| matches!(e, Expr::Mul(..) | Expr::Div(..) | Expr::Neg(_));
+        let mut b = 0;
+        if matches!(e, Expr::Neuron(_)) || ops().any(|o| o & READS != 0) {
+            b |= READS;
         }
-        let own = matches!(e, Expr::Mul(..) | Expr::Div(..)) && count[id as usize] >= 2;
-        risky[id as usize] = own || ops().any(|o| risky[o]);
+        if chain(e) {
+            let factor = |o: ExprId| match chain(c.exprs.get(o)) {
+                true => count(node[o as usize]),
+                false => node[o as usize] & READS,
+            };
+            let k = c.exprs.operands(id).filter(|&o| o < id).map(factor).sum::<u8>().min(2);
+            b |= k << 1;
+        }
+        let own = matches!(e, Expr::Mul(..) | Expr::Div(..)) && count(b) >= 2;
+        if own || ops().any(|o| o & RISKY != 0) {
+            b |= RISKY;
+        }
+        node[id as usize] = b;
     }
-    risky
+    node.into_iter().map(|b| b & RISKY != 0).collect()
 }
 
 /// Reports cables whose coefficient neuron depends on the neuron they modulate.
