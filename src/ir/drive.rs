@@ -37,10 +37,11 @@ impl Circuit {
         let flags = Flags::of(&self.exprs);
         let states = self.states();
         let mut drives = Vec::with_capacity(states.len());
+        let mut scratch = Scratch::default();
         for &s in &states {
             let d = match self.neurons[s].rhs {
                 None => Drive::Folded(self.exprs.push(Expr::Const(0.0))),
-                Some(r) => fold_self_terms(&mut self.exprs, &flags, r, s),
+                Some(r) => fold_self_terms(&mut self.exprs, &flags, r, s, &mut scratch),
             };
             drives.push(d);
         }
@@ -82,10 +83,23 @@ impl Flags {
     }
 }
 
-/// The terms of the top-level sum of `root`, left to right, each with whether it is subtracted.
-fn terms(exprs: &Arena, root: ExprId) -> Vec<(ExprId, bool)> {
-    let mut out = Vec::new();
-    let mut stack = vec![(root, false)];
+/// The buffers [`fold_self_terms`] reuses from neuron to neuron (a large circuit has hundreds
+/// of thousands).
+#[derive(Default)]
+struct Scratch {
+    terms: Vec<(ExprId, bool)>,
+    stack: Vec<(ExprId, bool)>,
+    factors: Vec<(ExprId, bool)>,
+    constant_weights: Vec<f64>,
+    rest: Vec<(ExprId, bool)>,
+}
+
+/// The terms of the top-level sum of `root` into `out`, left to right, each with whether it is
+/// subtracted; `stack` is the walk's.
+fn terms(exprs: &Arena, root: ExprId, out: &mut Vec<(ExprId, bool)>, stack: &mut Vec<(ExprId, bool)>) {
+    out.clear();
+    stack.clear();
+    stack.push((root, false));
     while let Some((id, neg)) = stack.pop() {
         match exprs.get(id) {
             Expr::Add(a, b) => stack.extend([(b, neg), (a, neg)]),
@@ -94,18 +108,24 @@ fn terms(exprs: &Arena, root: ExprId) -> Vec<(ExprId, bool)> {
             _ => out.push((id, neg)),
         }
     }
-    out
 }
 
-/// A self term's weight: the factors met from the outside in (`true`: a divisor), and whether
-/// the term is negated. `None` when `id` is not neuron `v` times neuron-free factors.
-fn self_weight(exprs: &Arena, flags: &Flags, mut id: ExprId, v: NeuronId) -> Option<(Vec<(ExprId, bool)>, bool)> {
+/// A self term's weight: the factors met from the outside in (`true`: a divisor) into
+/// `factors`, and whether the term is negated. `None` when `id` is not neuron `v` times
+/// neuron-free factors.
+fn self_weight(
+    exprs: &Arena,
+    flags: &Flags,
+    mut id: ExprId,
+    v: NeuronId,
+    factors: &mut Vec<(ExprId, bool)>,
+) -> Option<bool> {
     let free = |e: ExprId| flags.free.get(e as usize).copied().unwrap_or(false);
-    let mut factors = Vec::new();
+    factors.clear();
     let mut neg = false;
     loop {
         match exprs.get(id) {
-            Expr::Neuron(n) if n == v => return Some((factors, neg)),
+            Expr::Neuron(n) if n == v => return Some(neg),
             Expr::Neg(a) => {
                 neg = !neg;
                 id = a;
@@ -139,14 +159,16 @@ fn compensated_sum(values: impl IntoIterator<Item = f64>) -> f64 {
 }
 
 /// The drive of state neuron `v` with equation `root`.
-fn fold_self_terms(exprs: &mut Arena, flags: &Flags, root: ExprId, v: NeuronId) -> Drive {
-    let mut constant_weights = Vec::new();
+fn fold_self_terms(exprs: &mut Arena, flags: &Flags, root: ExprId, v: NeuronId, scratch: &mut Scratch) -> Drive {
+    let Scratch { terms: all, stack, factors, constant_weights, rest } = scratch;
+    constant_weights.clear();
+    rest.clear();
     // Weights that read params: (constant factor, the other factors, negated).
     let mut param_weights = Vec::new();
-    let mut rest = Vec::new();
     let mut any_self = false;
-    for (term, subtracted) in terms(exprs, root) {
-        let Some((factors, negated)) = self_weight(exprs, flags, term, v) else {
+    terms(exprs, root, all, stack);
+    for &(term, subtracted) in all.iter() {
+        let Some(negated) = self_weight(exprs, flags, term, v, factors) else {
             rest.push((term, subtracted));
             continue;
         };
@@ -155,7 +177,7 @@ fn fold_self_terms(exprs: &mut Arena, flags: &Flags, root: ExprId, v: NeuronId) 
         // The constant factors fold into one number; the others stay nodes.
         let mut k = 1.0;
         let mut nodes = Vec::new();
-        for (f, divisor) in factors {
+        for &(f, divisor) in factors.iter() {
             if flags.constant[f as usize] {
                 let c = exprs.eval(f, &[], &[]);
                 k = if divisor { k / c } else { k * c };
@@ -173,7 +195,7 @@ fn fold_self_terms(exprs: &mut Arena, flags: &Flags, root: ExprId, v: NeuronId) 
         return Drive::Relax;
     }
     // c - 1: the constant part first, then every param weight.
-    let constant = compensated_sum(constant_weights.into_iter().chain([-1.0]));
+    let constant = compensated_sum(constant_weights.drain(..).chain([-1.0]));
     let mut coef = (constant != 0.0).then(|| exprs.push(Expr::Const(constant)));
     for (k, nodes, sign) in param_weights {
         let mut w = None;
@@ -204,7 +226,7 @@ fn fold_self_terms(exprs: &mut Arena, flags: &Flags, root: ExprId, v: NeuronId) 
         let x = exprs.push(Expr::Neuron(v));
         exprs.push(Expr::Mul(c, x))
     });
-    for (term, subtracted) in rest {
+    for &(term, subtracted) in rest.iter() {
         acc = Some(match (acc, subtracted) {
             (None, false) => term,
             (None, true) => exprs.push(Expr::Neg(term)),
