@@ -197,16 +197,21 @@ impl Arena {
 
     /// The neurons an expression reads, sorted, each once.
     pub fn neurons_in(&self, root: ExprId) -> Vec<NeuronId> {
+        self.neurons_in_with(root, &mut Vec::new(), &mut Vec::new())
+    }
+
+    /// [`Arena::neurons_in`] with the walk's buffers (see [`Arena::subtree_into`]) passed in.
+    pub fn neurons_in_with(&self, root: ExprId, nodes: &mut Vec<ExprId>, stack: &mut Vec<ExprId>) -> Vec<NeuronId> {
         // The common factors of a product, without a walk.
         match self.get(root) {
             Expr::Neuron(n) => return vec![n],
             Expr::Const(_) | Expr::Param(_) => return Vec::new(),
             _ => {}
         }
-        let mut v: Vec<NeuronId> = self
-            .subtree(root)
-            .into_iter()
-            .filter_map(|id| match self.get(id) {
+        self.subtree_into(root, nodes, stack);
+        let mut v: Vec<NeuronId> = nodes
+            .iter()
+            .filter_map(|&id| match self.get(id) {
                 Expr::Neuron(n) => Some(n),
                 _ => None,
             })
@@ -214,6 +219,20 @@ impl Arena {
         v.sort_unstable();
         v.dedup();
         v
+    }
+
+    /// For every node, whether it reads no neuron (operands come before their users; a malformed
+    /// operand counts as a neuron).
+    pub fn neuron_free(&self) -> Vec<bool> {
+        let mut free = Vec::with_capacity(self.len());
+        for id in 0..self.len() as ExprId {
+            let f = match self.get(id) {
+                Expr::Neuron(_) => false,
+                _ => self.operands(id).all(|op| op < id && free[op as usize]),
+            };
+            free.push(f);
+        }
+        free
     }
 
     /// Evaluates an expression given neuron and param values.

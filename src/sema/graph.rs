@@ -15,20 +15,10 @@ use std::collections::VecDeque;
 /// `deps[v]`: the neurons v's equation reads, sorted, each once.
 pub(super) fn dependencies(c: &Circuit) -> Vec<Vec<NeuronId>> {
     let (mut nodes, mut stack) = (Vec::new(), Vec::new());
-    let mut reads = |root: ExprId| {
-        c.exprs.subtree_into(root, &mut nodes, &mut stack);
-        let mut v: Vec<NeuronId> = nodes
-            .iter()
-            .filter_map(|&id| match c.exprs.get(id) {
-                Expr::Neuron(n) => Some(n),
-                _ => None,
-            })
-            .collect();
-        v.sort_unstable();
-        v.dedup();
-        v
-    };
-    c.neurons.iter().map(|n| n.rhs.map(&mut reads).unwrap_or_default()).collect()
+    c.neurons
+        .iter()
+        .map(|n| n.rhs.map(|r| c.exprs.neurons_in_with(r, &mut nodes, &mut stack)).unwrap_or_default())
+        .collect()
 }
 
 /// Strongly connected components (Tarjan, iterative) of the graph restricted to `keep`.
@@ -237,32 +227,22 @@ fn factors(c: &Circuit, id: ExprId, out: &mut Vec<ExprId>, chain: &mut Vec<ExprI
 /// minus, as [`factors`] flattens them) that read neurons. Only such a product can be a two-way
 /// cable; one linear pass, operands before users.
 fn products_of_neurons(c: &Circuit) -> Vec<bool> {
-    // Per node, in one byte (this runs beside the syntax trees, at the front end's peak memory):
-    // whether it reads a neuron; for a chain node, how many of its chain's factors do (at most
-    // 2 counted); and the answer.
-    const READS: u8 = 1;
-    const RISKY: u8 = 8;
-    let count = |b: u8| (b >> 1) & 3;
-    let n = c.exprs.len();
-    let mut node = vec![0u8; n];
-    for id in 0..n as ExprId {
+    // Per node, in one byte: for a chain node, how many of its chain's factors read neurons (at
+    // most 2 counted), and the answer.
+    const RISKY: u8 = 4;
+    let free = c.exprs.neuron_free();
+    let chain = |e: Expr| matches!(e, Expr::Mul(..) | Expr::Div(..) | Expr::Neg(_));
+    let mut node = vec![0u8; c.exprs.len()];
+    for id in 0..c.exprs.len() as ExprId {
         let e = c.exprs.get(id);
-        let ops = || c.exprs.operands(id).filter(|&o| o < id).map(|o| node[o as usize]);
-        let chain = |e: Expr| matches!(e, Expr::Mul(..) | Expr::Div(..) | Expr::Neg(_));
+        let ops = || c.exprs.operands(id).filter(|&o| o < id).map(|o| o as usize);
         let mut b = 0;
-        if matches!(e, Expr::Neuron(_)) || ops().any(|o| o & READS != 0) {
-            b |= READS;
-        }
         if chain(e) {
-            let factor = |o: ExprId| match chain(c.exprs.get(o)) {
-                true => count(node[o as usize]),
-                false => node[o as usize] & READS,
-            };
-            let k = c.exprs.operands(id).filter(|&o| o < id).map(factor).sum::<u8>().min(2);
-            b |= k << 1;
+            let factor = |o: usize| if chain(c.exprs.get(o as ExprId)) { node[o] & 3 } else { !free[o] as u8 };
+            b = ops().map(factor).sum::<u8>().min(2);
         }
-        let own = matches!(e, Expr::Mul(..) | Expr::Div(..)) && count(b) >= 2;
-        if own || ops().any(|o| o & RISKY != 0) {
+        let own = matches!(e, Expr::Mul(..) | Expr::Div(..)) && b >= 2;
+        if own || ops().any(|o| node[o] & RISKY != 0) {
             b |= RISKY;
         }
         node[id as usize] = b;
@@ -318,9 +298,6 @@ pub(super) fn two_way_cables(
             factors(c, id, &mut fs, &mut chain, &mut stack);
             for &e in &chain {
                 covered[e as usize] = true;
-            }
-            if fs.iter().filter(|&&f| dependent_in(f, v).is_some()).take(2).count() < 2 {
-                continue;
             }
             let dependent: Vec<(ExprId, NeuronId)> =
                 fs.iter().filter_map(|&f| dependent_in(f, v).map(|u| (f, u))).collect();

@@ -494,7 +494,7 @@ impl Fused<'_> {
                 held: HashMap::new(),
                 memo: HashMap::new(),
                 neurons: HashMap::new(),
-                free: super::linear::neuron_free(&c.exprs),
+                free: c.exprs.neuron_free(),
             };
             let n = states.len();
             // Pairs halve the number of divisions, which bounds the throughput of larger

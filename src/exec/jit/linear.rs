@@ -61,19 +61,6 @@ impl Split {
     }
 }
 
-/// For every node, whether it reads no neuron (operands come before their users).
-pub(crate) fn neuron_free(exprs: &Arena) -> Vec<bool> {
-    let mut free = Vec::with_capacity(exprs.len());
-    for id in 0..exprs.len() as ExprId {
-        let f = match exprs.get(id) {
-            Expr::Neuron(_) => false,
-            _ => exprs.operands(id).all(|op| op < id && free[op as usize]),
-        };
-        free.push(f);
-    }
-    free
-}
-
 /// `x` or `-x` (any number of negations): the neuron and whether the sign flips.
 fn unit(exprs: &Arena, mut id: ExprId) -> Option<(NeuronId, bool)> {
     let mut negate = false;

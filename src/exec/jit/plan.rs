@@ -353,7 +353,7 @@ impl Plan {
         let mut products = Vec::new();
         let free = match shape {
             Shape::Straight => Vec::new(),
-            Shape::Csr => linear::neuron_free(&circuit.exprs),
+            Shape::Csr => circuit.exprs.neuron_free(),
         };
         match shape {
             Shape::Straight => {
@@ -510,7 +510,7 @@ fn find_rows(
     jobs: &[NeuronId],
 ) -> Result<Vec<(NeuronId, Vec<(ExprId, Vec<linear::Term>)>)>, JitError> {
     let exprs = &circuit.exprs;
-    let free = linear::neuron_free(exprs);
+    let free = exprs.neuron_free();
     let mut seen: HashSet<ExprId> = HashSet::new();
     let mut registered: HashSet<ExprId> = HashSet::new();
     let mut out = Vec::new();
